@@ -1,0 +1,73 @@
+"""Exceptions of seadesign and the exit codes the command line maps them to.
+
+Every domain exception also subclasses a builtin so that callers who do not know seadesign can
+still catch it sensibly (``SpecError`` is a ``ValueError``).
+
+Exit codes (documented in the README and used by every command):
+
+* ``EXIT_OK`` (0): success.
+* ``EXIT_DESIGN_FAILED`` (1): the input was valid but a design could not be found, or a
+  certificate did not re-check.
+* ``EXIT_BAD_INPUT`` (2): the input was refused (bad spec, unreadable file, bad option).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+EXIT_OK = 0
+EXIT_DESIGN_FAILED = 1
+EXIT_BAD_INPUT = 2
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One problem found in an input, located by the path of the field it concerns."""
+
+    path: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.path}: {self.message}" if self.path else self.message
+
+
+class SeadesignError(Exception):
+    """Base class of every error seadesign raises on purpose."""
+
+    exit_code = EXIT_DESIGN_FAILED
+
+
+class SpecError(SeadesignError, ValueError):
+    """A spec (or another input file) was refused; carries every problem found at once."""
+
+    exit_code = EXIT_BAD_INPUT
+
+    def __init__(self, problems: list[Problem], source: str = "") -> None:
+        self.problems = list(problems)
+        self.source = source
+        head = f"{source}: " if source else ""
+        lines = "\n".join(f"  {p}" for p in self.problems)
+        n = len(self.problems)
+        super().__init__(f"{head}{n} problem{'s' if n != 1 else ''}:\n{lines}")
+
+
+class ModelError(SpecError):
+    """A joint's parameters give a model that cannot be trusted numerically (refused as input)."""
+
+
+class DesignError(SeadesignError, RuntimeError):
+    """A valid spec for which no design satisfying its requirements was found."""
+
+    exit_code = EXIT_DESIGN_FAILED
+
+    def __init__(self, joint: str, message: str, diagnosis: str = "") -> None:
+        self.joint = joint
+        self.diagnosis = diagnosis
+        text = f"joint {joint}: {message}"
+        if diagnosis:
+            text += f"\n  diagnosis: {diagnosis}"
+        super().__init__(text)
+
+
+class CertificateError(DesignError):
+    """A solver returned a result whose certificate did not re-check independently."""
