@@ -1,0 +1,52 @@
+"""Shared plumbing of the commands: turning seadesign errors into messages and exit codes."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import TypeVar
+
+import typer
+
+from seadesign.errors import EXIT_BAD_INPUT, SeadesignError
+
+T = TypeVar("T")
+
+
+def err(text: str) -> None:
+    """Print to stderr."""
+    sys.stderr.write(text.rstrip("\n") + "\n")
+
+
+@contextmanager
+def guarded() -> Iterator[None]:
+    """Report a SeadesignError on stderr and exit with its code, without a traceback."""
+    try:
+        yield
+    except SeadesignError as e:
+        err(f"error: {e}")
+        raise typer.Exit(code=e.exit_code) from None
+    except KeyboardInterrupt:
+        err("interrupted")
+        raise typer.Exit(code=130) from None
+
+
+def bad_input(text: str) -> typer.Exit:
+    err(f"error: {text}")
+    return typer.Exit(code=EXIT_BAD_INPUT)
+
+
+def table(headers: list[str], rows: list[list[str]]) -> str:
+    """A plain, aligned text table."""
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(headers)]
+    def line(cells: list[str]) -> str:
+        return "  ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)).rstrip()
+    out = [line(headers), line(["-" * w for w in widths])]
+    out += [line(r) for r in rows]
+    return "\n".join(out)
+
+
+def call(fn: Callable[[], T]) -> T:
+    with guarded():
+        return fn()

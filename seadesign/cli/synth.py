@@ -1,0 +1,72 @@
+"""``seadesign synth SPEC -o DIR``: design every joint and write design.json and report.md."""
+
+from __future__ import annotations
+
+import time
+import warnings
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from seadesign.cli.common import err, guarded, table
+
+
+def synth(
+    spec: Annotated[Path, typer.Argument(help="Spec file (YAML).", show_default=False)],
+    out: Annotated[
+        Path, typer.Option("--out", "-o", help="Output directory for design.json and report.md.")
+    ] = Path("build/design"),
+    report: Annotated[bool, typer.Option(help="Also write report.md with PNG plots.")] = True,
+    timings: Annotated[bool, typer.Option(help="Print a breakdown of where time went.")] = False,
+) -> None:
+    """Synthesise the controller of every joint: Brunovsky form, DOb gains, K and P of Eq. (18)
+    with re-checked certificates, ultimate bounds and margins."""
+    t0 = time.perf_counter()
+    with guarded():
+        from seadesign.spec import load_spec
+
+        s = load_spec(spec)
+        t1 = time.perf_counter()
+        from seadesign.design import design
+        from seadesign.document import document, dumps
+        from seadesign.outputs import write_files
+
+        t2 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            d = design(s)
+        t3 = time.perf_counter()
+        files: dict[str, bytes] = {}
+        if report:
+            from seadesign.report import report_files
+
+            files.update(report_files(d))
+        files["design.json"] = dumps(document(d)).encode()
+        t4 = time.perf_counter()
+        write_files(out, files)
+    rows = []
+    for jd in d.joints:
+        syn, mg = jd.synthesis, jd.margins
+        rows.append([
+            jd.spec.name, jd.spec.mode.value,
+            " ".join(f"{k:.3g}" for k in syn.K),
+            f"{max(abs(p) for p in syn.closed_loop_poles):.4g}",
+            f"{syn.output_bound:.3g} {jd.output_unit}",
+            f"{mg.phase_margin_deg:.3g}",
+            f"{mg.delay_margin * 1e3:.3g}",
+            f"{mg.bandwidth:.4g}",
+            "ok" if syn.certificate.passed else "FAILED",
+        ])
+    print(table(
+        ["joint", "mode", "K", "|pole| max", "ultimate bound", "PM deg", "DM ms", "BW rad/s",
+         "certificate"],
+        rows,
+    ))
+    print(f"wrote {out / 'design.json'}" + (f" and {out / 'report.md'}" if report else ""))
+    if timings:
+        err(f"timing: load {t1 - t0:.3f} s, imports {t2 - t1:.3f} s, design {t3 - t2:.3f} s "
+            f"(per joint: " + ", ".join(
+                f"{jd.spec.name} model {jd.timings['model']:.3f} lmi {jd.timings['lmi']:.3f} "
+                f"analysis {jd.timings['analysis']:.3f}" for jd in d.joints)
+            + f"), outputs {t4 - t3:.3f} s")

@@ -1,0 +1,111 @@
+"""The design pipeline per joint: spec -> model -> observer -> LMI synthesis -> analysis.
+
+``design(spec)`` returns a ``Design``: for each joint the evaluated model and Brunovsky form, the
+observer and its error bounds, K and P of Eq. (18) with their re-checked certificate, the
+certified ultimate bound, the control law's matrices and the frequency-domain analysis.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from seadesign.analysis import LoopModels, Margins, loop_models, margins
+from seadesign.errors import Problem, SpecError
+from seadesign.law import ControlLaw, control_law, error_input_map, output_row
+from seadesign.model import JointModel, joint_model
+from seadesign.observer import ObserverDesign, StackedObserver, design_observer, stacked
+from seadesign.spec import JointSpec, Mode, Spec
+from seadesign.synthesis import Synthesis, synthesise
+
+Array = NDArray[np.float64]
+
+#: Analysis frequency range relative to the design: from 1/100 of the decay rate to 10 times the
+#: fastest of the observer and the closed-loop poles.
+ANALYSIS_LOW_FACTOR = 1e-2
+ANALYSIS_HIGH_FACTOR = 10.0
+
+
+@dataclass(frozen=True)
+class EstimationBounds:
+    """Peak estimation-error bounds of the DOb (torques and their derivatives, N m, N m/s, ...)."""
+
+    matched: Array  # [e, e', e''] of tau_mtc
+    mismatched: Array  # [e, e', e''] of tau_mmtc
+
+
+@dataclass(frozen=True)
+class JointDesign:
+    spec: JointSpec
+    model: JointModel
+    observer: ObserverDesign
+    observer_matrices: StackedObserver
+    estimation_bounds: EstimationBounds
+    error_map: Array  # D of e' = Acl e + D g, |g_i| <= 1
+    synthesis: Synthesis
+    law: ControlLaw
+    loops: LoopModels
+    margins: Margins
+    analysis_range: tuple[float, float]
+    timings: dict[str, float] = field(default_factory=dict, compare=False)
+
+    @property
+    def output_name(self) -> str:
+        return "link angle error" if self.spec.mode is Mode.POSITION else "spring torque error"
+
+    @property
+    def output_unit(self) -> str:
+        return "rad" if self.spec.mode is Mode.POSITION else "N m"
+
+
+@dataclass(frozen=True)
+class Design:
+    spec: Spec
+    joints: tuple[JointDesign, ...]
+    timings: dict[str, float] = field(default_factory=dict, compare=False)
+
+
+def design_joint(spec: Spec, index: int) -> JointDesign:
+    """Design the controller of joint ``index`` of ``spec``."""
+    j = spec.joints[index]
+    path = f"joints[{index}]"
+    t0 = time.perf_counter()
+    model = joint_model(j.nominal, j.design.max_natural_frequency, f"{path}.nominal")
+    t1 = time.perf_counter()
+    try:
+        obs = design_observer(j.observer.poles)
+    except ValueError as err:
+        raise SpecError([Problem(f"{path}.observer", str(err))], spec.source) from err
+    gains = obs.error_gains
+    bounds = EstimationBounds(
+        matched=gains * j.disturbance_bounds.matched,
+        mismatched=gains * j.disturbance_bounds.mismatched,
+    )
+    M = error_input_map(model, obs.L, j.mode)
+    D = M @ model.G @ np.diag([bounds.matched[0], bounds.mismatched[0]])
+    c = output_row(model, j.mode)
+    t2 = time.perf_counter()
+    syn = synthesise(j.name, model.Lambda, model.beta, D, c, j.design)
+    t3 = time.perf_counter()
+    law = control_law(model, syn.K, j.mode)
+    obs_m = stacked(obs, model.A, model.b)
+    loops = loop_models(model, obs_m, law)
+    fastest = max(j.design.max_natural_frequency, max(abs(p) for p in obs.poles))
+    rng = (ANALYSIS_LOW_FACTOR * j.design.decay_rate, ANALYSIS_HIGH_FACTOR * fastest)
+    mg = margins(loops, j.mode, *rng)
+    t4 = time.perf_counter()
+    return JointDesign(
+        spec=j, model=model, observer=obs, observer_matrices=obs_m, estimation_bounds=bounds,
+        error_map=D, synthesis=syn, law=law, loops=loops, margins=mg, analysis_range=rng,
+        timings={"model": t1 - t0, "observer": t2 - t1, "lmi": t3 - t2, "analysis": t4 - t3},
+    )
+
+
+def design(spec: Spec) -> Design:
+    """Design every joint of the spec, in order."""
+    t0 = time.perf_counter()
+    joints = tuple(design_joint(spec, i) for i in range(len(spec.joints)))
+    return Design(spec=spec, joints=joints, timings={"total": time.perf_counter() - t0})
