@@ -41,8 +41,8 @@ def pole_map(jd: JointDesign) -> bytes:
     obs = np.array(jd.observer.poles)
     full = np.array(jd.loops.closed_poles)
     extent = 1.15 * max(region.max_natural_frequency, float(np.max(np.abs(obs))))
-    xs = np.linspace(-extent, 0.05 * extent, 400)
-    ys = np.linspace(-extent, extent, 400)
+    xs = np.linspace(-extent, 0.05 * extent, 240)
+    ys = np.linspace(-extent, extent, 240)
     X, Y = np.meshgrid(xs, ys)
     S = X + 1j * Y
     theta = math.acos(region.min_damping)
@@ -69,43 +69,48 @@ def pole_map(jd: JointDesign) -> bytes:
     )
     ax.legend(loc="upper left", fontsize=8)
     ax.set_aspect("equal")
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.14, right=0.97, bottom=0.1, top=0.93)
     return _png(fig)
 
 
-def _bode(w: Any, H: Any, title: str, mark: tuple[float, str] | None) -> bytes:
-    plt = _pyplot()
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 5.0), sharex=True)
+def _bode_column(axes: Any, w: Any, H: Any, title: str, mark: tuple[float, str]) -> None:
+    a1, a2 = axes
     a1.semilogx(w, 20 * np.log10(np.abs(H)))
     a1.set_ylabel("|H| [dB]")
-    a1.grid(True, which="both", alpha=0.3)
     a2.semilogx(w, np.degrees(np.unwrap(np.angle(H))))
     a2.set_ylabel("phase [deg]")
     a2.set_xlabel("frequency [rad/s]")
-    a2.grid(True, which="both", alpha=0.3)
-    if mark is not None and math.isfinite(mark[0]):
-        for a in (a1, a2):
+    for a in (a1, a2):
+        a.grid(True, alpha=0.3)
+        if math.isfinite(mark[0]):
             a.axvline(mark[0], color="tab:red", lw=0.8, ls="--")
-        a1.annotate(mark[1], (mark[0], 0), fontsize=8, color="tab:red")
-    a1.set_title(title, fontsize=9)
-    fig.tight_layout()
+    a1.set_title(f"{title}\n{mark[1]}", fontsize=8)
+
+
+def bode_plot(jd: JointDesign) -> bytes:
+    """Bode of the loop at the plant input (left) and of the closed loop (right)."""
+    plt = _pyplot()
+    data = bode_data(jd.loops, *jd.analysis_range)
+    mg = jd.margins
+    fig, axes = plt.subplots(2, 2, figsize=(10.0, 5.6), sharex=True)
+    _bode_column(
+        axes[:, 0], data["w"], data["L"], "loop at the plant input L = -C P",
+        (mg.gain_crossover, f"PM {mg.phase_margin_deg:.3g} deg at {mg.gain_crossover:.4g} rad/s"),
+    )
+    _bode_column(
+        axes[:, 1], data["w"], data["T"],
+        f"reference -> {mg.bandwidth_output} (derivatives not fed forward)",
+        (mg.bandwidth, f"-3 dB at {mg.bandwidth:.4g} rad/s"),
+    )
+    fig.suptitle(f"{jd.spec.name}", fontsize=9)
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.09, top=0.86, wspace=0.25, hspace=0.12)
     return _png(fig)
 
 
 def plots(jd: JointDesign) -> dict[str, bytes]:
-    data = bode_data(jd.loops, *jd.analysis_range)
-    mg = jd.margins
     return {
         f"{jd.spec.name}_poles.png": pole_map(jd),
-        f"{jd.spec.name}_loop.png": _bode(
-            data["w"], data["L"], f"{jd.spec.name}: loop at the plant input L = -C P",
-            (mg.gain_crossover, f" crossover {mg.gain_crossover:.4g} rad/s"),
-        ),
-        f"{jd.spec.name}_closed.png": _bode(
-            data["w"], data["T"],
-            f"{jd.spec.name}: reference -> {mg.bandwidth_output} (derivatives not fed forward)",
-            (mg.bandwidth, f" -3 dB at {mg.bandwidth:.4g} rad/s"),
-        ),
+        f"{jd.spec.name}_bode.png": bode_plot(jd),
     }
 
 
@@ -200,8 +205,7 @@ def joint_section(jd: JointDesign) -> list[str]:
         f"({mg.bandwidth / (2 * math.pi):.4g} Hz) |",
         "",
         f"![pole map]({j.name}_poles.png)",
-        f"![loop]({j.name}_loop.png)",
-        f"![closed loop]({j.name}_closed.png)",
+        f"![Bode of the loop and the closed loop]({j.name}_bode.png)",
         "",
     ]
     return lines

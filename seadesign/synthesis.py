@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from collections.abc import Callable
 from typing import Any
 
 import cvxpy as cp
@@ -41,7 +42,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from seadesign.errors import CertificateError, DesignError
+from seadesign.errors import DesignError
 from seadesign.spec import DesignRegion
 
 Array = NDArray[np.float64]
@@ -63,8 +64,8 @@ EIG_TOL = 1e-9
 #: golden-section refinement in the bracket around the best point.
 A_GRID = tuple(np.geomspace(1e-3, 2.0, 12))
 GOLDEN_STEPS = 10
-#: Statuses accepted from the solver; everything else counts as "no solution at this a".
-ACCEPTED = ("optimal",)
+#: Solver statuses whose point is examined; it counts only if it then re-checks independently.
+ACCEPTED = ("optimal", "optimal_inaccurate")
 
 
 @dataclass(frozen=True)
@@ -250,8 +251,31 @@ def diagnose_region(Lambda: Array, region: DesignRegion) -> tuple[bool, str]:
     return False, "relax at least two of " + ", ".join(fields.values()) + hint
 
 
-def _solve_ellipsoid(sc: _Scaled) -> tuple[float, Array, Array, Array, float, int, list[str]]:
-    """Minimise c~^T X~ c~ over the region and the invariant-ellipsoid LMI; line search over a."""
+@dataclass(frozen=True)
+class _Candidate:
+    """A solver result at one value of a, mapped to physical units and re-checked."""
+
+    bound: float  # sup |c^T e| (inf if not certified)
+    K: Array
+    X: Array
+    mu: Array
+    a: float
+    certificate: Certificate | None
+    P: Array
+    Q: Array
+    poles: tuple[complex, ...]
+
+
+def _line_search(
+    sc: _Scaled, certify: Callable[[Array, Array, Array, float], _Candidate]
+) -> tuple[_Candidate | None, int, list[str]]:
+    """Minimise the certified bound over the region and the invariant-ellipsoid LMI.
+
+    For each multiplier a (scaled) the LMI problem is solved (a is a cvxpy Parameter, so the
+    problem is compiled once); results marked optimal or optimal_inaccurate are mapped back and
+    re-checked by ``certify``, and only those that pass count. Coarse geometric grid in a, then
+    golden-section refinement around the best certified point.
+    """
     X = cp.Variable((4, 4), symmetric=True)
     Y = cp.Variable((1, 4))
     m = sc.D.shape[1]
@@ -262,45 +286,35 @@ def _solve_ellipsoid(sc: _Scaled) -> tuple[float, Array, Array, Array, float, in
     ell = cp.bmat([[W + W.T + a * X, sc.D], [sc.D.T, -cp.diag(mu)]])
     eps = LMI_MARGIN
     cons = [X >> eps * np.eye(4), cp.sum(mu) == a, _sym(ell) << -eps * np.eye(4 + m)]
-    for B in blocks.values():
-        cons.append(_sym(B) << -eps * np.eye(B.shape[0]))
-    C = np.outer(sc.c, sc.c)
-    prob = cp.Problem(cp.Minimize(cp.trace(C @ X)), cons)
+    cons += [_sym(B) << -eps * np.eye(B.shape[0]) for B in blocks.values()]
+    prob = cp.Problem(cp.Minimize(cp.trace(np.outer(sc.c, sc.c) @ X)), cons)
     statuses: list[str] = []
-    solves = 0
-    results: dict[float, tuple[float, Array, Array, Array]] = {}
+    results: dict[float, _Candidate | None] = {}
 
     def value(av: float) -> float:
-        nonlocal solves
-        if av in results:
-            return results[av][0]
-        a.value = av
-        solves += 1
-        try:
-            prob.solve(solver=cp.CLARABEL)
-            status = prob.status
-        except cp.error.SolverError:
-            status = "solver_error"
-        statuses.append(status)
-        if status in ACCEPTED and X.value is not None:
-            results[av] = (
-                float(prob.value), np.array(X.value), np.array(Y.value), np.array(mu.value)
-            )
-        else:
-            results[av] = (math.inf, np.zeros((4, 4)), np.zeros((1, 4)), np.zeros(m))
-        return results[av][0]
+        if av not in results:
+            a.value = av
+            try:
+                prob.solve(solver=cp.CLARABEL)
+                status = str(prob.status)
+            except cp.error.SolverError:
+                status = "solver_error"
+            statuses.append(status)
+            cand = None
+            if status in ACCEPTED and X.value is not None and Y.value is not None:
+                cand = certify(np.array(X.value), np.array(Y.value), np.array(mu.value), av)
+            results[av] = cand
+        c = results[av]
+        return c.bound if c is not None else math.inf
 
     grid = list(A_GRID)
     vals = [value(av) for av in grid]
     i = int(np.argmin(vals))
     if math.isfinite(vals[i]):
-        lo = grid[max(i - 1, 0)]
-        hi = grid[min(i + 1, len(grid) - 1)]
-        # Golden-section search in log(a) on [lo, hi].
+        # Golden-section search in log(a) on the bracket around the best grid point.
         g = (math.sqrt(5.0) - 1.0) / 2.0
-        x0, x1 = math.log(lo), math.log(hi)
-        p = x1 - g * (x1 - x0)
-        q = x0 + g * (x1 - x0)
+        x0, x1 = math.log(grid[max(i - 1, 0)]), math.log(grid[min(i + 1, len(grid) - 1)])
+        p, q = x1 - g * (x1 - x0), x0 + g * (x1 - x0)
         fp, fq = value(math.exp(p)), value(math.exp(q))
         for _ in range(GOLDEN_STEPS):
             if fp <= fq:
@@ -311,9 +325,9 @@ def _solve_ellipsoid(sc: _Scaled) -> tuple[float, Array, Array, Array, float, in
                 x0, p, fp = p, q, fq
                 q = x0 + g * (x1 - x0)
                 fq = value(math.exp(q))
-    best = min(results, key=lambda k: results[k][0])
-    f, Xv, Yv, muv = results[best]
-    return f, Xv, Yv, muv, best, solves, statuses
+    certified = [c for c in results.values() if c is not None]
+    best = min(certified, key=lambda c: c.bound) if certified else None
+    return best, len(statuses), statuses
 
 
 def recheck(
@@ -403,40 +417,44 @@ def synthesise(
     """K and P for the error system ``e' = (Lambda - beta K) e + D g`` in the given region.
 
     Minimises the certified ultimate bound on ``|c^T e|``. Raises DesignError with a diagnosis
-    when the region cannot be met, CertificateError when a result does not re-check.
+    when the region cannot be met or no solution re-checks.
     """
     ok, diagnosis = diagnose_region(Lambda, region)
     if not ok:
         raise DesignError(joint, "the pole region cannot be met", diagnosis)
     sc = _scaled_problem(Lambda, D, c, region)
-    f, Xs, Ys, mu, a_s, solves, statuses = _solve_ellipsoid(sc)
-    if not math.isfinite(f):
+    has_d = sc.n > 0
+    D_check = D if has_d else np.zeros_like(D)
+    failures: list[str] = []
+
+    def certify(Xs: Array, Ys: Array, mu: Array, a_s: float) -> _Candidate | None:
+        K = sc.gain(Ys @ np.linalg.inv(Xs))
+        X = sc.ellipsoid(Xs)
+        mu_phys = mu * sc.w
+        cert, P, Q, poles = recheck(Lambda, beta, K, X, D_check, mu_phys, region)
+        if not cert.passed:
+            failures.extend(cert.failures)
+            return None
+        bound = math.sqrt(max(float(c @ X @ c), 0.0)) if has_d else 0.0
+        return _Candidate(bound, K, X, mu_phys, a_s * sc.w, cert, P, Q, poles)
+
+    best, solves, statuses = _line_search(sc, certify)
+    if best is None or best.certificate is None:
+        detail = ", ".join(sorted(set(statuses)))
+        if failures:
+            detail += "; re-check failures: " + "; ".join(sorted(set(failures))[:3])
         raise DesignError(
             joint,
-            "no invariant ellipsoid found in the pole region (solver: "
-            + ", ".join(sorted(set(statuses))) + ")",
-            "relax design.decay_rate or design.min_damping, or raise design.max_natural_frequency",
+            f"no certified invariant ellipsoid found in the pole region (solver: {detail})",
+            "widen the region: lower design.decay_rate or design.min_damping, or raise "
+            "design.max_natural_frequency",
         )
-    K = sc.gain(Ys @ np.linalg.inv(Xs))
-    X = sc.ellipsoid(Xs)
-    has_d = sc.n > 0
-    mu_phys = mu * sc.w
-    cert, P, Q, poles = recheck(
-        Lambda, beta, K, X, D if has_d else np.zeros_like(D), mu_phys, region
-    )
-    if not cert.passed:
-        raise CertificateError(
-            joint, "the synthesised gain did not re-check", "; ".join(cert.failures)
-        )
-    if has_d:
-        bound = math.sqrt(max(float(c @ X @ c), 0.0))
-        comps = np.sqrt(np.maximum(np.diag(X), 0.0))
-        fb = math.sqrt(max(float(K @ X @ K), 0.0))
-    else:
-        bound, comps, fb = 0.0, np.zeros(4), 0.0
+    X, K = best.X, best.K
+    comps = np.sqrt(np.maximum(np.diag(X), 0.0)) if has_d else np.zeros(4)
+    fb = math.sqrt(max(float(K @ X @ K), 0.0)) if has_d else 0.0
     return Synthesis(
-        K=K, P=P, Q=Q, X=X, closed_loop_poles=poles, output=c, output_bound=bound,
-        component_bounds=comps, feedback_bound=fb, multiplier=a_s * sc.w,
-        multipliers=mu_phys, scale_frequency=sc.w, certificate=cert, solves=solves,
-        solver_status=tuple(sorted(set(statuses))),
+        K=K, P=best.P, Q=best.Q, X=X, closed_loop_poles=best.poles, output=c,
+        output_bound=best.bound, component_bounds=comps, feedback_bound=fb,
+        multiplier=best.a, multipliers=best.mu, scale_frequency=sc.w,
+        certificate=best.certificate, solves=solves, solver_status=tuple(sorted(set(statuses))),
     )

@@ -1,0 +1,44 @@
+"""Shared fixtures: bundled specs and designs (designed once per session)."""
+
+from __future__ import annotations
+
+import copy
+import warnings
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+SPECS = ROOT / "specs"
+
+
+@pytest.fixture(scope="session")
+def bench_data() -> dict[str, Any]:
+    data: dict[str, Any] = yaml.safe_load((SPECS / "bench_sea.yaml").read_text())
+    return data
+
+
+@pytest.fixture
+def bench_dict(bench_data: dict[str, Any]) -> dict[str, Any]:
+    return copy.deepcopy(bench_data)
+
+
+def _design(name: str) -> Any:
+    from seadesign.design import design
+    from seadesign.spec import load_spec
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return design(load_spec(SPECS / name))
+
+
+@pytest.fixture(scope="session")
+def bench_design() -> Any:
+    return _design("bench_sea.yaml")
+
+
+@pytest.fixture(scope="session")
+def mixed_design() -> Any:
+    return _design("bench_force.yaml")
