@@ -81,6 +81,7 @@ def _bode_column(axes: Any, w: Any, H: Any, title: str, mark: tuple[float, str])
     a2.set_ylabel("phase [deg]")
     a2.set_xlabel("frequency [rad/s]")
     for a in (a1, a2):
+        a.minorticks_off()  # minor ticks of log axes cost hundreds of artists each
         a.grid(True, alpha=0.3)
         if math.isfinite(mark[0]):
             a.axvline(mark[0], color="tab:red", lw=0.8, ls="--")

@@ -94,8 +94,9 @@ class Number(Node):
     def validate(self, value: Any, path: str, problems: list[Problem]) -> Any:
         unit = f" {self.unit}" if self.unit else ""
         kind = "an integer" if self.integer else "a number"
+        in_unit = f" (in {self.unit})" if self.unit else ""
         if isinstance(value, bool) or not isinstance(value, int | float):
-            problems.append(Problem(path, f"expected {kind}{unit}, got {describe(value)}"))
+            problems.append(Problem(path, f"expected {kind}{in_unit}, got {describe(value)}"))
             return INVALID
         if self.integer and not isinstance(value, int):
             problems.append(Problem(path, f"expected {kind}, got {describe(value)}"))
@@ -139,7 +140,7 @@ class Const(Node):
     description: str = ""
 
     def validate(self, value: Any, path: str, problems: list[Problem]) -> Any:
-        if isinstance(value, bool) or value != self.value:
+        if isinstance(value, bool) or not isinstance(value, int) or value != self.value:
             problems.append(
                 Problem(path, f"unsupported value {describe(value)}: this version reads {self.value}")
             )

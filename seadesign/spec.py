@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import re
 from dataclasses import dataclass
 from enum import StrEnum
@@ -244,14 +245,20 @@ def canonical_json(data: Any) -> str:
 # Loading
 # --------------------------------------------------------------------------------------------
 
+#: YAML 1.2 floats, plus the YAML 1.1 spellings PyYAML accepts (underscores): unlike PyYAML's
+#: resolver this reads 5e3, -.5 and .5e3 as numbers.
 _FLOAT_RE = re.compile(
     r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
     |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-    |\.[0-9_]+(?:[eE][-+][0-9]+)?
+    |[-+]?\.[0-9][0-9_]*(?:[eE][-+]?[0-9]+)?
     |[-+]?\.(?:inf|Inf|INF)
     |\.(?:nan|NaN|NAN))$""",
     re.X,
 )
+
+#: Largest number of values a spec may expand to (after YAML aliases): refuses "alias bombs"
+#: whose expansion would make validation take exponential time.
+MAX_EXPANDED_NODES = 200_000
 
 
 def _make_loader() -> type:
@@ -261,9 +268,12 @@ def _make_loader() -> type:
         """SafeLoader that refuses duplicate keys and reads 5e3 as a float."""
 
     def construct_mapping(loader: Any, node: Any, deep: bool = False) -> dict[Any, Any]:
-        loader.flatten_mapping(node)
-        out: dict[Any, Any] = {}
-        for key_node, value_node in node.value:
+        # Duplicates are judged among the keys written in this mapping; keys brought in by a
+        # merge (<<: *anchor) may be overridden, as YAML's merge-key rules say.
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue
             key = loader.construct_object(key_node, deep=deep)
             try:
                 hash(key)
@@ -271,11 +281,17 @@ def _make_loader() -> type:
                 raise yaml.constructor.ConstructorError(
                     None, None, "a mapping key must be a plain value", key_node.start_mark
                 ) from err
-            if key in out:
+            if key in seen:
                 raise yaml.constructor.ConstructorError(
                     None, None, f"duplicate key {key!r}", key_node.start_mark
                 )
-            out[key] = loader.construct_object(value_node, deep=deep)
+            seen.add(key)
+        loader.flatten_mapping(node)
+        out: dict[Any, Any] = {}
+        for key_node, value_node in node.value:
+            out[loader.construct_object(key_node, deep=deep)] = loader.construct_object(
+                value_node, deep=deep
+            )
         return out
 
     SpecLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, construct_mapping)
@@ -297,7 +313,7 @@ def parse_yaml(text: str, source: str = "") -> Any:
     import yaml
 
     try:
-        return yaml.load(text, Loader=_make_loader())  # noqa: S506 - a SafeLoader subclass
+        data = yaml.load(text, Loader=_make_loader())  # noqa: S506 - a SafeLoader subclass
     except yaml.MarkedYAMLError as err:
         mark = err.problem_mark or err.context_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "?"
@@ -305,6 +321,30 @@ def parse_yaml(text: str, source: str = "") -> Any:
         raise SpecError([Problem("", f"not valid YAML at {where}: {what}")], source) from err
     except yaml.YAMLError as err:
         raise SpecError([Problem("", f"not valid YAML: {err}")], source) from err
+    if data is None:
+        raise SpecError([Problem("", "the file is empty (expected a spec mapping)")], source)
+    if _expanded_size(data, MAX_EXPANDED_NODES) > MAX_EXPANDED_NODES:
+        raise SpecError(
+            [Problem("", f"the document expands to more than {MAX_EXPANDED_NODES} values "
+                         "(through YAML aliases); a spec is far smaller")],
+            source,
+        )
+    return data
+
+
+def _expanded_size(data: Any, limit: int) -> int:
+    """Number of values in ``data`` with aliases expanded, counting stops just past ``limit``."""
+    count = 0
+    stack = [data]
+    while stack and count <= limit:
+        item = stack.pop()
+        count += 1
+        if isinstance(item, dict):
+            stack.extend(item.keys())
+            stack.extend(item.values())
+        elif isinstance(item, list):
+            stack.extend(item)
+    return count
 
 
 def read_text(path: Path) -> str:
@@ -427,18 +467,27 @@ def _check_joint(
         )
 
 
+def _round_down(x: float, digits: int = 3) -> float:
+    """``x`` rounded towards zero to ``digits`` significant digits (a limit safe to follow)."""
+    if x <= 0:
+        return x
+    scale = 10.0 ** (math.floor(math.log10(x)) - digits + 1)
+    return math.floor(x / scale * (1 + 1e-12)) * scale
+
+
 def _check_rate(
     path: str, what: str, omega: float, sample_time: float, problems: list[Problem]
 ) -> None:
-    if omega * sample_time > MAX_POLE_SAMPLE_PRODUCT:
+    product = omega * sample_time
+    if product > MAX_POLE_SAMPLE_PRODUCT:
         problems.append(
             Problem(
                 path,
                 f"sample_time {sample_time:g} s cannot support {what} {omega:g} rad/s: need "
                 f"|pole| * sample_time <= {MAX_POLE_SAMPLE_PRODUCT:g} "
-                f"(sample_time <= {MAX_POLE_SAMPLE_PRODUCT / omega:.3g} s, or a slower pole "
-                f"<= {MAX_POLE_SAMPLE_PRODUCT / sample_time:.4g} rad/s), got "
-                f"{omega * sample_time:.3g}",
+                f"(sample_time <= {_round_down(MAX_POLE_SAMPLE_PRODUCT / omega):g} s, or a slower "
+                f"pole <= {_round_down(MAX_POLE_SAMPLE_PRODUCT / sample_time):g} rad/s), got "
+                f"{product:.6g}",
             )
         )
 

@@ -176,9 +176,10 @@ def test_sha256_is_stable_across_loads() -> None:
 
 def test_sha256_ignores_formatting_but_not_values(tmp_path: Path) -> None:
     bench = load_spec(BENCH)
-    reformatted = "\n".join(
-        line.split("#")[0].rstrip() for line in bench_text().splitlines()
-    ) + "\n\n# a trailing comment\n"
+    reformatted = (
+        "\n".join(line.split("#")[0].rstrip() for line in bench_text().splitlines())
+        + "\n\n# a trailing comment\n"
+    )
     assert load_spec(write(tmp_path, reformatted, "a.yaml")).sha256 == bench.sha256
     # Integers are normalised to floats, and 5e3 is the same number as 5000.0.
     as_int = bench_text_with("stiffness: 5000.0", "stiffness: 5000")
@@ -214,9 +215,7 @@ def test_canonical_json_refuses_nan() -> None:
 # --------------------------------------------------------------------------------------------
 
 
-def case(
-    case_id: str, changes: Sequence[Change], path: str, phrase: str, *marks: Any
-) -> Any:
+def case(case_id: str, changes: Sequence[Change], path: str, phrase: str, *marks: Any) -> Any:
     return pytest.param(list(changes), path, phrase, id=case_id, marks=marks)
 
 
@@ -228,158 +227,365 @@ RATE = "cannot support"
 
 BAD_DICTS = [
     # unknown keys
-    case("unknown-key-top", [(("colour",), "red")], "colour",
-         "unknown key (expected one of: seadesign, name, description, sample_time, joints)"),
-    case("unknown-key-joint", [((*J0, "gear_ratio"), 100.0)], "joints[0].gear_ratio",
-         "unknown key"),
-    case("unknown-key-nominal", [((*NOMINAL, "inertia"), 1.0)], "joints[0].nominal.inertia",
-         "unknown key (expected one of: motor_inertia, motor_damping, stiffness"),
+    case(
+        "unknown-key-top",
+        [(("colour",), "red")],
+        "colour",
+        "unknown key (expected one of: seadesign, name, description, sample_time, joints)",
+    ),
+    case(
+        "unknown-key-joint", [((*J0, "gear_ratio"), 100.0)], "joints[0].gear_ratio", "unknown key"
+    ),
+    case(
+        "unknown-key-nominal",
+        [((*NOMINAL, "inertia"), 1.0)],
+        "joints[0].nominal.inertia",
+        "unknown key (expected one of: motor_inertia, motor_damping, stiffness",
+    ),
     case("unknown-key-non-string", [((1,), 2)], "1", "unknown key"),
     # wrong types
-    case("string-for-number", [((*NOMINAL, "stiffness"), "5000")],
-         "joints[0].nominal.stiffness", "expected a number N m/rad, got '5000'"),
-    case("string-for-sample-time", [(("sample_time",), "0.5 ms")], "sample_time",
-         "expected a number s, got '0.5 ms'"),
-    case("bool-for-number", [((*NOMINAL, "stiffness"), True)],
-         "joints[0].nominal.stiffness", "expected a number N m/rad, got true"),
-    case("null-for-number", [((*DESIGN, "decay_rate"), None)],
-         "joints[0].design.decay_rate", "expected a number rad/s, got null"),
-    case("list-for-mapping", [(NOMINAL, [2.78, 15.0])], "joints[0].nominal",
-         "expected a mapping, got a list of 2"),
-    case("mapping-for-list", [(("joints",), {"name": "joint1"})], "joints",
-         "expected a list, got a mapping"),
-    case("joint-not-a-mapping", [(J0, "joint1")], "joints[0]",
-         "expected a mapping, got 'joint1'"),
-    case("number-for-name", [((*J0, "name"), 7)], "joints[0].name",
-         "expected a string (C identifier), got 7"),
-    case("number-for-description", [(("description",), 5)], "description",
-         "expected a string, got 5"),
-    case("unknown-mode", [((*J0, "mode"), "torque")], "joints[0].mode",
-         "expected one of position | force, got 'torque'"),
+    case(
+        "string-for-number",
+        [((*NOMINAL, "stiffness"), "5000")],
+        "joints[0].nominal.stiffness",
+        "expected a number (in N m/rad), got '5000'",
+    ),
+    case(
+        "string-for-sample-time",
+        [(("sample_time",), "0.5 ms")],
+        "sample_time",
+        "expected a number (in s), got '0.5 ms'",
+    ),
+    case(
+        "bool-for-number",
+        [((*NOMINAL, "stiffness"), True)],
+        "joints[0].nominal.stiffness",
+        "expected a number (in N m/rad), got true",
+    ),
+    case(
+        "null-for-number",
+        [((*DESIGN, "decay_rate"), None)],
+        "joints[0].design.decay_rate",
+        "expected a number (in rad/s), got null",
+    ),
+    case(
+        "list-for-mapping",
+        [(NOMINAL, [2.78, 15.0])],
+        "joints[0].nominal",
+        "expected a mapping, got a list of 2",
+    ),
+    case(
+        "mapping-for-list",
+        [(("joints",), {"name": "joint1"})],
+        "joints",
+        "expected a list, got a mapping",
+    ),
+    case("joint-not-a-mapping", [(J0, "joint1")], "joints[0]", "expected a mapping, got 'joint1'"),
+    case(
+        "number-for-name",
+        [((*J0, "name"), 7)],
+        "joints[0].name",
+        "expected a string (C identifier), got 7",
+    ),
+    case(
+        "number-for-description", [(("description",), 5)], "description", "expected a string, got 5"
+    ),
+    case(
+        "unknown-mode",
+        [((*J0, "mode"), "torque")],
+        "joints[0].mode",
+        "expected one of position | force, got 'torque'",
+    ),
     # missing required fields
-    case("missing-top-sample-time", [(("sample_time",), DELETE)], "sample_time",
-         "missing required field"),
+    case(
+        "missing-top-sample-time",
+        [(("sample_time",), DELETE)],
+        "sample_time",
+        "missing required field",
+    ),
     case("missing-top-joints", [(("joints",), DELETE)], "joints", "missing required field"),
-    case("missing-top-version", [(("seadesign",), DELETE)], "seadesign",
-         "missing required field"),
-    case("missing-joint-design", [(DESIGN, DELETE)], "joints[0].design",
-         "missing required field"),
-    case("missing-nested-stiffness", [((*NOMINAL, "stiffness"), DELETE)],
-         "joints[0].nominal.stiffness", "missing required field"),
-    case("missing-nested-bound", [((*BOUNDS, "mismatched"), DELETE)],
-         "joints[0].disturbance_bounds.mismatched", "missing required field"),
+    case("missing-top-version", [(("seadesign",), DELETE)], "seadesign", "missing required field"),
+    case("missing-joint-design", [(DESIGN, DELETE)], "joints[0].design", "missing required field"),
+    case(
+        "missing-nested-stiffness",
+        [((*NOMINAL, "stiffness"), DELETE)],
+        "joints[0].nominal.stiffness",
+        "missing required field",
+    ),
+    case(
+        "missing-nested-bound",
+        [((*BOUNDS, "mismatched"), DELETE)],
+        "joints[0].disturbance_bounds.mismatched",
+        "missing required field",
+    ),
     # non-finite numbers
-    case("nan", [((*NOMINAL, "stiffness"), math.nan)], "joints[0].nominal.stiffness",
-         "must be finite (N m/rad), got nan"),
-    case("plus-inf", [((*NOMINAL, "stiffness"), math.inf)], "joints[0].nominal.stiffness",
-         "must be finite (N m/rad), got inf"),
-    case("minus-inf-sample-time", [(("sample_time",), -math.inf)], "sample_time",
-         "must be finite (s), got -inf"),
+    case(
+        "nan",
+        [((*NOMINAL, "stiffness"), math.nan)],
+        "joints[0].nominal.stiffness",
+        "must be finite (N m/rad), got nan",
+    ),
+    case(
+        "plus-inf",
+        [((*NOMINAL, "stiffness"), math.inf)],
+        "joints[0].nominal.stiffness",
+        "must be finite (N m/rad), got inf",
+    ),
+    case(
+        "minus-inf-sample-time",
+        [(("sample_time",), -math.inf)],
+        "sample_time",
+        "must be finite (s), got -inf",
+    ),
     # bounds of the model parameters
-    case("zero-stiffness", [((*NOMINAL, "stiffness"), 0.0)], "joints[0].nominal.stiffness",
-         "must be > 0 N m/rad, got 0.0"),
-    case("negative-stiffness", [((*NOMINAL, "stiffness"), -5.0)],
-         "joints[0].nominal.stiffness", "must be > 0 N m/rad, got -5.0"),
-    case("zero-motor-inertia", [((*NOMINAL, "motor_inertia"), 0.0)],
-         "joints[0].nominal.motor_inertia", "must be > 0 kg m^2, got 0.0"),
-    case("negative-motor-inertia", [((*NOMINAL, "motor_inertia"), -2.78)],
-         "joints[0].nominal.motor_inertia", "must be > 0 kg m^2, got -2.78"),
-    case("zero-link-inertia", [((*NOMINAL, "link_inertia"), 0.0)],
-         "joints[0].nominal.link_inertia", "must be > 0 kg m^2, got 0.0"),
-    case("negative-link-inertia", [((*NOMINAL, "link_inertia"), -0.07)],
-         "joints[0].nominal.link_inertia", "must be > 0 kg m^2, got -0.07"),
-    case("negative-motor-damping", [((*NOMINAL, "motor_damping"), -15.0)],
-         "joints[0].nominal.motor_damping", "must be >= 0 N m s/rad, got -15.0"),
-    case("negative-link-damping", [((*NOMINAL, "link_damping"), -0.005)],
-         "joints[0].nominal.link_damping", "must be >= 0 N m s/rad, got -0.005"),
-    case("zero-sample-time", [(("sample_time",), 0.0)], "sample_time",
-         "must be > 0 s, got 0.0"),
-    case("negative-bound", [((*BOUNDS, "matched"), -1.0)],
-         "joints[0].disturbance_bounds.matched", "must be >= 0 N m/s^3, got -1.0"),
+    case(
+        "zero-stiffness",
+        [((*NOMINAL, "stiffness"), 0.0)],
+        "joints[0].nominal.stiffness",
+        "must be > 0 N m/rad, got 0.0",
+    ),
+    case(
+        "negative-stiffness",
+        [((*NOMINAL, "stiffness"), -5.0)],
+        "joints[0].nominal.stiffness",
+        "must be > 0 N m/rad, got -5.0",
+    ),
+    case(
+        "zero-motor-inertia",
+        [((*NOMINAL, "motor_inertia"), 0.0)],
+        "joints[0].nominal.motor_inertia",
+        "must be > 0 kg m^2, got 0.0",
+    ),
+    case(
+        "negative-motor-inertia",
+        [((*NOMINAL, "motor_inertia"), -2.78)],
+        "joints[0].nominal.motor_inertia",
+        "must be > 0 kg m^2, got -2.78",
+    ),
+    case(
+        "zero-link-inertia",
+        [((*NOMINAL, "link_inertia"), 0.0)],
+        "joints[0].nominal.link_inertia",
+        "must be > 0 kg m^2, got 0.0",
+    ),
+    case(
+        "negative-link-inertia",
+        [((*NOMINAL, "link_inertia"), -0.07)],
+        "joints[0].nominal.link_inertia",
+        "must be > 0 kg m^2, got -0.07",
+    ),
+    case(
+        "negative-motor-damping",
+        [((*NOMINAL, "motor_damping"), -15.0)],
+        "joints[0].nominal.motor_damping",
+        "must be >= 0 N m s/rad, got -15.0",
+    ),
+    case(
+        "negative-link-damping",
+        [((*NOMINAL, "link_damping"), -0.005)],
+        "joints[0].nominal.link_damping",
+        "must be >= 0 N m s/rad, got -0.005",
+    ),
+    case("zero-sample-time", [(("sample_time",), 0.0)], "sample_time", "must be > 0 s, got 0.0"),
+    case(
+        "negative-bound",
+        [((*BOUNDS, "matched"), -1.0)],
+        "joints[0].disturbance_bounds.matched",
+        "must be >= 0 N m/s^3, got -1.0",
+    ),
     # the design region
-    case("min-damping-one", [((*DESIGN, "min_damping"), 1.0)], "joints[0].design.min_damping",
-         "must be < 1, got 1.0"),
-    case("min-damping-above-one", [((*DESIGN, "min_damping"), 1.5)],
-         "joints[0].design.min_damping", "must be < 1, got 1.5"),
-    case("min-damping-negative", [((*DESIGN, "min_damping"), -0.1)],
-         "joints[0].design.min_damping", "must be >= 0, got -0.1"),
-    case("zero-decay-rate", [((*DESIGN, "decay_rate"), 0.0)], "joints[0].design.decay_rate",
-         "must be > 0 rad/s, got 0.0"),
+    case(
+        "min-damping-one",
+        [((*DESIGN, "min_damping"), 1.0)],
+        "joints[0].design.min_damping",
+        "must be < 1, got 1.0",
+    ),
+    case(
+        "min-damping-above-one",
+        [((*DESIGN, "min_damping"), 1.5)],
+        "joints[0].design.min_damping",
+        "must be < 1, got 1.5",
+    ),
+    case(
+        "min-damping-negative",
+        [((*DESIGN, "min_damping"), -0.1)],
+        "joints[0].design.min_damping",
+        "must be >= 0, got -0.1",
+    ),
+    case(
+        "zero-decay-rate",
+        [((*DESIGN, "decay_rate"), 0.0)],
+        "joints[0].design.decay_rate",
+        "must be > 0 rad/s, got 0.0",
+    ),
     # sample time against the poles (0.0005 s supports up to 1000 rad/s)
-    case("sample-time-too-long-for-observer",
-         [(("sample_time",), 0.002), ((*DESIGN, "max_natural_frequency"), 200.0)],
-         "joints[0].observer.bandwidth",
-         "sample_time 0.002 s cannot support the observer pole at 300 rad/s"),
-    case("bandwidth-too-fast-for-sample-time", [((*OBSERVER, "bandwidth"), 1200.0)],
-         "joints[0].observer.bandwidth",
-         "sample_time 0.0005 s cannot support the observer pole at 1200 rad/s"),
-    case("sample-time-too-long-for-design",
-         [(("sample_time",), 0.002), ((*OBSERVER, "bandwidth"), 200.0)],
-         "joints[0].design.max_natural_frequency",
-         "sample_time 0.002 s cannot support a closed-loop natural frequency of 400 rad/s"),
-    case("explicit-pole-too-fast", [(OBSERVER, {"poles": [-400.0, -300.0, -1200.0]})],
-         "joints[0].observer.poles", "cannot support the observer pole at 1200 rad/s"),
+    case(
+        "sample-time-too-long-for-observer",
+        [(("sample_time",), 0.002), ((*DESIGN, "max_natural_frequency"), 200.0)],
+        "joints[0].observer.bandwidth",
+        "sample_time 0.002 s cannot support the observer pole at 300 rad/s",
+    ),
+    case(
+        "bandwidth-too-fast-for-sample-time",
+        [((*OBSERVER, "bandwidth"), 1200.0)],
+        "joints[0].observer.bandwidth",
+        "sample_time 0.0005 s cannot support the observer pole at 1200 rad/s",
+    ),
+    case(
+        "sample-time-too-long-for-design",
+        [(("sample_time",), 0.002), ((*OBSERVER, "bandwidth"), 200.0)],
+        "joints[0].design.max_natural_frequency",
+        "sample_time 0.002 s cannot support a closed-loop natural frequency of 400 rad/s",
+    ),
+    case(
+        "explicit-pole-too-fast",
+        [(OBSERVER, {"poles": [-400.0, -300.0, -1200.0]})],
+        "joints[0].observer.poles",
+        "cannot support the observer pole at 1200 rad/s",
+    ),
     # the observer poles
-    case("one-pole", [(OBSERVER, {"poles": [-300.0]})], "joints[0].observer.poles",
-         "expected exactly 3 poles (a {re, im} pair counts as 2), got 1"),
-    case("two-poles", [(OBSERVER, {"poles": [-300.0, -200.0]})], "joints[0].observer.poles",
-         "expected exactly 3 poles (a {re, im} pair counts as 2), got 2"),
-    case("four-poles-with-a-pair",
-         [(OBSERVER, {"poles": [-300.0, {"re": -200.0, "im": 100.0}, -100.0]})],
-         "joints[0].observer.poles", "expected exactly 3 poles"),
-    case("four-pole-items", [(OBSERVER, {"poles": [-1.0, -2.0, -3.0, -4.0]})],
-         "joints[0].observer.poles", "expected at most 3 item(s), got 4"),
-    case("no-poles", [(OBSERVER, {"poles": []})], "joints[0].observer.poles",
-         "expected at least 1 item(s), got 0"),
-    case("positive-pole", [(OBSERVER, {"poles": [-100.0, 200.0, -300.0]})],
-         "joints[0].observer.poles[1]", "must be < 0 rad/s, got 200.0"),
-    case("zero-pole", [(OBSERVER, {"poles": [-100.0, -200.0, 0.0]})],
-         "joints[0].observer.poles[2]", "must be < 0 rad/s, got 0.0"),
-    case("positive-pair-real-part",
-         [(OBSERVER, {"poles": [-400.0, {"re": 300.0, "im": 200.0}]})],
-         "joints[0].observer.poles[1].re", "must be < 0 rad/s, got 300.0"),
-    case("negative-pair-imaginary-part",
-         [(OBSERVER, {"poles": [-400.0, {"re": -300.0, "im": -200.0}]})],
-         "joints[0].observer.poles[1].im", "must be > 0 rad/s, got -200.0"),
-    case("pair-missing-im", [(OBSERVER, {"poles": [-400.0, {"re": -300.0}]})],
-         "joints[0].observer.poles[1].im", "missing required field"),
-    case("zero-bandwidth", [((*OBSERVER, "bandwidth"), 0.0)], "joints[0].observer.bandwidth",
-         "must be > 0 rad/s, got 0.0"),
-    case("bandwidth-and-poles",
-         [(OBSERVER, {"bandwidth": 300.0, "poles": [-300.0, -300.0, -300.0]})],
-         "joints[0].observer", "give exactly one of bandwidth | poles, got both of"),
-    case("neither-bandwidth-nor-poles", [(OBSERVER, {})], "joints[0].observer",
-         "give exactly one of bandwidth | poles, got none of"),
+    case(
+        "one-pole",
+        [(OBSERVER, {"poles": [-300.0]})],
+        "joints[0].observer.poles",
+        "expected exactly 3 poles (a {re, im} pair counts as 2), got 1",
+    ),
+    case(
+        "two-poles",
+        [(OBSERVER, {"poles": [-300.0, -200.0]})],
+        "joints[0].observer.poles",
+        "expected exactly 3 poles (a {re, im} pair counts as 2), got 2",
+    ),
+    case(
+        "four-poles-with-a-pair",
+        [(OBSERVER, {"poles": [-300.0, {"re": -200.0, "im": 100.0}, -100.0]})],
+        "joints[0].observer.poles",
+        "expected exactly 3 poles",
+    ),
+    case(
+        "four-pole-items",
+        [(OBSERVER, {"poles": [-1.0, -2.0, -3.0, -4.0]})],
+        "joints[0].observer.poles",
+        "expected at most 3 item(s), got 4",
+    ),
+    case(
+        "no-poles",
+        [(OBSERVER, {"poles": []})],
+        "joints[0].observer.poles",
+        "expected at least 1 item(s), got 0",
+    ),
+    case(
+        "positive-pole",
+        [(OBSERVER, {"poles": [-100.0, 200.0, -300.0]})],
+        "joints[0].observer.poles[1]",
+        "must be < 0 rad/s, got 200.0",
+    ),
+    case(
+        "zero-pole",
+        [(OBSERVER, {"poles": [-100.0, -200.0, 0.0]})],
+        "joints[0].observer.poles[2]",
+        "must be < 0 rad/s, got 0.0",
+    ),
+    case(
+        "positive-pair-real-part",
+        [(OBSERVER, {"poles": [-400.0, {"re": 300.0, "im": 200.0}]})],
+        "joints[0].observer.poles[1].re",
+        "must be < 0 rad/s, got 300.0",
+    ),
+    case(
+        "negative-pair-imaginary-part",
+        [(OBSERVER, {"poles": [-400.0, {"re": -300.0, "im": -200.0}]})],
+        "joints[0].observer.poles[1].im",
+        "must be > 0 rad/s, got -200.0",
+    ),
+    case(
+        "pair-missing-im",
+        [(OBSERVER, {"poles": [-400.0, {"re": -300.0}]})],
+        "joints[0].observer.poles[1].im",
+        "missing required field",
+    ),
+    case(
+        "zero-bandwidth",
+        [((*OBSERVER, "bandwidth"), 0.0)],
+        "joints[0].observer.bandwidth",
+        "must be > 0 rad/s, got 0.0",
+    ),
+    case(
+        "bandwidth-and-poles",
+        [(OBSERVER, {"bandwidth": 300.0, "poles": [-300.0, -300.0, -300.0]})],
+        "joints[0].observer",
+        "give exactly one of bandwidth | poles, got both of",
+    ),
+    case(
+        "neither-bandwidth-nor-poles",
+        [(OBSERVER, {})],
+        "joints[0].observer",
+        "give exactly one of bandwidth | poles, got none of",
+    ),
     # names
-    case("duplicate-joint-name", [(("joints",), append_copy_of_first)], "joints[1].name",
-         "duplicate joint name 'joint1' (first used at joints[0].name)"),
-    case("name-starts-with-digit", [((*J0, "name"), "1joint")], "joints[0].name",
-         "must be a valid C identifier (a letter or _ followed by letters, digits or _), "
-         "got '1joint'"),
-    case("name-with-dash", [((*J0, "name"), "joint-1")], "joints[0].name",
-         "must be a valid C identifier"),
-    case("name-empty", [((*J0, "name"), "")], "joints[0].name",
-         "must be a valid C identifier"),
-    case("name-c-keyword", [((*J0, "name"), "int")], "joints[0].name",
-         "must not be a C keyword or reserved name, got 'int'"),
-    case("name-reserved-underscore", [((*J0, "name"), "__joint")], "joints[0].name",
-         "must not start with __ or _ and a capital"),
-    case("joint-name-too-long", [((*J0, "name"), "j" * 32)], "joints[0].name",
-         "must be at most 31 characters, got 32"),
-    case("spec-name-too-long", [(("name",), "s" * 25)], "name",
-         "must be at most 24 characters, got 25"),
-    case("spec-name-with-dash", [(("name",), "bench-sea")], "name",
-         "must be a valid C identifier"),
+    case(
+        "duplicate-joint-name",
+        [(("joints",), append_copy_of_first)],
+        "joints[1].name",
+        "duplicate joint name 'joint1' (first used at joints[0].name)",
+    ),
+    case(
+        "name-starts-with-digit",
+        [((*J0, "name"), "1joint")],
+        "joints[0].name",
+        "must be a valid C identifier (a letter or _ followed by letters, digits or _), "
+        "got '1joint'",
+    ),
+    case(
+        "name-with-dash",
+        [((*J0, "name"), "joint-1")],
+        "joints[0].name",
+        "must be a valid C identifier",
+    ),
+    case("name-empty", [((*J0, "name"), "")], "joints[0].name", "must be a valid C identifier"),
+    case(
+        "name-c-keyword",
+        [((*J0, "name"), "int")],
+        "joints[0].name",
+        "must not be a C keyword or reserved name, got 'int'",
+    ),
+    case(
+        "name-reserved-underscore",
+        [((*J0, "name"), "__joint")],
+        "joints[0].name",
+        "must not start with __ or _ and a capital",
+    ),
+    case(
+        "joint-name-too-long",
+        [((*J0, "name"), "j" * 32)],
+        "joints[0].name",
+        "must be at most 31 characters, got 32",
+    ),
+    case(
+        "spec-name-too-long",
+        [(("name",), "s" * 25)],
+        "name",
+        "must be at most 24 characters, got 25",
+    ),
+    case("spec-name-with-dash", [(("name",), "bench-sea")], "name", "must be a valid C identifier"),
     # format version and joint list
-    case("version-2", [(("seadesign",), 2)], "seadesign",
-         "unsupported value 2: this version reads 1"),
-    case("version-as-string", [(("seadesign",), "1")], "seadesign",
-         "unsupported value '1': this version reads 1"),
-    case("version-as-bool", [(("seadesign",), True)], "seadesign",
-         "unsupported value true"),
+    case(
+        "version-2", [(("seadesign",), 2)], "seadesign", "unsupported value 2: this version reads 1"
+    ),
+    case(
+        "version-as-string",
+        [(("seadesign",), "1")],
+        "seadesign",
+        "unsupported value '1': this version reads 1",
+    ),
+    case("version-as-bool", [(("seadesign",), True)], "seadesign", "unsupported value true"),
     case("empty-joints", [(("joints",), [])], "joints", "expected at least 1 item(s), got 0"),
-    case("too-many-joints", [(("joints",), with_joints(65))], "joints",
-         "expected at most 64 item(s), got 65"),
+    case(
+        "too-many-joints",
+        [(("joints",), with_joints(65))],
+        "joints",
+        "expected at most 64 item(s), got 65",
+    ),
 ]
 
 
@@ -447,39 +653,55 @@ BAD_YAML = [
     _yaml_case(
         "duplicate-key-top",
         lambda: bench_text() + "sample_time: 0.001\n",
-        "", "not valid YAML at line 22", "duplicate key 'sample_time'",
+        "",
+        "not valid YAML at line 22",
+        "duplicate key 'sample_time'",
     ),
     _yaml_case(
         "duplicate-key-nested",
         lambda: bench_text_with(
             "      stiffness: 5000.0", "      stiffness: 5000.0\n      stiffness: 4000.0"
         ),
-        "", "not valid YAML at line 11", "duplicate key 'stiffness'",
+        "",
+        "not valid YAML at line 11",
+        "duplicate key 'stiffness'",
     ),
     _yaml_case(
         "syntax-error",
         lambda: bench_text_with("stiffness: 5000.0", "stiffness: 5000.0: 1"),
-        "", "not valid YAML at line 10, column", "mapping values are not allowed here",
+        "",
+        "not valid YAML at line 10, column",
+        "mapping values are not allowed here",
     ),
     _yaml_case(
         "python-tag",
         lambda: bench_text_with(
             "name: bench_sea ", 'name: !!python/object/apply:os.system ["true"] '
         ),
-        "", "not valid YAML at line 2", "could not determine a constructor for the tag",
+        "",
+        "not valid YAML at line 2",
+        "could not determine a constructor for the tag",
         "python/object/apply:os.system",
     ),
     _yaml_case(
-        "unhashable-key", lambda: bench_text() + "? [a, b]\n: 1\n",
-        "", "a mapping key must be a plain value",
+        "unhashable-key",
+        lambda: bench_text() + "? [a, b]\n: 1\n",
+        "",
+        "a mapping key must be a plain value",
     ),
-    _yaml_case("top-level-list", lambda: "- seadesign: 1\n- name: x\n", "",
-               "expected a mapping, got a list of 2"),
-    _yaml_case("top-level-scalar", lambda: "bench_sea\n", "",
-               "expected a mapping, got 'bench_sea'"),
-    _yaml_case("empty-file", lambda: "", "", "expected a mapping, got null"),
-    _yaml_case("comments-only-file", lambda: "# nothing here\n", "",
-               "expected a mapping, got null"),
+    _yaml_case(
+        "top-level-list",
+        lambda: "- seadesign: 1\n- name: x\n",
+        "",
+        "expected a mapping, got a list of 2",
+    ),
+    _yaml_case(
+        "top-level-scalar", lambda: "bench_sea\n", "", "expected a mapping, got 'bench_sea'"
+    ),
+    _yaml_case("empty-file", lambda: "", "", "the file is empty"),
+    _yaml_case(
+        "comments-only-file", lambda: "# nothing here\n", "", "the file is empty"
+    ),
 ]
 
 
@@ -537,11 +759,6 @@ def test_merge_key_without_override_is_accepted(tmp_path: Path) -> None:
     assert spec.joints[1].nominal == spec.joints[0].nominal
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the duplicate-key check runs after flatten_mapping, so a key that overrides a merged "
-    "(<<) key is refused as \"duplicate key 'name'\" although it occurs once in the text",
-)
 def test_merge_key_with_override_is_accepted(tmp_path: Path) -> None:
     text = bench_text_with("  - name: joint1", "  - &joint1\n    name: joint1")
     text += "  - <<: *joint1\n    name: joint2\n"
@@ -599,12 +816,6 @@ def test_all_problems_are_reported_at_once(changes: list[Change], paths: list[st
 # --------------------------------------------------------------------------------------------
 
 
-_SIGNLESS_DOT = (
-    "spec._FLOAT_RE: the leading-dot alternative has no optional sign and needs a signed "
-    "exponent, so this YAML 1.1/1.2 float stays a string"
-)
-
-
 @pytest.mark.parametrize(
     ("text", "value"),
     [
@@ -619,12 +830,9 @@ _SIGNLESS_DOT = (
         pytest.param(".5", 0.5, id=".5"),
         pytest.param("+.inf", math.inf, id="+.inf"),
         pytest.param("-.inf", -math.inf, id="-.inf"),
-        pytest.param("-.5", -0.5, id="-.5", marks=pytest.mark.xfail(strict=True,
-                                                                     reason=_SIGNLESS_DOT)),
-        pytest.param("+.5", 0.5, id="+.5", marks=pytest.mark.xfail(strict=True,
-                                                                   reason=_SIGNLESS_DOT)),
-        pytest.param(".5e3", 500.0, id=".5e3", marks=pytest.mark.xfail(strict=True,
-                                                                       reason=_SIGNLESS_DOT)),
+        pytest.param("-.5", -0.5, id="-.5"),
+        pytest.param("+.5", 0.5, id="+.5"),
+        pytest.param(".5e3", 500.0, id=".5e3"),
     ],
 )
 def test_yaml_float_spellings(text: str, value: float) -> None:
@@ -679,9 +887,7 @@ def test_explicit_poles_expand_conjugate_pairs(tmp_path: Path) -> None:
     assert all(isinstance(p, complex) for p in observer.poles)
     assert len(observer.poles) == 3
     # The canonical data keeps what the file said (the pair, not its expansion).
-    assert spec.data["joints"][0]["observer"] == {
-        "poles": [-400.0, {"re": -300.0, "im": 200.0}]
-    }
+    assert spec.data["joints"][0]["observer"] == {"poles": [-400.0, {"re": -300.0, "im": 200.0}]}
 
 
 def test_bandwidth_expands_to_a_triple_pole() -> None:
@@ -707,20 +913,22 @@ def _rate_problem(sample_time: float, bandwidth: float) -> str:
     return err.problems[0].message
 
 
-_ROUNDED_UP = (
-    "the suggested limits are printed rounded to nearest (:.3g / :.4g), so they can lie beyond "
-    "the limit and a spec following the advice is refused again"
-)
-
-
 @pytest.mark.parametrize(
     ("sample_time", "bandwidth", "which"),
     [
         pytest.param(0.0005, 1200.0, "pole", id="pole-suggestion-0.0005s-1200"),
-        pytest.param(0.0005, 1200.0, "sample_time", id="sample-time-suggestion-0.0005s-1200",
-                     marks=pytest.mark.xfail(strict=True, reason=_ROUNDED_UP)),
-        pytest.param(0.0003, 2000.0, "pole", id="pole-suggestion-0.0003s-2000",
-                     marks=pytest.mark.xfail(strict=True, reason=_ROUNDED_UP)),
+        pytest.param(
+            0.0005,
+            1200.0,
+            "sample_time",
+            id="sample-time-suggestion-0.0005s-1200",
+        ),
+        pytest.param(
+            0.0003,
+            2000.0,
+            "pole",
+            id="pole-suggestion-0.0003s-2000",
+        ),
     ],
 )
 def test_suggested_rate_limits_are_accepted(
@@ -744,11 +952,6 @@ def test_suggested_rate_limits_are_accepted(
     validate_spec(raw)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the product is printed with :.3g, so a refused 0.5004 reads 'got 0.5' next to "
-    "'need ... <= 0.5'",
-)
 def test_reported_product_exceeds_the_limit() -> None:
     message = _rate_problem(0.000417, 1200.0)
     got = float(message.rsplit("got ", 1)[1])
@@ -840,3 +1043,17 @@ def test_non_utf8_file_is_refused_with_exit_code_2(tmp_path: Path) -> None:
         load_spec(file)
     assert info.value.exit_code == 2
     assert_single_problem(info.value, "", "not UTF-8 text")
+
+
+def test_alias_bomb_is_refused_quickly() -> None:
+    lines = ["a0: &a0 [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]"]
+    for i in range(1, 12):
+        lines.append(f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 10) + "]")
+    with pytest.raises(SpecError, match="expands to more than"):
+        parse_yaml("\n".join(lines) + "\n")
+
+
+def test_float_version_is_refused() -> None:
+    raw = mutated(bench_dict(), (("seadesign",), 1.0))
+    with pytest.raises(SpecError, match="unsupported value 1.0"):
+        validate_spec(raw)
