@@ -37,11 +37,24 @@ BANDWIDTH_DROP = 1.0 / math.sqrt(2.0)
 
 
 @dataclass(frozen=True)
+class StateSpaceData:
+    """(A, B, C, D) of a continuous LTI system; plain arrays, so designs pickle and compare."""
+
+    A: Array
+    B: Array
+    C: Array
+    D: Array
+
+    def system(self) -> control.StateSpace:
+        return control.ss(self.A, self.B, self.C, self.D)
+
+
+@dataclass(frozen=True)
 class LoopModels:
     """The continuous systems the analysis is done on."""
 
-    loop: control.StateSpace  # L(s) = -C(s) P(s), SISO
-    closed: control.StateSpace  # r0 -> controlled output, derivatives of r not fed forward
+    loop: StateSpaceData  # L(s) = -C(s) P(s), SISO
+    closed: StateSpaceData  # r0 -> controlled output, derivatives of r not fed forward
     closed_poles: tuple[complex, ...]
 
 
@@ -80,7 +93,8 @@ def loop_models(model: JointModel, obs: StackedObserver, law: ControlLaw) -> Loo
     Bc = Bq + Bu @ Dx
     C = control.ss(Ac, Bc, Cq, Dx)
     P = control.ss(A, b[:, None], np.eye(4), np.zeros((4, 1)))
-    loop = -control.series(P, C)
+    L = -control.series(P, C)
+    loop = StateSpaceData(np.asarray(L.A), np.asarray(L.B), np.asarray(L.C), np.asarray(L.D))
     # Closed loop, states [x, q]; input r0 only; output qm or tau_s.
     Br = np.concatenate([b * law.Fr[0], obs.Bzu * law.Fr[0], law.Bgr[:, 0]]) if ng else \
         np.concatenate([b * law.Fr[0], obs.Bzu * law.Fr[0]])
@@ -90,7 +104,7 @@ def loop_models(model: JointModel, obs: StackedObserver, law: ControlLaw) -> Loo
     else:
         k = model.parameters.stiffness
         out = np.concatenate([k * np.array([1.0, 0.0, -1.0, 0.0]), np.zeros(6 + ng)])
-    closed = control.ss(Acl, Br[:, None], out[None, :], np.zeros((1, 1)))
+    closed = StateSpaceData(Acl, Br[:, None], out[None, :], np.zeros((1, 1)))
     poles = np.linalg.eigvals(Acl)
     return LoopModels(
         loop=loop, closed=closed,
@@ -109,7 +123,8 @@ def _response(sys: control.StateSpace, w: Array) -> Array:
 
 def margins(models: LoopModels, mode: Mode, low: float, high: float) -> Margins:
     """Margins of ``L`` (python-control's crossings) and the feedback bandwidth of the closed loop."""
-    gm, pm, _, wpc, wgc, _ = control.stability_margins(models.loop, returnall=True)
+    loop, closed = models.loop.system(), models.closed.system()
+    gm, pm, _, wpc, wgc, _ = control.stability_margins(loop, returnall=True)
     gm, pm = np.atleast_1d(gm).astype(float), np.atleast_1d(pm).astype(float)
     wpc, wgc = np.atleast_1d(wpc).astype(float), np.atleast_1d(wgc).astype(float)
     up = [(g, w) for g, w in zip(gm, wpc, strict=True) if g > 1.0]
@@ -126,8 +141,8 @@ def margins(models: LoopModels, mode: Mode, low: float, high: float) -> Margins:
     else:
         pm_deg, w_c, delay = math.inf, math.nan, math.inf
     w = frequency_grid(low, high)
-    sm = float(np.min(np.abs(1.0 + _response(models.loop, w))))
-    T = np.abs(_response(models.closed, w))
+    sm = float(np.min(np.abs(1.0 + _response(loop, w))))
+    T = np.abs(_response(closed, w))
     t0 = T[0]
     below = np.nonzero(t0 * BANDWIDTH_DROP > T)[0]
     bw = math.inf
@@ -153,4 +168,8 @@ def margins(models: LoopModels, mode: Mode, low: float, high: float) -> Margins:
 def bode_data(models: LoopModels, low: float, high: float) -> dict[str, Array]:
     """Frequency responses for the plots: loop L and closed loop T."""
     w = frequency_grid(low, high)
-    return {"w": w, "L": _response(models.loop, w), "T": _response(models.closed, w)}
+    return {
+        "w": w,
+        "L": _response(models.loop.system(), w),
+        "T": _response(models.closed.system(), w),
+    }

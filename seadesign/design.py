@@ -104,8 +104,36 @@ def design_joint(spec: Spec, index: int) -> JointDesign:
     )
 
 
-def design(spec: Spec) -> Design:
-    """Design every joint of the spec, in order."""
+_SPEC: list[Spec] = []
+
+
+def _design_index(i: int) -> JointDesign:
+    return design_joint(_SPEC[0], i)
+
+
+def design(spec: Spec, workers: int | None = None) -> Design:
+    """Design every joint of the spec, in order.
+
+    Joints are independent, so with several cores they are designed in forked worker processes
+    (``workers``: how many; default one per core, at most one per joint). Results are the same
+    bytes whichever process computed them; the first failing joint's error is raised.
+    """
+    import multiprocessing as mp
+    import os
+    import warnings
+
     t0 = time.perf_counter()
-    joints = tuple(design_joint(spec, i) for i in range(len(spec.joints)))
+    n = len(spec.joints)
+    k = workers if workers is not None else min(os.cpu_count() or 1, n)
+    if k > 1 and n > 1 and "fork" in mp.get_all_start_methods():
+        _SPEC[:] = [spec]
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                with mp.get_context("fork").Pool(k) as pool:
+                    joints = tuple(pool.map(_design_index, range(n)))
+        finally:
+            _SPEC.clear()
+    else:
+        joints = tuple(design_joint(spec, i) for i in range(n))
     return Design(spec=spec, joints=joints, timings={"total": time.perf_counter() - t0})

@@ -50,6 +50,9 @@ class SpecError(SeadesignError, ValueError):
         n = len(self.problems)
         super().__init__(f"{head}{n} problem{'s' if n != 1 else ''}:\n{lines}")
 
+    def __reduce__(self) -> tuple[type, tuple[list[Problem], str]]:
+        return (type(self), (self.problems, self.source))
+
 
 class ModelError(SpecError):
     """A joint's parameters give a model that cannot be trusted numerically (refused as input)."""
@@ -66,7 +69,11 @@ class DesignError(SeadesignError, RuntimeError):
         text = f"joint {joint}: {message}"
         if diagnosis:
             text += f"\n  diagnosis: {diagnosis}"
+        self.message = message
         super().__init__(text)
+
+    def __reduce__(self) -> tuple[type, tuple[str, str, str]]:
+        return (type(self), (self.joint, self.message, self.diagnosis))
 
 
 class CertificateError(DesignError):

@@ -108,13 +108,6 @@ def bode_plot(jd: JointDesign) -> bytes:
     return _png(fig)
 
 
-def plots(jd: JointDesign) -> dict[str, bytes]:
-    return {
-        f"{jd.spec.name}_poles.png": pole_map(jd),
-        f"{jd.spec.name}_bode.png": bode_plot(jd),
-    }
-
-
 def _fmt(x: float) -> str:
     return f"{x:.4g}"
 
@@ -240,10 +233,37 @@ def markdown(d: Design) -> str:
     return "\n".join(head + body) + "\n"
 
 
-def report_files(d: Design) -> dict[str, bytes]:
-    """``report.md`` and its PNGs, ready to be written."""
-    files: dict[str, bytes] = {}
-    for jd in d.joints:
-        files.update(plots(jd))
+_RENDER: list[JointDesign] = []
+
+
+def _render(task: tuple[int, str]) -> tuple[str, bytes]:
+    jd = _RENDER[task[0]]
+    if task[1] == "poles":
+        return f"{jd.spec.name}_poles.png", pole_map(jd)
+    return f"{jd.spec.name}_bode.png", bode_plot(jd)
+
+
+def report_files(d: Design, workers: int | None = None) -> dict[str, bytes]:
+    """``report.md`` and its PNGs, ready to be written.
+
+    Figures are independent, so with several cores they are rendered in forked worker processes
+    (matplotlib draws on one core; a figure costs ~0.1-0.2 s). The bytes do not depend on where a
+    figure was drawn.
+    """
+    import multiprocessing as mp
+    import os
+
+    tasks = [(i, kind) for i in range(len(d.joints)) for kind in ("poles", "bode")]
+    n = workers if workers is not None else min(os.cpu_count() or 1, len(tasks))
+    _RENDER[:] = list(d.joints)
+    try:
+        if n > 1 and "fork" in mp.get_all_start_methods():
+            with mp.get_context("fork").Pool(n) as pool:
+                rendered = pool.map(_render, tasks)
+        else:
+            rendered = [_render(t) for t in tasks]
+    finally:
+        _RENDER.clear()
+    files = dict(rendered)
     files["report.md"] = markdown(d).encode()
     return files

@@ -62,8 +62,8 @@ POLE_AGREEMENT_TOL = 1e-6
 EIG_TOL = 1e-9
 #: Line search over the S-procedure multiplier a (scaled units): coarse geometric grid, then
 #: golden-section refinement in the bracket around the best point.
-A_GRID = tuple(np.geomspace(1e-3, 2.0, 12))
-GOLDEN_STEPS = 10
+A_GRID = tuple(np.geomspace(1e-3, 2.0, 9))
+GOLDEN_STEPS = 7
 #: Solver statuses whose point is examined; it counts only if it then re-checks independently.
 ACCEPTED = ("optimal", "optimal_inaccurate")
 
@@ -416,12 +416,9 @@ def synthesise(
 ) -> Synthesis:
     """K and P for the error system ``e' = (Lambda - beta K) e + D g`` in the given region.
 
-    Minimises the certified ultimate bound on ``|c^T e|``. Raises DesignError with a diagnosis
-    when the region cannot be met or no solution re-checks.
+    Minimises the certified ultimate bound on ``|c^T e|``. When no solution re-checks, the region
+    alone is tested (``diagnose_region``) and DesignError names the constraint to relax.
     """
-    ok, diagnosis = diagnose_region(Lambda, region)
-    if not ok:
-        raise DesignError(joint, "the pole region cannot be met", diagnosis)
     sc = _scaled_problem(Lambda, D, c, region)
     has_d = sc.n > 0
     D_check = D if has_d else np.zeros_like(D)
@@ -440,6 +437,9 @@ def synthesise(
 
     best, solves, statuses = _line_search(sc, certify)
     if best is None or best.certificate is None:
+        ok, diagnosis = diagnose_region(Lambda, region)
+        if not ok:
+            raise DesignError(joint, "the pole region cannot be met", diagnosis)
         detail = ", ".join(sorted(set(statuses)))
         if failures:
             detail += "; re-check failures: " + "; ".join(sorted(set(failures))[:3])
