@@ -96,8 +96,11 @@ def loop_models(model: JointModel, obs: StackedObserver, law: ControlLaw) -> Loo
     L = -control.series(P, C)
     loop = StateSpaceData(np.asarray(L.A), np.asarray(L.B), np.asarray(L.C), np.asarray(L.D))
     # Closed loop, states [x, q]; input r0 only; output qm or tau_s.
-    Br = np.concatenate([b * law.Fr[0], obs.Bzu * law.Fr[0], law.Bgr[:, 0]]) if ng else \
-        np.concatenate([b * law.Fr[0], obs.Bzu * law.Fr[0]])
+    Br = (
+        np.concatenate([b * law.Fr[0], obs.Bzu * law.Fr[0], law.Bgr[:, 0]])
+        if ng
+        else np.concatenate([b * law.Fr[0], obs.Bzu * law.Fr[0]])
+    )
     Acl = np.block([[A + np.outer(b, Dx), b[:, None] @ Cq], [Bc, Ac]])
     if law.mode is Mode.POSITION:
         out = np.concatenate([np.eye(4)[2], np.zeros(6 + ng)])
@@ -107,7 +110,8 @@ def loop_models(model: JointModel, obs: StackedObserver, law: ControlLaw) -> Loo
     closed = StateSpaceData(Acl, Br[:, None], out[None, :], np.zeros((1, 1)))
     poles = np.linalg.eigvals(Acl)
     return LoopModels(
-        loop=loop, closed=closed,
+        loop=loop,
+        closed=closed,
         closed_poles=tuple(complex(p) for p in sorted(poles, key=lambda z: (z.real, z.imag))),
     )
 
@@ -122,7 +126,7 @@ def _response(sys: control.StateSpace, w: Array) -> Array:
 
 
 def margins(models: LoopModels, mode: Mode, low: float, high: float) -> Margins:
-    """Margins of ``L`` (python-control's crossings) and the feedback bandwidth of the closed loop."""
+    """Margins of ``L`` (python-control's crossings) and the closed loop's feedback bandwidth."""
     loop, closed = models.loop.system(), models.closed.system()
     gm, pm, _, wpc, wgc, _ = control.stability_margins(loop, returnall=True)
     gm, pm = np.atleast_1d(gm).astype(float), np.atleast_1d(pm).astype(float)
@@ -159,8 +163,11 @@ def margins(models: LoopModels, mode: Mode, low: float, high: float) -> Margins:
         gain_margin_frequency=float(w_up),
         gain_reduction_margin_db=20 * math.log10(gm_down) if gm_down > 0 else -math.inf,
         gain_reduction_frequency=float(w_down),
-        phase_margin_deg=pm_deg, gain_crossover=w_c, delay_margin=float(delay),
-        stability_margin=sm, bandwidth=bw,
+        phase_margin_deg=pm_deg,
+        gain_crossover=w_c,
+        delay_margin=float(delay),
+        stability_margin=sm,
+        bandwidth=bw,
         bandwidth_output="link angle" if mode is Mode.POSITION else "spring torque",
     )
 

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from seadesign.analysis import LoopModels, Margins, loop_models, margins
 from seadesign.errors import Problem, SpecError
 from seadesign.law import ControlLaw, control_law, error_input_map, output_row
-from seadesign.model import JointModel, joint_model
+from seadesign.model import JointModel, model_of
 from seadesign.observer import ObserverDesign, StackedObserver, design_observer, stacked
 from seadesign.spec import JointSpec, Mode, Spec
 from seadesign.synthesis import Synthesis, synthesise
@@ -73,7 +73,7 @@ def design_joint(spec: Spec, index: int) -> JointDesign:
     j = spec.joints[index]
     path = f"joints[{index}]"
     t0 = time.perf_counter()
-    model = joint_model(j.nominal, j.design.max_natural_frequency, f"{path}.nominal")
+    model = model_of(spec, index)
     t1 = time.perf_counter()
     try:
         obs = design_observer(j.observer.poles)
@@ -93,13 +93,22 @@ def design_joint(spec: Spec, index: int) -> JointDesign:
     law = control_law(model, syn.K, j.mode)
     obs_m = stacked(obs, model.A, model.b)
     loops = loop_models(model, obs_m, law)
-    fastest = max(j.design.max_natural_frequency, max(abs(p) for p in obs.poles))
+    fastest = max(j.design.max_natural_frequency, *(abs(p) for p in obs.poles))
     rng = (ANALYSIS_LOW_FACTOR * j.design.decay_rate, ANALYSIS_HIGH_FACTOR * fastest)
     mg = margins(loops, j.mode, *rng)
     t4 = time.perf_counter()
     return JointDesign(
-        spec=j, model=model, observer=obs, observer_matrices=obs_m, estimation_bounds=bounds,
-        error_map=D, synthesis=syn, law=law, loops=loops, margins=mg, analysis_range=rng,
+        spec=j,
+        model=model,
+        observer=obs,
+        observer_matrices=obs_m,
+        estimation_bounds=bounds,
+        error_map=D,
+        synthesis=syn,
+        law=law,
+        loops=loops,
+        margins=mg,
+        analysis_range=rng,
         timings={"model": t1 - t0, "observer": t2 - t1, "lmi": t3 - t2, "analysis": t4 - t3},
     )
 

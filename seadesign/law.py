@@ -1,4 +1,4 @@
-"""The static part of the robust motion control law, Eqs. (15)-(16), as matrices in physical signals.
+"""The static part of the robust motion control law, Eqs. (15)-(16), in physical signals.
 
 Signals (per joint):
 

@@ -1,4 +1,4 @@
-"""The SEA joint model of Eq. (7) and its Brunovsky canonical form (Eqs. 13-14), derived with CasADi.
+"""The SEA joint model of Eq. (7) and its Brunovsky canonical form (Eqs. 13-14), with CasADi.
 
 State ``x = [qJ, qJ', qm, qm']`` (motor angle and velocity, link angle and velocity), input
 ``u = tau_J`` (motor torque), and
@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from seadesign.errors import ModelError, Problem
-from seadesign.spec import NominalParameters
+from seadesign.spec import NominalParameters, Spec
 
 Array = NDArray[np.float64]
 
@@ -147,19 +147,61 @@ def _scaled_conditions(p: tuple[float, ...], omega: float) -> tuple[float, float
     return float(np.linalg.cond(Cs)), float(np.linalg.cond(Ts))
 
 
-def _blame(p: tuple[float, ...], omega: float, which: int) -> tuple[int, float]:
-    """The parameter whose relative change moves the condition number most (log-log slope)."""
-    base = math.log(_scaled_conditions(p, omega)[which])
-    slopes = []
-    for i in range(5):
-        if p[i] == 0.0:
-            slopes.append(0.0)
+#: Dimensionless groups of the joint at the working frequency w: (name, parameter exponents in
+#: the order J_n, b_Jn, k_n, m_n, b_mn, exponent of w, two-sided). Stiffness groups are bad when
+#: far from 1 in either direction; damping groups only when large (zero damping is fine).
+_GROUPS = (
+    ("k_n / (J_n w^2)", (-1, 0, 1, 0, 0), -2, True),
+    ("k_n / (m_n w^2)", (0, 0, 1, -1, 0), -2, True),
+    ("b_Jn / (J_n w)", (-1, 1, 0, 0, 0), -1, False),
+    ("b_mn / (m_n w)", (0, 0, 0, -1, 1), -1, False),
+)
+
+
+#: A dimensionless group this many decades away from 1 counts as extreme when blaming.
+EXTREME_DECADES = 3.0
+
+
+def _blame(p: tuple[float, ...], omega: float) -> tuple[int, str, float]:
+    """The parameter most responsible for an ill-conditioned joint, and its worst group.
+
+    Condition numbers saturate in floating point, so instead of differentiating them, each
+    parameter is scored by how its change would move the dimensionless groups that are extreme
+    (more than EXTREME_DECADES decades from 1; damping groups only when large) further out.
+    """
+    logs = []
+    for _, exps, w_exp, _ in _GROUPS:
+        if any(p[i] == 0.0 and e != 0 for i, e in enumerate(exps)):
+            logs.append(-math.inf)
             continue
-        q = list(p)
-        q[i] *= 1.01
-        slopes.append((math.log(_scaled_conditions(tuple(q), omega)[which]) - base) / math.log(1.01))
-    i = int(np.argmax(np.abs(slopes)))
-    return i, slopes[i]
+        logs.append(
+            sum(e * math.log10(p[i]) for i, e in enumerate(exps) if e) + w_exp * math.log10(omega)
+        )
+
+    def badness(lg: float, two_sided: bool) -> float:
+        return abs(lg) if two_sided else max(lg, 0.0)
+
+    def slopes(threshold: float) -> list[float]:
+        out = [0.0] * 5
+        for (_, exps, _, two_sided), lg in zip(_GROUPS, logs, strict=True):
+            if math.isfinite(lg) and badness(lg, two_sided) > threshold:
+                for k, e in enumerate(exps):
+                    out[k] += math.copysign(1.0, lg) * e
+        return out
+
+    sl = slopes(EXTREME_DECADES)
+    if not any(sl):
+        sl = slopes(-1.0)
+    # Ties go to the parameter in fewer groups: had the other one been wrong, more groups
+    # would be off.
+    memberships = [sum(1 for g in _GROUPS if g[1][k] != 0) for k in range(5)]
+    i = max(range(5), key=lambda k: (abs(sl[k]), -memberships[k]))
+    worst = max(
+        (badness(lg, g[3]), g[0], lg)
+        for g, lg in zip(_GROUPS, logs, strict=True)
+        if g[1][i] != 0 and math.isfinite(lg)
+    )
+    return i, worst[1], 10.0 ** worst[2]
 
 
 def joint_model(
@@ -174,22 +216,22 @@ def joint_model(
     """
     p = parameters.as_tuple()
     ctrb_cond, t_cond = _scaled_conditions(p, scale_frequency)
-    for which, cond, what in (
-        (0, ctrb_cond, "is not controllable to working precision"),
-        (1, t_cond, "has a Brunovsky transform T too ill-conditioned to trust"),
+    for cond, what in (
+        (ctrb_cond, "is not controllable to working precision"),
+        (t_cond, "has a Brunovsky transform T too ill-conditioned to trust"),
     ):
         if not math.isfinite(cond) or cond > MAX_CONDITION:
-            i, slope = _blame(p, scale_frequency, which)
+            i, group, value = _blame(p, scale_frequency)
             name = NominalParameters.NAMES[i]
-            direction = "decrease" if slope > 0 else "increase"
             raise ModelError(
                 [
                     Problem(
                         f"{path}.{name}",
                         f"the joint {what} at {scale_frequency:g} rad/s (scaled condition number "
-                        f"{cond:.3g} > {MAX_CONDITION:.0e}); {name} = {getattr(parameters, name):g} "
-                        f"drives it most (d log cond / d log {name} = {slope:.2f}): {direction} it, "
-                        "or check its units",
+                        f"{cond:.3g} > {MAX_CONDITION:.0e}): {name} = "
+                        f"{getattr(parameters, name):g} gives {group} = {value:.3g}, far from "
+                        "the range where the Brunovsky design is well posed; check its value "
+                        "and units",
                     )
                 ]
             )
@@ -201,7 +243,7 @@ def joint_model(
         b=np.array(sym.b(p)).reshape(4),
         ctrb=np.array(sym.ctrb(p)),
         T=T,
-        T_inv=np.linalg.inv(T),
+        T_inv=np.asarray(np.linalg.inv(T), dtype=np.float64),
         Lambda=np.array(sym.Lambda(p)),
         beta=np.array(sym.beta(p)).reshape(4),
         a_c=np.array(sym.a_c(p)).reshape(4),
@@ -210,3 +252,12 @@ def joint_model(
         ctrb_condition=ctrb_cond,
         T_condition=t_cond,
     )
+
+
+def model_of(spec: Spec, index: int) -> JointModel:
+    """The evaluated model of joint ``index``; a ModelError names the spec file and the field."""
+    j = spec.joints[index]
+    try:
+        return joint_model(j.nominal, j.design.max_natural_frequency, f"joints[{index}].nominal")
+    except ModelError as err:
+        raise ModelError(err.problems, spec.source) from None

@@ -101,10 +101,7 @@ def design_observer(poles: tuple[complex, complex, complex]) -> ObserverDesign:
     Bf = L.copy()
     Bv = np.array([L1**2 - L2, L1 * L2 - L3, L1 * L3])
     real = all(abs(p.imag) <= REAL_POLE_TOL * abs(p) for p in poles)
-    if real:
-        error_gains = np.array([1.0 / L3, L1 / L3, L2 / L3])
-    else:
-        error_gains = _l1_norms(Ao, poles)
+    error_gains = np.array([1.0 / L3, L1 / L3, L2 / L3]) if real else _l1_norms(Ao, poles)
     return ObserverDesign(
         poles=poles, L=L, Ao=Ao, Bf=Bf, Bv=Bv, error_gains=error_gains, bounds_exact=real
     )

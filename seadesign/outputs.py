@@ -23,19 +23,37 @@ def prepare_directory(directory: Path) -> None:
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        raise SpecError([Problem("", f"cannot create output directory: {err.strerror}")],
-                        str(directory)) from err
+        raise SpecError(
+            [Problem("", f"cannot create output directory: {err.strerror}")], str(directory)
+        ) from err
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (temporary file + fsync + rename)."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    """Write ``data`` to ``path`` atomically (temporary file + fsync + rename).
+
+    The file gets the permissions a plain ``open(path, "w")`` would give (0666 less the umask),
+    not the 0600 of the temporary file. An OSError becomes a SpecError naming the file (exit 2).
+    """
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as err:
+        raise SpecError([Problem("", f"cannot write: {err.strerror}")], str(path)) from err
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
+    except OSError as err:
+        Path(tmp).unlink(missing_ok=True)
+        raise SpecError([Problem("", f"cannot write: {err.strerror}")], str(path)) from err
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise

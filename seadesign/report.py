@@ -1,4 +1,4 @@
-"""The human report of a design: ``report.md`` with PNG plots (pole map, Bode of loop and closed loop)."""
+"""The human report of a design: ``report.md`` with PNG plots (pole map, Bode plots)."""
 
 from __future__ import annotations
 
@@ -47,7 +47,7 @@ def pole_map(jd: JointDesign) -> bytes:
     S = X + 1j * Y
     theta = math.acos(region.min_damping)
     inside = (
-        (X <= -region.decay_rate)
+        (-region.decay_rate >= X)
         & (np.abs(S) <= region.max_natural_frequency)
         & (np.abs(Y) <= -X * math.tan(theta))
     )
@@ -95,11 +95,16 @@ def bode_plot(jd: JointDesign) -> bytes:
     mg = jd.margins
     fig, axes = plt.subplots(2, 2, figsize=(10.0, 5.6), sharex=True)
     _bode_column(
-        axes[:, 0], data["w"], data["L"], "loop at the plant input L = -C P",
+        axes[:, 0],
+        data["w"],
+        data["L"],
+        "loop at the plant input L = -C P",
         (mg.gain_crossover, f"PM {mg.phase_margin_deg:.3g} deg at {mg.gain_crossover:.4g} rad/s"),
     )
     _bode_column(
-        axes[:, 1], data["w"], data["T"],
+        axes[:, 1],
+        data["w"],
+        data["T"],
         f"reference -> {mg.bandwidth_output} (derivatives not fed forward)",
         (mg.bandwidth, f"-3 dB at {mg.bandwidth:.4g} rad/s"),
     )
@@ -154,7 +159,7 @@ def joint_section(jd: JointDesign) -> list[str]:
         "### Disturbance observer (Eqs. 9-12)",
         "",
         f"Poles {', '.join(_pole(p) for p in obs.poles)}; gains L = {_vec(obs.L)}.",
-        f"Estimation-error bounds ({'exact, real poles' if obs.bounds_exact else 'numerical L1 norm'}):"
+        f"Estimation-error bounds ({'exact' if obs.bounds_exact else 'numerical L1 norm'}):"
         f" matched {_vec(jd.estimation_bounds.matched)}, mismatched "
         f"{_vec(jd.estimation_bounds.mismatched)} (N m, N m/s, N m/s^2).",
         "",

@@ -1,4 +1,4 @@
-"""A small declarative description of input formats: one definition gives validation and JSON Schema.
+"""A declarative description of input formats: one definition gives validation and JSON Schema.
 
 Each node validates a plain value (as produced by a safe YAML load) against its definition,
 records every problem it finds with the path of the field (``joints[0].nominal.stiffness``), and
@@ -9,8 +9,9 @@ editor completion. Validation never stops at the first problem: a whole file is 
 from __future__ import annotations
 
 import math
+import operator
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,10 +24,59 @@ _C_IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 #: C99 keywords (ISO/IEC 9899:1999, 6.4.1) plus a few macros of the standard headers the
 #: generated code includes, which would break the build if used as names.
 C_RESERVED = frozenset(
-    "auto break case char const continue default do double else enum extern float for goto if "
-    "inline int long register restrict return short signed sizeof static struct switch typedef "
-    "union unsigned void volatile while _Bool _Complex _Imaginary bool true false NULL "
-    "int8_t int16_t int32_t int64_t uint8_t uint16_t uint32_t uint64_t size_t main".split()
+    {
+        "auto",
+        "break",
+        "case",
+        "char",
+        "const",
+        "continue",
+        "default",
+        "do",
+        "double",
+        "else",
+        "enum",
+        "extern",
+        "float",
+        "for",
+        "goto",
+        "if",
+        "inline",
+        "int",
+        "long",
+        "register",
+        "restrict",
+        "return",
+        "short",
+        "signed",
+        "sizeof",
+        "static",
+        "struct",
+        "switch",
+        "typedef",
+        "union",
+        "unsigned",
+        "void",
+        "volatile",
+        "while",
+        "_Bool",
+        "_Complex",
+        "_Imaginary",
+        "bool",
+        "true",
+        "false",
+        "NULL",
+        "int8_t",
+        "int16_t",
+        "int32_t",
+        "int64_t",
+        "uint8_t",
+        "uint16_t",
+        "uint32_t",
+        "uint64_t",
+        "size_t",
+        "main",
+    }
 )
 
 
@@ -102,15 +152,17 @@ class Number(Node):
             problems.append(Problem(path, f"expected {kind}, got {describe(value)}"))
             return INVALID
         if not math.isfinite(value):
-            problems.append(Problem(path, f"must be finite{unit and ' (' + self.unit + ')'}, got {value!r}"))
+            problems.append(
+                Problem(path, f"must be finite{unit and ' (' + self.unit + ')'}, got {value!r}")
+            )
             return INVALID
-        bounds = (
-            (self.gt, ">", lambda v, b: v > b),
-            (self.ge, ">=", lambda v, b: v >= b),
-            (self.lt, "<", lambda v, b: v < b),
-            (self.le, "<=", lambda v, b: v <= b),
+        checks: tuple[tuple[float | None, str, Callable[[float, float], bool]], ...] = (
+            (self.gt, ">", operator.gt),
+            (self.ge, ">=", operator.ge),
+            (self.lt, "<", operator.lt),
+            (self.le, "<=", operator.le),
         )
-        for bound, op, ok in bounds:
+        for bound, op, ok in checks:
             if bound is not None and not ok(value, bound):
                 problems.append(Problem(path, f"must be {op} {bound:g}{unit}, got {value!r}"))
                 return INVALID
@@ -142,7 +194,9 @@ class Const(Node):
     def validate(self, value: Any, path: str, problems: list[Problem]) -> Any:
         if isinstance(value, bool) or not isinstance(value, int) or value != self.value:
             problems.append(
-                Problem(path, f"unsupported value {describe(value)}: this version reads {self.value}")
+                Problem(
+                    path, f"unsupported value {describe(value)}: this version reads {self.value}"
+                )
             )
             return INVALID
         return self.value
@@ -160,23 +214,30 @@ class Identifier(Node):
 
     def validate(self, value: Any, path: str, problems: list[Problem]) -> Any:
         if not isinstance(value, str):
-            problems.append(Problem(path, f"expected a string (C identifier), got {describe(value)}"))
+            problems.append(
+                Problem(path, f"expected a string (C identifier), got {describe(value)}")
+            )
             return INVALID
         if not _C_IDENTIFIER.match(value):
             problems.append(
                 Problem(
                     path,
-                    "must be a valid C identifier (a letter or _ followed by letters, digits or _), "
+                    "must be a valid C identifier (a letter or _, then letters, digits or _), "
                     f"got {value!r}",
                 )
             )
             return INVALID
         if value in C_RESERVED:
-            problems.append(Problem(path, f"must not be a C keyword or reserved name, got {value!r}"))
+            problems.append(
+                Problem(path, f"must not be a C keyword or reserved name, got {value!r}")
+            )
             return INVALID
         if value.startswith("__") or (value.startswith("_") and value[1:2].isupper()):
             problems.append(
-                Problem(path, f"must not start with __ or _ and a capital (reserved in C), got {value!r}")
+                Problem(
+                    path,
+                    f"must not start with __ or _ and a capital (reserved in C), got {value!r}",
+                )
             )
             return INVALID
         if len(value) > self.max_length:
@@ -260,7 +321,11 @@ class Seq(Node):
         return INVALID if any(v is INVALID for v in out) else out
 
     def schema(self) -> dict[str, Any]:
-        out: dict[str, Any] = {"type": "array", "items": self.item.schema(), "minItems": self.min_items}
+        out: dict[str, Any] = {
+            "type": "array",
+            "items": self.item.schema(),
+            "minItems": self.min_items,
+        }
         if self.max_items is not None:
             out["maxItems"] = self.max_items
         if self.description:
@@ -282,7 +347,10 @@ class Either(Node):
         return self.number.validate(value, path, problems)
 
     def schema(self) -> dict[str, Any]:
-        return {"oneOf": [self.number.schema(), self.mapping.schema()], "description": self.description}
+        return {
+            "oneOf": [self.number.schema(), self.mapping.schema()],
+            "description": self.description,
+        }
 
 
 @dataclass(frozen=True)
@@ -307,7 +375,9 @@ class Record(Node):
         for key in value:
             if not isinstance(key, str) or key not in self.fields:
                 known = ", ".join(self.fields)
-                problems.append(Problem(join(path, str(key)), f"unknown key (expected one of: {known})"))
+                problems.append(
+                    Problem(join(path, str(key)), f"unknown key (expected one of: {known})")
+                )
                 bad = True
         for key in self.required:
             if key not in value:
@@ -361,6 +431,8 @@ def check_unique(names: Sequence[tuple[str, str]], problems: list[Problem], what
     seen: dict[str, str] = {}
     for path, name in names:
         if name in seen:
-            problems.append(Problem(path, f"duplicate {what} {name!r} (first used at {seen[name]})"))
+            problems.append(
+                Problem(path, f"duplicate {what} {name!r} (first used at {seen[name]})")
+            )
         else:
             seen[name] = path

@@ -103,10 +103,12 @@ _OBSERVER = Record(
 )
 
 _DESIGN = Record(
-    description="Pole region of the closed-loop error dynamics (LMI regions, Chilali-Gahinet 1996).",
+    description="Pole region of the closed-loop error dynamics (LMI regions, Chilali-Gahinet).",
     fields={
         "decay_rate": Number("rad/s", "every closed-loop pole has Re <= -decay_rate", gt=0.0),
-        "min_damping": Number("", "every closed-loop pole has damping ratio >= this", ge=0.0, lt=1.0),
+        "min_damping": Number(
+            "", "every closed-loop pole has damping ratio >= this", ge=0.0, lt=1.0
+        ),
         "max_natural_frequency": Number("rad/s", "every closed-loop pole has |s| <= this", gt=0.0),
     },
     required=("decay_rate", "min_damping", "max_natural_frequency"),
@@ -264,7 +266,7 @@ MAX_EXPANDED_NODES = 200_000
 def _make_loader() -> type:
     import yaml
 
-    class SpecLoader(yaml.SafeLoader):
+    class SpecLoader(yaml.SafeLoader):  # type: ignore[misc]
         """SafeLoader that refuses duplicate keys and reads 5e3 as a float."""
 
     def construct_mapping(loader: Any, node: Any, deep: bool = False) -> dict[Any, Any]:
@@ -296,8 +298,10 @@ def _make_loader() -> type:
 
     SpecLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, construct_mapping)
     # Replace the float resolver so that exponent forms without a dot (5e3) are numbers.
-    resolvers = {k: [r for r in v if r[0] != "tag:yaml.org,2002:float"] for k, v in
-                 yaml.SafeLoader.yaml_implicit_resolvers.items()}
+    resolvers = {
+        k: [r for r in v if r[0] != "tag:yaml.org,2002:float"]
+        for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
+    }
     SpecLoader.yaml_implicit_resolvers = resolvers
     SpecLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_RE, list("-+0123456789."))
     # Timestamps and binary blobs are not part of the format: read them as what they look like.
@@ -313,7 +317,7 @@ def parse_yaml(text: str, source: str = "") -> Any:
     import yaml
 
     try:
-        data = yaml.load(text, Loader=_make_loader())  # noqa: S506 - a SafeLoader subclass
+        data = yaml.load(text, Loader=_make_loader())
     except yaml.MarkedYAMLError as err:
         mark = err.problem_mark or err.context_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "?"
@@ -325,8 +329,13 @@ def parse_yaml(text: str, source: str = "") -> Any:
         raise SpecError([Problem("", "the file is empty (expected a spec mapping)")], source)
     if _expanded_size(data, MAX_EXPANDED_NODES) > MAX_EXPANDED_NODES:
         raise SpecError(
-            [Problem("", f"the document expands to more than {MAX_EXPANDED_NODES} values "
-                         "(through YAML aliases); a spec is far smaller")],
+            [
+                Problem(
+                    "",
+                    f"the document expands to more than {MAX_EXPANDED_NODES} values "
+                    "(through YAML aliases); a spec is far smaller",
+                )
+            ],
             source,
         )
     return data
@@ -391,8 +400,10 @@ def validate_spec(raw: Any, source: str = "") -> Spec:
     sample_time = None
     if data is not None:
         sample_time = data["sample_time"]
-    elif isinstance(raw, dict) and Number("s", gt=0.0).validate(raw.get("sample_time"), "", []) \
-            is not INVALID:
+    elif (
+        isinstance(raw, dict)
+        and Number("s", gt=0.0).validate(raw.get("sample_time"), "", []) is not INVALID
+    ):
         sample_time = float(raw["sample_time"])
 
     check_unique(
@@ -454,8 +465,13 @@ def _check_joint(
     if obs is not None:
         fastest = max(abs(p) for p in _poles(obs))
         key = "bandwidth" if "bandwidth" in obs else "poles"
-        _check_rate(join(join(path, "observer"), key), "the observer pole at", fastest, sample_time,
-                    problems)
+        _check_rate(
+            join(join(path, "observer"), key),
+            "the observer pole at",
+            fastest,
+            sample_time,
+            problems,
+        )
     design = j.get("design")
     if design is not None:
         _check_rate(
@@ -499,9 +515,7 @@ def _joint(j: dict[str, Any]) -> JointSpec:
         name=j["name"],
         mode=Mode(j["mode"]),
         nominal=NominalParameters(**j["nominal"]),
-        observer=ObserverSpec(
-            poles=(poles[0], poles[1], poles[2]), bandwidth=obs.get("bandwidth")
-        ),
+        observer=ObserverSpec(poles=(poles[0], poles[1], poles[2]), bandwidth=obs.get("bandwidth")),
         design=DesignRegion(**j["design"]),
         disturbance_bounds=DisturbanceBounds(**j["disturbance_bounds"]),
     )

@@ -33,8 +33,9 @@ coordinates too.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+import warnings
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any
 
 import cvxpy as cp
@@ -198,13 +199,19 @@ def _scaled_problem(Lambda: Array, D: Array, c: Array, region: DesignRegion) -> 
     cs = s2 * c
     cn = float(np.linalg.norm(cs))
     return _Scaled(
-        A=A, D=Ds / n, n=0.0 if zero else n, c=cs / cn if cn > 0 else cs,
-        alpha=region.decay_rate / w, theta=math.acos(region.min_damping), s=s2, w=w,
+        A=A,
+        D=Ds / n,
+        n=0.0 if zero else n,
+        c=cs / cn if cn > 0 else cs,
+        alpha=region.decay_rate / w,
+        theta=math.acos(region.min_damping),
+        s=s2,
+        w=w,
     )
 
 
 def diagnose_region(Lambda: Array, region: DesignRegion) -> tuple[bool, str]:
-    """Is the pole region achievable with a common Lyapunov matrix? If not, which constraint to relax.
+    """Can the pole region be met with a common Lyapunov matrix? If not, which constraint to relax.
 
     Solves the feasibility form (``min t`` s.t. each region LMI ``<= t I``, ``trace X = 1``,
     ``X > 0``; the LMIs are homogeneous in X, so the trace only fixes the scale): feasible
@@ -226,7 +233,9 @@ def diagnose_region(Lambda: Array, region: DesignRegion) -> tuple[bool, str]:
             cons.append(_sym(B) << t * np.eye(B.shape[0]))
         prob = cp.Problem(cp.Minimize(t), cons)
         try:
-            prob.solve(solver=cp.CLARABEL)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                prob.solve(solver=cp.CLARABEL)
         except cp.error.SolverError:
             return False
         return prob.status in ACCEPTED and t.value is not None and float(t.value) < -LMI_MARGIN
@@ -267,7 +276,7 @@ class _Candidate:
 
 
 def _line_search(
-    sc: _Scaled, certify: Callable[[Array, Array, Array, float], _Candidate]
+    sc: _Scaled, certify: Callable[[Array, Array, Array, float], _Candidate | None]
 ) -> tuple[_Candidate | None, int, list[str]]:
     """Minimise the certified bound over the region and the invariant-ellipsoid LMI.
 
@@ -295,7 +304,9 @@ def _line_search(
         if av not in results:
             a.value = av
             try:
-                prob.solve(solver=cp.CLARABEL)
+                with warnings.catch_warnings():  # "inaccurate" points are re-checked anyway
+                    warnings.simplefilter("ignore", UserWarning)
+                    prob.solve(solver=cp.CLARABEL)
                 status = str(prob.status)
             except cp.error.SolverError:
                 status = "solver_error"
@@ -379,7 +390,9 @@ def recheck(
     threshold = RECHECK_TOL * float(np.linalg.norm(Xn, 2))
     failures = []
     for name, v in (
-        ("decay LMI", decay), ("disk LMI", disk), ("sector LMI", sector),
+        ("decay LMI", decay),
+        ("disk LMI", disk),
+        ("sector LMI", sector),
         ("invariant-ellipsoid LMI", ellipsoid),
     ):
         if not v < -threshold:
@@ -401,11 +414,20 @@ def recheck(
     except np.linalg.LinAlgError:
         failures.append("P fails a Cholesky factorisation in original coordinates")
     cert = Certificate(
-        P_min_eig=P_min, Q_min_eig=Q_min, decay_max_eig=decay, disk_max_eig=disk,
-        sector_max_eig=sector, ellipsoid_max_eig=ellipsoid, eq18_residual=eq18,
-        pole_decay_margin=decay_margin, pole_frequency_margin=freq_margin,
-        pole_damping_margin=damping_margin, poles_agree=agree, threshold=threshold,
-        passed=not failures, failures=tuple(failures),
+        P_min_eig=P_min,
+        Q_min_eig=Q_min,
+        decay_max_eig=decay,
+        disk_max_eig=disk,
+        sector_max_eig=sector,
+        ellipsoid_max_eig=ellipsoid,
+        eq18_residual=eq18,
+        pole_decay_margin=decay_margin,
+        pole_frequency_margin=freq_margin,
+        pole_damping_margin=damping_margin,
+        poles_agree=agree,
+        threshold=threshold,
+        passed=not failures,
+        failures=tuple(failures),
     )
     poles = tuple(complex(p) for p in sorted(poles_s, key=lambda z: (z.real, z.imag)))
     return cert, P, Q, poles
@@ -453,8 +475,19 @@ def synthesise(
     comps = np.sqrt(np.maximum(np.diag(X), 0.0)) if has_d else np.zeros(4)
     fb = math.sqrt(max(float(K @ X @ K), 0.0)) if has_d else 0.0
     return Synthesis(
-        K=K, P=best.P, Q=best.Q, X=X, closed_loop_poles=best.poles, output=c,
-        output_bound=best.bound, component_bounds=comps, feedback_bound=fb,
-        multiplier=best.a, multipliers=best.mu, scale_frequency=sc.w,
-        certificate=best.certificate, solves=solves, solver_status=tuple(sorted(set(statuses))),
+        K=K,
+        P=best.P,
+        Q=best.Q,
+        X=X,
+        closed_loop_poles=best.poles,
+        output=c,
+        output_bound=best.bound,
+        component_bounds=comps,
+        feedback_bound=fb,
+        multiplier=best.a,
+        multipliers=best.mu,
+        scale_frequency=sc.w,
+        certificate=best.certificate,
+        solves=solves,
+        solver_status=tuple(sorted(set(statuses))),
     )

@@ -82,7 +82,7 @@ def simulate(jd: JointDesign, dist: tuple[float, float, float, float]) -> dict[s
     assert sol.success, sol.message
     e_sim, e_pred, out = [], [], []
     for t, y in zip(sol.t, sol.y.T, strict=True):
-        x, z, g, ep, r, dhat, *_ = parts(t, y)
+        x, _, g, ep, r, dhat, *_ = parts(t, y)
         xi_ref = law.Xr @ r + law.Xg @ g + law.Xd @ dhat
         e_sim.append(xi_ref - m.T @ x)
         e_pred.append(ep)

@@ -533,7 +533,7 @@ BAD_DICTS = [
         "name-starts-with-digit",
         [((*J0, "name"), "1joint")],
         "joints[0].name",
-        "must be a valid C identifier (a letter or _ followed by letters, digits or _), "
+        "must be a valid C identifier (a letter or _, then letters, digits or _), "
         "got '1joint'",
     ),
     case(
@@ -699,9 +699,7 @@ BAD_YAML = [
         "top-level-scalar", lambda: "bench_sea\n", "", "expected a mapping, got 'bench_sea'"
     ),
     _yaml_case("empty-file", lambda: "", "", "the file is empty"),
-    _yaml_case(
-        "comments-only-file", lambda: "# nothing here\n", "", "the file is empty"
-    ),
+    _yaml_case("comments-only-file", lambda: "# nothing here\n", "", "the file is empty"),
 ]
 
 
@@ -1055,5 +1053,5 @@ def test_alias_bomb_is_refused_quickly() -> None:
 
 def test_float_version_is_refused() -> None:
     raw = mutated(bench_dict(), (("seadesign",), 1.0))
-    with pytest.raises(SpecError, match="unsupported value 1.0"):
+    with pytest.raises(SpecError, match=r"unsupported value 1\.0"):
         validate_spec(raw)

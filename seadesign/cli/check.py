@@ -16,14 +16,11 @@ def check(
 ) -> None:
     """Validate SPEC (format, physics, numerical conditioning) and print a summary."""
     with guarded():
-        from seadesign.model import joint_model
+        from seadesign.model import model_of
         from seadesign.spec import load_spec
 
         s = load_spec(spec)
-        models = [
-            joint_model(j.nominal, j.design.max_natural_frequency, f"joints[{i}].nominal")
-            for i, j in enumerate(s.joints)
-        ]
+        models = [model_of(s, i) for i in range(len(s.joints))]
     print(f"{spec}: valid seadesign spec '{s.name}' (sha256 {s.sha256[:16]})")
     if s.description:
         print(f"  {s.description}")
@@ -34,19 +31,38 @@ def check(
         locked = math.sqrt(n.stiffness / n.link_inertia)
         free = math.sqrt(n.stiffness * (1 / n.motor_inertia + 1 / n.link_inertia))
         fastest = max(abs(p) for p in j.observer.poles)
-        obs = (f"(s+{j.observer.bandwidth:g})^3" if j.observer.bandwidth is not None
-               else ", ".join(f"{p.real:g}{p.imag:+g}j" if p.imag else f"{p.real:g}"
-                              for p in j.observer.poles))
-        rows.append([
-            j.name, j.mode.value, f"{locked:.4g}/{free:.4g}", obs,
-            f"{fastest * s.sample_time:.3g}",
-            f"{j.design.decay_rate:g}/{j.design.min_damping:g}/{j.design.max_natural_frequency:g}",
-            f"{j.disturbance_bounds.matched:g}/{j.disturbance_bounds.mismatched:g}",
-            f"{m.ctrb_condition:.2g}/{m.T_condition:.2g}",
-        ])
-    print(table(
-        ["joint", "mode", "w_locked/w_free", "observer", "|p|Ts", "alpha/zeta/w_max",
-         "d3 m/mm", "cond C/T"],
-        rows,
-    ))
+        obs = (
+            f"(s+{j.observer.bandwidth:g})^3"
+            if j.observer.bandwidth is not None
+            else ", ".join(
+                f"{p.real:g}{p.imag:+g}j" if p.imag else f"{p.real:g}" for p in j.observer.poles
+            )
+        )
+        rows.append(
+            [
+                j.name,
+                j.mode.value,
+                f"{locked:.4g}/{free:.4g}",
+                obs,
+                f"{fastest * s.sample_time:.3g}",
+                f"{j.design.decay_rate:g}/{j.design.min_damping:g}/{j.design.max_natural_frequency:g}",
+                f"{j.disturbance_bounds.matched:g}/{j.disturbance_bounds.mismatched:g}",
+                f"{m.ctrb_condition:.2g}/{m.T_condition:.2g}",
+            ]
+        )
+    print(
+        table(
+            [
+                "joint",
+                "mode",
+                "w_locked/w_free",
+                "observer",
+                "|p|Ts",
+                "alpha/zeta/w_max",
+                "d3 m/mm",
+                "cond C/T",
+            ],
+            rows,
+        )
+    )
     print("units: rad/s; d3 = bound on the disturbances' third derivative [N m/s^3]")

@@ -40,8 +40,10 @@ def bad_input(text: str) -> typer.Exit:
 def table(headers: list[str], rows: list[list[str]]) -> str:
     """A plain, aligned text table."""
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(headers)]
+
     def line(cells: list[str]) -> str:
         return "  ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)).rstrip()
+
     out = [line(headers), line(["-" * w for w in widths])]
     out += [line(r) for r in rows]
     return "\n".join(out)

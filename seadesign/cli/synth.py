@@ -48,25 +48,44 @@ def synth(
     rows = []
     for jd in d.joints:
         syn, mg = jd.synthesis, jd.margins
-        rows.append([
-            jd.spec.name, jd.spec.mode.value,
-            " ".join(f"{k:.3g}" for k in syn.K),
-            f"{max(abs(p) for p in syn.closed_loop_poles):.4g}",
-            f"{syn.output_bound:.3g} {jd.output_unit}",
-            f"{mg.phase_margin_deg:.3g}",
-            f"{mg.delay_margin * 1e3:.3g}",
-            f"{mg.bandwidth:.4g}",
-            "ok" if syn.certificate.passed else "FAILED",
-        ])
-    print(table(
-        ["joint", "mode", "K", "|pole| max", "ultimate bound", "PM deg", "DM ms", "BW rad/s",
-         "certificate"],
-        rows,
-    ))
+        rows.append(
+            [
+                jd.spec.name,
+                jd.spec.mode.value,
+                " ".join(f"{k:.3g}" for k in syn.K),
+                f"{max(abs(p) for p in syn.closed_loop_poles):.4g}",
+                f"{syn.output_bound:.3g} {jd.output_unit}",
+                f"{mg.phase_margin_deg:.3g}",
+                f"{mg.delay_margin * 1e3:.3g}",
+                f"{mg.bandwidth:.4g}",
+                "ok" if syn.certificate.passed else "FAILED",
+            ]
+        )
+    print(
+        table(
+            [
+                "joint",
+                "mode",
+                "K",
+                "|pole| max",
+                "ultimate bound",
+                "PM deg",
+                "DM ms",
+                "BW rad/s",
+                "certificate",
+            ],
+            rows,
+        )
+    )
     print(f"wrote {out / 'design.json'}" + (f" and {out / 'report.md'}" if report else ""))
     if timings:
-        err(f"timing: load {t1 - t0:.3f} s, imports {t2 - t1:.3f} s, design {t3 - t2:.3f} s "
-            f"(per joint: " + ", ".join(
+        err(
+            f"timing: load {t1 - t0:.3f} s, imports {t2 - t1:.3f} s, design {t3 - t2:.3f} s "
+            f"(per joint: "
+            + ", ".join(
                 f"{jd.spec.name} model {jd.timings['model']:.3f} lmi {jd.timings['lmi']:.3f} "
-                f"analysis {jd.timings['analysis']:.3f}" for jd in d.joints)
-            + f"), outputs {t4 - t3:.3f} s")
+                f"analysis {jd.timings['analysis']:.3f}"
+                for jd in d.joints
+            )
+            + f"), outputs {t4 - t3:.3f} s"
+        )

@@ -1,0 +1,77 @@
+"""The continuous nominal loop: poles, margins and bandwidth checked independently."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+
+from seadesign.design import JointDesign
+from seadesign.spec import Mode
+
+#: A k-fold repeated eigenvalue is only accurate to ~eps^(1/k) relative (the observer poles
+#: appear twice, each channel a triple root): 6-fold -> ~2e-3 relative.
+REPEATED_POLE_RTOL = 5e-3
+#: Margins from a dense independent frequency sweep vs python-control's crossings.
+MARGIN_RTOL = 2e-3
+
+
+def _expected_poles(jd: JointDesign) -> list[complex]:
+    poles = list(jd.synthesis.closed_loop_poles) + list(jd.observer.poles) * 2
+    if jd.spec.mode is Mode.FORCE:
+        p = jd.model.parameters
+        poles += [0.0, -p.link_damping / p.link_inertia]
+    return poles
+
+
+def _check_separation(jd: JointDesign) -> None:
+    got = np.array(jd.loops.closed_poles)
+    expected = _expected_poles(jd)
+    assert len(got) == len(expected)
+    for p in expected:
+        assert np.min(np.abs(got - p)) <= REPEATED_POLE_RTOL * max(abs(p), 1.0), p
+
+
+def test_nominal_loop_poles_are_error_observer_and_generator_poles(
+    bench_design: Any, mixed_design: Any
+) -> None:
+    """Separation: plant + DOb + law has exactly the designed poles (nominal model)."""
+    for jd in (*bench_design.joints, *mixed_design.joints):
+        _check_separation(jd)
+
+
+def _freq(ssd: Any, w: np.ndarray) -> np.ndarray:
+    n = ssd.A.shape[0]
+    return np.array(
+        [(ssd.C @ np.linalg.solve(1j * x * np.eye(n) - ssd.A, ssd.B) + ssd.D)[0, 0] for x in w]
+    )
+
+
+def test_margins_agree_with_an_independent_sweep(bench_design: Any, mixed_design: Any) -> None:
+    for jd in (*bench_design.joints, *mixed_design.joints):
+        mg = jd.margins
+        w = np.geomspace(mg.gain_crossover / 1.2, mg.gain_crossover * 1.2, 4001)
+        L = _freq(jd.loops.loop, w)
+        k = int(np.argmin(np.abs(np.abs(L) - 1.0)))
+        assert w[k] == _approx(mg.gain_crossover)
+        pm = math.degrees(np.angle(L[k])) + 180.0
+        pm = (pm + 180.0) % 360.0 - 180.0
+        assert abs(pm - mg.phase_margin_deg) < 0.2
+        assert mg.delay_margin == _approx(math.radians(mg.phase_margin_deg) / mg.gain_crossover)
+        assert 0 < mg.delay_margin < math.inf
+
+
+def _approx(x: float) -> Any:
+    return pytest.approx(x, rel=MARGIN_RTOL)
+
+
+def test_position_feedback_bandwidth_is_that_of_the_error_polynomial(bench_design: Any) -> None:
+    """Nominal, no disturbance, derivatives not fed forward: T(s) = K1 / det(sI - Acl)."""
+    jd = bench_design.joints[0]
+    coeffs = np.concatenate([[1.0], (jd.synthesis.K - jd.model.a_c)[::-1]])
+    w = np.geomspace(1.0, 1e4, 200_001)
+    T = np.abs(coeffs[-1] / np.polyval(coeffs, 1j * w))
+    bw = w[np.argmax(1 / math.sqrt(2) > T)]
+    assert jd.margins.bandwidth == _approx(bw)
