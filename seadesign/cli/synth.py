@@ -20,8 +20,9 @@ def synth(
     report: Annotated[bool, typer.Option(help="Also write report.md with PNG plots.")] = True,
     timings: Annotated[bool, typer.Option(help="Print a breakdown of where time went.")] = False,
 ) -> None:
-    """Synthesise the controller of every joint: Brunovsky form, DOb gains, K and P of Eq. (18)
-    with re-checked certificates, ultimate bounds and margins."""
+    """Synthesise every joint: Brunovsky form, DOb gains, K and P of Eq. (18) with re-checked
+    certificates, certified ultimate bounds and margins; write design.json and report.md.
+    """
     t0 = time.perf_counter()
     with guarded():
         from seadesign.spec import load_spec

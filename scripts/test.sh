@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Set up, then run the whole test suite (lint and type checks included).
+# pytest's exit code 5 ("no tests collected") is a failure here, not a pass.
+set -uo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh || exit 1
+.venv/bin/ruff check . || exit 1
+.venv/bin/ruff format --check . || exit 1
+.venv/bin/mypy || exit 1
+.venv/bin/python -m pytest "$@"
+rc=$?
+if [ "$rc" -eq 5 ]; then
+  echo "test: pytest collected no tests" >&2
+  exit 1
+fi
+exit "$rc"
