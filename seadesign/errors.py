@@ -54,6 +54,20 @@ class SpecError(SeadesignError, ValueError):
         return (type(self), (self.problems, self.source))
 
 
+class OutputError(SeadesignError, OSError):
+    """An output could not be written (exit code 2: the destination is the user's to fix)."""
+
+    exit_code = EXIT_BAD_INPUT
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = path
+        self.reason = reason
+        super().__init__(f"{path}: cannot write: {reason}")
+
+    def __reduce__(self) -> tuple[type, tuple[str, str]]:
+        return (type(self), (self.path, self.reason))
+
+
 class ModelError(SpecError):
     """A joint's parameters give a model that cannot be trusted numerically (refused as input)."""
 

@@ -533,8 +533,7 @@ BAD_DICTS = [
         "name-starts-with-digit",
         [((*J0, "name"), "1joint")],
         "joints[0].name",
-        "must be a valid C identifier (a letter or _, then letters, digits or _), "
-        "got '1joint'",
+        "must be a valid C identifier (a letter or _, then letters, digits or _), got '1joint'",
     ),
     case(
         "name-with-dash",

@@ -12,7 +12,9 @@ from seadesign.cli.common import guarded, table
 
 
 def check(
-    spec: Annotated[Path, typer.Argument(help="Spec file (YAML).", show_default=False)],
+    spec: Annotated[
+        Path, typer.Argument(help="Spec file (YAML).", metavar="SPEC", show_default=False)
+    ],
 ) -> None:
     """Validate SPEC (format, physics, numerical conditioning) and print a summary."""
     with guarded():
@@ -66,3 +68,9 @@ def check(
         )
     )
     print("units: rad/s; d3 = bound on the disturbances' third derivative [N m/s^3]")
+    for j in s.joints:
+        if j.design.decay_rate >= j.design.max_natural_frequency:
+            print(
+                f"warning: joint {j.name}: no pole has Re <= -{j.design.decay_rate:g} and "
+                f"|s| <= {j.design.max_natural_frequency:g}: synth will fail on this region"
+            )

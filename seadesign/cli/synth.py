@@ -13,7 +13,9 @@ from seadesign.cli.common import err, guarded, table
 
 
 def synth(
-    spec: Annotated[Path, typer.Argument(help="Spec file (YAML).", show_default=False)],
+    spec: Annotated[
+        Path, typer.Argument(help="Spec file (YAML).", metavar="SPEC", show_default=False)
+    ],
     out: Annotated[
         Path, typer.Option("--out", "-o", help="Output directory for design.json and report.md.")
     ] = Path("build/design"),
@@ -28,6 +30,9 @@ def synth(
         from seadesign.spec import load_spec
 
         s = load_spec(spec)
+        from seadesign.outputs import check_destination
+
+        check_destination(out)  # refuse a bad destination before the work, not after
         t1 = time.perf_counter()
         from seadesign.design import design
         from seadesign.document import document, dumps
