@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from seadesign.analysis import LoopModels, Margins, loop_models, margins
 from seadesign.errors import Problem, SpecError
 from seadesign.law import ControlLaw, control_law, error_input_map, output_row
-from seadesign.model import JointModel, model_of
+from seadesign.model import JointModel, model_of, symbolic_model
 from seadesign.observer import ObserverDesign, StackedObserver, design_observer, stacked
 from seadesign.spec import JointSpec, Mode, Spec
 from seadesign.synthesis import Synthesis, synthesise
@@ -132,6 +132,8 @@ def design(spec: Spec, workers: int | None = None) -> Design:
     import warnings
 
     t0 = time.perf_counter()
+    symbolic_model()  # derive once here, so that forked workers inherit it
+    t_sym = time.perf_counter() - t0
     n = len(spec.joints)
     k = workers if workers is not None else min(os.cpu_count() or 1, n)
     if k > 1 and n > 1 and "fork" in mp.get_all_start_methods():
@@ -145,4 +147,6 @@ def design(spec: Spec, workers: int | None = None) -> Design:
             _SPEC.clear()
     else:
         joints = tuple(design_joint(spec, i) for i in range(n))
-    return Design(spec=spec, joints=joints, timings={"total": time.perf_counter() - t0})
+    return Design(
+        spec=spec, joints=joints, timings={"symbolic": t_sym, "total": time.perf_counter() - t0}
+    )

@@ -87,7 +87,7 @@ def synth(
     if timings:
         err(
             f"timing: load {t1 - t0:.3f} s, imports {t2 - t1:.3f} s, design {t3 - t2:.3f} s "
-            f"(per joint: "
+            f"(symbolic model {d.timings['symbolic']:.3f} s; per joint: "
             + ", ".join(
                 f"{jd.spec.name} model {jd.timings['model']:.3f} lmi {jd.timings['lmi']:.3f} "
                 f"analysis {jd.timings['analysis']:.3f}"
