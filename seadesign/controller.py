@@ -241,7 +241,7 @@ class ProposedController:
             v = np.concatenate([r, dhat])[self._v_index]
             g = self._Mg @ np.concatenate([self._g, self._vp, v]) if self._ng else self._g
         raw = self._F @ np.concatenate([y, r, g, dhat])
-        u = np.clip(raw, -self._umax, self._umax)
+        u: Array = np.clip(raw, -self._umax, self._umax)
         self.flags = np.where(u != raw, FLAG_SATURATED, 0).astype(np.int32)
         self._z, self._g, self._xp, self._up, self._dhat, self._vp = z, g, y, u, dhat, v
         return u

@@ -50,7 +50,7 @@ def _run(jd: Any, T: float, mode: str = "position", duration: float = 4.0) -> di
     x = np.zeros(4)
     ctrl.reset(x)
     err, est = [], []
-    n = int(round(duration / T))
+    n = round(duration / T)
     for k in range(n):
         t = k * T
         s, c = math.sin(w * t), math.cos(w * t)
