@@ -117,7 +117,7 @@ def discretise(jd: JointDesign, sample_time: float, torque_limit: float) -> Disc
     p = m.parameters
     init_d = np.zeros((N_DHAT, 4))
     init_d[3] = p.stiffness / p.link_inertia * np.array([1.0, 0.0, -1.0, 0.0])
-    init_g = m.T[:2] if ng else np.zeros((0, 4))
+    init_g = m.T[[0, 1, 0]] if ng else np.zeros((0, 4))  # [phi0, phi1, anchor] from x
     scale = np.array([p.motor_inertia] * 3 + [p.link_inertia] * 3)
     return DiscreteJoint(
         name=jd.spec.name,
@@ -142,7 +142,7 @@ def discretise(jd: JointDesign, sample_time: float, torque_limit: float) -> Disc
     )
 
 
-def _block(mats: list[Array], rows: int, cols: int) -> Array:
+def _block(mats: list[Array]) -> Array:
     """Block-diagonal matrix of per-joint blocks (each rows x cols, possibly empty)."""
     out = np.zeros((sum(m.shape[0] for m in mats), sum(m.shape[1] for m in mats)))
     r = c = 0
@@ -172,19 +172,19 @@ class ProposedController:
         # Observer: z = Phi z + G0 x_prev + G1 x + Gu u_prev, as one product with [z, xp, x, up].
         self._Mz = np.hstack(
             [
-                _block([j.Phi for j in joints], 6, 6),
-                _block([j.G0 for j in joints], 6, 4),
-                _block([j.G1 for j in joints], 6, 4),
-                _block([j.Gu[:, None] for j in joints], 6, 1),
+                _block([j.Phi for j in joints]),
+                _block([j.G0 for j in joints]),
+                _block([j.G1 for j in joints]),
+                _block([j.Gu[:, None] for j in joints]),
             ]
         )
-        self._Lx = _block([j.Lx for j in joints], 6, 4)
+        self._Lx = _block([j.Lx for j in joints])
         # Generator inputs per joint: [r (5), dhat (6)], stacked joint by joint.
         self._Mg = np.hstack(
             [
-                _block([j.Phi_g for j in joints], 2, 2),
-                _block([j.Gg0 for j in joints], 2, 11),
-                _block([j.Gg1 for j in joints], 2, 11),
+                _block([j.Phi_g for j in joints]),
+                _block([j.Gg0 for j in joints]),
+                _block([j.Gg1 for j in joints]),
             ]
         )
         self._v_index = np.concatenate(
@@ -192,14 +192,14 @@ class ProposedController:
         ).astype(int)
         self._F = np.hstack(
             [
-                _block([j.Fx[None, :] for j in joints], 1, 4),
-                _block([j.Fr[None, :] for j in joints], 1, 5),
-                _block([j.Fg[None, :] for j in joints], 1, 2),
-                _block([j.Fd[None, :] for j in joints], 1, 6),
+                _block([j.Fx[None, :] for j in joints]),
+                _block([j.Fr[None, :] for j in joints]),
+                _block([j.Fg[None, :] for j in joints]),
+                _block([j.Fd[None, :] for j in joints]),
             ]
         )
-        self._init_d = _block([j.init_d for j in joints], 6, 4)
-        self._init_g = _block([j.init_g for j in joints], 2, 4)
+        self._init_d = _block([j.init_d for j in joints])
+        self._init_g = _block([j.init_g for j in joints])
         self._umax = np.array([j.torque_limit for j in joints])
         self._scale = np.concatenate([j.torque_scale for j in joints])
         self._z = np.zeros(6 * n)

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from seadesign.analysis import LoopModels, Margins, loop_models, margins
 from seadesign.errors import Problem, SpecError
-from seadesign.law import ControlLaw, control_law, error_input_map, output_row
+from seadesign.law import ControlLaw, Regulariser, control_law, error_input_map, output_row
 from seadesign.model import JointModel, model_of, symbolic_model
 from seadesign.observer import ObserverDesign, StackedObserver, design_observer, stacked
 from seadesign.spec import JointSpec, Mode, Spec
@@ -84,13 +84,14 @@ def design_joint(spec: Spec, index: int) -> JointDesign:
         matched=gains * j.disturbance_bounds.matched,
         mismatched=gains * j.disturbance_bounds.mismatched,
     )
-    M = error_input_map(model, obs.L, j.mode)
+    reg = Regulariser(*j.force_regulariser)
+    M = error_input_map(model, obs.L, j.mode, reg)
     D = M @ model.G @ np.diag([bounds.matched[0], bounds.mismatched[0]])
     c = output_row(model, j.mode)
     t2 = time.perf_counter()
     syn = synthesise(j.name, model.Lambda, model.beta, D, c, j.design)
     t3 = time.perf_counter()
-    law = control_law(model, syn.K, j.mode)
+    law = control_law(model, syn.K, j.mode, reg)
     obs_m = stacked(obs, model.A, model.b)
     loops = loop_models(model, obs_m, law)
     fastest = max(j.design.max_natural_frequency, *(abs(p) for p in obs.poles))

@@ -24,7 +24,7 @@ Position mode: ``phi = (J_n m_n / k_n) [q_ref, ..., q_ref'''']``.
 Force mode (chosen derivation, documented in the README): the spring torque is
 ``tau_s = s2 xi2 + s3 xi3`` (``s = k_n [1, 0, -1, 0] T^-1``, ``s2 = k_n b_mn / (J_n m_n)``,
 ``s3 = k_n / J_n``). Requiring ``s^T xi_ref = tau_ref`` gives the flat reference online from a
-generator ``g = [phi0, phi1]`` that integrates
+generator ``g = [phi0, phi1, phi_a]`` that integrates
 
     phi2 = (tau_ref - s2 phi1) / s3 - Gamma2,   phi3 = (tau_ref' - s2 phi2) / s3 - Gamma2',
     phi4 = (tau_ref'' - s2 phi3) / s3 - Gamma2'',   g' = [phi1, phi2],
@@ -104,9 +104,28 @@ class ControlLaw:
         return int(self.Ag.shape[0])
 
 
-def _flat_reference(model: JointModel, mode: Mode) -> tuple[Array, Array, Array]:
+@dataclass(frozen=True)
+class Regulariser:
+    """Virtual spring and damper ``Kv (q - q_a) + Bv q'`` on the force generator's link.
+
+    A force-controlled joint whose link is not constrained has no equilibrium (its reference
+    integrates the commanded torque), and a redundant arm pressing a point contact has free
+    directions. The regulariser (the small nominal environment of the open SEA benchmark) ties
+    the generator's link to its angle ``q_a`` at reset. The spring torque then tracks
+    ``tau_ref - Kv (q_r - q_a) - Bv q_r'``; with both zero it tracks ``tau_ref`` exactly.
+    """
+
+    stiffness: float = 0.0  # N m/rad
+    damping: float = 0.0  # N m s/rad
+
+
+#: Generator state of a force joint: [phi0, phi1, phi_a] (flat reference, its rate, anchor).
+N_GENERATOR = 3
+
+
+def _flat_reference(model: JointModel, mode: Mode, reg: Regulariser) -> tuple[Array, Array, Array]:
     """``phi = Pr r + Pg g + Pd dhat`` (5 rows)."""
-    ng = 2 if mode is Mode.FORCE else 0
+    ng = N_GENERATOR if mode is Mode.FORCE else 0
     Pr = np.zeros((N_REF, N_REF))
     Pg = np.zeros((N_REF, ng))
     Pd = np.zeros((N_REF, N_DHAT))
@@ -116,17 +135,26 @@ def _flat_reference(model: JointModel, mode: Mode) -> tuple[Array, Array, Array]
     s2, s3 = spring_coefficients(model)
     Gd = gamma_maps(model)
     Pg[0, 0] = Pg[1, 1] = 1.0
-    for i in range(3):  # phi_{2+i} = (tau_ref^(i) - s2 phi_{1+i}) / s3 - Gamma2^(i)
-        Pr[2 + i] = -s2 / s3 * Pr[1 + i]
+    mn = model.parameters.link_inertia
+    a = s2 / s3 + reg.damping / mn
+    kv = reg.stiffness / mn
+    # phi_{2+i} = (tau_ref^(i) - s2 phi_{1+i}) / s3 - Gamma2^(i)
+    #             - (Kv (phi_i - [i = 0] phi_a) + Bv phi_{1+i}) / m_n
+    for i in range(3):
+        Pr[2 + i] = -a * Pr[1 + i] - kv * Pr[i]
         Pr[2 + i, i] += 1.0 / s3
-        Pg[2 + i] = -s2 / s3 * Pg[1 + i]
-        Pd[2 + i] = -s2 / s3 * Pd[1 + i] - Gd[i][1]
+        Pg[2 + i] = -a * Pg[1 + i] - kv * Pg[i]
+        if i == 0:
+            Pg[2, 2] += kv
+        Pd[2 + i] = -a * Pd[1 + i] - kv * Pd[i] - Gd[i][1]
     return Pr, Pg, Pd
 
 
-def control_law(model: JointModel, K: Array, mode: Mode) -> ControlLaw:
+def control_law(
+    model: JointModel, K: Array, mode: Mode, reg: Regulariser = Regulariser()
+) -> ControlLaw:
     """Assemble Eqs. (15)-(16) for one joint with state-feedback gain K (Brunovsky coordinates)."""
-    Pr, Pg, Pd = _flat_reference(model, mode)
+    Pr, Pg, Pd = _flat_reference(model, mode, reg)
     Gd = gamma_maps(model)
     # xi_ref = E phi + (Gamma terms)
     E = np.eye(4, N_REF)
@@ -141,8 +169,11 @@ def control_law(model: JointModel, K: Array, mode: Mode) -> ControlLaw:
     Fr = Pr[4] + k_ref @ Xr
     Fg = Pg[4] + k_ref @ Xg
     Fd = Pd[4] + ff + k_ref @ Xd
-    if mode is Mode.FORCE:
-        Ag, Bgr, Bgd = Pg[1:3], Pr[1:3], Pd[1:3]
+    if mode is Mode.FORCE:  # g' = [phi1, phi2, 0]
+        zero = np.zeros((1, N_GENERATOR))
+        Ag = np.vstack([Pg[1:3], zero])
+        Bgr = np.vstack([Pr[1:3], np.zeros((1, N_REF))])
+        Bgd = np.vstack([Pd[1:3], np.zeros((1, N_DHAT))])
     else:
         Ag, Bgr, Bgd = np.zeros((0, 0)), np.zeros((0, N_REF)), np.zeros((0, N_DHAT))
     return ControlLaw(
@@ -150,7 +181,9 @@ def control_law(model: JointModel, K: Array, mode: Mode) -> ControlLaw:
     )
 
 
-def error_input_map(model: JointModel, L: Array, mode: Mode) -> Array:
+def error_input_map(
+    model: JointModel, L: Array, mode: Mode, reg: Regulariser = Regulariser()
+) -> Array:
     """``M`` (4x4) with ``e' = (Lambda - beta K) e + M G``, ``G = Gamma - Gamma^`` (zeroth order).
 
     The time derivative of an estimate differs from the DOb's derivative estimate by ``L_j``
@@ -159,7 +192,7 @@ def error_input_map(model: JointModel, L: Array, mode: Mode) -> Array:
 
     * position: ``w = [0, G2, G3 + L1 G2, G4 + L1 G3 + L2 G2]``;
     * force (the generator uses the derivative estimates too, so L1 G2 cancels in row 3):
-      ``w = [0, G2, G3, G4 + L1 G3 + (s2 / s3) L1 G2]``.
+      ``w = [0, G2, G3, G4 + L1 G3 + (s2 / s3 + Bv / m_n) L1 G2]`` (Bv of the regulariser).
     """
     L1, L2, _ = L
     M = np.eye(4)
@@ -170,7 +203,7 @@ def error_input_map(model: JointModel, L: Array, mode: Mode) -> Array:
         M[3, 2] = L1
     else:
         s2, s3 = spring_coefficients(model)
-        M[3, 1] = s2 / s3 * L1
+        M[3, 1] = (s2 / s3 + reg.damping / model.parameters.link_inertia) * L1
         M[3, 2] = L1
     return M
 

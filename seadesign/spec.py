@@ -23,6 +23,15 @@ from pathlib import Path
 from typing import Any
 
 from seadesign.errors import Problem, SpecError
+from seadesign.scenarios import (
+    ACTUAL_FORMAT,
+    ROBOT_FORMAT,
+    SCENARIO_FORMAT,
+    SENSORS_FORMAT,
+    Scenario,
+    check_simulation,
+    scenario,
+)
 from seadesign.schema import (
     INVALID,
     Choice,
@@ -132,6 +141,18 @@ _JOINT = Record(
         "observer": _OBSERVER,
         "design": _DESIGN,
         "disturbance_bounds": _BOUNDS,
+        "torque_limit": Number("N m", "motor torque saturation (default: none)", gt=0.0),
+        "force_regulariser": Record(
+            description=(
+                "Force mode: virtual spring/damper tying the reference generator's link to its "
+                "angle at reset (keeps unconstrained directions bounded); default none."
+            ),
+            fields={
+                "stiffness": Number("N m/rad", "Kv", ge=0.0),
+                "damping": Number("N m s/rad", "Bv", ge=0.0),
+            },
+            defaults={"stiffness": 0.0, "damping": 0.0},
+        ),
     },
     required=("name", "mode", "nominal", "observer", "design", "disturbance_bounds"),
 )
@@ -144,6 +165,10 @@ SPEC_FORMAT = Record(
         "description": Text("free text"),
         "sample_time": Number("s", "controller period", gt=0.0),
         "joints": Seq(_JOINT, "the joints, in order", min_items=1, max_items=MAX_JOINTS),
+        "robot": ROBOT_FORMAT,
+        "actual": ACTUAL_FORMAT,
+        "sensors": SENSORS_FORMAT,
+        "scenarios": Seq(SCENARIO_FORMAT, "closed-loop runs for simulate/verify", min_items=1),
     },
     required=("seadesign", "name", "sample_time", "joints"),
     defaults={"description": ""},
@@ -215,6 +240,8 @@ class JointSpec:
     observer: ObserverSpec
     design: DesignRegion
     disturbance_bounds: DisturbanceBounds
+    torque_limit: float = math.inf
+    force_regulariser: tuple[float, float] = (0.0, 0.0)  # (Kv N m/rad, Bv N m s/rad)
 
 
 @dataclass(frozen=True)
@@ -227,6 +254,7 @@ class Spec:
     description: str
     canonical: str
     source: str = ""
+    scenarios: tuple[Scenario, ...] = ()
 
     @property
     def data(self) -> dict[str, Any]:
@@ -413,6 +441,8 @@ def validate_spec(raw: Any, source: str = "") -> Spec:
     )
     for i, j in joints_data:
         _check_joint(i, j, sample_time, problems)
+    if data is not None:
+        check_simulation(data, len(data["joints"]), problems)
     if problems:
         raise SpecError(problems, source)
     assert data is not None
@@ -424,6 +454,7 @@ def validate_spec(raw: Any, source: str = "") -> Spec:
         description=data["description"],
         canonical=canonical_json(data),
         source=source,
+        scenarios=tuple(scenario(sc) for sc in data.get("scenarios") or []),
     )
 
 
@@ -518,4 +549,10 @@ def _joint(j: dict[str, Any]) -> JointSpec:
         observer=ObserverSpec(poles=(poles[0], poles[1], poles[2]), bandwidth=obs.get("bandwidth")),
         design=DesignRegion(**j["design"]),
         disturbance_bounds=DisturbanceBounds(**j["disturbance_bounds"]),
+        torque_limit=j.get("torque_limit", math.inf),
+        force_regulariser=(
+            (j["force_regulariser"]["stiffness"], j["force_regulariser"]["damping"])
+            if "force_regulariser" in j
+            else (0.0, 0.0)
+        ),
     )

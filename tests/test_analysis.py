@@ -21,8 +21,10 @@ MARGIN_RTOL = 2e-3
 def _expected_poles(jd: JointDesign) -> list[complex]:
     poles = list(jd.synthesis.closed_loop_poles) + list(jd.observer.poles) * 2
     if jd.spec.mode is Mode.FORCE:
+        # The generator's link m_n s^2 + (b_mn + Bv) s + Kv, and its constant anchor.
         p = jd.model.parameters
-        poles += [0.0, -p.link_damping / p.link_inertia]
+        kv, bv = jd.spec.force_regulariser
+        poles += [*np.roots([p.link_inertia, p.link_damping + bv, kv]), 0.0]
     return poles
 
 

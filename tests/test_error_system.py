@@ -88,27 +88,39 @@ def simulate(jd: JointDesign, dist: tuple[float, float, float, float]) -> dict[s
         e_pred.append(ep)
         if jd.spec.mode is Mode.POSITION:
             out.append(x[2] - r[0])
-        else:
-            out.append(k * (x[0] - x[2]) - r[0])
+        else:  # the generator's reference: s^T xi_ref (tau_ref less the regulariser's pull)
+            s = m.spring_torque_row()
+            out.append(k * (x[0] - x[2]) - float(s @ xi_ref))
     return {"t": sol.t, "e": np.array(e_sim), "ep": np.array(e_pred), "out": np.array(out)}
 
 
-def _joint(bench_dict: dict[str, Any], mode: str, d3: tuple[float, float]) -> JointDesign:
+def _joint(
+    bench_dict: dict[str, Any], mode: str, d3: tuple[float, float], reg: tuple[float, float]
+) -> JointDesign:
     bench_dict["joints"][0]["mode"] = mode
+    if mode == "force":
+        bench_dict["joints"][0]["force_regulariser"] = {"stiffness": reg[0], "damping": reg[1]}
     bench_dict["joints"][0]["disturbance_bounds"] = {"matched": d3[0], "mismatched": d3[1]}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return design_joint(validate_spec(bench_dict), 0)
 
 
-@pytest.mark.parametrize("mode", ["position", "force"])
+@pytest.mark.parametrize(
+    ("mode", "reg"),
+    [
+        pytest.param("position", (0.0, 0.0), id="position"),
+        pytest.param("force", (0.0, 0.0), id="force"),
+        pytest.param("force", (50.0, 5.0), id="force-regularised"),
+    ],
+)
 def test_error_system_matches_simulation_and_bound_holds(
-    bench_dict: dict[str, Any], mode: str
+    bench_dict: dict[str, Any], mode: str, reg: tuple[float, float]
 ) -> None:
     # Matched 2 N m at 3 Hz, mismatched 1.5 N m at 2 Hz: sup |tau'''| = amp * w^3.
     dist = (2.0, 2 * math.pi * 3, 1.5, 2 * math.pi * 2)
     d3 = (dist[0] * dist[1] ** 3, dist[2] * dist[3] ** 3)
-    jd = _joint(bench_dict, mode, d3)
+    jd = _joint(bench_dict, mode, d3, reg)
     res = simulate(jd, dist)
     peak = np.max(np.abs(res["e"]), axis=0)
     diff = np.max(np.abs(res["e"] - res["ep"]), axis=0)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import HealthCheck, given, settings
 
 from seadesign.errors import ModelError
 from seadesign.model import MAX_CONDITION, joint_model, symbolic_model
@@ -68,7 +68,9 @@ def test_bench_model_matches_closed_forms() -> None:
     assert_model_matches_closed_forms(BENCH)
 
 
-@settings(max_examples=60, deadline=None, derandomize=True)
+@settings(
+    max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(nominal_parameters)
 def test_random_admissible_models_match_closed_forms(p: NominalParameters) -> None:
     m = joint_model(p, 400.0)

@@ -231,7 +231,8 @@ BAD_DICTS = [
         "unknown-key-top",
         [(("colour",), "red")],
         "colour",
-        "unknown key (expected one of: seadesign, name, description, sample_time, joints)",
+        "unknown key (expected one of: seadesign, name, description, sample_time, joints, "
+        "robot, actual, sensors, scenarios)",
     ),
     case(
         "unknown-key-joint", [((*J0, "gear_ratio"), 100.0)], "joints[0].gear_ratio", "unknown key"

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from seadesign.design import design_joint
@@ -122,7 +122,9 @@ def test_zero_disturbance_bounds_still_give_a_certified_gain() -> None:
     assert syn.certificate.passed and syn.output_bound == 0.0
 
 
-@settings(max_examples=25, deadline=None, derandomize=True)
+@settings(
+    max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(
     p=nominal_parameters,
     region=regions(),

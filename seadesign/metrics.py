@@ -1,0 +1,58 @@
+"""Performance metrics of a closed-loop run, per joint (errors in rad or N m, SI throughout).
+
+After the settling window (``t >= settle``): RMS and maximum absolute error of the controlled
+quantity (link angle or spring torque). Over the whole run: settling time (the last time the
+error leaves the band ``SETTLING_BAND`` times the reference's range, or the
+``MIN_BAND`` floor; 0 if it never leaves), overshoot (largest excursion beyond the final
+reference value in the direction of the last move, relative to that move, for runs whose
+reference changes), peak and RMS motor torque, and the time spent in saturation.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from seadesign.results import SimulationResult
+
+#: Settling band, as a fraction of the reference's range (the usual 2 % criterion).
+SETTLING_BAND = 0.02
+#: Floor of the band for references that do not move (rad or N m).
+MIN_BAND = 1e-4
+
+
+def joint_metrics(res: SimulationResult, i: int) -> dict[str, Any]:
+    t = res.t
+    e = res.error[:, i]
+    ref = res.reference[:, i]
+    u = res.motor_torque[:, i]
+    after = t >= res.settle_time
+    span = float(np.ptp(ref))
+    band = max(SETTLING_BAND * span, MIN_BAND)
+    outside = np.nonzero(np.abs(e) > band)[0]
+    settling = float(t[outside[-1]] - t[0]) if outside.size else 0.0
+    overshoot = 0.0
+    if span > 0:
+        final = ref[-1]
+        move = final - ref[0] if ref[-1] != ref[0] else final - ref[np.argmax(np.abs(ref - final))]
+        if move != 0:
+            y = res.controlled[:, i]
+            beyond = (y - final) * np.sign(move)
+            overshoot = max(float(np.max(beyond)) / abs(move) * 100.0, 0.0)
+    dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    return {
+        "quantity": "link_angle" if res.modes[i] == "position" else "spring_torque",
+        "unit": "rad" if res.modes[i] == "position" else "N m",
+        "rms_error": float(np.sqrt(np.mean(e[after] ** 2))),
+        "max_error": float(np.max(np.abs(e[after]))),
+        "settling_time": settling,
+        "overshoot_percent": overshoot,
+        "peak_torque": float(np.max(np.abs(u))),
+        "rms_torque": float(np.sqrt(np.mean(u**2))),
+        "saturation_time": float(np.count_nonzero(res.saturated[:, i]) * dt),
+    }
+
+
+def metrics(res: SimulationResult) -> dict[str, Any]:
+    return {"joints": {name: joint_metrics(res, i) for i, name in enumerate(res.joint_names)}}
