@@ -154,9 +154,13 @@ def _block(mats: list[Array]) -> Array:
 
 
 class ProposedController:
-    """All joints' discrete controllers, stepped together (block-diagonal matrices).
+    """All joints' discrete controllers, stepped together.
 
-    Per joint the arithmetic is exactly that of ``DiscreteJoint``; joints do not interact.
+    The per-joint stages of ``DiscreteJoint`` (observer, generator, law) are linear in the
+    previous state and the new sample, so they are composed once, at construction, into one
+    matrix: with ``S = [z, g, x_prev, u_prev, r_prev]`` (all joints) and ``q = [S, y, r]``,
+    ``[z', g', u_raw] = M q`` - one product per sample. Joints do not interact (M is the
+    composition of block-diagonal maps).
     """
 
     name = "proposed"
@@ -167,112 +171,150 @@ class ProposedController:
         self.sample_time = joints[0].sample_time
         if any(j.sample_time != self.sample_time for j in joints):
             raise ValueError("all joints must share one sample time")
-        ng = [j.n_generator for j in joints]
-        self._ng = sum(ng)
-        # Observer: z = Phi z + G0 x_prev + G1 x + Gu u_prev, as one product with [z, xp, x, up].
-        self._Mz = np.hstack(
+        blk = _block
+        Phi, G0, G1 = (
+            blk([j.Phi for j in joints]),
+            blk([j.G0 for j in joints]),
+            blk([j.G1 for j in joints]),
+        )
+        Gu, Lx = blk([j.Gu[:, None] for j in joints]), blk([j.Lx for j in joints])
+        Phi_g, Gg0, Gg1 = (
+            blk([j.Phi_g for j in joints]),
+            blk([j.Gg0 for j in joints]),
+            blk([j.Gg1 for j in joints]),
+        )
+        Fx, Fr = blk([j.Fx[None, :] for j in joints]), blk([j.Fr[None, :] for j in joints])
+        Fg, Fd = blk([j.Fg[None, :] for j in joints]), blk([j.Fd[None, :] for j in joints])
+        nz, ng, nx, nu, nr = 6 * n, Phi_g.shape[0], 4 * n, n, 5 * n
+        self._sizes = (nz, ng, nx, nu, nr)
+        sl = np.cumsum([0, nz, ng, nx, nu, nr, nx, nr])
+        Nq = int(sl[-1])
+        self._ns = int(sl[5])
+
+        def E(k: int) -> Array:  # selector of block k of q
+            m = np.zeros((sl[k + 1] - sl[k], Nq))
+            m[:, sl[k] : sl[k + 1]] = np.eye(sl[k + 1] - sl[k])
+            return m
+
+        Ez, Eg, Exp, Eup, Erp, Ey, Er = (E(k) for k in range(7))
+        # Per joint generator input v_j = [r_j (5), dhat_j (6)]: selectors from r and dhat.
+        Sr = blk([np.vstack([np.eye(5), np.zeros((6, 5))]) for _ in joints])
+        Sd = blk([np.vstack([np.zeros((5, 6)), np.eye(6)]) for _ in joints])
+
+        def compose(integrate: bool) -> Array:
+            Zn = Phi @ Ez + G0 @ Exp + G1 @ Ey + Gu @ Eup if integrate else Ez
+            Dn = Zn - Lx @ Ey
+            Dp = Ez - Lx @ Exp
+            Vn = Sr @ Er + Sd @ Dn
+            Vp = Sr @ Erp + Sd @ Dp
+            Gn = Phi_g @ Eg + Gg0 @ Vp + Gg1 @ Vn if integrate else Eg
+            U = Fx @ Ey + Fr @ Er + Fg @ Gn + Fd @ Dn
+            return np.asarray(np.vstack([Zn, Gn, U]), dtype=np.float64)
+
+        self._M = compose(True)
+        self._M0 = compose(False)  # first sample: nothing to integrate yet
+        self._Lx = Lx
+        self._init = np.vstack(
             [
-                _block([j.Phi for j in joints]),
-                _block([j.G0 for j in joints]),
-                _block([j.G1 for j in joints]),
-                _block([j.Gu[:, None] for j in joints]),
+                blk([j.init_d for j in joints]) + Lx,  # z = dhat + Lx x
+                blk([j.init_g for j in joints]),
             ]
         )
-        self._Lx = _block([j.Lx for j in joints])
-        # Generator inputs per joint: [r (5), dhat (6)], stacked joint by joint.
-        self._Mg = np.hstack(
-            [
-                _block([j.Phi_g for j in joints]),
-                _block([j.Gg0 for j in joints]),
-                _block([j.Gg1 for j in joints]),
-            ]
-        )
-        self._v_index = np.concatenate(
-            [np.r_[5 * i : 5 * i + 5, 5 * n + 6 * i : 5 * n + 6 * i + 6] for i in range(n)]
-        ).astype(int)
-        self._F = np.hstack(
-            [
-                _block([j.Fx[None, :] for j in joints]),
-                _block([j.Fr[None, :] for j in joints]),
-                _block([j.Fg[None, :] for j in joints]),
-                _block([j.Fd[None, :] for j in joints]),
-            ]
-        )
-        self._init_d = _block([j.init_d for j in joints])
-        self._init_g = _block([j.init_g for j in joints])
         self._umax = np.array([j.torque_limit for j in joints])
         self._scale = np.concatenate([j.torque_scale for j in joints])
-        self._z = np.zeros(6 * n)
-        self._g = np.zeros(self._ng)
-        self._xp = np.zeros(4 * n)
-        self._vp = np.zeros(11 * n)
-        self._up = np.zeros(n)
-        self._dhat = np.zeros(6 * n)
+        # Indices of each joint's entries in S (for the non-finite guard).
+        offs = sl[:5]
+        gen = np.cumsum([0] + [j.n_generator for j in joints])
+        self._joint_state = [
+            np.concatenate(
+                [
+                    offs[0] + np.arange(6 * i, 6 * i + 6),
+                    offs[1] + np.arange(gen[i], gen[i + 1]),
+                    offs[2] + np.arange(4 * i, 4 * i + 4),
+                    offs[3] + np.array([i]),
+                    offs[4] + np.arange(5 * i, 5 * i + 5),
+                ]
+            ).astype(np.intp)
+            for i in range(n)
+        ]
+        self._S = np.zeros(self._ns)
+        self._q = np.zeros(Nq)
+        self._nzg = nz + ng
+        self._umin = -self._umax
         self._first = True
         self.flags = np.zeros(n, dtype=np.int32)
 
     def reset(self, y: Array) -> None:
         y = np.asarray(y, dtype=np.float64)
-        self._dhat = self._init_d @ y
-        self._z = self._dhat + self._Lx @ y
-        self._g = self._init_g @ y
-        self._xp = y.copy()
-        self._up = np.zeros(self.n_joints)
+        nu, nr = self._sizes[3], self._sizes[4]
+        zg = self._init @ y
+        self._S = np.concatenate([zg, y, np.zeros(nu), np.zeros(nr)])
         self._first = True
-        self.flags[:] = 0
+        self.flags = np.zeros(self.n_joints, dtype=np.int32)
 
     def step(self, y: Array, r: Array) -> Array:
-        """One sample; returns the saturated torques and sets ``flags`` per joint."""
-        y = np.asarray(y, dtype=np.float64)
-        r = np.asarray(r, dtype=np.float64)
-        if np.isfinite(y).all() and np.isfinite(r).all():
-            return self._advance(y, r)
-        return self._step_guarded(y, r)
+        """One sample; returns the saturated torques and sets ``flags`` per joint.
+
+        Non-finite input makes the product non-finite (NaN and inf propagate through every
+        coefficient, zeros included), so one check of the result detects it; the state is only
+        committed after that check.
+        """
+        q = self._q
+        ns, nx = self._ns, self._sizes[2]
+        q[:ns] = self._S
+        q[ns : ns + nx] = y
+        q[ns + nx :] = r
+        with np.errstate(invalid="ignore", over="ignore"):
+            out = (self._M0 if self._first else self._M) @ q
+        if not np.isfinite(out).all():
+            return self._step_guarded(
+                np.asarray(y, dtype=np.float64), np.asarray(r, dtype=np.float64)
+            )
+        return self._commit(out, q)
+
+    def _commit(self, out: Array, q: Array) -> Array:
+        self._first = False
+        nzg = self._nzg
+        raw = out[nzg:]
+        u: Array = np.minimum(np.maximum(raw, self._umin), self._umax)
+        self.flags = (u != raw).astype(np.int32) * FLAG_SATURATED
+        S = self._S
+        ns, nx = self._ns, self._sizes[2]
+        S[:nzg] = out[:nzg]
+        S[nzg : nzg + nx] = q[ns : ns + nx]
+        S[nzg + nx : nzg + nx + self.n_joints] = u
+        S[nzg + nx + self.n_joints :] = q[ns + nx :]
+        return u
 
     def _advance(self, y: Array, r: Array) -> Array:
-        if self._first:  # no previous interval to integrate over
-            z, g = self._z, self._g
-            self._first = False
-            dhat = z - self._Lx @ y
-            v = np.concatenate([r, dhat])[self._v_index]
-        else:
-            z = self._Mz @ np.concatenate([self._z, self._xp, y, self._up])
-            dhat = z - self._Lx @ y
-            v = np.concatenate([r, dhat])[self._v_index]
-            g = self._Mg @ np.concatenate([self._g, self._vp, v]) if self._ng else self._g
-        raw = self._F @ np.concatenate([y, r, g, dhat])
-        u: Array = np.clip(raw, -self._umax, self._umax)
-        self.flags = np.where(u != raw, FLAG_SATURATED, 0).astype(np.int32)
-        self._z, self._g, self._xp, self._up, self._dhat, self._vp = z, g, y, u, dhat, v
-        return u
+        q = np.concatenate([self._S, y, r])
+        out = (self._M0 if self._first else self._M) @ q
+        return self._commit(out, q)
 
     def _step_guarded(self, y: Array, r: Array) -> Array:
         """Joints with non-finite input keep their state and hold their last output."""
         n = self.n_joints
+        nz, ng, nx, nu, _ = self._sizes
         bad = ~np.array(
             [
                 np.isfinite(y[4 * i : 4 * i + 4]).all() and np.isfinite(r[5 * i : 5 * i + 5]).all()
                 for i in range(n)
             ]
         )
-        old = (self._z, self._g, self._xp, self._up, self._dhat, self._vp)
-        u = self._advance(
-            np.where(np.repeat(bad, 4), self._xp, y), np.where(np.repeat(bad, 5), 0.0, r)
-        )
-        gen = np.repeat(bad, [j.n_generator for j in self.joints])
-        for new_name, old_value, mask in (
-            ("_z", old[0], np.repeat(bad, 6)),
-            ("_g", old[1], gen),
-            ("_xp", old[2], np.repeat(bad, 4)),
-            ("_dhat", old[4], np.repeat(bad, 6)),
-            ("_vp", old[5], np.repeat(bad, 11)),
-        ):
-            setattr(self, new_name, np.where(mask, old_value, getattr(self, new_name)))
-        u = np.where(bad, old[3], u)
-        self._up = u
+        old = self._S.copy()
+        xp = old[nz + ng : nz + ng + nx]
+        up = old[nz + ng + nx : nz + ng + nx + nu].copy()
+        u = self._advance(np.where(np.repeat(bad, 4), xp, y), np.where(np.repeat(bad, 5), 0.0, r))
+        for i in np.nonzero(bad)[0]:
+            self._S[self._joint_state[i]] = old[self._joint_state[i]]
+        u = np.where(bad, up, u)
         self.flags = np.where(bad, FLAG_NONFINITE, self.flags).astype(np.int32)
         return u
 
     def estimates(self) -> Array:
-        """Disturbance estimates in torque units (N m, N m/s, N m/s^2) per joint."""
-        return np.asarray(self._dhat * self._scale, dtype=np.float64)
+        """Disturbance estimates in torque units (N m, N m/s, N m/s^2) per joint:
+        ``dhat = z - Lx x`` at the last sample, scaled by ``J_n`` and ``m_n``."""
+        nz, ng, nx, _, _ = self._sizes
+        z = self._S[:nz]
+        x = self._S[nz + ng : nz + ng + nx]
+        return np.asarray((z - self._Lx @ x) * self._scale, dtype=np.float64)

@@ -58,33 +58,35 @@ class Sensors:
         self.T = sample_time
         rng = np.random.default_rng(model.seed)
         std = np.tile([model.motor_angle_noise, model.link_angle_noise], n)
-        # All noise drawn up front: the run is reproducible and the hot loop draws nothing.
-        self._noise = rng.standard_normal((steps + 1, 2 * n)) * std
+        # All noise drawn up front (in units of the resolution): the run is reproducible and the
+        # hot loop draws nothing.
+        self._noise = rng.standard_normal((steps + 1, 2 * n)) * std / model.resolution
         self._k = 0
-        self._angles = np.arange(n) * 4
-        self._angle_idx = np.sort(np.concatenate([self._angles, self._angles + 2]))
-        self._vel_idx = self._angle_idx + 1
         self._a = math.exp(-model.velocity_filter * sample_time) if model.velocity_filter else 0.0
         self._prev = np.zeros(2 * n)
         self._vel = np.zeros(2 * n)
 
     def _quantise(self, q: Array) -> Array:
         res = self.model.resolution
-        return np.asarray(np.round((q + self._noise[self._k]) / res) * res, dtype=np.float64)
+        c = q * (1.0 / res)
+        c += self._noise[self._k]
+        np.rint(c, out=c)
+        c *= res
+        return c
 
     def reset(self, x: Array) -> Array:
         """First measurement (at rest: velocities start from the true ones)."""
         self._k = 0
-        q = self._quantise(x[self._angle_idx])
+        q = self._quantise(x[0::2])
         self._prev = q
-        self._vel = x[self._vel_idx].copy()
+        self._vel = x[1::2].copy()
         return self._compose(q, self._vel)
 
     def measure(self, x: Array) -> Array:
         self._k += 1
-        q = self._quantise(x[self._angle_idx])
+        q = self._quantise(x[0::2])
         if self.model.velocity == "ideal":
-            v = x[self._vel_idx]
+            v = x[1::2]
         else:
             raw = (q - self._prev) / self.T
             v = self._a * self._vel + (1.0 - self._a) * raw
@@ -93,6 +95,6 @@ class Sensors:
 
     def _compose(self, q: Array, v: Array) -> Array:
         y = np.empty(4 * self.n)
-        y[self._angle_idx] = q
-        y[self._vel_idx] = v
+        y[0::2] = q  # angles sit at even indices: [qJ, qJ', qm, qm'] per joint
+        y[1::2] = v
         return y
