@@ -40,6 +40,11 @@ def sample(ref: Reference, t: Array, rest: float) -> Array:
     of a constant): where the robot is at t = 0.
     """
     out = np.zeros((t.size, 5))
+    if ref.relative:
+        out[:, 0] = rest
+        rest = 0.0
+    base = out[:, 0].copy()
+    out[:, 0] = 0.0
     if ref.type == "constant":
         out[:, 0] = rest if ref.value is None else ref.value
     elif ref.type == "sine":
@@ -62,4 +67,5 @@ def sample(ref: Reference, t: Array, rest: float) -> Array:
             for k in range(1, 5):
                 out[:, k] += delta * s[k] / T**k
             level = target
+    out[:, 0] += base
     return out

@@ -13,6 +13,9 @@ References (one per joint, per scenario):
   holding the initial posture);
 * ``sine``: ``offset + amplitude sin(2 pi frequency t + phase)``;
 * ``constant``: ``value`` (default: as ``start`` above).
+
+With ``relative: true`` every value (start, step targets, offset, constant) is an offset from
+where the robot is at t = 0.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from seadesign.errors import Problem
-from seadesign.schema import Choice, Identifier, Number, Record, Seq, join
+from seadesign.schema import Boolean, Choice, Identifier, Number, Record, Seq, join
 
 UNCERTAIN_KEYS = (
     "motor_inertia",
@@ -128,6 +131,7 @@ _REFERENCE = Record(
     description="Reference of one joint: step | sine | constant.",
     fields={
         "type": Choice(("step", "sine", "constant"), ""),
+        "relative": Boolean("values are offsets from where the robot is at t = 0"),
         "start": Number("rad or N m", "value before the first step"),
         "steps": Seq(
             Record(
@@ -153,9 +157,9 @@ DEFAULT_TRANSITION = 0.2
 
 _REQUIRED_BY_TYPE = {"step": ("steps",), "sine": ("amplitude", "frequency"), "constant": ()}
 _ALLOWED_BY_TYPE = {
-    "step": {"type", "start", "steps", "transition"},
-    "sine": {"type", "amplitude", "frequency", "offset", "phase"},
-    "constant": {"type", "value"},
+    "step": {"type", "relative", "start", "steps", "transition"},
+    "sine": {"type", "relative", "amplitude", "frequency", "offset", "phase"},
+    "constant": {"type", "relative", "value"},
 }
 
 SCENARIO_FORMAT = Record(
@@ -216,6 +220,7 @@ class Reference:
     offset: float = 0.0
     phase: float = 0.0
     value: float | None = None
+    relative: bool = False
 
 
 @dataclass(frozen=True)
@@ -379,6 +384,7 @@ def scenario(sc: dict[str, Any]) -> Scenario:
             offset=r.get("offset", 0.0),
             phase=r.get("phase", 0.0),
             value=r.get("value"),
+            relative=r.get("relative", False),
         )
         for r in sc["references"]
     )

@@ -277,6 +277,22 @@ class Text(Node):
 
 
 @dataclass(frozen=True)
+class Boolean(Node):
+    """true or false (YAML's true/false; not 0/1, not strings)."""
+
+    description: str = ""
+
+    def validate(self, value: Any, path: str, problems: list[Problem]) -> Any:
+        if not isinstance(value, bool):
+            problems.append(Problem(path, f"expected true or false, got {describe(value)}"))
+            return INVALID
+        return value
+
+    def schema(self) -> dict[str, Any]:
+        return {"type": "boolean", "description": self.description}
+
+
+@dataclass(frozen=True)
 class Choice(Node):
     """One of a fixed set of strings."""
 

@@ -2,9 +2,10 @@ seadesign: 1
 name: planar3
 description: >-
   Three-link planar arm in a vertical plane with an SEA at every joint (the paper's 3-DOF
-  example). Nominal link inertias are the diagonal of the arm's inertia matrix at the
-  stretched-out posture (links 0.40/0.35/0.30 m, 2.0/1.5/1.0 kg), reflected to the joint side;
-  motors and springs are of the size of the open SEA benchmark (gear 1:100).
+  example, Fig. 2). Links 0.40/0.35/0.30 m, 2.0/1.5/1.0 kg; motors and springs of the size of
+  the open SEA benchmark (gear 1:100), joint side. Nominal link inertias are mid-range values of
+  the arm's inertia-matrix diagonal (shoulder 0.92-1.44, elbow 0.29-0.32, wrist 0.03 kg m^2
+  without payload); everything else the controller meets is disturbance.
 sample_time: 0.0005
 joints:
   - name: shoulder
@@ -13,34 +14,42 @@ joints:
       motor_inertia: 2.78
       motor_damping: 15.0
       stiffness: 5000.0
-      link_inertia: 1.2
+      link_inertia: 1.1
       link_damping: 0.05
     observer:
-      bandwidth: 300.0
-    design:
-      decay_rate: 30.0
+      bandwidth: 120.0
+    design:              # moderate region: delay margin ~1.6 ms leaves room for sampling and
+      decay_rate: 15.0   # the differenced velocities (the bench spec's 400 rad/s does not)
       min_damping: 0.7
-      max_natural_frequency: 400.0
-    disturbance_bounds:      # gravity and coupling of ~30 N m at ~1 Hz: 30 (2 pi)^3 ~ 7.4e3
+      max_natural_frequency: 160.0
+    disturbance_bounds:
       matched: 2000.0
       mismatched: 8000.0
+    torque_limit: 150.0
+    force_regulariser:   # force scenarios: a point contact leaves the redundant arm free
+      stiffness: 5.0     # directions; a weak virtual spring holds them
+      damping: 1.0
   - name: elbow
     mode: position
     nominal:
       motor_inertia: 1.5
       motor_damping: 8.0
       stiffness: 3000.0
-      link_inertia: 0.32
+      link_inertia: 0.3
       link_damping: 0.03
     observer:
-      bandwidth: 300.0
-    design:
-      decay_rate: 30.0
+      bandwidth: 120.0
+    design:              # moderate region: delay margin ~1.6 ms leaves room for sampling and
+      decay_rate: 15.0   # the differenced velocities (the bench spec's 400 rad/s does not)
       min_damping: 0.7
-      max_natural_frequency: 400.0
+      max_natural_frequency: 160.0
     disturbance_bounds:
       matched: 1500.0
       mismatched: 4000.0
+    torque_limit: 80.0
+    force_regulariser:   # force scenarios: a point contact leaves the redundant arm free
+      stiffness: 5.0     # directions; a weak virtual spring holds them
+      damping: 1.0
   - name: wrist
     mode: position
     nominal:
@@ -50,11 +59,84 @@ joints:
       link_inertia: 0.03
       link_damping: 0.01
     observer:
-      bandwidth: 300.0
-    design:
-      decay_rate: 30.0
+      bandwidth: 120.0
+    design:              # moderate region: delay margin ~1.6 ms leaves room for sampling and
+      decay_rate: 15.0   # the differenced velocities (the bench spec's 400 rad/s does not)
       min_damping: 0.7
-      max_natural_frequency: 400.0
+      max_natural_frequency: 160.0
     disturbance_bounds:
       matched: 1000.0
       mismatched: 1500.0
+    torque_limit: 40.0
+    force_regulariser:   # force scenarios: a point contact leaves the redundant arm free
+      stiffness: 5.0     # directions; a weak virtual spring holds them
+      damping: 1.0
+robot:
+  gravity: 9.81
+  tip_radius: 0.01
+  links:
+    - {length: 0.40, mass: 2.0, com: 0.200, inertia: 0.026667}
+    - {length: 0.35, mass: 1.5, com: 0.175, inertia: 0.015313}
+    - {length: 0.30, mass: 1.0, com: 0.150, inertia: 0.007500}
+actual:                  # the simulated arm: nominal values perturbed, plus friction/hysteresis
+  seed: 7
+  uncertainty: {motor_inertia: 0.1, motor_damping: 0.2, stiffness: 0.05, link_damping: 0.3,
+                link_mass: 0.1, link_inertia: 0.2}
+  joints:
+    - motor_friction: {coulomb: 1.0, static: 1.5, stribeck_velocity: 0.05}
+      link_friction: {coulomb: 0.3, static: 0.4, stribeck_velocity: 0.05}
+      hysteresis: {max_torque: 0.5, stiffness: 1000.0}
+    - motor_friction: {coulomb: 0.8, static: 1.2, stribeck_velocity: 0.05}
+      link_friction: {coulomb: 0.2, static: 0.3, stribeck_velocity: 0.05}
+      hysteresis: {max_torque: 0.4, stiffness: 800.0}
+    - motor_friction: {coulomb: 0.4, static: 0.6, stribeck_velocity: 0.05}
+      link_friction: {coulomb: 0.1, static: 0.15, stribeck_velocity: 0.05}
+      hysteresis: {max_torque: 0.2, stiffness: 500.0}
+sensors:
+  encoder_bits: 23
+  motor_angle_noise: 2.0e-6
+  link_angle_noise: 2.0e-6
+  velocity: difference
+  velocity_filter: 2000.0
+  seed: 1
+scenarios:
+  - name: regulation     # the paper's Fig. 3: steps at every joint, payloads added at 3 s
+    duration: 10.0
+    settle: 1.0
+    references:
+      - {type: step, steps: [{time: 0.5, value: 0.6}, {time: 6.0, value: 0.2}], transition: 0.6}
+      - {type: step, steps: [{time: 1.0, value: 0.8}, {time: 6.5, value: 0.4}], transition: 0.6}
+      - {type: step, steps: [{time: 1.5, value: -0.6}, {time: 7.0, value: 0.3}], transition: 0.6}
+    payloads:
+      - {link: 1, position: 0.175, mass: 1.0, time: 3.0}   # between joints 2 and 3
+      - {link: 2, position: 0.30, mass: 2.5, time: 3.0}    # at the tip
+  - name: tracking       # the paper's Fig. 4: sinusoids, payloads added at 3 s
+    duration: 10.0
+    settle: 1.0
+    references:          # offset = amplitude and phase -pi/2: each starts at rest at 0
+      - {type: sine, amplitude: 0.4, frequency: 0.4, offset: 0.4, phase: -1.5707963}
+      - {type: sine, amplitude: 0.5, frequency: 0.5, offset: 0.5, phase: -1.5707963}
+      - {type: sine, amplitude: 0.6, frequency: 0.6, offset: -0.6, phase: 1.5707963}
+    payloads:
+      - {link: 1, position: 0.175, mass: 1.0, time: 3.0}
+      - {link: 2, position: 0.30, mass: 2.5, time: 3.0}
+  - name: force_soft    # the paper's Fig. 5: force regulation against a soft ball
+    duration: 10.0
+    settle: 1.5
+    mode: force
+    initial: [-0.5, 1.2, 0.8]   # tip at (0.640, 0.333) m, touching the ball sideways
+    references:          # J^T n f for a contact force f of 10 N, then 20 N, then 10 N
+      - {type: step, relative: true, steps: [{time: 0.5, value: 3.774}, {time: 4.0, value: 7.548}, {time: 7.0, value: 3.774}], transition: 0.5}
+      - {type: step, relative: true, steps: [{time: 0.5, value: 5.438}, {time: 4.0, value: 10.877}, {time: 7.0, value: 5.438}], transition: 0.5}
+      - {type: step, relative: true, steps: [{time: 0.5, value: 3.0}, {time: 4.0, value: 6.0}, {time: 7.0, value: 3.0}], transition: 0.5}
+    ball: {center: [0.58010, 0.33720], radius: 0.05, stiffness: 2000.0, damping: 20.0}
+  - name: force_stiff    # the paper's Fig. 6: force regulation against a stiff ball
+    duration: 10.0
+    settle: 1.5
+    mode: force
+    initial: [-0.5, 1.2, 0.8]   # tip at (0.640, 0.333) m, touching the ball sideways
+    references:          # J^T n f for a contact force f of 10 N, then 20 N, then 10 N
+      - {type: step, relative: true, steps: [{time: 0.5, value: 3.774}, {time: 4.0, value: 7.548}, {time: 7.0, value: 3.774}], transition: 0.5}
+      - {type: step, relative: true, steps: [{time: 0.5, value: 5.438}, {time: 4.0, value: 10.877}, {time: 7.0, value: 5.438}], transition: 0.5}
+      - {type: step, relative: true, steps: [{time: 0.5, value: 3.0}, {time: 4.0, value: 6.0}, {time: 7.0, value: 3.0}], transition: 0.5}
+    ball: {center: [0.58010, 0.33720], radius: 0.05, stiffness: 50000.0, damping: 200.0}
