@@ -14,7 +14,9 @@ for pkg in "${APT_PACKAGES[@]}"; do
   dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
 done
 PYTHON=${PYTHON:-python3}
-if ((${#missing[@]})) && ! "$PYTHON" -m venv --help >/dev/null 2>&1; then
+# Debian splits ensurepip out of the interpreter: "venv --help" works without it, creating one
+# does not. Install the packages whenever one is missing and venv cannot bootstrap pip.
+if ((${#missing[@]})) && ! "$PYTHON" -c 'import ensurepip, venv' >/dev/null 2>&1; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     apt-get update
     apt-get install -y --no-install-recommends "${missing[@]}"

@@ -14,9 +14,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from seadesign.analysis import LoopModels, Margins, loop_models, margins
-from seadesign.errors import Problem, SpecError
+from seadesign.errors import DesignError, Problem, SpecError
 from seadesign.law import ControlLaw, Regulariser, control_law, error_input_map, output_row
-from seadesign.model import JointModel, model_of, symbolic_model
+from seadesign.model import JointModel, model_of, models_of, symbolic_model
 from seadesign.observer import ObserverDesign, StackedObserver, design_observer, stacked
 from seadesign.spec import JointSpec, Mode, Spec
 from seadesign.synthesis import Synthesis, synthesise
@@ -27,6 +27,13 @@ Array = NDArray[np.float64]
 #: fastest of the observer and the closed-loop poles.
 ANALYSIS_LOW_FACTOR = 1e-2
 ANALYSIS_HIGH_FACTOR = 10.0
+#: Poles of the nominal loop with Re above -MARGINAL_TOL * max_natural_frequency count as on the
+#: imaginary axis (a true zero eigenvalue computes as ~1e-10 here).
+MARGINAL_TOL = 1e-7
+#: Robustness below which a design gets a warning (it is still a valid design of the spec).
+WARN_DELAY_SAMPLES = 2.0  # delay margin in sample periods
+WARN_STABILITY_MARGIN = 0.5  # min |1 + L(jw)|
+WARN_PHASE_MARGIN = 30.0  # deg
 
 
 @dataclass(frozen=True)
@@ -50,6 +57,7 @@ class JointDesign:
     loops: LoopModels
     margins: Margins
     analysis_range: tuple[float, float]
+    warnings: tuple[str, ...] = ()
     timings: dict[str, float] = field(default_factory=dict, compare=False)
 
     @property
@@ -97,6 +105,7 @@ def design_joint(spec: Spec, index: int) -> JointDesign:
     fastest = max(j.design.max_natural_frequency, *(abs(p) for p in obs.poles))
     rng = (ANALYSIS_LOW_FACTOR * j.design.decay_rate, ANALYSIS_HIGH_FACTOR * fastest)
     mg = margins(loops, j.mode, *rng)
+    _check_nominal_loop(j, loops.closed_poles)
     t4 = time.perf_counter()
     return JointDesign(
         spec=j,
@@ -105,6 +114,7 @@ def design_joint(spec: Spec, index: int) -> JointDesign:
         observer_matrices=obs_m,
         estimation_bounds=bounds,
         error_map=D,
+        warnings=_robustness_warnings(mg, spec.sample_time),
         synthesis=syn,
         law=law,
         loops=loops,
@@ -112,6 +122,42 @@ def design_joint(spec: Spec, index: int) -> JointDesign:
         analysis_range=rng,
         timings={"model": t1 - t0, "observer": t2 - t1, "lmi": t3 - t2, "analysis": t4 - t3},
     )
+
+
+def _check_nominal_loop(j: JointSpec, poles: tuple[complex, ...]) -> None:
+    """Every pole of the nominal loop in the open left half plane, but the generator's.
+
+    Force joints carry an anchor state (always a zero eigenvalue) and, without a regulariser
+    spring, the generator's link angle (a second one): both are reference states, not feedback.
+    """
+    tol = MARGINAL_TOL * j.design.max_natural_frequency
+    expected = 0 if j.mode is Mode.POSITION else (1 if j.force_regulariser[0] > 0 else 2)
+    ranked = sorted(poles, key=lambda p: -p.real)
+    marginal, others = ranked[:expected], ranked[expected:]
+    bad = [p for p in others if p.real >= -tol] + [p for p in marginal if p.real > tol]
+    if bad:
+        raise DesignError(
+            j.name,
+            "the nominal closed loop (plant + DOb + law) is not stable: poles "
+            + ", ".join(f"{p.real:.4g}{p.imag:+.4g}j" for p in bad),
+            "the joint is too extreme for this design; check its parameters and region",
+        )
+
+
+def _robustness_warnings(mg: Margins, sample_time: float) -> tuple[str, ...]:
+    out = []
+    if mg.delay_margin < WARN_DELAY_SAMPLES * sample_time:
+        out.append(
+            f"delay margin {mg.delay_margin * 1e3:.3g} ms is below {WARN_DELAY_SAMPLES:g} sample "
+            f"periods ({WARN_DELAY_SAMPLES * sample_time * 1e3:.3g} ms): sampling and velocity "
+            "estimation may destabilise the loop; lower design.max_natural_frequency or the "
+            "observer bandwidth"
+        )
+    if mg.stability_margin < WARN_STABILITY_MARGIN:
+        out.append(f"the loop passes within {mg.stability_margin:.3g} of -1 (min |1 + L|)")
+    if mg.phase_margin_deg < WARN_PHASE_MARGIN:
+        out.append(f"phase margin {mg.phase_margin_deg:.3g} deg is below {WARN_PHASE_MARGIN:g}")
+    return tuple(out)
 
 
 _SPEC: list[Spec] = []
@@ -134,6 +180,7 @@ def design(spec: Spec, workers: int | None = None) -> Design:
 
     t0 = time.perf_counter()
     symbolic_model()  # derive once here, so that forked workers inherit it
+    models_of(spec)  # refuse every ill-conditioned joint at once, before any design work
     t_sym = time.perf_counter() - t0
     n = len(spec.joints)
     k = workers if workers is not None else min(os.cpu_count() or 1, n)

@@ -129,7 +129,6 @@ def joint_document(jd: JointDesign) -> dict[str, Any]:
             "disk_lmi_max_eig": _num(cert.disk_max_eig),
             "sector_lmi_max_eig": _num(cert.sector_max_eig),
             "ellipsoid_lmi_max_eig": _num(cert.ellipsoid_max_eig),
-            "eq18_residual": _num(cert.eq18_residual),
             "pole_decay_margin": _num(cert.pole_decay_margin),
             "pole_frequency_margin": _num(cert.pole_frequency_margin),
             "pole_damping_margin": _num(cert.pole_damping_margin),
@@ -170,6 +169,7 @@ def joint_document(jd: JointDesign) -> dict[str, Any]:
             "analysis_closed_loop_poles": _poles(jd.loops.closed_poles),
         },
         "solver": {"solves": syn.solves, "statuses": list(syn.solver_status)},
+        "warnings": list(jd.warnings),
     }
 
 

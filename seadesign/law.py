@@ -84,7 +84,7 @@ def spring_coefficients(model: JointModel) -> tuple[float, float]:
 class ControlLaw:
     """``u = Fx x + Fr r + Fg g + Fd dhat`` and ``g' = Ag g + Bgr r + Bgd dhat``.
 
-    Also ``xi_ref = Xr r + Xg g + Xd dhat`` and ``phi = Pr r + Pg g + Pd dhat`` for logging.
+    Also ``xi_ref = Xr r + Xg g + Xd dhat`` (the state reference of Eq. 15).
     """
 
     mode: Mode

@@ -135,16 +135,22 @@ def _scaled_conditions(p: tuple[float, ...], omega: float) -> tuple[float, float
     choice of units and large only when the joint is genuinely hard to control at ``w``.
     """
     sym = symbolic_model()
-    A = np.array(sym.A(p))
-    b = np.array(sym.b(p))
-    T = np.array(sym.T(p))
-    Sx = np.diag([1.0, omega, 1.0, omega])
-    As = np.linalg.solve(Sx, A @ Sx) / omega
-    bs = np.linalg.solve(Sx, b) * p[0] * omega
-    Cs = np.hstack([np.linalg.matrix_power(As, i) @ bs for i in range(4)])
-    D = np.diag([omega**-i for i in range(4)]) / T[0, 2]
-    Ts = D @ T @ Sx
-    return float(np.linalg.cond(Cs)), float(np.linalg.cond(Ts))
+    with np.errstate(all="ignore"):
+        A = np.array(sym.A(p))
+        b = np.array(sym.b(p))
+        T = np.array(sym.T(p))
+        Sx = np.diag([1.0, omega, 1.0, omega])
+        As = np.linalg.solve(Sx, A @ Sx) / omega
+        bs = np.linalg.solve(Sx, b) * p[0] * omega
+        Cs = np.hstack([np.linalg.matrix_power(As, i) @ bs for i in range(4)])
+        D = np.diag([omega**-i for i in range(4)]) / T[0, 2]
+        Ts = D @ T @ Sx
+    if not (np.isfinite(Cs).all() and np.isfinite(Ts).all()):
+        return math.inf, math.inf  # the parameters overflow float64 arithmetic
+    try:
+        return float(np.linalg.cond(Cs)), float(np.linalg.cond(Ts))
+    except np.linalg.LinAlgError:
+        return math.inf, math.inf
 
 
 #: Dimensionless groups of the joint at the working frequency w: (name, parameter exponents in
@@ -163,11 +169,13 @@ EXTREME_DECADES = 3.0
 
 
 def _blame(p: tuple[float, ...], omega: float) -> tuple[int, str, float]:
-    """The parameter most responsible for an ill-conditioned joint, and its worst group.
+    """What is most responsible for an ill-conditioned joint, and its worst group.
 
-    Condition numbers saturate in floating point, so instead of differentiating them, each
-    parameter is scored by how its change would move the dimensionless groups that are extreme
-    (more than EXTREME_DECADES decades from 1; damping groups only when large) further out.
+    Returns an index: 0-4 a nominal parameter, 5 the design frequency ``w`` itself. Condition
+    numbers saturate in floating point, so instead of differentiating them, each candidate is
+    scored by how changing it would move the extreme dimensionless groups (more than
+    EXTREME_DECADES decades from 1; damping groups only when large) further out, weighted by
+    how extreme each group is.
     """
     logs = []
     for _, exps, w_exp, _ in _GROUPS:
@@ -181,25 +189,36 @@ def _blame(p: tuple[float, ...], omega: float) -> tuple[int, str, float]:
     def badness(lg: float, two_sided: bool) -> float:
         return abs(lg) if two_sided else max(lg, 0.0)
 
-    def slopes(threshold: float) -> list[float]:
-        out = [0.0] * 5
-        for (_, exps, _, two_sided), lg in zip(_GROUPS, logs, strict=True):
-            if math.isfinite(lg) and badness(lg, two_sided) > threshold:
-                for k, e in enumerate(exps):
-                    out[k] += math.copysign(1.0, lg) * e
+    def scores(threshold: float) -> list[float]:
+        out = [0.0] * 6
+        for (_, exps, w_exp, two_sided), lg in zip(_GROUPS, logs, strict=True):
+            excess = badness(lg, two_sided) - threshold if math.isfinite(lg) else 0.0
+            if excess > 0:
+                for k, e in enumerate((*exps, w_exp)):
+                    if e:  # direction only: w enters squared, but is one quantity like k
+                        out[k] += excess * math.copysign(1.0, lg) * math.copysign(1.0, e)
         return out
 
-    sl = slopes(EXTREME_DECADES)
-    if not any(sl):
-        sl = slopes(-1.0)
-    # Ties go to the parameter in fewer groups: had the other one been wrong, more groups
-    # would be off.
-    memberships = [sum(1 for g in _GROUPS if g[1][k] != 0) for k in range(5)]
-    i = max(range(5), key=lambda k: (abs(sl[k]), -memberships[k]))
+    sc = scores(EXTREME_DECADES)
+    if not any(sc):
+        sc = scores(0.0)
+
+    # Ties go to the candidate whose stiffness groups are all extreme (had the other one been
+    # wrong, its other groups would be off too), then to the one in fewer groups.
+    def consistent(k: int) -> float:
+        mine = [
+            abs(lg) > EXTREME_DECADES
+            for g, lg in zip(_GROUPS, logs, strict=True)
+            if g[3] and (*g[1], g[2])[k] != 0 and math.isfinite(lg)
+        ]
+        return sum(mine) / len(mine) if mine else 1.0
+
+    memberships = [sum(1 for g in _GROUPS if (*g[1], g[2])[k] != 0) for k in range(6)]
+    i = max(range(6), key=lambda k: (round(abs(sc[k]), 9), consistent(k), -memberships[k]))
     worst = max(
         (badness(lg, g[3]), g[0], lg)
         for g, lg in zip(_GROUPS, logs, strict=True)
-        if g[1][i] != 0 and math.isfinite(lg)
+        if (*g[1], g[2])[i] != 0 and math.isfinite(lg)
     )
     return i, worst[1], 10.0 ** worst[2]
 
@@ -222,16 +241,20 @@ def joint_model(
     ):
         if not math.isfinite(cond) or cond > MAX_CONDITION:
             i, group, value = _blame(p, scale_frequency)
-            name = NominalParameters.NAMES[i]
+            if i == 5:
+                field = path.rsplit(".", 1)[0] + ".design.max_natural_frequency"
+                name, given = "max_natural_frequency", scale_frequency
+            else:
+                name = NominalParameters.NAMES[i]
+                field, given = f"{path}.{name}", getattr(parameters, name)
             raise ModelError(
                 [
                     Problem(
-                        f"{path}.{name}",
+                        field,
                         f"the joint {what} at {scale_frequency:g} rad/s (scaled condition number "
-                        f"{cond:.3g} > {MAX_CONDITION:.0e}): {name} = "
-                        f"{getattr(parameters, name):g} gives {group} = {value:.3g}, far from "
-                        "the range where the Brunovsky design is well posed; check its value "
-                        "and units",
+                        f"{cond:.3g} > {MAX_CONDITION:.0e}): {name} = {given:g} gives "
+                        f"{group} = {value:.3g}, far from the range where the Brunovsky design "
+                        "is well posed; check its value and units",
                     )
                 ]
             )
@@ -252,6 +275,19 @@ def joint_model(
         ctrb_condition=ctrb_cond,
         T_condition=t_cond,
     )
+
+
+def models_of(spec: Spec) -> list[JointModel]:
+    """Every joint's model; the problems of all joints are reported together."""
+    out, problems = [], []
+    for i in range(len(spec.joints)):
+        try:
+            out.append(model_of(spec, i))
+        except ModelError as err:
+            problems += err.problems
+    if problems:
+        raise ModelError(problems, spec.source)
+    return out
 
 
 def model_of(spec: Spec, index: int) -> JointModel:

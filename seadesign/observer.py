@@ -38,9 +38,14 @@ Array = NDArray[np.float64]
 #: enough to need the numerical L1 norm; below it a pole counts as real.
 REAL_POLE_TOL = 1e-12
 #: Samples per time constant of the fastest pole and decay factor of the slowest one used when
-#: integrating |h(t)| numerically (complex poles only); gives ~1e-7 relative accuracy.
+#: integrating |h(t)| numerically (complex poles only); measured error of the trapezoid rule
+#: ~2e-7 relative (underestimate), so the result is inflated by L1_SAFETY to stay an upper bound.
 L1_SAMPLES_PER_TAU = 400
 L1_HORIZON_TAUS = 40.0
+L1_SAFETY = 1e-5
+#: Most samples the integration may take (the spec refuses observer damping below 0.1, which
+#: keeps the count near 1e4; this guards the function on its own).
+L1_MAX_SAMPLES = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -80,6 +85,10 @@ def _l1_norms(Ao: Array, poles: tuple[complex, ...]) -> Array:
     slowest = min(-p.real for p in poles)
     dt = 1.0 / (fastest * L1_SAMPLES_PER_TAU)
     n = int(np.ceil(L1_HORIZON_TAUS / slowest / dt)) + 1
+    if n > L1_MAX_SAMPLES:
+        raise ValueError(
+            f"observer poles too lightly damped to bound the estimation error ({n} samples)"
+        )
     step = scipy.linalg.expm(Ao * dt)
     x = np.array([0.0, 0.0, 1.0])  # impulse enters the third error state, Eq. (12)
     # Error of d^ is e1; of d^' is e2 = (s + L1) e1; of d^'' is e3 (state-space form of Eq. 12).
@@ -88,7 +97,8 @@ def _l1_norms(Ao: Array, poles: tuple[complex, ...]) -> Array:
         h[i] = x
         x = step @ x
     a = np.abs(h)
-    return np.asarray(dt * (a.sum(axis=0) - 0.5 * (a[0] + a[-1])), dtype=np.float64)
+    integral = dt * (a.sum(axis=0) - 0.5 * (a[0] + a[-1]))
+    return np.asarray(integral * (1.0 + L1_SAFETY), dtype=np.float64)
 
 
 def design_observer(poles: tuple[complex, complex, complex]) -> ObserverDesign:

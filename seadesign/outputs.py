@@ -18,8 +18,7 @@ from seadesign.errors import OutputError, Problem, SpecError
 
 def prepare_directory(directory: Path) -> None:
     """Create ``directory`` (and parents); refuse a path that is a file (exit code 2)."""
-    if directory.exists() and not directory.is_dir():
-        raise SpecError([Problem("", "output path exists and is not a directory")], str(directory))
+    check_destination(directory)
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as err:
@@ -70,11 +69,6 @@ def check_destination(directory: Path) -> None:
         raise SpecError([Problem("", f"{probe} is not a directory")], str(directory))
     if not os.access(probe, os.W_OK | os.X_OK):
         raise OutputError(str(directory), f"{probe} is not writable")
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (temporary file + fsync + rename)."""
-    write_files(path.parent, {path.name: data})
 
 
 def write_files(directory: Path, files: Mapping[str, bytes]) -> list[Path]:

@@ -203,6 +203,7 @@ def joint_section(jd: JointDesign) -> list[str]:
         f"| feedback bandwidth to {mg.bandwidth_output} | {mg.bandwidth:.4g} rad/s "
         f"({mg.bandwidth / (2 * math.pi):.4g} Hz) |",
         "",
+        *(["### Warnings", "", *[f"- {w}" for w in jd.warnings], ""] if jd.warnings else []),
         f"![pole map]({j.name}_poles.png)",
         f"![Bode of the loop and the closed loop]({j.name}_bode.png)",
         "",
@@ -221,7 +222,7 @@ def markdown(d: Design) -> str:
         "K and P of Eq. (18) from LMI regions (Chilali & Gahinet 1996) and an invariant "
         "ellipsoid.",
         "",
-        "| joint | mode | K | error poles |max| | ultimate bound | phase margin | delay margin "
+        "| joint | mode | K | fastest error pole | ultimate bound | phase margin | delay margin "
         "| bandwidth |",
         "|---|---|---|---|---|---|---|---|",
     ]

@@ -151,7 +151,11 @@ class Number(Node):
         if self.integer and not isinstance(value, int):
             problems.append(Problem(path, f"expected {kind}, got {describe(value)}"))
             return INVALID
-        if not math.isfinite(value):
+        try:
+            finite = math.isfinite(value)
+        except OverflowError:  # an integer literal beyond float range
+            finite = False
+        if not finite:
             problems.append(
                 Problem(path, f"must be finite{unit and ' (' + self.unit + ')'}, got {value!r}")
             )
@@ -218,7 +222,7 @@ class Identifier(Node):
                 Problem(path, f"expected a string (C identifier), got {describe(value)}")
             )
             return INVALID
-        if not _C_IDENTIFIER.match(value):
+        if not _C_IDENTIFIER.fullmatch(value):
             problems.append(
                 Problem(
                     path,

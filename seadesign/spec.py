@@ -55,6 +55,9 @@ SPEC_FORMAT_VERSION = 1
 #: section 3). Faster observers need a shorter sample time.
 MAX_POLE_SAMPLE_PRODUCT = 0.5
 
+#: Smallest damping ratio accepted for explicit observer poles.
+MIN_OBSERVER_DAMPING = 0.1
+
 #: Longest spec or joint name: the spec name prefixes exported C symbols (``<name>_reset``),
 #: and C99 guarantees 31 significant characters for external identifiers (5.2.4.1).
 MAX_SPEC_NAME = 24
@@ -126,8 +129,8 @@ _DESIGN = Record(
 _BOUNDS = Record(
     description="Bounds on the third time derivative of the disturbances (for the ultimate bound).",
     fields={
-        "matched": Number("N m/s^3", "sup |d^3/dt^3 tau_dis^mtc|", ge=0.0),
-        "mismatched": Number("N m/s^3", "sup |d^3/dt^3 tau_dis^mmtc|", ge=0.0),
+        "matched": Number("N m/s^3", "sup |d^3/dt^3 tau_dis^mtc|", ge=0.0, le=1e12),
+        "mismatched": Number("N m/s^3", "sup |d^3/dt^3 tau_dis^mmtc|", ge=0.0, le=1e12),
     },
     required=("matched", "mismatched"),
 )
@@ -353,6 +356,8 @@ def parse_yaml(text: str, source: str = "") -> Any:
         raise SpecError([Problem("", f"not valid YAML at {where}: {what}")], source) from err
     except yaml.YAMLError as err:
         raise SpecError([Problem("", f"not valid YAML: {err}")], source) from err
+    except RecursionError as err:
+        raise SpecError([Problem("", "nested too deeply to be a spec")], source) from err
     if data is None:
         raise SpecError([Problem("", "the file is empty (expected a spec mapping)")], source)
     if _expanded_size(data, MAX_EXPANDED_NODES) > MAX_EXPANDED_NODES:
@@ -384,10 +389,20 @@ def _expanded_size(data: Any, limit: int) -> int:
     return count
 
 
+#: Largest spec file read (a spec is a few kB; this refuses devices and runaway files early).
+MAX_SPEC_BYTES = 1 << 20
+
+
 def read_text(path: Path) -> str:
     """Read an input file; unreadable files become a SpecError (exit code 2)."""
     try:
-        return path.read_text(encoding="utf-8")
+        with path.open("rb") as fh:
+            raw = fh.read(MAX_SPEC_BYTES + 1)
+        if len(raw) > MAX_SPEC_BYTES:
+            raise SpecError(
+                [Problem("", f"larger than {MAX_SPEC_BYTES} bytes; not a spec")], str(path)
+            )
+        return raw.decode("utf-8")
     except FileNotFoundError as err:
         raise SpecError([Problem("", "file not found")], str(path)) from err
     except IsADirectoryError as err:
@@ -494,7 +509,18 @@ def _check_joint(
     if sample_time is None:
         return
     if obs is not None:
-        fastest = max(abs(p) for p in _poles(obs))
+        poles = _poles(obs)
+        worst = min(-p.real / abs(p) for p in poles)
+        if worst < MIN_OBSERVER_DAMPING:
+            problems.append(
+                Problem(
+                    join(join(path, "observer"), "poles"),
+                    f"a pole pair has damping ratio {worst:.3g}; need >= {MIN_OBSERVER_DAMPING:g} "
+                    "(a lightly damped observer rings on every disturbance change and its error "
+                    "bound grows as 1/damping)",
+                )
+            )
+        fastest = max(abs(p) for p in poles)
         key = "bandwidth" if "bandwidth" in obs else "poles"
         _check_rate(
             join(join(path, "observer"), key),

@@ -20,14 +20,17 @@ and minimise ``c^T X c``, the square of the certified ultimate bound on the outp
 (link-angle or spring-torque error), with a line search over ``a``. ``P = X^-1`` then satisfies
 Eq. (18), ``(Lambda - beta K)^T P + P (Lambda - beta K) = -Q`` with ``Q > 0``.
 
-Scaling: the Brunovsky coordinates are badly scaled (components differ by powers of the
-bandwidth), so the problem is solved for ``xi~ = S^-1 xi`` with ``S = diag(1, w, w^2, w^3)`` and
-time ``tau = w t`` (``w`` = the largest allowed natural frequency): ``Lambda~ = S^-1 Lambda S / w``,
-``beta~ = e4``, ``K = w^4 K~ S^-1``, ``X = S X~ S``. ``D`` is normalised to unit norm (the ellipsoid
-scales with it). Every certificate is re-checked with numpy from K and X alone, independently of
-the solver's status, in the scaled coordinates (a congruence and a time scaling of the original
-ones, which preserve definiteness), and the closed-loop eigenvalues are checked in the original
-coordinates too.
+Conditioning. (1) With ``K = a_c + K0`` the closed loop is ``S - e4 K0`` (S the shift matrix):
+the LMIs are solved for K0 on the plant-free integrator chain. (2) The Brunovsky coordinates
+are badly scaled (components differ by powers of the bandwidth), so the problem is solved for
+``xi = diag(s) xi'`` with ``s = diag(1, w, w^2, w^3) d`` and time ``tau = w t`` (``w`` = the
+largest allowed natural frequency; ``d`` a balancing from the reachable set of a reference
+loop), giving ``K0 = s4 w K' diag(s)^-1`` and ``X = n^2 diag(s) X' diag(s)``, where ``D`` was
+normalised by ``n`` (the ellipsoid scales with it). (3) The region is shrunk and D inflated by
+REGION_MARGIN. Every certificate is then re-checked with numpy from K, X and mu alone,
+independently of the solver's status, in coordinates of X's own Jacobi scaling (a congruence
+and a time scaling, which preserve definiteness), and the closed-loop eigenvalues are checked
+in the original coordinates too.
 """
 
 from __future__ import annotations
@@ -65,6 +68,12 @@ EIG_TOL = 1e-9
 #: golden-section refinement in the bracket around the best point.
 A_GRID = tuple(np.geomspace(1e-3, 2.0, 9))
 GOLDEN_STEPS = 7
+#: The LMIs are solved on the spec's region shrunk by this relative amount (decay rate up,
+#: radius and sector angle down) and with the disturbance map inflated by it, so that the
+#: solutions, which sit on the boundary of what they are asked, meet the spec's own region and
+#: ellipsoid with a margin the independent re-check can see (without it, bound-minimising
+#: solutions kept margins of ~1e-9, below the re-check's threshold).
+REGION_MARGIN = 1e-3
 #: Solver statuses whose point is examined; it counts only if it then re-checks independently.
 ACCEPTED = ("optimal", "optimal_inaccurate")
 
@@ -79,7 +88,6 @@ class Certificate:
     disk_max_eig: float
     sector_max_eig: float
     ellipsoid_max_eig: float
-    eq18_residual: float  # ||Acl^T P + P Acl + Q|| / ||Q||, original coordinates
     pole_decay_margin: float  # min(-Re s) - alpha, rad/s; >= 0
     pole_frequency_margin: float  # r - max |s|, rad/s; >= 0
     pole_damping_margin: float  # min damping - zeta_min; >= 0
@@ -244,9 +252,9 @@ def diagnose_region(Lambda: Array, region: DesignRegion) -> tuple[bool, str]:
     if feasible(names):
         return True, ""
     fields = {
-        "decay": f"design.decay_rate ({region.decay_rate:g} rad/s)",
-        "disk": f"design.max_natural_frequency ({region.max_natural_frequency:g} rad/s)",
-        "sector": f"design.min_damping ({region.min_damping:g})",
+        "decay": f"design.decay_rate ({region.decay_rate:.8g} rad/s)",
+        "disk": f"design.max_natural_frequency ({region.max_natural_frequency:.8g} rad/s)",
+        "sector": f"design.min_damping ({region.min_damping:.8g})",
     }
     culprits = [n for n in names if feasible(tuple(m for m in names if m != n))]
     hint = ""
@@ -378,7 +386,6 @@ def recheck(
     P = 0.5 * (P + P.T)
     Q = -(Acl.T @ P + P @ Acl)
     Q = 0.5 * (Q + Q.T)
-    eq18 = float(np.linalg.norm(Acl.T @ P + P @ Acl + Q) / max(float(np.linalg.norm(Q)), 1e-300))
     poles_s = np.linalg.eigvals(As) * w
     poles_o = np.linalg.eigvals(Acl)
     agree = float(np.max(np.abs(np.sort_complex(poles_s) - np.sort_complex(poles_o))) / w)
@@ -420,7 +427,6 @@ def recheck(
         disk_max_eig=disk,
         sector_max_eig=sector,
         ellipsoid_max_eig=ellipsoid,
-        eq18_residual=eq18,
         pole_decay_margin=decay_margin,
         pole_frequency_margin=freq_margin,
         pole_damping_margin=damping_margin,
@@ -433,6 +439,15 @@ def recheck(
     return cert, P, Q, poles
 
 
+def _shrunk(region: DesignRegion, m: float) -> DesignRegion:
+    theta = math.acos(region.min_damping) * (1.0 - m)
+    return DesignRegion(
+        decay_rate=region.decay_rate * (1.0 + m),
+        min_damping=math.cos(theta),
+        max_natural_frequency=region.max_natural_frequency * (1.0 - m),
+    )
+
+
 def synthesise(
     joint: str, Lambda: Array, beta: Array, D: Array, c: Array, region: DesignRegion
 ) -> Synthesis:
@@ -441,13 +456,18 @@ def synthesise(
     Minimises the certified ultimate bound on ``|c^T e|``. When no solution re-checks, the region
     alone is tested (``diagnose_region``) and DesignError names the constraint to relax.
     """
-    sc = _scaled_problem(Lambda, D, c, region)
+    # With K = a_c + K0 the closed loop is Lambda - beta K = S - e4 K0, S the shift matrix
+    # (Lambda's last row is a_c, beta = e4): the LMIs are solved for K0 on the plant-free chain,
+    # whose data are O(1) after scaling however stiff or slow the joint is.
+    a_c = np.asarray(Lambda[3], dtype=np.float64)
+    shift = np.eye(4, k=1)
+    sc = _scaled_problem(shift, D * (1.0 + REGION_MARGIN), c, _shrunk(region, REGION_MARGIN))
     has_d = sc.n > 0
     D_check = D if has_d else np.zeros_like(D)
     failures: list[str] = []
 
     def certify(Xs: Array, Ys: Array, mu: Array, a_s: float) -> _Candidate | None:
-        K = sc.gain(Ys @ np.linalg.inv(Xs))
+        K = a_c + sc.gain(Ys @ np.linalg.inv(Xs))
         X = sc.ellipsoid(Xs)
         mu_phys = mu * sc.w
         cert, P, Q, poles = recheck(Lambda, beta, K, X, D_check, mu_phys, region)
@@ -459,7 +479,7 @@ def synthesise(
 
     best, solves, statuses = _line_search(sc, certify)
     if best is None or best.certificate is None:
-        ok, diagnosis = diagnose_region(Lambda, region)
+        ok, diagnosis = diagnose_region(shift, region)
         if not ok:
             raise DesignError(joint, "the pole region cannot be met", diagnosis)
         detail = ", ".join(sorted(set(statuses)))

@@ -18,7 +18,7 @@ nominal_parameters = st.builds(
     NominalParameters,
     motor_inertia=log_uniform(-2.0, 1.0),
     motor_damping=log_uniform(-3.0, 1.5),
-    stiffness=log_uniform(2.0, 4.5),
+    stiffness=log_uniform(2.0, 6.0),
     link_inertia=log_uniform(-2.5, 0.5),
     link_damping=log_uniform(-4.0, 0.0),
 )
@@ -26,9 +26,9 @@ nominal_parameters = st.builds(
 
 @st.composite
 def regions(draw: Any) -> DesignRegion:
-    w_max = draw(st.floats(min_value=80.0, max_value=900.0))
+    w_max = draw(log_uniform(0.5, 3.0))
     return DesignRegion(
         decay_rate=draw(st.floats(min_value=0.02, max_value=0.4)) * w_max,
-        min_damping=draw(st.floats(min_value=0.0, max_value=0.9)),
+        min_damping=draw(st.floats(min_value=0.0, max_value=0.99)),
         max_natural_frequency=w_max,
     )

@@ -115,6 +115,9 @@ def test_brunovsky_matches_python_control_canonical_form() -> None:
         pytest.param(2, 1e-12, "stiffness", id="tiny-stiffness"),
         pytest.param(3, 1e-8, "link_inertia", id="tiny-link-inertia"),
         pytest.param(4, 1e8, "link_damping", id="huge-link-damping"),
+        pytest.param(1, 1e6 / 15, "motor_damping", id="large-motor-damping"),
+        pytest.param(3, 1e12 / 0.07, "link_inertia", id="huge-link-inertia"),
+        pytest.param(0, 1e-300, "motor_inertia", id="denormal-motor-inertia"),
     ],
 )
 def test_ill_conditioned_joint_is_refused_naming_the_parameter(
@@ -128,3 +131,9 @@ def test_ill_conditioned_joint_is_refused_naming_the_parameter(
     assert problem.path == f"joints[0].nominal.{blamed}"
     assert "condition number" in problem.message
     assert info.value.exit_code == 2
+
+
+def test_design_frequency_far_from_the_joint_is_blamed() -> None:
+    with pytest.raises(ModelError) as info:
+        joint_model(BENCH, 1e-3, "joints[0].nominal")
+    assert info.value.problems[0].path == "joints[0].design.max_natural_frequency"

@@ -74,6 +74,8 @@ def test_error_gains_are_l1_norms_of_the_error_transfer_functions(
         _l1_reference([1.0, L1, L2], den, t_end),
     ]
     np.testing.assert_allclose(obs.error_gains, refs, rtol=L1_RTOL)
+    if not obs.bounds_exact:  # the numerical norm is inflated to stay an upper bound
+        assert np.all(obs.error_gains >= np.array(refs) * (1 - 1e-6))
     # The peak gain is never below the DC gain.
     assert np.all(obs.error_gains >= np.array([1, L1, L2]) / L3 * (1 - L1_RTOL))
 

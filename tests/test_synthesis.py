@@ -26,8 +26,14 @@ from .strategies import nominal_parameters, regions
 POLE_RTOL = 1e-6
 
 
-def error_system(p: NominalParameters, mode: Mode, g: float, d3: tuple[float, float]) -> Any:
-    m = joint_model(p, 400.0)
+def error_system(
+    p: NominalParameters,
+    mode: Mode,
+    g: float,
+    d3: tuple[float, float],
+    region: DesignRegion | None = None,
+) -> Any:
+    m = joint_model(p, region.max_natural_frequency if region else 400.0)
     obs = design_observer((complex(-g),) * 3)
     M = error_input_map(m, obs.L, mode)
     D = M @ m.G @ np.diag([obs.error_gains[0] * d3[0], obs.error_gains[0] * d3[1]])
@@ -73,9 +79,11 @@ def test_certificate_rechecks_and_poles_are_in_the_region(bench_synthesis: tuple
     np.linalg.cholesky(syn.P)
     S = np.diag(1.0 / np.sqrt(np.diag(syn.Q)))
     np.linalg.cholesky(S @ syn.Q @ S)
-    Acl = m.Lambda - np.outer(m.beta, syn.K)
-    resid = Acl.T @ syn.P + syn.P @ Acl + syn.Q
-    assert np.linalg.norm(resid) <= 1e-9 * np.linalg.norm(syn.Q)
+    # P is the inverse of the invariant ellipsoid's matrix X.
+    S = np.diag(1.0 / np.sqrt(np.diag(syn.X)))
+    np.testing.assert_allclose(
+        S @ syn.X @ S @ np.linalg.inv(S) @ syn.P @ np.linalg.inv(S), np.eye(4), atol=1e-8
+    )
 
 
 def test_ultimate_bound_is_the_ellipsoid_extent(bench_synthesis: tuple[Any, ...]) -> None:
@@ -129,13 +137,13 @@ def test_zero_disturbance_bounds_still_give_a_certified_gain() -> None:
     p=nominal_parameters,
     region=regions(),
     mode=st.sampled_from([Mode.POSITION, Mode.FORCE]),
-    g=st.floats(min_value=100.0, max_value=900.0),
+    g=st.floats(min_value=0.5, max_value=2.0),
     d3=st.tuples(st.floats(1.0, 1e5), st.floats(1.0, 1e5)),
 )
 def test_random_admissible_joints_synthesise_and_recheck(
     p: NominalParameters, region: DesignRegion, mode: Mode, g: float, d3: tuple[float, float]
 ) -> None:
-    m, D, c = error_system(p, mode, g, d3)
+    m, D, c = error_system(p, mode, g * region.max_natural_frequency, d3, region)
     syn = synth(m, D, c, region)
     assert syn.certificate.passed
     assert_in_region(np.roots(np.concatenate([[1.0], (syn.K - m.a_c)[::-1]])), region)

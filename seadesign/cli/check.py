@@ -18,11 +18,11 @@ def check(
 ) -> None:
     """Validate SPEC (format, physics, numerical conditioning) and print a summary."""
     with guarded():
-        from seadesign.model import model_of
+        from seadesign.model import models_of
         from seadesign.spec import load_spec
 
         s = load_spec(spec)
-        models = [model_of(s, i) for i in range(len(s.joints))]
+        models = models_of(s)
     print(f"{spec}: valid seadesign spec '{s.name}' (sha256 {s.sha256[:16]})")
     if s.description:
         print(f"  {s.description}")
@@ -30,7 +30,7 @@ def check(
     rows = []
     for j, m in zip(s.joints, models, strict=True):
         n = j.nominal
-        locked = math.sqrt(n.stiffness / n.link_inertia)
+        locked = math.sqrt(n.stiffness / n.motor_inertia)  # link held still
         free = math.sqrt(n.stiffness * (1 / n.motor_inertia + 1 / n.link_inertia))
         fastest = max(abs(p) for p in j.observer.poles)
         obs = (
@@ -67,7 +67,10 @@ def check(
             rows,
         )
     )
-    print("units: rad/s; d3 = bound on the disturbances' third derivative [N m/s^3]")
+    print(
+        "units: rad/s; w_locked = sqrt(k/J) (link held), w_free = sqrt(k (1/J + 1/m)); "
+        "d3 = bound on the disturbances' third derivative [N m/s^3]"
+    )
     for j in s.joints:
         if j.design.decay_rate >= j.design.max_natural_frequency:
             print(

@@ -3,15 +3,12 @@
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import TypeVar
 
 import typer
 
-from seadesign.errors import EXIT_BAD_INPUT, SeadesignError
-
-T = TypeVar("T")
+from seadesign.errors import SeadesignError
 
 
 def err(text: str) -> None:
@@ -32,11 +29,6 @@ def guarded() -> Iterator[None]:
         raise typer.Exit(code=130) from None
 
 
-def bad_input(text: str) -> typer.Exit:
-    err(f"error: {text}")
-    return typer.Exit(code=EXIT_BAD_INPUT)
-
-
 def table(headers: list[str], rows: list[list[str]]) -> str:
     """A plain, aligned text table."""
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(headers)]
@@ -47,8 +39,3 @@ def table(headers: list[str], rows: list[list[str]]) -> str:
     out = [line(headers), line(["-" * w for w in widths])]
     out += [line(r) for r in rows]
     return "\n".join(out)
-
-
-def call(fn: Callable[[], T]) -> T:
-    with guarded():
-        return fn()

@@ -83,6 +83,9 @@ def synth(
             rows,
         )
     )
+    for jd in d.joints:
+        for w in jd.warnings:
+            err(f"warning: joint {jd.spec.name}: {w}")
     print(f"wrote {out / 'design.json'}" + (f" and {out / 'report.md'}" if report else ""))
     if timings:
         err(
