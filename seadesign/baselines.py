@@ -56,10 +56,10 @@ import numpy as np
 import numpy.polynomial.polynomial as npoly
 from numpy.typing import NDArray
 
-from seadesign.analysis import BANDWIDTH_DROP, BODE_POINTS
+from seadesign.analysis import BANDWIDTH_DROP, BODE_POINTS, LoopModels, StateSpaceData, margins
 from seadesign.controller import FLAG_NONFINITE, FLAG_SATURATED, foh_discretise
 from seadesign.design import JointDesign
-from seadesign.spec import Mode
+from seadesign.spec import Mode, ObserverSpec
 
 Array = NDArray[np.float64]
 Kind = Literal["pid", "dob"]
@@ -136,15 +136,18 @@ class BaselineTuning:
        ``|T|`` falls below ``1/sqrt(2)`` (log-log interpolated; inf if it never does). It is
        referred to the *ideal* unit gain, which is ``analysis``'s ``|T(w_low)|``-referred
        definition whenever ``|T(w_low)| = 1`` (the proposed loops, every PID, a position PD);
-       a loop that is already more than 3 dB short at the lowest frequency (the force-mode PD
-       on a free link, whose static gain is ``Kp bm / (bJ + bm + Kp bm)``) has bandwidth 0.
+       a loop that is more than 3 dB short at DC (``static_gain = |T(0)|``) or at the lowest
+       frequency has bandwidth 0. That is the force-mode PD on a free link, whose static gain
+       is ``Kp bm / (bJ + bm + Kp bm)`` and whose ``|T|`` *rises* from there: referred to its
+       own low-frequency gain it would show a meaningless bandwidth above the spring mode.
     5. Search: for each ``alpha`` in DERIVATIVE_WEIGHTS, ``W`` is scanned over SCAN_POINTS
        log-spaced values in ``[SCAN_LOW_FACTOR, SCAN_HIGH_FACTOR] * target`` and, where two
        admissible neighbours bracket the target, bisected on ``log W`` to the target. Among the
        ``alpha`` that reach it the largest phase margin wins (then the larger ``alpha``). If none
        does, the target is unattainable in the family: the admissible point with the highest
        bandwidth (then static gain, then phase margin) is taken, pushed by bisection to the
-       admissibility boundary above it, and ``reached`` is False.
+       admissibility boundary above it, and ``reached`` is False. The DOb's ``g`` is the spec's,
+       not tuned (nominally it leaves T unchanged and only shapes L).
 
     The search uses exact polynomial arithmetic (characteristic roots; gain crossovers as the
     real roots of ``|N(jw)|^2 - |D(jw)|^2`` in ``w^2``). The numbers recorded here are then
@@ -179,6 +182,23 @@ class BaselineTuning:
 # ---------------------------------------------------------------------------------------------
 
 
+def _mul(a: Array | list[float], b: Array | list[float]) -> Array:
+    """Product of two polynomials (coefficient arrays, lowest power first)."""
+    return np.asarray(np.convolve(a, b), dtype=np.float64)
+
+
+def _add(a: Array, b: Array) -> Array:
+    out = np.zeros(max(a.size, b.size))
+    out[: a.size] += a
+    out[: b.size] += b
+    return out
+
+
+def _roots(p: Array) -> NDArray[np.complex128]:
+    """Roots of a polynomial given lowest power first."""
+    return np.asarray(np.roots(p[::-1]), dtype=np.complex128)
+
+
 @dataclass(frozen=True)
 class _Plant:
     """``P = num / den`` (coefficients lowest power first) and the design model of the family."""
@@ -197,7 +217,7 @@ def _nominal_plant(jd: JointDesign) -> _Plant:
     delta1 = np.array([k * (bJ + bm), k * (J + m) + bJ * bm, J * bm + bJ * m, J * m])
     scale = math.sqrt(k * (J + m) / (J * m))
     if jd.spec.mode is Mode.POSITION:
-        den = npoly.polymul([0.0, 1.0], delta1)
+        den = _mul([0.0, 1.0], delta1)
         return _Plant(np.array([k]), den, J + m, bJ + bm, 0.0, 1.0, scale)
     return _Plant(np.array([k * bm, k * m]), delta1, J, bJ, k, k, scale)
 
@@ -252,11 +272,11 @@ def _polys(kind: Kind, plant: _Plant, g: float, gains: tuple[float, float, float
         nc, dc, nr = np.array([ki, kp, kd]), np.array([0.0, 1.0]), np.array([ki, kp])
     else:
         nc, dc, nr = np.array([kp, kd]), np.array([1.0]), np.array([kp])
-    nl, dl = npoly.polymul(nc, plant.num), npoly.polymul(dc, plant.den)
-    char: Array = npoly.polyadd(dl, nl)
+    nl, dl = _mul(nc, plant.num), _mul(dc, plant.den)
+    char = _add(dl, nl)
     if kind == "dob":
-        nl, dl = npoly.polyadd(g * dl, npoly.polymul([g, 1.0], nl)), npoly.polymul([0.0, 1.0], dl)
-    return _Polys(nl, dl, char, npoly.polymul(nr, plant.num))
+        nl, dl = _add(g * dl, _mul([g, 1.0], nl)), _mul([0.0, 1.0], dl)
+    return _Polys(nl, dl, char, _mul(nr, plant.num))
 
 
 def _scaled(p: Array, scale: float) -> Array:
@@ -267,19 +287,17 @@ def _scaled(p: Array, scale: float) -> Array:
 def _magnitude_squared(p: Array) -> Array:
     """Coefficients in x = w^2 of |p(j w)|^2 (p real, lowest power first)."""
     pj = p * (1j) ** np.arange(p.size)
-    sq: Array = npoly.polymul(pj, np.conj(pj)).real
+    sq = np.convolve(pj, np.conj(pj)).real
     return np.asarray(sq[::2], dtype=np.float64)
 
 
 def _crossovers(num: Array, den: Array, scale: float) -> Array:
     """Frequencies w > 0 with |num(jw)| = |den(jw)|, from the real roots of a polynomial in w^2."""
-    q = npoly.polysub(
-        _magnitude_squared(_scaled(num, scale)), _magnitude_squared(_scaled(den, scale))
-    )
+    q = _add(_magnitude_squared(_scaled(num, scale)), -_magnitude_squared(_scaled(den, scale)))
     q = np.trim_zeros(q / np.max(np.abs(q)), "b")
     if q.size < 2:
         return np.zeros(0)
-    x = npoly.polyroots(q)
+    x = _roots(q)
     real = x[(np.abs(x.imag) <= REAL_ROOT_TOL * np.abs(x)) & (x.real > 0)].real
     return np.asarray(np.sort(np.sqrt(real)) * scale, dtype=np.float64)
 
@@ -296,10 +314,10 @@ def _phase_and_delay(num: Array, den: Array, scale: float) -> tuple[float, float
     return float(pm[j]), float(wc[j]), delay
 
 
-def _bandwidth(magnitude: Array, w: Array) -> float:
+def _bandwidth(magnitude: Array, w: Array, static_gain: float) -> float:
     """First frequency where ``magnitude`` falls below BANDWIDTH_DROP (see the class, 4.)."""
     drop = BANDWIDTH_DROP
-    if magnitude[0] < drop:
+    if static_gain < drop or magnitude[0] < drop:
         return 0.0
     below = np.nonzero(magnitude < drop)[0]
     if not below.size:
@@ -313,14 +331,14 @@ def _bandwidth(magnitude: Array, w: Array) -> float:
 def _evaluate(kind: Kind, plant: _Plant, g: float, W: float, alpha: float, w: Array) -> _Point:
     gains = _gains(kind, plant, W, alpha)
     p = _polys(kind, plant, g, gains)
-    roots = npoly.polyroots(_scaled(p.char, plant.scale))
+    roots = _roots(_scaled(p.char, plant.scale))
     stable = bool(np.all(roots.real < -STABILITY_TOL))
     static = float(abs(p.t_num[0] / p.char[0])) if p.char[0] != 0.0 else math.inf
     if not stable:
         return _Point(W, alpha, gains, False, -math.inf, 0.0, 0.0, static)
     pm, _, delay = _phase_and_delay(p.loop_num, p.loop_den, plant.scale)
     T = np.abs(npoly.polyval(1j * w, p.t_num) / npoly.polyval(1j * w, p.char))
-    return _Point(W, alpha, gains, True, pm, delay, _bandwidth(T, w), static)
+    return _Point(W, alpha, gains, True, pm, delay, _bandwidth(T, w, static), static)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -384,9 +402,8 @@ def _search_family(
     return best, False
 
 
-def observer_bandwidth(jd: JointDesign) -> float:
+def observer_bandwidth(obs: ObserverSpec) -> float:
     """g of the baseline DOb: the spec's binomial bandwidth, else the smallest |pole|."""
-    obs = jd.spec.observer
     return float(obs.bandwidth) if obs.bandwidth is not None else min(abs(p) for p in obs.poles)
 
 
@@ -401,7 +418,7 @@ def tune(jd: JointDesign, kind: Kind, sample_time: float) -> BaselineTuning:
     if not (math.isfinite(target) and target > 0.0):
         raise ValueError(f"joint {jd.spec.name}: no finite target bandwidth ({target})")
     plant = _nominal_plant(jd)
-    g = observer_bandwidth(jd) if kind == "dob" else math.nan
+    g = observer_bandwidth(jd.spec.observer) if kind == "dob" else math.nan
     w = _frequencies(jd, target)
     ev = _Evaluator(kind, plant, g, w)
     results = [_search_family(ev, a, target, sample_time) for a in DERIVATIVE_WEIGHTS]
@@ -478,8 +495,6 @@ def nominal_loops(
 def _verified(
     jd: JointDesign, kind: Kind, p: _Point, g: float, target: float, w: Array, reached: bool
 ) -> BaselineTuning:
-    from seadesign.analysis import LoopModels, StateSpaceData, margins
-
     L, T = nominal_loops(jd, kind, p.gains, g)
 
     def data(s: control.StateSpace) -> StateSpaceData:
@@ -489,7 +504,7 @@ def _verified(
     ordered = tuple(complex(z) for z in sorted(poles, key=lambda z: (z.real, z.imag)))
     mg = margins(LoopModels(data(L), data(T), ordered), jd.spec.mode, float(w[0]), float(w[-1]))
     mag = np.abs(np.asarray(control.frequency_response(T, w).complex, dtype=complex).reshape(-1))
-    bw = _bandwidth(mag, w)
+    bw = _bandwidth(mag, w, p.static_gain)
     kp, ki, kd = p.gains
     return BaselineTuning(
         joint=jd.spec.name,
