@@ -22,9 +22,9 @@ act on the *measured* rate, so nothing is differentiated numerically.
       u = sat(Kp e + Kd (r1 - y') + tau_hat),
       tau_hat = Q(s) [u - J_n qJ'' - b_Jn qJ' - tau_s],   Q(s) = g / (s + g),
 
-  i.e. ``tau_hat`` estimates ``tau_mtc`` of Eq. (7) (the brief's bracket
-  ``J_n qJ'' + b_Jn qJ' + tau_s - u`` is ``-tau_mtc``; its estimate is subtracted). Pseudo-velocity
-  form, no differentiation::
+  i.e. ``tau_hat`` estimates ``tau_mtc`` of Eq. (7) (the usual bracket written the other way,
+  ``J_n qJ'' + b_Jn qJ' + tau_s - u``, is ``-tau_mtc``, whose estimate would be subtracted).
+  Pseudo-velocity form, no differentiation::
 
       z' = -g z + g (u - tau_s + (g J_n - b_Jn) qJ'),   tau_hat = z - g J_n qJ'.
 
@@ -69,7 +69,8 @@ Kind = Literal["pid", "dob"]
 MIN_PHASE_MARGIN_DEG = 30.0
 #: ... and at least this delay margin, in sample times. The continuous tuning must not pick a
 #: loop the sampled implementation cannot carry: the hold alone delays by T/2, and the proposed
-#: bench designs have 1.1-1.3 T. Without it, the force-mode PD's tuning runs off to infinite gain.
+#: bench designs have 1.1-1.3 T. Without it the force-mode PD's tuning (whose static gain only
+#: grows with the gain) would take the largest gain scanned, crossing over near Nyquist.
 MIN_DELAY_MARGIN_SAMPLES = 1.0
 #: Derivative weights tried (the ``alpha`` of the family, 1 = the textbook pole placement). A
 #: derivative on the *link* velocity (position joints) is non-collocated and pumps energy into
@@ -88,7 +89,9 @@ BANDWIDTH_RTOL = 1e-3
 #: A closed-loop pole with Re > -STABILITY_TOL * omega_s (omega_s: the joint's spring resonance)
 #: counts as unstable: roots of the scaled characteristic polynomial are good to ~1e-12.
 STABILITY_TOL = 1e-9
-#: A root x = omega^2 of the crossing polynomial counts as real if |Im x| <= this * |x|.
+#: A root x = omega^2 of the crossing polynomial counts as real if |Im x| <= this * |x|: simple
+#: real roots come out with ~1e-12, a double one (a resonance peak just touching 0 dB) splits
+#: into a pair ~sqrt(eps) = 1e-8 off the axis, which must still count as a crossing.
 REAL_ROOT_TOL = 1e-7
 
 

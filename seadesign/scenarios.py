@@ -316,7 +316,7 @@ def _check_scenario(
                 f"expected one per joint ({n}), got {len(sc['references'])}",
             )
         )
-    if sc["initial"] is not None and len(sc["initial"]) != n:
+    if sc.get("initial") is not None and len(sc["initial"]) != n:
         problems.append(
             Problem(
                 join(path, "initial"), f"expected one per joint ({n}), got {len(sc['initial'])}"
@@ -368,7 +368,7 @@ def _check_scenario(
             )
         if pl["time"] >= sc["duration"]:
             problems.append(Problem(join(pp, "time"), "must be within the duration"))
-    if sc["ball"] is not None and not has_robot:
+    if sc.get("ball") is not None and not has_robot:
         problems.append(Problem(join(path, "ball"), "contact needs a robot section"))
 
 
@@ -388,13 +388,13 @@ def scenario(sc: dict[str, Any]) -> Scenario:
         )
         for r in sc["references"]
     )
-    ball = sc["ball"]
+    ball = sc.get("ball")
     return Scenario(
         name=sc["name"],
         duration=sc["duration"],
         settle=sc["settle"],
-        mode=sc["mode"],
-        initial=tuple(sc["initial"]) if sc["initial"] is not None else None,
+        mode=sc.get("mode"),
+        initial=tuple(sc["initial"]) if sc.get("initial") is not None else None,
         references=refs,
         payloads=tuple(Payload(**p) for p in sc["payloads"]),
         ball=Ball(
@@ -402,5 +402,5 @@ def scenario(sc: dict[str, Any]) -> Scenario:
         )
         if ball is not None
         else None,
-        substeps=sc["substeps"],
+        substeps=sc.get("substeps"),
     )

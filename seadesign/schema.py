@@ -420,7 +420,8 @@ class Record(Node):
                 v = node.validate(value[key], join(path, key), problems)
                 bad = bad or v is INVALID
                 out[key] = v
-            elif key in self.defaults:
+            elif key in self.defaults and self.defaults[key] is not None:
+                # A None default marks an optional field that stays absent.
                 out[key] = self.defaults[key]
         return INVALID if bad else out
 

@@ -39,7 +39,7 @@ class SensorModel:
             motor_angle_noise=data["motor_angle_noise"],
             link_angle_noise=data["link_angle_noise"],
             velocity=data["velocity"],
-            velocity_filter=data["velocity_filter"],
+            velocity_filter=data.get("velocity_filter"),
             seed=data["seed"],
         )
 
