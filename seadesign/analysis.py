@@ -7,8 +7,9 @@ reference generator where present, and the law of ``law.py``. Two views:
   to the commanded torque (the observer is fed the commanded torque, as in the implementation):
   gain, phase and delay margins (the delay margin is the smallest ``PM / w_c`` over all gain
   crossovers);
-* the closed loop from the reference to the link angle (position) or spring torque (force) with
-  the reference's derivatives *not* fed forward: the feedback bandwidth. With the derivatives fed
+* the closed loop from the reference to the link angle (position) or spring torque (force, with
+  the link held still) with the reference's derivatives *not* fed forward: the feedback
+  bandwidth. With the derivatives fed
   forward the nominal transfer is exactly 1 (the error system is not excited), so that is the
   number a user would otherwise misread.
 """
@@ -107,13 +108,42 @@ def loop_models(model: JointModel, obs: StackedObserver, law: ControlLaw) -> Loo
     else:
         k = model.parameters.stiffness
         out = np.concatenate([k * np.array([1.0, 0.0, -1.0, 0.0]), np.zeros(6 + ng)])
-    closed = StateSpaceData(Acl, Br[:, None], out[None, :], np.zeros((1, 1)))
     poles = np.linalg.eigvals(Acl)
+    if law.mode is Mode.POSITION:
+        closed = StateSpaceData(Acl, Br[:, None], out[None, :], np.zeros((1, 1)))
+    else:
+        closed = _locked_link_loop(model, law, Cq, Dx, Ac, Bc, obs, ng)
     return LoopModels(
         loop=loop,
         closed=closed,
         closed_poles=tuple(complex(p) for p in sorted(poles, key=lambda z: (z.real, z.imag))),
     )
+
+
+def _locked_link_loop(
+    model: JointModel,
+    law: ControlLaw,
+    Cq: Array,
+    Dx: Array,
+    Ac: Array,
+    Bc: Array,
+    obs: StackedObserver,
+    ng: int,
+) -> StateSpaceData:
+    """tau_ref -> tau_s with the link held still (qm = 0): the usual torque-control bandwidth.
+
+    In free space a regularised force joint has no static spring torque (nothing to push
+    against), so its free-space bandwidth is not meaningful; an SEA's torque bandwidth is
+    measured against a locked output, as in the open SEA benchmark.
+    """
+    A, b = model.A, model.b
+    E = np.eye(4)[:, :2]  # x = [qJ, qJ', 0, 0]
+    Al, bl = A[:2, :2], b[:2]
+    Acl = np.block([[Al + np.outer(bl, Dx[0] @ E), bl[:, None] @ Cq], [Bc @ E, Ac]])
+    Br = np.concatenate([bl * law.Fr[0], obs.Bzu * law.Fr[0], law.Bgr[:, 0]])
+    k = model.parameters.stiffness
+    out = np.concatenate([[k, 0.0], np.zeros(6 + ng)])
+    return StateSpaceData(Acl, Br[:, None], out[None, :], np.zeros((1, 1)))
 
 
 def frequency_grid(low: float, high: float) -> Array:

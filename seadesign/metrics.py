@@ -4,8 +4,8 @@ After the settling window (``t >= settle``): RMS and maximum absolute error of t
 quantity (link angle or spring torque). Over the whole run: settling time (the last time the
 error leaves the band ``SETTLING_BAND`` times the reference's range, or the
 ``MIN_BAND`` floor; 0 if it never leaves), overshoot (largest excursion beyond the final
-reference value in the direction of the last move, relative to that move, for runs whose
-reference changes), peak and RMS motor torque, and the time spent in saturation.
+reference value after the last move, in its direction, relative to that move; only for
+references that end on a constant target, else null), peak and RMS motor torque, and the time spent in saturation.
 """
 
 from __future__ import annotations
@@ -32,12 +32,18 @@ def joint_metrics(res: SimulationResult, i: int) -> dict[str, Any]:
     band = max(SETTLING_BAND * span, MIN_BAND)
     outside = np.nonzero(np.abs(e) > band)[0]
     settling = float(t[outside[-1]] - t[0]) if outside.size else 0.0
-    overshoot = 0.0
-    if span > 0:
-        final = ref[-1]
-        move = final - ref[0] if ref[-1] != ref[0] else final - ref[np.argmax(np.abs(ref - final))]
+    overshoot: float | None = None  # only for references that end on a constant target
+    tail = ref[-max(2, ref.size // 5) :]
+    if span > 0 and float(np.ptp(tail)) == 0.0:
+        final = float(ref[-1])
+        changing = np.nonzero(np.diff(ref) != 0)[0]  # samples where the reference moves
+        k = len(changing) - 1
+        while k > 0 and changing[k - 1] == changing[k] - 1:
+            k -= 1  # back to the start of the last transition
+        begin = int(changing[k])
+        move = final - float(ref[begin])
         if move != 0:
-            y = res.controlled[:, i]
+            y = res.controlled[begin:, i]
             beyond = (y - final) * np.sign(move)
             overshoot = max(float(np.max(beyond)) / abs(move) * 100.0, 0.0)
     dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0

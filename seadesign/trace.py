@@ -35,7 +35,7 @@ def write_rrd(result: SimulationResult, path: Path) -> None:
 
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")
-    rec = rr.RecordingStream(f"seadesign/{result.scenario}/{result.controller}")
+    rec = rr.RecordingStream(f"seadesign_{result.scenario}_{result.controller}")
     rec.set_sinks(rr.FileSink(str(tmp)))
     ns = np.round(result.t * 1e9).astype(np.int64).astype("timedelta64[ns]")
     index = [rr.TimeColumn("time", duration=ns)]

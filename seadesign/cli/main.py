@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import typer
 
-from seadesign.cli import check, schema, synth
+from seadesign.cli import check, schema, simulate, synth
 
 app = typer.Typer(
     name="seadesign",
@@ -21,6 +21,7 @@ app = typer.Typer(
 app.command("check")(check.check)
 app.command("schema")(schema.schema)
 app.command("synth")(synth.synth)
+app.command("simulate")(simulate.simulate)
 
 
 def run() -> None:

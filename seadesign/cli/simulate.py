@@ -1,0 +1,156 @@
+"""``seadesign simulate SPEC``: run the spec's scenarios in closed loop; metrics, traces, report."""
+
+from __future__ import annotations
+
+import json
+import sys
+import warnings
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from seadesign.cli.common import err, guarded, table
+
+
+def _progress(label: str, fraction: float) -> None:
+    """A one-line progress bar on stderr (only on a terminal: logs stay clean)."""
+    if not sys.stderr.isatty():
+        return
+    width = 30
+    done = int(width * fraction)
+    end = "\n" if fraction >= 1.0 else ""
+    sys.stderr.write(f"\r{label:<28} [{'#' * done}{'.' * (width - done)}] {fraction:4.0%}{end}")
+    sys.stderr.flush()
+
+
+def simulate(
+    spec: Annotated[
+        Path, typer.Argument(help="Spec file (YAML).", metavar="SPEC", show_default=False)
+    ],
+    scenario: Annotated[
+        list[str] | None, typer.Option("--scenario", "-s", help="Scenario to run (repeatable).")
+    ] = None,
+    all_: Annotated[bool, typer.Option("--all", help="Run every scenario of the spec.")] = False,
+    baselines: Annotated[
+        bool, typer.Option("--baselines", help="Also run the PID and conventional DOb baselines.")
+    ] = False,
+    rrd: Annotated[
+        Path | None,
+        typer.Option(
+            help="rerun recording: a file for a single run, else a name pattern "
+            "(<stem>_<scenario>_<controller>.rrd next to it)."
+        ),
+    ] = None,
+    json_out: Annotated[
+        Path | None, typer.Option("--json", help="Write the metrics as JSON.")
+    ] = None,
+    report: Annotated[
+        Path | None, typer.Option(help="Write report.md and figures into this directory.")
+    ] = None,
+) -> None:
+    """Simulate SPEC's scenarios on its actual plant (robot, payloads, friction, hysteresis,
+    contact, sensors) with the proposed controller (and the baselines), print the metrics."""
+    with guarded():
+        from seadesign.errors import Problem, SpecError
+        from seadesign.spec import load_spec
+
+        s = load_spec(spec)
+        if not s.scenarios:
+            raise SpecError([Problem("scenarios", "the spec defines no scenarios")], s.source)
+        names = [sc.name for sc in s.scenarios]
+        if all_ or not scenario:
+            chosen = list(s.scenarios) if all_ or len(s.scenarios) == 1 else None
+            if chosen is None:
+                raise SpecError(
+                    [
+                        Problem(
+                            "", f"choose --scenario NAME or --all (scenarios: {', '.join(names)})"
+                        )
+                    ],
+                    s.source,
+                )
+        else:
+            unknown = [n for n in scenario if n not in names]
+            if unknown:
+                raise SpecError(
+                    [
+                        Problem(
+                            "",
+                            f"unknown scenario {', '.join(unknown)} (the spec has: "
+                            f"{', '.join(names)})",
+                        )
+                    ],
+                    s.source,
+                )
+            chosen = [sc for sc in s.scenarios if sc.name in scenario]
+        from seadesign.runs import CONTROLLERS, metrics_document, run_scenarios
+
+        controllers = CONTROLLERS if baselines else ("proposed",)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            runs = run_scenarios(s, chosen, controllers, _progress)
+        rows = []
+        for r in runs:
+            for j, m in r.metrics["joints"].items():
+                rows.append(
+                    [
+                        r.scenario.name,
+                        r.result.controller,
+                        j,
+                        m["unit"],
+                        f"{m['rms_error']:.3g}",
+                        f"{m['max_error']:.3g}",
+                        f"{m['settling_time']:.3g}",
+                        "-" if m["overshoot_percent"] is None else f"{m['overshoot_percent']:.3g}",
+                        f"{m['peak_torque']:.3g}",
+                        f"{m['rms_torque']:.3g}",
+                        f"{m['saturation_time']:.3g}",
+                    ]
+                )
+        print(
+            table(
+                [
+                    "scenario",
+                    "controller",
+                    "joint",
+                    "unit",
+                    "rms err",
+                    "max err",
+                    "settle s",
+                    "overshoot %",
+                    "peak u",
+                    "rms u",
+                    "sat s",
+                ],
+                rows,
+            )
+        )
+        for r in runs:
+            err(
+                f"{r.scenario.name}/{r.result.controller}: {r.result.t[-1]:.3g} s simulated in "
+                f"{r.result.wall_time:.3g} s ({r.result.info['real_time_factor']:.3g}x real "
+                f"time, {r.result.plant_steps_per_sample} plant steps per sample)"
+            )
+        from seadesign.outputs import write_files
+
+        if json_out is not None:
+            doc = json.dumps(metrics_document(runs), indent=1, sort_keys=True) + "\n"
+            write_files(json_out.parent, {json_out.name: doc.encode()})
+            print(f"wrote {json_out}")
+        if rrd is not None:
+            from seadesign.trace import write_rrd
+
+            for r in runs:
+                path = (
+                    rrd
+                    if len(runs) == 1
+                    else rrd.with_name(f"{rrd.stem}_{r.scenario.name}_{r.result.controller}.rrd")
+                )
+                write_rrd(r.result, path)
+                print(f"wrote {path}")
+        if report is not None:
+            from seadesign.sim_report import report_files
+
+            write_files(report, report_files(s, runs))
+            print(f"wrote {report / 'report.md'}")
