@@ -5,7 +5,8 @@ quantity (link angle or spring torque). Over the whole run: settling time (the l
 error leaves the band ``SETTLING_BAND`` times the reference's range, or the
 ``MIN_BAND`` floor; 0 if it never leaves), overshoot (largest excursion beyond the final
 reference value after the last move, in its direction, relative to that move; only for
-references that end on a constant target, else null), peak and RMS motor torque, and the time spent in saturation.
+references that end on a constant target, else null), peak and RMS motor torque, and the
+time spent in saturation.
 """
 
 from __future__ import annotations

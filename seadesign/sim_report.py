@@ -24,7 +24,7 @@ def scenario_figure(runs: list[Run]) -> bytes:
         a.plot(first.t, first.reference[:, i], color="k", lw=1.0, ls="--", label="reference")
         for r in runs:
             res = r.result
-            c = COLORS.get(res.controller, None)
+            c = COLORS.get(res.controller)
             a.plot(res.t, res.controlled[:, i], color=c, lw=0.9, label=res.controller)
             b.plot(res.t, res.error[:, i], color=c, lw=0.9, label=res.controller)
         a.set_ylabel(f"{name} [{unit}]")

@@ -1,0 +1,224 @@
+"""Closed-loop simulation: references, sensors, metrics, traces and the paper's claim on a bench."""
+
+from __future__ import annotations
+
+import copy
+import math
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from seadesign.cli.main import app
+from seadesign.errors import SpecError
+from seadesign.references import sample, smoothstep
+from seadesign.runs import run_scenarios
+from seadesign.scenarios import Reference
+from seadesign.sensors import SensorModel, Sensors
+from seadesign.spec import validate_spec
+
+from .conftest import SPECS
+
+#: Finite-difference check of analytic reference derivatives (step 1e-5 s): relative 1e-3.
+DERIVATIVE_RTOL = 1e-3
+#: Nominal plant, ideal sensors: tracking error of the proposed controller (measured ~4e-8 rad).
+NOMINAL_TRACKING_TOL = 1e-5
+#: The paper's claim as a measured ratio on the bench tracking scenario (measured ~1600x/1600x).
+MIN_BASELINE_RATIO = 10.0
+
+
+@pytest.fixture(scope="module")
+def scen_data() -> dict[str, Any]:
+    data: dict[str, Any] = yaml.safe_load((SPECS / "bench_scenarios.yaml").read_text())
+    return data
+
+
+def _runs(data: dict[str, Any], names: list[str], controllers: tuple[str, ...]) -> Any:
+    s = validate_spec(data, "test")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return run_scenarios(s, [sc for sc in s.scenarios if sc.name in names], controllers)
+
+
+def test_smoothstep_is_c4() -> None:
+    s = smoothstep(np.array([0.0, 1.0]))
+    np.testing.assert_allclose(s[0], [0.0, 1.0], atol=1e-12)  # value 0 -> 1
+    np.testing.assert_allclose(s[1:], 0.0, atol=1e-12)  # derivatives 1-4 vanish at both ends
+
+
+@pytest.mark.parametrize(
+    "ref",
+    [
+        pytest.param(
+            Reference(type="step", steps=((0.2, 1.0), (1.0, -0.5)), transition=0.4), id="step"
+        ),
+        pytest.param(Reference(type="sine", amplitude=0.3, frequency=0.7, phase=0.2), id="sine"),
+    ],
+)
+def test_reference_derivatives_are_consistent(ref: Reference) -> None:
+    h = 1e-5
+    t = np.linspace(0.0, 1.5, 301)
+    v, vp, vm = sample(ref, t, 0.0), sample(ref, t + h, 0.0), sample(ref, t - h, 0.0)
+    for k in range(4):
+        fd = (vp[:, k] - vm[:, k]) / (2 * h)
+        scale = max(float(np.max(np.abs(v[:, k + 1]))), 1e-9)
+        assert np.max(np.abs(fd - v[:, k + 1])) <= DERIVATIVE_RTOL * scale
+
+
+def test_sensors_quantise_and_difference() -> None:
+    model = SensorModel(encoder_bits=12, velocity="difference")
+    sens = Sensors(model, 1, 0.001, 10)
+    x = np.array([0.1, 0.0, 0.2, 0.0])
+    y0 = sens.reset(x)
+    res = 2 * math.pi / 4096
+    assert abs(y0[0] - 0.1) <= res / 2 and abs(y0[0] / res - round(y0[0] / res)) < 1e-9
+    y1 = sens.measure(np.array([0.1 + 10 * res, 0.0, 0.2, 0.0]))
+    assert y1[1] == pytest.approx(10 * res / 0.001, rel=1e-9)
+
+
+def test_nominal_plant_ideal_sensors_tracks_tightly(scen_data: dict[str, Any]) -> None:
+    data = copy.deepcopy(scen_data)
+    data.pop("actual")
+    data["sensors"] = {"encoder_bits": 32, "velocity": "ideal"}
+    run = _runs(data, ["tracking"], ("proposed",))[0]
+    assert run.metrics["joints"]["joint1"]["max_error"] < NOMINAL_TRACKING_TOL
+    # The DOb sees (almost) nothing on the nominal plant.
+    assert np.max(np.abs(run.result.estimate[run.result.t > 1.0][:, [0, 3]])) < 1.0
+
+
+def test_proposed_beats_both_baselines_on_tracking_with_mismatch(
+    scen_data: dict[str, Any],
+) -> None:
+    runs = {
+        r.result.controller: r for r in _runs(scen_data, ["tracking"], ("proposed", "pid", "dob"))
+    }
+    prop = runs["proposed"].metrics["joints"]["joint1"]["rms_error"]
+    for name in ("pid", "dob"):
+        assert runs[name].metrics["joints"]["joint1"]["rms_error"] > MIN_BASELINE_RATIO * prop
+
+
+def test_force_regulation_on_a_ball(scen_data: dict[str, Any]) -> None:
+    run = _runs(scen_data, ["force_stiff"], ("proposed",))[0]
+    m = run.metrics["joints"]["joint1"]
+    # 5 % stiffness uncertainty of an 8 N m target bounds what any controller can do with a
+    # nominal-stiffness torque measurement.
+    assert m["rms_error"] < 0.5 and m["saturation_time"] == 0.0
+    assert np.max(np.linalg.norm(run.result.contact_force, axis=1)) > 15.0
+
+
+def test_rrd_trace_reads_back(scen_data: dict[str, Any], tmp_path: Path) -> None:
+    from seadesign.trace import read_scalars, write_rrd
+
+    run = _runs(scen_data, ["regulation"], ("proposed",))[0]
+    path = tmp_path / "reg.rrd"
+    write_rrd(run.result, path)
+    series = read_scalars(path)
+    ref = series["/joints/joint1/controlled/reference"]
+    np.testing.assert_allclose(ref, run.result.reference[:, 0])
+    np.testing.assert_allclose(series["/joints/joint1/motor_torque"], run.result.motor_torque[:, 0])
+    assert "/joints/joint1/disturbance/mismatched_estimate" in series
+
+
+@pytest.mark.parametrize(
+    ("change", "path", "phrase"),
+    [
+        pytest.param(
+            lambda d: d["scenarios"][0].update(settle=9.0),
+            "scenarios[0].settle",
+            "must be < duration",
+            id="settle-after-end",
+        ),
+        pytest.param(
+            lambda d: d["scenarios"][0]["references"].append({"type": "constant"}),
+            "scenarios[0].references",
+            "one per joint",
+            id="reference-count",
+        ),
+        pytest.param(
+            lambda d: d["scenarios"][1]["references"][0].update(
+                steps=[{"time": 0.5, "value": 1.0}]
+            ),
+            "scenarios[1].references[0].steps",
+            "not a field",
+            id="field-of-other-type",
+        ),
+        pytest.param(
+            lambda d: d["scenarios"][0].update(name="tracking"),
+            "scenarios[1].name",
+            "duplicate scenario",
+            id="duplicate-name",
+        ),
+        pytest.param(
+            lambda d: d["scenarios"][1]["references"][0].update(frequency=200.0),
+            "scenarios[1].references[0].frequency",
+            "1/20 of the sample rate",
+            id="sine-too-fast",
+        ),
+        pytest.param(
+            lambda d: d["scenarios"][0]["references"][0]["steps"].__setitem__(
+                1, {"time": 0.6, "value": 0.0}
+            ),
+            "scenarios[0].references[0].steps[1].time",
+            "time order",
+            id="steps-overlap",
+        ),
+        pytest.param(
+            lambda d: d["robot"]["links"].append(d["robot"]["links"][0]),
+            "robot.links",
+            "one link per joint",
+            id="link-count",
+        ),
+    ],
+)
+def test_bad_scenarios_are_refused(
+    scen_data: dict[str, Any], change: Any, path: str, phrase: str
+) -> None:
+    data = copy.deepcopy(scen_data)
+    change(data)
+    with pytest.raises(SpecError) as info:
+        validate_spec(data)
+    assert any(p.path == path and phrase in p.message for p in info.value.problems), (
+        info.value.problems
+    )
+
+
+def test_simulate_cli(tmp_path: Path) -> None:
+    runner = CliRunner()
+    out = tmp_path / "m.json"
+    res = runner.invoke(
+        app,
+        [
+            "simulate",
+            str(SPECS / "bench_scenarios.yaml"),
+            "-s",
+            "regulation",
+            "--json",
+            str(out),
+            "--rrd",
+            str(tmp_path / "r.rrd"),
+        ],
+    )
+    assert res.exit_code == 0, res.stderr
+    import json
+
+    doc = json.loads(out.read_text())
+    joint = doc["scenarios"]["regulation"]["controllers"]["proposed"]["joints"]["joint1"]
+    assert {
+        "rms_error",
+        "max_error",
+        "settling_time",
+        "overshoot_percent",
+        "peak_torque",
+        "rms_torque",
+        "saturation_time",
+    } <= set(joint)
+    assert (tmp_path / "r.rrd").exists()
+    bad = runner.invoke(app, ["simulate", str(SPECS / "bench_scenarios.yaml"), "-s", "nope"])
+    assert bad.exit_code == 2 and "unknown scenario nope" in bad.stderr
+    assert "Traceback" not in bad.stderr
+    none = runner.invoke(app, ["simulate", str(SPECS / "bench_sea.yaml")])
+    assert none.exit_code == 2 and "no scenarios" in none.stderr
