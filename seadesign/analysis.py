@@ -23,7 +23,7 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.law import ControlLaw
+from seadesign.law import ControlLaw, continuous_controller
 from seadesign.model import JointModel
 from seadesign.observer import StackedObserver
 from seadesign.spec import Mode
@@ -85,13 +85,8 @@ def loop_models(model: JointModel, obs: StackedObserver, law: ControlLaw) -> Loo
     A, b = model.A, model.b
     ng = law.n_generator
     # Controller states q = [z, g]; u_c = Cq q + Dx x (r = 0 for the loop).
-    Cq = np.hstack([law.Fd, law.Fg])[None, :]
-    Dx = (law.Fx - law.Fd @ obs.Lx)[None, :]
-    Aq = np.block([[obs.Az, np.zeros((6, ng))], [law.Bgd, law.Ag]]) if ng else obs.Az
-    Bq = np.vstack([obs.Bzx, -law.Bgd @ obs.Lx]) if ng else obs.Bzx
-    Bu = np.concatenate([obs.Bzu, np.zeros(ng)])[:, None]
-    Ac = Aq + Bu @ Cq
-    Bc = Bq + Bu @ Dx
+    cc = continuous_controller(law, obs.Az, obs.Bzx, obs.Bzu, obs.Lx)
+    Ac, Bc, Cq, Dx = cc.Ac, cc.Bc, cc.Cq, cc.Dx
     C = control.ss(Ac, Bc, Cq, Dx)
     P = control.ss(A, b[:, None], np.eye(4), np.zeros((4, 1)))
     L = -control.series(P, C)

@@ -213,3 +213,27 @@ def output_row(model: JointModel, mode: Mode) -> Array:
     if mode is Mode.POSITION:
         return np.array([1.0 / model.flat_output_gain, 0.0, 0.0, 0.0])
     return model.spring_torque_row()
+
+
+@dataclass(frozen=True)
+class ContinuousController:
+    """The continuous controller of one joint from its measurement to its torque (r = 0):
+    ``q' = Ac q + Bc x``, ``u = Cq q + Dx x`` with ``q = [z (6), g]`` (the DOb fed the
+    controller's own torque, as implemented)."""
+
+    Ac: Array
+    Bc: Array
+    Cq: Array
+    Dx: Array
+
+
+def continuous_controller(
+    law: ControlLaw, Az: Array, Bzx: Array, Bzu: Array, Lx: Array
+) -> ContinuousController:
+    ng = law.n_generator
+    Cq = np.hstack([law.Fd, law.Fg])[None, :]
+    Dx = (law.Fx - law.Fd @ Lx)[None, :]
+    Aq = np.block([[Az, np.zeros((6, ng))], [law.Bgd, law.Ag]]) if ng else Az
+    Bq = np.vstack([Bzx, -law.Bgd @ Lx]) if ng else Bzx
+    Bu = np.concatenate([Bzu, np.zeros(ng)])[:, None]
+    return ContinuousController(Ac=Aq + Bu @ Cq, Bc=Bq + Bu @ Dx, Cq=Cq, Dx=Dx)

@@ -27,6 +27,7 @@ class Run:
     scenario: Scenario
     result: SimulationResult
     metrics: dict[str, Any]
+    coupling: Any = None  # CouplingCheck of the proposed design on the arm (arm scenarios)
 
 
 class Designs:
@@ -69,6 +70,14 @@ def run_scenarios(
     for sc in scenarios:
         d = designs.for_scenario(sc)
         plant = build_plant(d.spec, sc)
+        check = None
+        if len(plant.arms) == 1 and len(d.joints) > 1:
+            import numpy as np
+
+            from seadesign.coupling import coupled_check
+
+            q0 = np.array(sc.initial if sc.initial is not None else [0.0] * len(d.joints))
+            check = coupled_check(d, plant.arms[0], q0)
         for name in controllers:
             ctrl = make_controller(name, d)
             label = f"{sc.name}/{name}"
@@ -78,7 +87,7 @@ def run_scenarios(
                     progress(label, f)
 
             res = simulate(d.spec, sc, ctrl, plant, report)
-            runs.append(Run(sc, res, metrics(res)))
+            runs.append(Run(sc, res, metrics(res), check if name == "proposed" else None))
     return runs
 
 
@@ -90,6 +99,12 @@ def metrics_document(runs: list[Run]) -> dict[str, Any]:
             r.scenario.name,
             {"duration": r.scenario.duration, "settle": r.scenario.settle, "controllers": {}},
         )
+        if r.coupling is not None:
+            sc["coupled_linear_check"] = {
+                "posture": list(r.coupling.posture),
+                "stable": r.coupling.stable,
+                "rightmost_eigenvalues": [[z.real, z.imag] for z in r.coupling.eigenvalues],
+            }
         sc["controllers"][r.result.controller] = {
             "joints": r.metrics["joints"],
             "wall_time": r.result.wall_time,

@@ -58,9 +58,18 @@ def markdown(spec: Spec, runs: list[Run]) -> str:
     for r in runs:
         by_scenario.setdefault(r.scenario.name, []).append(r)
     for name, group in by_scenario.items():
+        lines += [f"## Scenario `{name}`", ""]
+        chk = next((r.coupling for r in group if r.coupling is not None), None)
+        if chk is not None:
+            z = chk.worst
+            verdict = "stable" if chk.stable else "UNSTABLE"
+            lines += [
+                "Linearised coupled arm at the initial posture with the proposed (decentralised) "
+                f"controllers: **{verdict}**, rightmost eigenvalue {z.real:.4g} "
+                f"{'+' if z.imag >= 0 else '-'} {abs(z.imag):.4g}j 1/s.",
+                "",
+            ]
         lines += [
-            f"## Scenario `{name}`",
-            "",
             f"![{name}]({name}.png)",
             "",
             "| controller | joint | rms error | max error | settling s | overshoot % "
