@@ -255,21 +255,19 @@ class ProposedController:
     def step(self, y: Array, r: Array) -> Array:
         """One sample; returns the saturated torques and sets ``flags`` per joint.
 
-        Non-finite input makes the product non-finite (NaN and inf propagate through every
-        coefficient, zeros included), so one check of the result detects it; the state is only
-        committed after that check.
+        One finiteness check of the assembled input vector (state, measurement, reference)
+        guards the step; the state is only committed after it.
         """
         q = self._q
         ns, nx = self._ns, self._sizes[2]
         q[:ns] = self._S
         q[ns : ns + nx] = y
         q[ns + nx :] = r
-        with np.errstate(invalid="ignore", over="ignore"):
-            out = (self._M0 if self._first else self._M) @ q
-        if not np.isfinite(out).all():
+        if not np.isfinite(q).all():
             return self._step_guarded(
                 np.asarray(y, dtype=np.float64), np.asarray(r, dtype=np.float64)
             )
+        out = (self._M0 if self._first else self._M) @ q
         return self._commit(out, q)
 
     def _commit(self, out: Array, q: Array) -> Array:

@@ -41,8 +41,10 @@ from seadesign.spec import Mode, Spec
 Array = NDArray[np.float64]
 
 #: Smoothing velocity of the friction law's tanh (rad/s): far below the velocities of the
-#: scenarios (~0.1-1 rad/s), so friction is near-ideal Coulomb/Stribeck outside stiction.
-FRICTION_SMOOTHING = 1e-3
+#: scenarios (~0.1-1 rad/s), so friction is near-ideal Coulomb/Stribeck outside stiction. At
+#: 1e-3 the stiction slope became the fastest plant mode (33 RK4 substeps per sample on the arm
+#: instead of ~6) while the bench metrics moved by < 7 % (rms error 2.95e-4 vs 2.78e-4 rad).
+FRICTION_SMOOTHING = 1e-2
 #: A bench (no robot section) has a link of this length for the 2D view (m); it has no mass of
 #: its own: its inertia is the joint's link inertia.
 BENCH_LINK_LENGTH = 0.4
@@ -237,28 +239,36 @@ def simulate(
     U = np.empty((N, n))
     flags = np.zeros((N, n), dtype=np.int32)
     E = np.empty((N, 6 * n)) if controller.estimates() is not None else None
-    attach_step = np.searchsorted(t, attach_at - 1e-12)
+    events: dict[int, list[int]] = {}
+    for idx, k in enumerate(np.searchsorted(t, attach_at - 1e-12)):
+        events.setdefault(int(k), []).append(idx)
     every = max(1, N // 100)
     single = len(arms) == 1
     arm0 = arms[0]
+    w_arg = w if arm0.n_payloads else None
+    has_flags = hasattr(controller, "flags")
+    x_true = state[perm]
     t_start = time.perf_counter()
     for k in range(N):
-        for idx in np.nonzero(attach_step == k)[0]:
-            w[idx] = masses[idx]
+        if k in events:
+            for idx in events[k]:
+                w[idx] = masses[idx]
         u = controller.step(y, R[k])
-        X[k] = state[perm]
+        X[k] = x_true
         Y[k] = y
         U[k] = u
-        flags[k] = getattr(controller, "flags", 0)
+        if has_flags:
+            flags[k] = controller.flags  # type: ignore[attr-defined]
         if E is not None:
             E[k] = controller.estimates()
         if single:
-            state = arm0.step(state, u, w if arm0.n_payloads else None)
+            state = arm0.step(state, u, w_arg)
         else:
             state = np.concatenate(
                 [a.step(state[bounds[i] : bounds[i + 1]], u[groups[i]]) for i, a in enumerate(arms)]
             )
-        y = sensors.measure(state[perm])
+        x_true = state[perm]
+        y = sensors.measure(x_true)
         if progress is not None and k % every == 0:
             progress(k / N)
     wall = time.perf_counter() - t_start

@@ -222,3 +222,17 @@ def test_simulate_cli(tmp_path: Path) -> None:
     assert "Traceback" not in bad.stderr
     none = runner.invoke(app, ["simulate", str(SPECS / "bench_sea.yaml")])
     assert none.exit_code == 2 and "no scenarios" in none.stderr
+
+
+def test_coupled_arm_check_flags_the_planar3_design_unstable() -> None:
+    """A recorded finding: the decentralised design is unstable on the coupled 3-link arm, and
+    the linear check says so before the (diverging, saturating) simulation shows it."""
+    from seadesign.spec import load_spec
+
+    s = load_spec(SPECS / "planar3.yaml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        run = run_scenarios(s, [s.scenarios[0]], ("proposed",))[0]
+    assert run.coupling is not None and not run.coupling.stable
+    assert run.coupling.worst.real > 0
+    assert max(m["saturation_time"] for m in run.metrics["joints"].values()) > 1.0
