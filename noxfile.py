@@ -35,3 +35,4 @@ def typecheck(session: nox.Session) -> None:
 def bench(session: nox.Session) -> None:
     """Wall times of whole commands, with a breakdown (not part of the tests)."""
     session.run(sys.executable, "bench/bench_cli.py", *session.posargs)
+    session.run(sys.executable, "bench/bench_sim.py")
