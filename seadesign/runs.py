@@ -7,6 +7,7 @@ modes and cached. The same designs feed the proposed controller and the baseline
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -91,8 +92,20 @@ def run_scenarios(
     return runs
 
 
+def _finite(value: Any) -> Any:
+    """JSON has no NaN/inf: a diverged run's metrics become null."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def metrics_document(runs: list[Run]) -> dict[str, Any]:
-    """``{"scenarios": {S: {"controllers": {C: {"joints": {J: {...}}, ...}}}}}``."""
+    """``{"scenarios": {S: {"controllers": {C: {"joints": {J: {...}}, ...}}}}}``; non-finite
+    numbers (a diverged run) are null."""
     out: dict[str, Any] = {"scenarios": {}}
     for r in runs:
         sc = out["scenarios"].setdefault(
@@ -111,4 +124,4 @@ def metrics_document(runs: list[Run]) -> dict[str, Any]:
             "real_time_factor": r.result.info["real_time_factor"],
             "plant_steps_per_sample": r.result.plant_steps_per_sample,
         }
-    return out
+    return dict(_finite(out))

@@ -143,7 +143,8 @@ def simulate(
         from seadesign.outputs import write_files
 
         if json_out is not None:
-            doc = json.dumps(metrics_document(runs), indent=1, sort_keys=True) + "\n"
+            doc = json.dumps(metrics_document(runs), indent=1, sort_keys=True, allow_nan=False)
+            doc += "\n"
             write_files(json_out.parent, {json_out.name: doc.encode()})
             print(f"wrote {json_out}")
         if rrd is not None:
