@@ -1055,3 +1055,47 @@ def test_float_version_is_refused() -> None:
     raw = mutated(bench_dict(), (("seadesign",), 1.0))
     with pytest.raises(SpecError, match=r"unsupported value 1\.0"):
         validate_spec(raw)
+
+
+# --------------------------------------------------------------------------------------------
+# Hardening found in review
+# --------------------------------------------------------------------------------------------
+
+
+def test_name_with_trailing_newline_is_refused() -> None:
+    raw = mutated(bench_dict(), ((*J0, "name"), "joint1\n"))
+    with pytest.raises(SpecError, match="valid C identifier"):
+        validate_spec(raw)
+
+
+def test_lightly_damped_observer_poles_are_refused() -> None:
+    raw = mutated(
+        bench_dict(),
+        ((*OBSERVER,), {"poles": [-300.0, {"re": -1.0, "im": 300.0}]}),
+    )
+    with pytest.raises(SpecError, match="damping ratio"):
+        validate_spec(raw)
+
+
+def test_huge_integer_literal_is_refused_without_traceback(tmp_path: Path) -> None:
+    text = BENCH.read_text().replace("5000.0", "9" * 400, 1)
+    with pytest.raises(SpecError, match="finite"):
+        load_spec(write(tmp_path, text))
+
+
+def test_deep_nesting_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(SpecError, match="nested too deeply"):
+        load_spec(write(tmp_path, "a: " + "[" * 2000 + "]" * 2000 + "\n"))
+
+
+def test_oversized_file_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "big.yaml"
+    path.write_text("# " + "x" * (2 << 20) + "\n")
+    with pytest.raises(SpecError, match="larger than"):
+        load_spec(path)
+
+
+def test_absurd_disturbance_bound_is_refused() -> None:
+    raw = mutated(bench_dict(), ((*J0, "disturbance_bounds", "matched"), 1e300))
+    with pytest.raises(SpecError, match="<= 1e\\+12"):
+        validate_spec(raw)
