@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from seadesign.plants.compiled import compiled
 from seadesign.plants.parameters import ArmParameters
 from seadesign.plants.symbolic import ArmSymbolic, build_arm, rk4_step
 
@@ -115,7 +116,7 @@ class Arm:
         self.substeps = int(substeps)
         self._sym: ArmSymbolic = build_arm(params)
         n, P = params.n_joints, params.n_payloads
-        self._step_fn = rk4_step(self._sym, self.dt, self.substeps)
+        self._step_fn = compiled(rk4_step(self._sym, self.dt, self.substeps))
         self._x_in = np.zeros(5 * n)
         self._u_in = np.zeros(n)
         self._w_in = np.zeros(P)

@@ -1,0 +1,67 @@
+"""Optional native compilation of the plant's step Function, cached on disk.
+
+CasADi's SX virtual machine evaluates the arm's RK4 period in ~11 us (n = 3, 4 substeps); the
+same Function generated as C and compiled with ``-O2`` runs in ~3.5 us. Compiling costs ~1.4 s,
+so the shared library is cached under ``$SEADESIGN_CACHE`` (default ``~/.cache/seadesign``),
+keyed by the SHA-256 of the generated source and the compiler command: the same plant never
+compiles twice, and a changed plant can never load a stale library. No ``-ffast-math`` and
+``-ffp-contract=off``: the compiled step performs the same IEEE operations as the VM.
+
+Set ``SEADESIGN_COMPILE=0`` to disable (or when no C compiler is found it is skipped).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+
+CFLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off")
+
+
+def cache_dir() -> Path:
+    root = os.environ.get("SEADESIGN_CACHE") or str(Path.home() / ".cache" / "seadesign")
+    return Path(root) / "plants"
+
+
+def enabled() -> bool:
+    return os.environ.get("SEADESIGN_COMPILE", "1") != "0" and shutil.which("cc") is not None
+
+
+def compiled(f: ca.Function) -> ca.Function:
+    """``f`` as a compiled external Function (cached), or ``f`` itself if that is not possible."""
+    if not enabled():
+        return f
+    with tempfile.TemporaryDirectory() as tmp:
+        name = f"{f.name()}.c"
+        gen = ca.CodeGenerator(name, {"with_header": False})
+        gen.add(f)
+        gen.generate(tmp + os.sep)
+        source = Path(tmp, name).read_bytes()
+    key = hashlib.sha256(source + " ".join(CFLAGS).encode()).hexdigest()[:24]
+    lib = cache_dir() / f"{f.name()}_{key}.so"
+    if not lib.exists():
+        lib.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=lib.parent) as build:
+            src = Path(build, name)
+            src.write_bytes(source)
+            out = Path(build, lib.name)
+            try:
+                subprocess.run(
+                    ["cc", *CFLAGS, str(src), "-o", str(out), "-lm"],
+                    check=True,
+                    capture_output=True,
+                    timeout=120,
+                )
+            except (OSError, subprocess.SubprocessError):
+                return f
+            os.replace(out, lib)  # atomic: concurrent builders agree on the same bytes
+    try:
+        return ca.external(f.name(), str(lib))
+    except RuntimeError:
+        return f
