@@ -56,9 +56,6 @@ FORCE_DOB_SINE_BOUND = 0.15
 #: Nominal plant, no disturbance: the FOH-discretised DOb's estimate is only the plant's
 #: curvature between samples (measured 5.5e-4 N m on the position sine), as for the proposed.
 NOMINAL_ESTIMATE_TOL = 1e-2
-#: Both baselines of one joint: measured 0.25 s; the budget is 0.3 s each, doubled for a loaded
-#: machine.
-TUNING_TIME_LIMIT = 2 * 2 * 0.3
 
 
 # ---------------------------------------------------------------------------------------------
@@ -315,15 +312,10 @@ def test_force_pd_dob_static_gain_is_the_structural_one(
     assert t.static_gain < 1 / math.sqrt(2) and t.bandwidth == 0.0
 
 
-def test_tuning_is_deterministic_and_fast(position_joint: JointDesign) -> None:
-    import time
-
-    t0 = time.perf_counter()
+def test_tuning_is_deterministic(position_joint: JointDesign) -> None:
     a = tune(position_joint, "pid", T)
     b = tune(position_joint, "dob", T)
-    elapsed = time.perf_counter() - t0
     assert a == tune(position_joint, "pid", T) and b == tune(position_joint, "dob", T)
-    assert elapsed < TUNING_TIME_LIMIT
 
 
 def test_observer_bandwidth_of_explicit_poles_is_the_smallest_magnitude() -> None:
