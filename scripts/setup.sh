@@ -5,18 +5,18 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# System packages (Debian names). The design pipeline needs only Python; the list grows with
-# the features that need more (C toolchains for the exported controller code).
-APT_PACKAGES=(python3-venv)
+# System packages (Debian names): venv for the environment, a C compiler and binutils for the
+# compiled plant step and the exported controller code (compile, nm).
+APT_PACKAGES=(python3-venv gcc libc6-dev binutils)
 
 missing=()
 for pkg in "${APT_PACKAGES[@]}"; do
   dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
 done
 PYTHON=${PYTHON:-python3}
-# Debian splits ensurepip out of the interpreter: "venv --help" works without it, creating one
-# does not. Install the packages whenever one is missing and venv cannot bootstrap pip.
-if ((${#missing[@]})) && ! "$PYTHON" -c 'import ensurepip, venv' >/dev/null 2>&1; then
+# Install whatever is missing. (Debian splits ensurepip out of the interpreter: "venv --help"
+# works without python3-venv, creating an environment does not.)
+if ((${#missing[@]})); then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
     apt-get update
     apt-get install -y --no-install-recommends "${missing[@]}"

@@ -75,6 +75,38 @@ def assumptions(jd: JointDesign) -> list[str]:
     return out
 
 
+def discrete_document(jd: JointDesign, sample_time: float) -> dict[str, Any]:
+    """The discrete controller's fixed matrices (controller.DiscreteJoint) at the spec's period:
+    what the exported C code embeds."""
+    from seadesign.controller import discretise
+
+    dj = discretise(jd, sample_time, jd.spec.torque_limit)
+    return {
+        "sample_time": sample_time,
+        "torque_limit": _num(dj.torque_limit),
+        **{k: _arr(getattr(dj, k)) for k in DISCRETE_FIELDS},
+    }
+
+
+DISCRETE_FIELDS = (
+    "Phi",
+    "G0",
+    "G1",
+    "Gu",
+    "Lx",
+    "Phi_g",
+    "Gg0",
+    "Gg1",
+    "Fx",
+    "Fr",
+    "Fg",
+    "Fd",
+    "init_d",
+    "init_g",
+    "torque_scale",
+)
+
+
 def joint_document(jd: JointDesign) -> dict[str, Any]:
     m, syn, obs, law, mg = jd.model, jd.synthesis, jd.observer, jd.law, jd.margins
     cert = syn.certificate
@@ -190,7 +222,10 @@ def document(d: Design) -> dict[str, Any]:
         "spec_sha256": d.spec.sha256,
         "versions": versions(),
         "sample_time": d.spec.sample_time,
-        "joints": [joint_document(j) for j in d.joints],
+        "joints": [
+            {**joint_document(j), "discrete": discrete_document(j, d.spec.sample_time)}
+            for j in d.joints
+        ],
     }
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import typer
 
-from seadesign.cli import check, schema, simulate, synth
+from seadesign.cli import check, codegen, schema, simulate, synth
 
 app = typer.Typer(
     name="seadesign",
@@ -22,6 +22,7 @@ app.command("check")(check.check)
 app.command("schema")(schema.schema)
 app.command("synth")(synth.synth)
 app.command("simulate")(simulate.simulate)
+app.command("codegen")(codegen.codegen)
 
 
 def run() -> None:

@@ -1,0 +1,39 @@
+"""``seadesign codegen DESIGN -o DIR``: export the controller as C99 (<name>.h, <name>.c)."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from seadesign.cli.common import guarded
+
+
+class Precision(StrEnum):
+    float32 = "float32"
+    float64 = "float64"
+
+
+def codegen(
+    design: Annotated[
+        Path,
+        typer.Argument(help="design.json written by synth.", metavar="DESIGN", show_default=False),
+    ],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output directory.")] = Path("firmware"),
+    precision: Annotated[Precision, typer.Option(help="C real type.")] = Precision.float32,
+) -> None:
+    """Export the discrete controller of DESIGN as C99: one header and one source named after
+    the spec, every symbol prefixed, no dynamic memory, byte-for-byte reproducible."""
+    with guarded():
+        from seadesign.codegen.emit import render
+        from seadesign.codegen.load import discrete_joints, load_design
+        from seadesign.outputs import write_files
+
+        doc, sha = load_design(design)
+        joints = discrete_joints(doc, str(design))
+        name = doc["spec"]["name"]
+        h, c = render(name, joints, precision.value, sha[:16], doc["spec_sha256"][:16])
+        write_files(out, {f"{name}.h": h.encode(), f"{name}.c": c.encode()})
+    print(f"wrote {out / (name + '.h')} and {out / (name + '.c')} ({precision.value})")

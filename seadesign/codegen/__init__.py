@@ -1,0 +1,1 @@
+"""C99 export of the discrete controller (see ``emit``)."""

@@ -1,0 +1,215 @@
+"""Exported C99 controller: strict compile, reproducible bytes, prefixed symbols, and
+back-to-back agreement with the Python reference controller step by step."""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import subprocess
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from seadesign.cli.main import app
+from seadesign.codegen.load import discrete_joints, load_design
+from seadesign.controller import FLAG_NONFINITE, ProposedController
+
+from .conftest import SPECS
+
+pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="no C compiler")
+
+STRICT = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-ffp-contract=off"]
+#: float64: the C evaluates the stages per joint, the Python reference one fused product: the
+#: same arithmetic in another order. The round-off difference random-walks through the
+#: observer's recursion: measured 1.5e-11 of the peak torque over 8000 steps; bound 1e-10.
+FLOAT64_RTOL = 1e-10
+#: float32: each step rounds a sum of at most ``m`` products whose magnitudes add up to S_k
+#: (|row of the fused law| @ |inputs|), an error <= m eps32 S_k; the controller contains an
+#: integrator (an eigenvalue at exactly 1: the DOb with its own torque fed back), so in an
+#: open-loop replay these errors add up: |u32 - u64| <= sum_k m eps32 S_k. (Measured 4.7 N m
+#: over 8000 steps against a bound of ~200: float32 is for closed loops, where the plant
+#: corrects the drift as it corrects any integrator's.)
+EPS32 = float(np.finfo(np.float32).eps)
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    root = tmp_path_factory.mktemp("cg")
+    runner = CliRunner()
+    res = runner.invoke(
+        app, ["synth", str(SPECS / "bench_scenarios.yaml"), "-o", str(root / "d"), "--no-report"]
+    )
+    assert res.exit_code == 0, res.stderr
+    out: dict[str, Any] = {"root": root, "design": root / "d" / "design.json"}
+    for prec in ("float64", "float32"):
+        d = root / prec
+        r = runner.invoke(app, ["codegen", str(out["design"]), "-o", str(d), "--precision", prec])
+        assert r.exit_code == 0, r.stderr
+        lib = d / "libctrl.so"
+        subprocess.run(
+            ["gcc", *STRICT, "-shared", "-fPIC", str(d / "bench_scen.c"), "-o", str(lib)],
+            check=True,
+            capture_output=True,
+        )
+        out[prec] = d
+    return out
+
+
+def test_generated_code_compiles_strictly_and_exports_only_prefixed_symbols(
+    built: dict[str, Any],
+) -> None:
+    for prec in ("float64", "float32"):
+        d = built[prec]
+        obj = d / "c.o"
+        subprocess.run(
+            ["gcc", *STRICT, "-c", str(d / "bench_scen.c"), "-o", str(obj)],
+            check=True,
+            capture_output=True,
+            text=True,
+        )
+        syms = subprocess.run(
+            ["nm", "-g", "--defined-only", str(obj)], check=True, capture_output=True, text=True
+        ).stdout.split()
+        names = [s for s in syms if not all(ch in "0123456789abcdef" for ch in s) and len(s) > 1]
+        assert names and all(s.startswith("bench_scen_") for s in names), names
+        header = (d / "bench_scen.h").read_text()
+        assert "#ifndef BENCH_SCEN_H" in header and "malloc" not in (d / "bench_scen.c").read_text()
+
+
+def test_generation_is_byte_reproducible(built: dict[str, Any], tmp_path: Path) -> None:
+    runner = CliRunner()
+    r = runner.invoke(
+        app, ["codegen", str(built["design"]), "-o", str(tmp_path), "--precision", "float32"]
+    )
+    assert r.exit_code == 0
+    for f in ("bench_scen.h", "bench_scen.c"):
+        assert (tmp_path / f).read_bytes() == (built["float32"] / f).read_bytes()
+    _, sha = load_design(built["design"])
+    assert sha[:16] in (tmp_path / "bench_scen.c").read_text()
+
+
+def _trajectory(built: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, Any]:
+    """Measurements and references of a real closed-loop run (bench regulation)."""
+    from seadesign.runs import run_scenarios
+    from seadesign.spec import load_spec
+
+    spec = load_spec(SPECS / "bench_scenarios.yaml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        run = run_scenarios(spec, [spec.scenarios[0]], ("proposed",))[0]
+    res = run.result
+    R = np.zeros((res.t.size, 5))
+    from seadesign.references import sample
+
+    R[:] = sample(spec.scenarios[0].references[0], res.t, float(res.y[0, 2]))
+    doc, _ = load_design(built["design"])
+    return res.y, R, discrete_joints(doc)
+
+
+def _run_c(lib: Path, ct: Any, dt: Any, Y: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, ...]:
+    L = ctypes.CDLL(str(lib))
+    state = ctypes.create_string_buffer(4096)
+    Yc, Rc = Y.astype(dt), R.astype(dt)
+
+    def ptr(a: np.ndarray) -> Any:
+        return a.ctypes.data_as(ctypes.POINTER(ct))
+
+    L.bench_scen_reset(state, ptr(np.ascontiguousarray(Yc[0])))
+    U = np.zeros((Y.shape[0], 1), dtype=dt)
+    F = np.zeros(Y.shape[0], dtype=int)
+    u = np.zeros(1, dtype=dt)
+    for k in range(Y.shape[0]):
+        F[k] = L.bench_scen_step(
+            state, ptr(np.ascontiguousarray(Yc[k])), ptr(np.ascontiguousarray(Rc[k])), ptr(u)
+        )
+        U[k] = u
+    return U.astype(float), F
+
+
+def test_back_to_back_float64_and_float32(built: dict[str, Any]) -> None:
+    Y, R, joints = _trajectory(built)
+    ref = ProposedController(joints)
+    ref.reset(Y[0])
+    states, outs = [], []
+    for k in range(Y.shape[0]):
+        states.append(ref._S.copy())
+        outs.append(ref.step(Y[k], R[k]))
+    U = np.array(outs)
+    scale = float(np.max(np.abs(U)))
+    U64, _ = _run_c(built["float64"] / "libctrl.so", ctypes.c_double, np.float64, Y, R)
+    assert np.max(np.abs(U64 - U)) <= FLOAT64_RTOL * scale
+    U32, _ = _run_c(built["float32"] / "libctrl.so", ctypes.c_float, np.float32, Y, R)
+    row = np.abs(ref._M[ref._nzg])  # the torque row of the fused step
+    m = int(np.count_nonzero(row))
+    S = np.abs(np.hstack([np.array(states), Y, R])) @ row  # the step's actual inputs
+    bound = np.cumsum(m * EPS32 * S)
+    assert np.all(np.abs(U32[:, 0] - U[:, 0]) <= bound)
+
+
+def test_non_finite_input_holds_the_output(built: dict[str, Any]) -> None:
+    Y, R, joints = _trajectory(built)
+    Y = Y[:50].copy()
+    R = R[:50].copy()
+    Y[20, 2] = np.nan
+    R[30, 0] = np.inf
+    U64, F = _run_c(built["float64"] / "libctrl.so", ctypes.c_double, np.float64, Y, R)
+    assert F[20] & FLAG_NONFINITE and U64[20, 0] == U64[19, 0]
+    assert F[30] & FLAG_NONFINITE and U64[30, 0] == U64[29, 0]
+    ref = ProposedController(joints)
+    ref.reset(Y[0])
+    U = np.array([ref.step(Y[k], R[k]) for k in range(Y.shape[0])])
+    assert np.max(np.abs(U64 - U)) <= FLOAT64_RTOL * float(np.max(np.abs(U)))
+
+
+HARNESS = r"""
+#include <math.h>
+#include <stdio.h>
+#include "bench_scen.h"
+int main(void) {
+    bench_scen_state s; bench_scen_real y[4] = {0, 0, 0, 0}, r[5] = {0, 0, 0, 0, 0}, u[1];
+    int k, flags = 0;
+    bench_scen_reset(&s, y);
+    for (k = 0; k < 2000; ++k) {
+        y[2] = (bench_scen_real)(0.1 * sin(0.01 * k)); y[0] = y[2] + (bench_scen_real)1e-4;
+        r[0] = (bench_scen_real)(0.1 * sin(0.01 * k));
+        if (k == 500) { y[1] = (bench_scen_real)NAN; }
+        if (k == 501) { y[1] = 0; }
+        flags |= bench_scen_step(&s, y, r, u);
+    }
+    printf("%d %g\n", flags, (double)u[0]);
+    return 0;
+}
+"""
+
+
+@pytest.mark.parametrize("prec", ["float64", "float32"])
+def test_sanitizer_build_runs_clean(built: dict[str, Any], prec: str) -> None:
+    d = built[prec]
+    (d / "main.c").write_text(HARNESS)
+    exe = d / "san"
+    subprocess.run(
+        [
+            "gcc",
+            *STRICT,
+            "-fsanitize=address,undefined",
+            "-fno-sanitize-recover=all",
+            "-I",
+            str(d),
+            str(d / "main.c"),
+            str(d / "bench_scen.c"),
+            "-lm",
+            "-o",
+            str(exe),
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    res = subprocess.run([str(exe)], check=False, capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert "runtime error" not in res.stderr and "AddressSanitizer" not in res.stderr
+    assert int(res.stdout.split()[0]) & FLAG_NONFINITE
