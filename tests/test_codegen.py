@@ -213,3 +213,37 @@ def test_sanitizer_build_runs_clean(built: dict[str, Any], prec: str) -> None:
     assert res.returncode == 0, res.stderr
     assert "runtime error" not in res.stderr and "AddressSanitizer" not in res.stderr
     assert int(res.stdout.split()[0]) & FLAG_NONFINITE
+
+
+#: Closed-loop metrics of the C controller vs the Python one. The loop contains 23-bit encoder
+#: rounding, so a last-bit difference in a torque can flip a count and the trajectories part at
+#: the quantisation level: measured 2e-4 relative (float64) on the rms error; float32 adds its
+#: rounding (measured ~1 %).
+SIL_RTOL = {"float64": 1e-2, "float32": 5e-2}
+
+
+@pytest.mark.parametrize(("prec", "rtol"), list(SIL_RTOL.items()))
+def test_closed_loop_sil_matches_the_python_closed_loop(
+    built: dict[str, Any], prec: str, rtol: float
+) -> None:
+    """The compiled controller in the loop with the bench plant: metrics match the Python
+    controller's (float32's rounding is corrected by the loop, unlike in an open replay)."""
+    from seadesign.metrics import metrics
+    from seadesign.runs import Designs, make_controller
+    from seadesign.sil import CompiledController
+    from seadesign.simulate import build_plant, simulate
+    from seadesign.spec import load_spec
+
+    spec = load_spec(SPECS / "bench_scenarios.yaml")
+    sc = spec.scenarios[1]  # tracking
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        d = Designs(spec).for_scenario(sc)
+        plant = build_plant(d.spec, sc)
+        py = metrics(simulate(d.spec, sc, make_controller("proposed", d), plant))
+        doc, _ = load_design(built["design"])
+        c = CompiledController("bench_scen", discrete_joints(doc), prec)
+        cm = metrics(simulate(d.spec, sc, c, plant))
+    a, b = py["joints"]["joint1"], cm["joints"]["joint1"]
+    assert b["rms_error"] == pytest.approx(a["rms_error"], rel=rtol)
+    assert b["rms_torque"] == pytest.approx(a["rms_torque"], rel=rtol)
