@@ -67,6 +67,7 @@ class SimulationResult:
     wall_time: float = 0.0
     plant_steps_per_sample: int = 1
     info: dict[str, float] = field(default_factory=dict)
+    r: Array | None = None  # (N, 5n) the full reference given to the controller
 
     @property
     def error(self) -> Array:

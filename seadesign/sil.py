@@ -43,10 +43,19 @@ class CompileError(SeadesignError, RuntimeError):
     """The generated code did not compile (exit code 1: a verification failure)."""
 
 
-def build_library(name: str, joints: list[DiscreteJoint], precision: str, directory: Path) -> Path:
+def build_library(
+    name: str,
+    joints: list[DiscreteJoint],
+    precision: str,
+    directory: Path,
+    source: str | None = None,
+) -> Path:
+    """Compile the generated code (or ``source``, a given text of ``<name>.c``)."""
     if shutil.which("gcc") is None:
         raise CompileError("no C compiler (gcc) on this machine")
     h, c = render(name, joints, precision, "sil", "sil")
+    if source is not None:
+        c = source
     (directory / f"{name}.h").write_text(h)
     (directory / f"{name}.c").write_text(c)
     lib = directory / f"lib{name}_{precision}.so"
@@ -64,12 +73,14 @@ def build_library(name: str, joints: list[DiscreteJoint], precision: str, direct
 class CompiledController:
     """The generated C controller behind the ``Controller`` protocol."""
 
-    def __init__(self, name: str, joints: list[DiscreteJoint], precision: str) -> None:
+    def __init__(
+        self, name: str, joints: list[DiscreteJoint], precision: str, source: str | None = None
+    ) -> None:
         self.name = f"c_{precision}"
         self.n_joints = len(joints)
         self.sample_time = joints[0].sample_time
         self._tmp = tempfile.TemporaryDirectory(prefix="seadesign-sil-")
-        lib = build_library(name, joints, precision, Path(self._tmp.name))
+        lib = build_library(name, joints, precision, Path(self._tmp.name), source)
         self._lib = ctypes.CDLL(str(lib))
         self._dt = np.float32 if precision == "float32" else np.float64
         self._ct = ctypes.c_float if precision == "float32" else ctypes.c_double
@@ -91,7 +102,7 @@ class CompiledController:
         self._y[:] = y
         self._r[:] = r
         self.flags[:] = self._step(self._state, self._py, self._pr, self._pu)
-        return np.asarray(self._u, dtype=np.float64)
+        return np.array(self._u, dtype=np.float64)  # a copy: the buffer is reused
 
     def estimates(self) -> Any:
         return None

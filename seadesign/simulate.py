@@ -339,6 +339,7 @@ def _result(
         wall_time=wall,
         plant_steps_per_sample=plant.arms[0].substeps,
         info={"real_time_factor": float(t[-1] / wall) if wall > 0 else math.inf},
+        r=R,
     )
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import typer
 
-from seadesign.cli import check, codegen, schema, simulate, synth
+from seadesign.cli import check, codegen, schema, simulate, synth, verify
 
 app = typer.Typer(
     name="seadesign",
@@ -23,6 +23,7 @@ app.command("schema")(schema.schema)
 app.command("synth")(synth.synth)
 app.command("simulate")(simulate.simulate)
 app.command("codegen")(codegen.codegen)
+app.command("verify")(verify.verify)
 
 
 def run() -> None:

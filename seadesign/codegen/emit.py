@@ -21,11 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from seadesign.codegen.program import JointProgram, Terms, joint_program
 from seadesign.controller import DiscreteJoint
-
-#: Coefficients with |c| below this are structural zeros of the matrices (exact zeros in the
-#: expm-based discretisation come out as exact 0.0 or below 1e-300).
-ZERO = 0.0
 
 
 @dataclass(frozen=True)
@@ -53,56 +50,64 @@ class Target:
         return text
 
 
-def _sum(terms: Sequence[tuple[float, str]], t: Target) -> str:
-    """``c1 * a1 + c2 * a2 + ...`` over non-zero coefficients, left to right."""
-    parts = [f"{t.lit(c)} * {a}" for c, a in terms if c != ZERO]
+def _operand(name: str, i: int) -> str:
+    """C expression of a program operand of joint ``i``."""
+    J = f"s->j[{i}]"
+    for prefix, c in (
+        ("zn", "zn"),
+        ("gn", "gn"),
+        ("xp", f"{J}.xp"),
+        ("rp", f"{J}.rp"),
+        ("dp", f"{J}.dp"),
+    ):
+        if name.startswith(prefix):
+            return f"{c}[{name[len(prefix) :]}]"
+    if name == "up":
+        return f"{J}.up"
+    head, k = name[0], name[1:]
+    return {
+        "z": f"{J}.z[{k}]",
+        "g": f"{J}.g[{k}]",
+        "d": f"d[{k}]",
+        "y": f"y[{4 * i + int(k)}]",
+        "r": f"r[{5 * i + int(k)}]",
+    }[head]
+
+
+def _sum(terms: Terms, i: int, t: Target) -> str:
+    """``c1 * a1 + c2 * a2 + ...`` in the program's order (C's + associates left to right)."""
+    parts = [f"{t.lit(float(c))} * {_operand(a, i)}" for c, a in terms]
     return " + ".join(parts) if parts else t.lit(0.0)
 
 
-def joint_step(j: DiscreteJoint, i: int, t: Target, p: str) -> list[str]:
+def joint_step(prog: JointProgram, i: int, t: Target, p: str) -> list[str]:
     """Statements of one joint's step (inside ``<p>_step``; ``s->j[i]`` is its state)."""
     J = f"s->j[{i}]"
-    y = [f"y[{4 * i + k}]" for k in range(4)]
-    r = [f"r[{5 * i + k}]" for k in range(5)]
-    ng = j.n_generator
-    finite = " && ".join([f"isfinite({a})" for a in y + r])
-    lines = [f"/* joint {i}: {j.name} ({j.mode.value}) */"]
+    ng = prog.ng
+    finite = " && ".join(
+        [f"isfinite(y[{4 * i + k}])" for k in range(4)]
+        + [f"isfinite(r[{5 * i + k}])" for k in range(5)]
+    )
+    lines = [f"/* joint {i}: {prog.name} ({prog.mode}) */"]
     lines.append(f"if (!({finite})) {{")
     lines.append(f"    u[{i}] = {J}.up; {J}.flags = {p.upper()}_FLAG_NONFINITE; /* hold */")
     lines.append("} else {")
     lines.append(f"    {t.ctype} zn[6], d[6];" + (f" {t.ctype} gn[{ng}];" if ng else ""))
-    xp = [f"{J}.xp[{k}]" for k in range(4)]
     lines.append(f"    if ({J}.first) {{")
     lines.append("        for (k = 0; k < 6; ++k) { zn[k] = " + J + ".z[k]; }")
     lines.append("    } else {")
-    for row in range(6):
-        terms = [(j.Phi[row, c], f"{J}.z[{c}]") for c in range(6)]
-        terms += [(j.G0[row, c], xp[c]) for c in range(4)]
-        terms += [(j.G1[row, c], y[c]) for c in range(4)]
-        terms += [(j.Gu[row], f"{J}.up")]
-        lines.append(f"        zn[{row}] = {_sum(terms, t)};")
+    lines += [f"        zn[{k}] = {_sum(prog.zn[k], i, t)};" for k in range(6)]
     lines.append("    }")
-    for row in range(6):  # dhat = z - Lx x (Eq. 10)
-        terms = [(1.0, f"zn[{row}]")] + [(-j.Lx[row, c], y[c]) for c in range(4)]
-        lines.append(f"    d[{row}] = {_sum(terms, t)};")
+    lines += [f"    d[{k}] = {_sum(prog.d[k], i, t)};" for k in range(6)]  # Eq. (10)
     if ng:
         lines.append(f"    if ({J}.first) {{")
         lines.append(f"        for (k = 0; k < {ng}; ++k) {{ gn[k] = {J}.g[k]; }}")
         lines.append("    } else {")
-        for row in range(ng):
-            terms = [(j.Phi_g[row, c], f"{J}.g[{c}]") for c in range(ng)]
-            terms += [(j.Gg0[row, c], f"{J}.rp[{c}]") for c in range(5)]
-            terms += [(j.Gg0[row, 5 + c], f"{J}.dp[{c}]") for c in range(6)]
-            terms += [(j.Gg1[row, c], r[c]) for c in range(5)]
-            terms += [(j.Gg1[row, 5 + c], f"d[{c}]") for c in range(6)]
-            lines.append(f"        gn[{row}] = {_sum(terms, t)};")
+        lines += [f"        gn[{k}] = {_sum(prog.gn[k], i, t)};" for k in range(ng)]
         lines.append("    }")
-    terms = [(j.Fx[c], y[c]) for c in range(4)] + [(j.Fr[c], r[c]) for c in range(5)]
-    terms += [(j.Fg[c], f"gn[{c}]") for c in range(ng)]
-    terms += [(j.Fd[c], f"d[{c}]") for c in range(6)]
-    lines.append(f"    {{ {t.ctype} raw = {_sum(terms, t)};")
-    if np.isfinite(j.torque_limit):
-        lim = t.lit(j.torque_limit)
+    lines.append(f"    {{ {t.ctype} raw = {_sum(prog.raw, i, t)};")
+    if prog.limit is not None:
+        lim = t.lit(float(prog.limit))
         lines.append(f"      {t.ctype} v = raw > {lim} ? {lim} : (raw < -{lim} ? -{lim} : raw);")
         lines.append(f"      {J}.flags = (v != raw) ? {p.upper()}_FLAG_SATURATED : 0;")
     else:
@@ -121,19 +126,14 @@ def joint_step(j: DiscreteJoint, i: int, t: Target, p: str) -> list[str]:
     return lines
 
 
-def joint_reset(j: DiscreteJoint, i: int, t: Target) -> list[str]:
+def joint_reset(prog: JointProgram, i: int, t: Target) -> list[str]:
     J = f"s->j[{i}]"
-    y = [f"y[{4 * i + k}]" for k in range(4)]
-    out = [f"/* joint {i}: {j.name} */"]
-    init_z = j.init_d + j.Lx
-    for row in range(6):
-        out.append(f"s->j[{i}].z[{row}] = {_sum([(init_z[row, c], y[c]) for c in range(4)], t)};")
-    for row in range(j.n_generator):
-        out.append(f"s->j[{i}].g[{row}] = {_sum([(j.init_g[row, c], y[c]) for c in range(4)], t)};")
+    out = [f"/* joint {i}: {prog.name} */"]
+    out += [f"{J}.z[{k}] = {_sum(prog.reset_z[k], i, t)};" for k in range(6)]
+    out += [f"{J}.g[{k}] = {_sum(prog.reset_g[k], i, t)};" for k in range(prog.ng)]
     out.append(f"for (k = 0; k < 4; ++k) {{ {J}.xp[k] = y[{4 * i} + k]; }}")
-    if j.n_generator:
-        out.append(f"for (k = 0; k < 5; ++k) {{ {J}.rp[k] = {t.lit(0.0)}; }}")
-        out.append(f"for (k = 0; k < 6; ++k) {{ {J}.dp[k] = {t.lit(0.0)}; }}")
+    out.append(f"for (k = 0; k < 5; ++k) {{ {J}.rp[k] = {t.lit(0.0)}; }}")
+    out.append(f"for (k = 0; k < 6; ++k) {{ {J}.dp[k] = {t.lit(0.0)}; }}")
     out += [f"{J}.up = {t.lit(0.0)};", f"{J}.flags = 0;", f"{J}.first = 1;"]
     return out
 
@@ -201,8 +201,9 @@ def render(
     c.append(f"void {p}_reset({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS])")
     c.append("{")
     c.append("    int k;")
-    for i, j in enumerate(joints):
-        c += _indent(joint_reset(j, i, t))
+    progs = [joint_program(j, precision) for j in joints]
+    for i, prog in enumerate(progs):
+        c += _indent(joint_reset(prog, i, t))
     c.append("}")
     c.append("")
     c.append(f"int {p}_step({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS],")
@@ -210,8 +211,8 @@ def render(
     c.append("{")
     c.append("    int k;")
     c.append("    int flags = 0;")
-    for i, j in enumerate(joints):
-        c += _indent(joint_step(j, i, t, p))
+    for i, prog in enumerate(progs):
+        c += _indent(joint_step(prog, i, t, p))
     c.append("    return flags;")
     c.append("}")
     c.append("")

@@ -1,0 +1,76 @@
+"""``seadesign verify SPEC|DESIGN``: certificates, codegen, compile, sanitizers, SIL; exit 0 only
+if every check holds (1 if one fails, 2 on bad input)."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from seadesign.cli.common import err, guarded, table
+
+
+def verify(
+    target: Annotated[
+        Path,
+        typer.Argument(
+            help="A spec (YAML) or a design.json.", metavar="SPEC|DESIGN", show_default=False
+        ),
+    ],
+    junit: Annotated[Path | None, typer.Option(help="Write JUnit XML.")] = None,
+    json_out: Annotated[
+        Path | None, typer.Option("--json", help="Write the checks as JSON.")
+    ] = None,
+    out: Annotated[Path | None, typer.Option(help="Keep the generated C here.")] = None,
+) -> None:
+    """Verify a design end to end: re-checked certificates and law, generated C compiled strictly
+    and under sanitizers, back-to-back and closed-loop SIL against the Python reference."""
+    with guarded():
+        from seadesign.codegen.load import load_design
+        from seadesign.outputs import write_files
+        from seadesign.verify import as_json
+        from seadesign.verify import junit as to_junit
+        from seadesign.verify import verify as run_verify
+
+        if target.suffix == ".json":
+            doc, sha = load_design(target)
+        else:
+            import hashlib
+
+            from seadesign.design import design
+            from seadesign.document import document, dumps
+            from seadesign.spec import load_spec
+
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                text = dumps(document(design(load_spec(target))))
+            import json
+
+            doc, sha = json.loads(text), hashlib.sha256(text.encode()).hexdigest()
+        checks = run_verify(doc, sha, out)
+        rows = [
+            [
+                c.name,
+                "ok" if c.passed else "FAIL",
+                "-" if c.value is None else f"{c.value:.3g}",
+                "-" if c.limit is None else f"{c.limit:.3g}",
+                f"{c.seconds:.2f}",
+                c.detail[:70],
+            ]
+            for c in checks
+        ]
+        print(table(["check", "result", "value", "limit", "s", "detail"], rows))
+        if junit is not None:
+            write_files(junit.parent, {junit.name: to_junit(checks, doc["spec"]["name"]).encode()})
+        if json_out is not None:
+            write_files(json_out.parent, {json_out.name: as_json(checks).encode()})
+        failed = [c for c in checks if not c.passed]
+        if failed:
+            err(
+                f"verify: {len(failed)} of {len(checks)} checks failed: "
+                + ", ".join(c.name for c in failed)
+            )
+            raise typer.Exit(code=1)
+        print(f"verify: all {len(checks)} checks passed")

@@ -1,0 +1,147 @@
+"""``seadesign verify`` passes on good designs and catches what it must catch."""
+
+from __future__ import annotations
+
+import copy
+import json
+import re
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from seadesign.cli.main import app
+from seadesign.codegen.emit import render
+from seadesign.codegen.load import discrete_joints
+from seadesign.spec import validate_spec
+from seadesign.verify import _check_back_to_back, _trajectory, check_certificate, check_law
+
+from .conftest import SPECS
+
+pytestmark = pytest.mark.filterwarnings("ignore")
+
+
+@pytest.fixture(scope="module")
+def doc(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    out = tmp_path_factory.mktemp("v")
+    res = CliRunner().invoke(
+        app, ["synth", str(SPECS / "bench_force.yaml"), "-o", str(out), "--no-report"]
+    )
+    assert res.exit_code == 0
+    d: dict[str, Any] = json.loads((out / "design.json").read_text())
+    d["_path"] = str(out / "design.json")
+    return d
+
+
+def test_verify_passes_with_junit_and_json(doc: dict[str, Any], tmp_path: Path) -> None:
+    res = CliRunner().invoke(
+        app,
+        [
+            "verify",
+            doc["_path"],
+            "--junit",
+            str(tmp_path / "v.xml"),
+            "--json",
+            str(tmp_path / "v.json"),
+        ],
+    )
+    assert res.exit_code == 0, res.stdout + res.stderr
+    report = json.loads((tmp_path / "v.json").read_text())
+    assert report["passed"] and len(report["checks"]) >= 8
+    xml = (tmp_path / "v.xml").read_text()
+    assert "<testsuite" in xml and 'failures="0"' in xml
+
+
+def _spec(doc: dict[str, Any]) -> Any:
+    return validate_spec(doc["spec"])
+
+
+def test_flipped_sign_in_K_fails_the_certificate(doc: dict[str, Any]) -> None:
+    bad = copy.deepcopy(doc)
+    bad["joints"][0]["K"][0] *= -1
+    c = check_certificate(bad, 0, _spec(bad))
+    assert not c.passed and "LMI" in c.detail
+    assert not check_law(bad, 0, bad["sample_time"]).passed  # Fx = -K T no longer holds
+
+
+def test_wrong_observer_gain_fails_the_law_check(doc: dict[str, Any]) -> None:
+    bad = copy.deepcopy(doc)
+    bad["joints"][1]["observer_gains"][1] *= 1.01
+    c = check_law(bad, 1, bad["sample_time"])
+    assert not c.passed and "observer" in c.detail
+
+
+def test_edited_discrete_gain_fails_the_law_check(doc: dict[str, Any]) -> None:
+    bad = copy.deepcopy(doc)
+    bad["joints"][0]["discrete"]["Fd"][3] *= 1.001
+    assert not check_law(bad, 0, bad["sample_time"]).passed
+
+
+def test_hand_edited_design_fails_through_the_cli(doc: dict[str, Any], tmp_path: Path) -> None:
+    bad = copy.deepcopy(doc)
+    bad.pop("_path")
+    bad["joints"][0]["K"][2] *= 3.0
+    path = tmp_path / "design.json"
+    path.write_text(json.dumps(bad))
+    res = CliRunner().invoke(app, ["verify", str(path)])
+    assert res.exit_code == 1 and "certificate[torque_axis]" in res.stderr
+
+
+def _mutated_back_to_back(doc: dict[str, Any], mutate: Any) -> Any:
+    spec = _spec(doc)
+    joints = discrete_joints(doc)
+    _, c = render(spec.name, joints, "float64", "x", "x")
+    mutated = mutate(c)
+    assert mutated != c
+    Y, R = _trajectory(spec, len(joints))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return _check_back_to_back(spec.name, joints, spec, "float64", Y[:400], R[:400], mutated)
+
+
+def _in_step(edit: Any) -> Any:
+    """Apply ``edit`` to the body of ``<name>_step`` only (not to reset)."""
+
+    def apply(c: str) -> str:
+        head, body = c.split("_step(", 1)
+        return head + "_step(" + edit(body)
+
+    return apply
+
+
+def _flip_law(b: str) -> str:
+    return re.sub(r"raw = (-?)", lambda m: "raw = " + ("" if m[1] else "-"), b, count=1)
+
+
+@pytest.mark.parametrize(
+    "mutate",
+    [
+        pytest.param(
+            _in_step(lambda b: b.replace(".xp[k] = y[0 + k]", ".xp[k] = y[1 + k]", 1)),
+            id="off-by-one-state-update",
+        ),
+        pytest.param(
+            _in_step(lambda b: re.sub(r"(\d\.\d{4})\d{3,}", r"\1", b, count=1)),
+            id="truncated-literal",
+        ),
+        pytest.param(_in_step(_flip_law), id="flipped-sign-in-law"),
+    ],
+)
+def test_mutated_code_fails_back_to_back(doc: dict[str, Any], mutate: Any) -> None:
+    c = _mutated_back_to_back(doc, mutate)
+    assert not c.passed, c.detail
+
+
+def test_unmutated_code_passes_back_to_back(doc: dict[str, Any]) -> None:
+    assert _mutated_back_to_back(doc, lambda c: c + "\n").passed
+
+
+def test_verify_refuses_bad_input(tmp_path: Path) -> None:
+    p = tmp_path / "x.json"
+    p.write_text("{not json")
+    res = CliRunner().invoke(app, ["verify", str(p)])
+    assert res.exit_code == 2 and "not valid JSON" in res.stderr
+    np.testing.assert_equal(1, 1)
