@@ -32,7 +32,32 @@ def typecheck(session: nox.Session) -> None:
 
 
 @nox.session
+def verify(session: nox.Session) -> None:
+    """``seadesign verify`` on every bundled spec (fails while planar3's design is unstable on
+    the coupled arm: see docs/engineering-notes.md)."""
+    from pathlib import Path
+
+    failed = []
+    for spec in sorted(Path("specs").glob("*.yaml")):
+        try:
+            session.run(
+                sys.executable,
+                "-m",
+                "seadesign.cli.main",
+                "verify",
+                str(spec),
+                "--junit",
+                f"build/verify/{spec.stem}.xml",
+            )
+        except nox.command.CommandFailed:
+            failed.append(spec.name)
+    if failed:
+        session.error(f"verify failed for {', '.join(failed)}")
+
+
+@nox.session
 def bench(session: nox.Session) -> None:
     """Wall times of whole commands, with a breakdown (not part of the tests)."""
     session.run(sys.executable, "bench/bench_cli.py", *session.posargs)
     session.run(sys.executable, "bench/bench_sim.py")
+    session.run(sys.executable, "bench/bench_c.py")

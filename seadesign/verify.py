@@ -15,7 +15,9 @@ Checks (each with a measured value and the limit it is held to):
 6. ``back_to_back[precision]``: the C controller against the interpreted program it was
    printed from, bit for bit at every step (float32 and float64), and the program against the
    matrix reference (float64, to round-off).
-7. ``closed_loop[scenario]``: the C controller in the loop with the plant (SIL) against the
+7. ``coupled[scenario]`` (arms): the decentralised design closed around the arm's inertia
+   matrix at the scenario's initial posture must be stable (``coupling.coupled_check``).
+8. ``closed_loop[scenario]``: the C controller in the loop with the plant (SIL) against the
    Python closed loop, per scenario of the spec.
 """
 
@@ -218,6 +220,8 @@ def verify(doc: dict[str, Any], design_sha: str, out: Path | None = None) -> lis
                 )
             )
         for sc in spec.scenarios:
+            if spec.data.get("robot") is not None and len(spec.joints) > 1:
+                checks.append(_timed(f"coupled[{sc.name}]", lambda sc=sc: _check_coupled(spec, sc)))
             checks.append(
                 _timed(
                     f"closed_loop[{sc.name}]", lambda sc=sc: _check_closed_loop(spec, sc, joints)
@@ -343,6 +347,26 @@ def _check_back_to_back(
         detail += f"; program vs matrix reference {err:.2g} of the peak torque"
         ok = ok and err <= PROGRAM_RTOL
     return Check(f"back_to_back[{prec}]", ok, float(mismatched), 0.0, detail)
+
+
+def _check_coupled(spec: Spec, sc: Any) -> Check:
+    """The decentralised design closed around the arm's inertia matrix at the initial posture."""
+    from seadesign.coupling import coupled_check
+    from seadesign.runs import Designs
+    from seadesign.simulate import build_plant
+
+    d = Designs(spec).for_scenario(sc)
+    plant = build_plant(d.spec, sc)
+    q0 = np.array(sc.initial if sc.initial is not None else [0.0] * len(spec.joints))
+    chk = coupled_check(d, plant.arms[0], q0)
+    z = chk.worst
+    return Check(
+        f"coupled[{sc.name}]",
+        chk.stable,
+        z.real,
+        0.0,
+        f"rightmost eigenvalue {z.real:.4g}{z.imag:+.4g}j of the linearised arm loop",
+    )
 
 
 def _check_closed_loop(spec: Spec, sc: Any, joints: list[Any]) -> Check:
