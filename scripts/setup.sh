@@ -6,8 +6,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 # System packages (Debian names): venv for the environment, a C compiler and binutils for the
-# compiled plant step and the exported controller code (compile, nm).
-APT_PACKAGES=(python3-venv gcc libc6-dev binutils)
+# compiled plant step and the exported controller code (compile, nm), and the Cortex-M cross
+# toolchain with QEMU for processor-in-the-loop runs of the exported code (~115 MB).
+APT_PACKAGES=(python3-venv gcc libc6-dev binutils gcc-arm-none-eabi libnewlib-arm-none-eabi
+              qemu-system-arm)
 
 missing=()
 for pkg in "${APT_PACKAGES[@]}"; do

@@ -172,7 +172,9 @@ int main(void) {
 """
 
 
-def verify(doc: dict[str, Any], design_sha: str, out: Path | None = None) -> list[Check]:
+def verify(
+    doc: dict[str, Any], design_sha: str, out: Path | None = None, require_pil: bool = False
+) -> list[Check]:
     """Run every check on a design document; generated code goes to ``out`` (or a temp dir)."""
     warnings.simplefilter("ignore")
     spec = validate_spec(doc["spec"], "design.json")
@@ -217,6 +219,21 @@ def verify(doc: dict[str, Any], design_sha: str, out: Path | None = None) -> lis
                     lambda prec=prec: _check_back_to_back(
                         name, joints, spec, prec, Y, R, (root / prec / f"{name}.c").read_text()
                     ),
+                )
+            )
+        from seadesign.pil.run import available
+
+        if available():
+            checks.append(_timed("pil[float32]", lambda: _check_pil(name, joints, Y, R, root)))
+        else:
+            checks.append(
+                Check(
+                    "pil[float32]",
+                    not require_pil,
+                    None,
+                    None,
+                    "SKIPPED: no arm-none-eabi-gcc / qemu-system-arm (install them, "
+                    "see scripts/setup.sh)",
                 )
             )
         for sc in spec.scenarios:
@@ -347,6 +364,34 @@ def _check_back_to_back(
         detail += f"; program vs matrix reference {err:.2g} of the peak torque"
         ok = ok and err <= PROGRAM_RTOL
     return Check(f"back_to_back[{prec}]", ok, float(mismatched), 0.0, detail)
+
+
+#: PIL replays at most this many samples (QEMU with semihosting I/O: ~0.15 ms per sample).
+PIL_STEPS = 2000
+
+
+def _check_pil(name: str, joints: list[Any], Y: np.ndarray, R: np.ndarray, root: Path) -> Check:
+    """The float32 code on an emulated Cortex-M4F must equal the host's float32 arithmetic."""
+    from seadesign.codegen.program import ProgramController
+    from seadesign.pil.run import run_pil
+
+    Y, R = Y[:PIL_STEPS], R[:PIL_STEPS]
+    h = (root / "float32" / f"{name}.h").read_text()
+    c = (root / "float32" / f"{name}.c").read_text()
+    res = run_pil(name, h, c, Y, R, root / "pil")
+    prog = ProgramController(joints, "float32")
+    prog.reset(Y[0])
+    Up = np.array([prog.step(Y[k], R[k]) for k in range(Y.shape[0])]).astype(np.float32)
+    mismatched = int(np.count_nonzero(res.u != Up))
+    n = len(joints)
+    return Check(
+        "pil[float32]",
+        mismatched == 0,
+        float(mismatched),
+        0.0,
+        f"{Y.shape[0]} steps on mps2-an386 == host float32 bit for bit; flash "
+        f"{res.text_bytes} B ({res.text_bytes / n:.0f} B/joint)",
+    )
 
 
 def _check_coupled(spec: Spec, sc: Any) -> Check:

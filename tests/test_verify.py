@@ -145,3 +145,23 @@ def test_verify_refuses_bad_input(tmp_path: Path) -> None:
     res = CliRunner().invoke(app, ["verify", str(p)])
     assert res.exit_code == 2 and "not valid JSON" in res.stderr
     np.testing.assert_equal(1, 1)
+
+
+def test_pil_on_emulated_cortex_m4_is_bit_identical(doc: dict[str, Any], tmp_path: Path) -> None:
+    from seadesign.pil.run import available, run_pil
+
+    if not available():
+        pytest.skip("no Cortex-M toolchain / QEMU (scripts/setup.sh installs them)")
+    from seadesign.codegen.program import ProgramController
+
+    spec = _spec(doc)
+    joints = discrete_joints(doc)
+    Y, R = _trajectory(spec, len(joints))
+    Y, R = Y[:300], R[:300]
+    h, c = render(spec.name, joints, "float32", "x", "x")
+    res = run_pil(spec.name, h, c, Y, R, tmp_path)
+    prog = ProgramController(joints, "float32")
+    prog.reset(Y[0])
+    Up = np.array([prog.step(Y[k], R[k]) for k in range(Y.shape[0])]).astype(np.float32)
+    assert np.array_equal(res.u, Up)
+    assert res.text_bytes > 0

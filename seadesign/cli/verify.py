@@ -24,6 +24,9 @@ def verify(
         Path | None, typer.Option("--json", help="Write the checks as JSON.")
     ] = None,
     out: Annotated[Path | None, typer.Option(help="Keep the generated C here.")] = None,
+    pil: Annotated[
+        bool, typer.Option("--pil", help="Fail (not skip) without the Cortex-M toolchain/QEMU.")
+    ] = False,
 ) -> None:
     """Verify a design end to end: re-checked certificates and law, generated C compiled strictly
     and under sanitizers, back-to-back and closed-loop SIL against the Python reference."""
@@ -49,7 +52,7 @@ def verify(
             import json
 
             doc, sha = json.loads(text), hashlib.sha256(text.encode()).hexdigest()
-        checks = run_verify(doc, sha, out)
+        checks = run_verify(doc, sha, out, require_pil=pil)
         rows = [
             [
                 c.name,

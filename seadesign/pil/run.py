@@ -1,0 +1,178 @@
+"""Build the exported controller for an emulated Cortex-M4F and run it under QEMU.
+
+Cross-compiled with ``-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -O2
+-ffp-contract=off`` (without the last flag GCC fuses multiply-adds on the M4 and the results
+stop matching an x86 float32 build), linked with newlib's semihosting (rdimon) and a minimal
+start-up, and run on QEMU's ``mps2-an386`` board. The harness reads the measurement and
+reference sequence from a host file through semihosting, steps the controller, and writes the
+torques and flags back; the caller compares them with the host float32 build bit for bit.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+CROSS_FLAGS = (
+    "-mcpu=cortex-m4",
+    "-mthumb",
+    "-mfpu=fpv4-sp-d16",
+    "-mfloat-abi=hard",
+    "-O2",
+    "-std=c99",
+    "-ffp-contract=off",
+)
+QEMU = (
+    "qemu-system-arm",
+    "-M",
+    "mps2-an386",
+    "-cpu",
+    "cortex-m4",
+    "-nographic",
+    "-monitor",
+    "none",
+    "-serial",
+    "none",
+    "-semihosting-config",
+    "enable=on,target=native",
+)
+
+HARNESS = r"""
+#include <stdio.h>
+#include "@N@.h"
+#define NJ @P@_NUM_JOINTS
+int main(void) {
+    static @N@_state s;
+    @N@_real y[4 * NJ], r[5 * NJ], u[NJ];
+    int steps = 0, k, flags;
+    FILE *in = fopen("in.bin", "rb");
+    FILE *out = fopen("out.bin", "wb");
+    if (!in || !out) { return 3; }
+    if (fread(&steps, sizeof steps, 1, in) != 1) { return 4; }
+    for (k = 0; k < steps; ++k) {
+        if (fread(y, sizeof y, 1, in) != 1 || fread(r, sizeof r, 1, in) != 1) { return 5; }
+        if (k == 0) { @N@_reset(&s, y); }
+        flags = @N@_step(&s, y, r, u);
+        fwrite(u, sizeof u, 1, out);
+        fwrite(&flags, sizeof flags, 1, out);
+    }
+    fclose(out);
+    fclose(in);
+    return 0;
+}
+"""
+
+
+@dataclass(frozen=True)
+class PilResult:
+    u: NDArray[np.float32]
+    flags: NDArray[np.int32]
+    text_bytes: int  # flash used by the controller object (.text + .rodata + .data)
+    ram_bytes: int  # state + static data of the controller object (.data + .bss)
+
+
+def available() -> bool:
+    return all(
+        shutil.which(t) for t in ("arm-none-eabi-gcc", "arm-none-eabi-size", "qemu-system-arm")
+    )
+
+
+def _support(name: str) -> Path:
+    with resources.as_file(resources.files("seadesign.pil") / name) as p:
+        return Path(p)
+
+
+def run_pil(
+    name: str,
+    header: str,
+    source: str,
+    Y: np.ndarray,
+    R: np.ndarray,
+    workdir: Path,
+    timeout: float = 600.0,
+) -> PilResult:
+    """Cross-compile ``source`` (float32 code of spec ``name``) and run the sequence on QEMU."""
+    workdir.mkdir(parents=True, exist_ok=True)
+    (workdir / f"{name}.h").write_text(header)
+    (workdir / f"{name}.c").write_text(source)
+    (workdir / "main.c").write_text(HARNESS.replace("@N@", name).replace("@P@", name.upper()))
+    elf = workdir / "pil.elf"
+    subprocess.run(
+        [
+            "arm-none-eabi-gcc",
+            *CROSS_FLAGS,
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-pedantic",
+            "-c",
+            str(workdir / f"{name}.c"),
+            "-o",
+            str(workdir / f"{name}.o"),
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    subprocess.run(
+        [
+            "arm-none-eabi-gcc",
+            *CROSS_FLAGS,
+            "--specs=nano.specs",
+            "--specs=rdimon.specs",
+            "-nostartfiles",
+            "-T",
+            str(_support("mps2_an386.ld")),
+            str(_support("startup.c")),
+            "-I",
+            str(workdir),
+            str(workdir / "main.c"),
+            str(workdir / f"{name}.o"),
+            "-lm",
+            "-o",
+            str(elf),
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    n = Y.shape[1] // 4
+    with (workdir / "in.bin").open("wb") as fh:
+        fh.write(np.int32(Y.shape[0]).tobytes())
+        for k in range(Y.shape[0]):
+            fh.write(Y[k].astype(np.float32).tobytes())
+            fh.write(R[k].astype(np.float32).tobytes())
+    res = subprocess.run(
+        [*QEMU, "-kernel", str(elf)],
+        cwd=workdir,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
+    if res.returncode != 0:
+        raise RuntimeError(f"QEMU run failed ({res.returncode}): {res.stderr[-500:]}")
+    raw = np.frombuffer((workdir / "out.bin").read_bytes(), dtype=np.uint8)
+    rec = raw.reshape(Y.shape[0], 4 * n + 4)
+    u = rec[:, : 4 * n].copy().view(np.float32)
+    flags = rec[:, 4 * n :].copy().view(np.int32)[:, 0]
+    size = subprocess.run(
+        ["arm-none-eabi-size", "-A", str(workdir / f"{name}.o")],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    sections = {}
+    for line in size.splitlines():
+        parts = line.split()
+        if len(parts) >= 2 and parts[0].startswith(".") and parts[1].isdigit():
+            sections[parts[0]] = int(parts[1])
+    text = sum(v for k, v in sections.items() if k.startswith((".text", ".rodata", ".data")))
+    ram = sum(v for k, v in sections.items() if k.startswith((".data", ".bss")))
+    return PilResult(u=u, flags=flags, text_bytes=text, ram_bytes=ram)
