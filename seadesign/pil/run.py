@@ -75,6 +75,7 @@ class PilResult:
     flags: NDArray[np.int32]
     text_bytes: int  # flash used by the controller object (.text + .rodata + .data)
     ram_bytes: int  # state + static data of the controller object (.data + .bss)
+    stack_bytes: int  # deepest frame of <name>_step / <name>_reset (-fstack-usage)
 
 
 def available() -> bool:
@@ -111,6 +112,7 @@ def run_pil(
             "-Wextra",
             "-Werror",
             "-pedantic",
+            "-fstack-usage",
             "-c",
             str(workdir / f"{name}.c"),
             "-o",
@@ -175,4 +177,11 @@ def run_pil(
             sections[parts[0]] = int(parts[1])
     text = sum(v for k, v in sections.items() if k.startswith((".text", ".rodata", ".data")))
     ram = sum(v for k, v in sections.items() if k.startswith((".data", ".bss")))
-    return PilResult(u=u, flags=flags, text_bytes=text, ram_bytes=ram)
+    stack = 0
+    su = workdir / f"{name}.su"
+    if su.exists():
+        for line in su.read_text().splitlines():
+            parts = line.split()
+            if len(parts) >= 2 and parts[-2].isdigit():
+                stack = max(stack, int(parts[-2]))
+    return PilResult(u=u, flags=flags, text_bytes=text, ram_bytes=ram, stack_bytes=stack)
