@@ -247,3 +247,19 @@ def test_closed_loop_sil_matches_the_python_closed_loop(
     a, b = py["joints"]["joint1"], cm["joints"]["joint1"]
     assert b["rms_error"] == pytest.approx(a["rms_error"], rel=rtol)
     assert b["rms_torque"] == pytest.approx(a["rms_torque"], rel=rtol)
+
+
+def test_firmware_example_builds_and_runs(built: dict[str, Any], tmp_path: Path) -> None:
+    if shutil.which("make") is None:
+        pytest.skip("no make")
+    ex = Path(__file__).resolve().parents[1] / "examples" / "firmware"
+    for f in ("main.c", "Makefile"):
+        shutil.copy(ex / f, tmp_path / f)
+    for f in ("bench_scen.h", "bench_scen.c"):
+        shutil.copy(built["float32"] / f, tmp_path / f)
+    subprocess.run(["make", "-s"], cwd=tmp_path, check=True, capture_output=True, text=True)
+    out = subprocess.run(
+        [str(tmp_path / "controller_demo")], check=True, capture_output=True, text=True
+    ).stdout
+    assert "angle after 2 s" in out
+    assert abs(float(out.split(":")[1].split()[0]) - 0.1) < 1e-3
