@@ -196,6 +196,21 @@ SCENARIO_FORMAT = Record(
         "substeps": Number(
             "", "plant RK4 steps per sample (default: chosen)", ge=1, le=1000, integer=True
         ),
+        "requirements": Seq(
+            Record(
+                description="Limits on one joint's metrics in this scenario (checked by verify).",
+                fields={
+                    "joint": Identifier(31, "joint name"),
+                    "max_error": Number("rad or N m", "after the settling window", gt=0.0),
+                    "rms_error": Number("rad or N m", "after the settling window", gt=0.0),
+                    "settling_time": Number("s", "", gt=0.0),
+                    "max_torque": Number("N m", "peak motor torque", gt=0.0),
+                    "max_saturation_time": Number("s", "time spent saturated", ge=0.0),
+                },
+                required=("joint",),
+            ),
+            "per-joint requirements",
+        ),
     },
     required=("name", "duration", "references"),
     defaults={
@@ -251,6 +266,7 @@ class Scenario:
     payloads: tuple[Payload, ...]
     ball: Ball | None
     substeps: int | None
+    requirements: tuple[dict[str, Any], ...] = ()
 
 
 def check_simulation(data: dict[str, Any], n_joints: int, problems: list[Problem]) -> None:
@@ -284,7 +300,15 @@ def check_simulation(data: dict[str, Any], n_joints: int, problems: list[Problem
     for i, sc in enumerate(data.get("scenarios") or []):
         path = join("scenarios", i)
         names.append((join(path, "name"), sc["name"]))
-        _check_scenario(path, sc, n_joints, robot is not None, data["sample_time"], problems)
+        _check_scenario(
+            path,
+            sc,
+            n_joints,
+            robot is not None,
+            data["sample_time"],
+            problems,
+            tuple(j["name"] for j in data["joints"]),
+        )
     seen: dict[str, str] = {}
     for p, name in names:
         if name in seen:
@@ -299,6 +323,7 @@ def _check_scenario(
     has_robot: bool,
     sample_time: float,
     problems: list[Problem],
+    joint_names: tuple[str, ...] = (),
 ) -> None:
     if sc["settle"] >= sc["duration"]:
         problems.append(
@@ -368,6 +393,14 @@ def _check_scenario(
             )
         if pl["time"] >= sc["duration"]:
             problems.append(Problem(join(pp, "time"), "must be within the duration"))
+    for i, req in enumerate(sc.get("requirements") or []):
+        if req["joint"] not in joint_names:
+            problems.append(
+                Problem(
+                    join(join(join(path, "requirements"), i), "joint"),
+                    f"unknown joint {req['joint']!r} (joints: {', '.join(joint_names)})",
+                )
+            )
     if sc.get("ball") is not None and not has_robot:
         problems.append(Problem(join(path, "ball"), "contact needs a robot section"))
 
@@ -403,4 +436,5 @@ def scenario(sc: dict[str, Any]) -> Scenario:
         if ball is not None
         else None,
         substeps=sc.get("substeps"),
+        requirements=tuple(dict(r) for r in sc.get("requirements") or []),
     )

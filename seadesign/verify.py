@@ -19,6 +19,11 @@ Checks (each with a measured value and the limit it is held to):
    matrix at the scenario's initial posture must be stable (``coupling.coupled_check``).
 8. ``closed_loop[scenario]``: the C controller in the loop with the plant (SIL) against the
    Python closed loop, per scenario of the spec.
+9. ``requirements[scenario]``: the compiled controller's closed-loop metrics against the
+   scenario's ``requirements`` (max and rms error after settling, settling time, peak torque,
+   time in saturation). The certified ultimate bound is not used as a requirement: its
+   assumptions (continuous time, exact measurements, no saturation, bounded third derivatives)
+   do not hold in any scenario with sampling, encoders, friction or payload steps.
 """
 
 from __future__ import annotations
@@ -244,6 +249,10 @@ def verify(
                     f"closed_loop[{sc.name}]", lambda sc=sc: _check_closed_loop(spec, sc, joints)
                 )
             )
+            if sc.requirements:
+                checks.append(
+                    _timed(f"requirements[{sc.name}]", lambda sc=sc: _check_requirements(sc))
+                )
     tmp.cleanup()
     return checks
 
@@ -427,6 +436,7 @@ def _check_closed_loop(spec: Spec, sc: Any, joints: list[Any]) -> Check:
 
     cj = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
     cm = metrics(simulate(d.spec, sc, CompiledController(spec.name, cj, "float64"), plant))
+    _LAST_METRICS[sc.name] = cm
     worst, where = 0.0, ""
     for j, m in py["joints"].items():
         a, b = m["rms_error"], cm["joints"][j]["rms_error"]
@@ -443,6 +453,52 @@ def _check_closed_loop(spec: Spec, sc: Any, joints: list[Any]) -> Check:
         worst,
         CLOSED_LOOP_RTOL,
         f"rms error of C vs Python closed loop (worst joint {where})",
+    )
+
+
+#: Closed-loop metrics of the compiled controller per scenario, kept for the requirements check.
+_LAST_METRICS: dict[str, dict[str, Any]] = {}
+
+#: Requirement keys and the metric each limits.
+REQUIREMENTS = {
+    "max_error": "max_error",
+    "rms_error": "rms_error",
+    "settling_time": "settling_time",
+    "max_torque": "peak_torque",
+    "max_saturation_time": "saturation_time",
+}
+
+
+def _check_requirements(sc: Any) -> Check:
+    """The compiled controller's closed-loop metrics against the scenario's requirements."""
+    m = _LAST_METRICS.get(sc.name)
+    if m is None:
+        return Check(f"requirements[{sc.name}]", False, None, None, "no closed-loop run")
+    worst, worst_text, failures = -math.inf, "", []
+    for req in sc.requirements:
+        got = m["joints"][req["joint"]]
+        for key, metric in REQUIREMENTS.items():
+            if key not in req:
+                continue
+            value = got[metric]
+            limit = req[key]
+            if not math.isfinite(value):
+                ratio = math.inf
+            elif limit == 0.0:
+                ratio = 0.0 if value == 0.0 else math.inf
+            else:
+                ratio = value / limit
+            text = f"{req['joint']}.{key} {value:.3g} vs {req[key]:.3g}"
+            if ratio > worst:
+                worst, worst_text = ratio, text
+            if not ratio <= 1.0:
+                failures.append(text)
+    return Check(
+        f"requirements[{sc.name}]",
+        not failures,
+        worst,
+        1.0,
+        ("failed: " + "; ".join(failures)) if failures else f"worst {worst_text}",
     )
 
 

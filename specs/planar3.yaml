@@ -110,6 +110,10 @@ scenarios:
     payloads:
       - {link: 1, position: 0.175, mass: 1.0, time: 3.0}   # between joints 2 and 3
       - {link: 2, position: 0.30, mass: 2.5, time: 3.0}    # at the tip
+    requirements:        # what the paper's figures show: millimetre-class link errors
+      - {joint: shoulder, max_error: 0.01, max_saturation_time: 0.0}
+      - {joint: elbow, max_error: 0.01, max_saturation_time: 0.0}
+      - {joint: wrist, max_error: 0.01, max_saturation_time: 0.0}
   - name: tracking       # the paper's Fig. 4: sinusoids, payloads added at 3 s
     duration: 10.0
     settle: 1.0
@@ -120,6 +124,10 @@ scenarios:
     payloads:
       - {link: 1, position: 0.175, mass: 1.0, time: 3.0}
       - {link: 2, position: 0.30, mass: 2.5, time: 3.0}
+    requirements:        # what the paper's figures show: millimetre-class link errors
+      - {joint: shoulder, max_error: 0.01, max_saturation_time: 0.0}
+      - {joint: elbow, max_error: 0.01, max_saturation_time: 0.0}
+      - {joint: wrist, max_error: 0.01, max_saturation_time: 0.0}
   - name: force_soft    # the paper's Fig. 5: force regulation against a soft ball
     duration: 10.0
     settle: 1.5

@@ -165,3 +165,19 @@ def test_pil_on_emulated_cortex_m4_is_bit_identical(doc: dict[str, Any], tmp_pat
     Up = np.array([prog.step(Y[k], R[k]) for k in range(Y.shape[0])]).astype(np.float32)
     assert np.array_equal(res.u, Up)
     assert res.text_bytes > 0
+
+
+def test_requirements_are_checked_and_can_fail(tmp_path: Path) -> None:
+    import yaml
+
+    data = yaml.safe_load((SPECS / "bench_scenarios.yaml").read_text())
+    data["scenarios"] = [data["scenarios"][1]]  # tracking
+    data["scenarios"][0]["requirements"] = [{"joint": "joint1", "rms_error": 1e-9}]
+    spec = tmp_path / "s.yaml"
+    spec.write_text(yaml.safe_dump(data))
+    res = CliRunner().invoke(app, ["verify", str(spec)])
+    assert res.exit_code == 1 and "requirements[tracking]" in res.stderr
+    data["scenarios"][0]["requirements"] = [{"joint": "nope", "rms_error": 1.0}]
+    spec.write_text(yaml.safe_dump(data))
+    bad = CliRunner().invoke(app, ["verify", str(spec)])
+    assert bad.exit_code == 2 and "unknown joint 'nope'" in bad.stderr
