@@ -165,6 +165,10 @@ def test_pil_on_emulated_cortex_m4_is_bit_identical(doc: dict[str, Any], tmp_pat
     Up = np.array([prog.step(Y[k], R[k]) for k in range(Y.shape[0])]).astype(np.float32)
     assert np.array_equal(res.u, Up)
     assert res.text_bytes > 0
+    # Instructions per step are counted exactly (a QEMU plugin): the same on a second run.
+    assert res.instructions_per_step is not None and res.instructions_per_step > 50
+    again = run_pil(spec.name, h, c, Y, R, tmp_path / "again")
+    assert again.instructions_per_step == res.instructions_per_step
 
 
 def test_requirements_are_checked_and_can_fail(tmp_path: Path) -> None:

@@ -76,6 +76,7 @@ class PilResult:
     text_bytes: int  # flash used by the controller object (.text + .rodata + .data)
     ram_bytes: int  # state + static data of the controller object (.data + .bss)
     stack_bytes: int  # deepest frame of <name>_step / <name>_reset (-fstack-usage)
+    instructions_per_step: float | None = None  # exact, counted by a QEMU plugin
 
 
 def available() -> bool:
@@ -150,8 +151,20 @@ def run_pil(
         for k in range(Y.shape[0]):
             fh.write(Y[k].astype(np.float32).tobytes())
             fh.write(R[k].astype(np.float32).tobytes())
+    plugin = _build_counter(workdir)
+    extra: list[str] = []
+    if plugin is not None:
+        nm = subprocess.run(
+            ["arm-none-eabi-nm", "-S", str(elf)], capture_output=True, text=True, check=True
+        ).stdout
+        for line in nm.splitlines():
+            parts = line.split()
+            if len(parts) == 4 and parts[3] == f"{name}_step":
+                start = int(parts[0], 16) & ~1  # Thumb: clear the interworking bit
+                stop = start + int(parts[1], 16)
+                extra = ["-plugin", f"{plugin},start={start:#x},end={stop:#x}", "-d", "plugin"]
     res = subprocess.run(
-        [*QEMU, "-kernel", str(elf)],
+        [*QEMU, *extra, "-kernel", str(elf)],
         cwd=workdir,
         capture_output=True,
         text=True,
@@ -184,4 +197,31 @@ def run_pil(
             parts = line.split()
             if len(parts) >= 2 and parts[-2].isdigit():
                 stack = max(stack, int(parts[-2]))
-    return PilResult(u=u, flags=flags, text_bytes=text, ram_bytes=ram, stack_bytes=stack)
+    per_step = None
+    for line in (res.stdout + res.stderr).splitlines():
+        if line.startswith("insns="):
+            fields = dict(f.split("=") for f in line.split())
+            if int(fields["calls"]) > 0:
+                per_step = int(fields["insns"]) / int(fields["calls"])
+    return PilResult(
+        u=u,
+        flags=flags,
+        text_bytes=text,
+        ram_bytes=ram,
+        stack_bytes=stack,
+        instructions_per_step=per_step,
+    )
+
+
+def _build_counter(workdir: Path) -> Path | None:
+    """The instruction-counting plugin for the host's QEMU (None if it cannot be built)."""
+    if shutil.which("gcc") is None:
+        return None
+    lib = workdir / "libcount.so"
+    r = subprocess.run(
+        ["gcc", "-shared", "-fPIC", "-O2", str(_support("count_plugin.c")), "-o", str(lib)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    return lib if r.returncode == 0 else None
