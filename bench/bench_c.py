@@ -78,6 +78,19 @@ def main() -> None:
             ]
             out[f"step_ns_{prec}"] = min(runs)
             out[f"step_ns_per_joint_{prec}"] = min(runs) / 3
+    # Closed-loop SIL real-time factor: the compiled controller in the loop with the arm plant.
+    from seadesign.controller import discretise
+    from seadesign.runs import Designs
+    from seadesign.sil import CompiledController
+    from seadesign.simulate import build_plant, simulate
+
+    spec = load_spec(ROOT / "specs" / "planar3.yaml")
+    sc = spec.scenarios[0]
+    d = Designs(spec).for_scenario(sc)
+    plant = build_plant(d.spec, sc)
+    cj = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
+    res = simulate(d.spec, sc, CompiledController("planar3", cj, "float64"), plant)
+    out["closed_loop_sil_real_time_factor"] = res.info["real_time_factor"]
     t0 = time.perf_counter()
     subprocess.run(
         [
