@@ -76,7 +76,17 @@ def _operand(name: str, i: int) -> str:
 
 def _sum(terms: Terms, i: int, t: Target) -> str:
     """``c1 * a1 + c2 * a2 + ...`` in the program's order (C's + associates left to right)."""
-    parts = [f"{t.lit(float(c))} * {_operand(a, i)}" for c, a in terms]
+    parts = []
+    for c, a in terms:
+        # Multiplying by +-1 is exact in IEEE arithmetic: print the operand (or its negation)
+        # and save the literal and the multiply; the interpreted program computes c * a and
+        # gets the same bits.
+        if float(c) == 1.0:
+            parts.append(_operand(a, i))
+        elif float(c) == -1.0:
+            parts.append(f"-{_operand(a, i)}")
+        else:
+            parts.append(f"{t.lit(float(c))} * {_operand(a, i)}")
     return " + ".join(parts) if parts else t.lit(0.0)
 
 
