@@ -21,9 +21,11 @@ Checks (each with a measured value and the limit it is held to):
    Python closed loop, per scenario of the spec.
 9. ``requirements[scenario]``: the compiled controller's closed-loop metrics against the
    scenario's ``requirements`` (max and rms error after settling, settling time, peak torque,
-   time in saturation). The certified ultimate bound is not used as a requirement: its
-   assumptions (continuous time, exact measurements, no saturation, bounded third derivatives)
-   do not hold in any scenario with sampling, encoders, friction or payload steps.
+   time in saturation).
+10. ``bound[j]``: the certified ultimate bound where its assumptions hold - the continuous
+   nominal loop with disturbances at the spec's third-derivative bounds (``boundcheck``). In
+   the scenarios they do not hold (sampling, encoders, friction and payload steps have
+   unbounded derivatives), so there the bound is reported, not required.
 """
 
 from __future__ import annotations
@@ -120,6 +122,24 @@ def check_certificate(doc: dict[str, Any], i: int, spec: Spec) -> Check:
     )
 
 
+def _check_bound(spec: Spec, i: int) -> Check:
+    """The method's certified bound where its assumptions hold: the continuous nominal loop of
+    the spec's joint with disturbances at the spec's third-derivative bounds."""
+    from seadesign.boundcheck import bound_holds
+    from seadesign.design import design_joint
+
+    jd = design_joint(spec, i)
+    ok, worst, bound = bound_holds(jd)
+    return Check(
+        f"bound[{jd.spec.name}]",
+        ok,
+        worst,
+        bound,
+        f"continuous nominal loop, disturbances at the bounds: peak |{jd.output_name}| "
+        f"{worst:.3g} {jd.output_unit} vs certified {bound:.3g}",
+    )
+
+
 def check_law(doc: dict[str, Any], i: int, sample_time: float) -> Check:
     j = doc["joints"][i]
     law, obs, dd = j["control_law"], j["observer"], j["discrete"]
@@ -186,6 +206,7 @@ def verify(
     name = spec.name
     checks: list[Check] = []
     for i in range(len(spec.joints)):
+        checks.append(_timed(f"bound[{i}]", lambda i=i: _check_bound(spec, i)))
         checks.append(_timed(f"certificate[{i}]", lambda i=i: check_certificate(doc, i, spec)))
         checks.append(_timed(f"law[{i}]", lambda i=i: check_law(doc, i, spec.sample_time)))
     joints = discrete_joints(doc)
