@@ -26,9 +26,9 @@ joints:
       matched: 2000.0
       mismatched: 8000.0
     torque_limit: 150.0
-    force_regulariser:   # force scenarios: a point contact leaves the redundant arm free
-      stiffness: 5.0     # directions; a weak virtual spring holds them
-      damping: 1.0
+    force_regulariser:   # force scenarios: a frictionless point contact leaves the redundant
+      stiffness: 200.0   # arm free directions; the virtual spring holds them (at 5 N m/rad the
+      damping: 20.0      # arm slid off the ball within 2 s; at 50 only the stiff ball held)
   - name: elbow
     mode: position
     nominal:
@@ -47,9 +47,9 @@ joints:
       matched: 1500.0
       mismatched: 4000.0
     torque_limit: 80.0
-    force_regulariser:   # force scenarios: a point contact leaves the redundant arm free
-      stiffness: 5.0     # directions; a weak virtual spring holds them
-      damping: 1.0
+    force_regulariser:   # force scenarios: a frictionless point contact leaves the redundant
+      stiffness: 200.0   # arm free directions; the virtual spring holds them (at 5 N m/rad the
+      damping: 20.0      # arm slid off the ball within 2 s; at 50 only the stiff ball held)
   - name: wrist
     mode: position
     nominal:
@@ -68,9 +68,9 @@ joints:
       matched: 1000.0
       mismatched: 1500.0
     torque_limit: 40.0
-    force_regulariser:   # force scenarios: a point contact leaves the redundant arm free
-      stiffness: 5.0     # directions; a weak virtual spring holds them
-      damping: 1.0
+    force_regulariser:   # force scenarios: a frictionless point contact leaves the redundant
+      stiffness: 200.0   # arm free directions; the virtual spring holds them (at 5 N m/rad the
+      damping: 20.0      # arm slid off the ball within 2 s; at 50 only the stiff ball held)
 robot:
   gravity: 9.81
   tip_radius: 0.01
