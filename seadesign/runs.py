@@ -38,11 +38,13 @@ class Designs:
         self.spec = spec
         self._cache: dict[tuple[Mode, ...], Design] = {}
 
-    def for_scenario(self, sc: Scenario) -> Design:
-        modes = scenario_modes(self.spec, sc)
+    def for_modes(self, modes: tuple[Mode, ...]) -> Design:
         if modes not in self._cache:
             self._cache[modes] = design(spec_for_modes(self.spec, modes))
         return self._cache[modes]
+
+    def for_scenario(self, sc: Scenario) -> Design:
+        return self.for_modes(scenario_modes(self.spec, sc))
 
 
 def make_controller(name: str, d: Design) -> Controller:

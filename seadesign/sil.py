@@ -17,24 +17,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.codegen.emit import render
+from seadesign.codegen.emit import STRICT_CFLAGS, render
 from seadesign.controller import DiscreteJoint
 from seadesign.errors import SeadesignError
 
 Array = NDArray[np.float64]
 
 #: Flags the shared library is built with: the strict set of the exported code, plus -fPIC.
-HOST_CFLAGS = (
-    "-std=c99",
-    "-Wall",
-    "-Wextra",
-    "-Werror",
-    "-pedantic",
-    "-O2",
-    "-ffp-contract=off",
-    "-shared",
-    "-fPIC",
-)
+HOST_CFLAGS = (*STRICT_CFLAGS, "-shared", "-fPIC")
 #: Bytes reserved for the C state struct (its size is 8 * (6+3+4+5+6+1) + 8 per joint).
 STATE_BYTES_PER_JOINT = 256
 

@@ -43,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from seadesign.codegen.emit import STRICT_CFLAGS as STRICT
 from seadesign.codegen.emit import render
 from seadesign.codegen.load import discrete_joints
 from seadesign.controller import FLAG_NONFINITE, ProposedController, foh_discretise
@@ -60,7 +61,6 @@ CLOSED_LOOP_RTOL = 1e-2
 CONSISTENCY_RTOL = 1e-9
 #: Stored poles vs eig(Lambda - beta K), relative to the disk radius.
 POLE_RTOL = 1e-6
-STRICT = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-ffp-contract=off")
 
 
 @dataclass(frozen=True)
@@ -71,6 +71,40 @@ class Check:
     limit: float | None  # what it is held to
     detail: str
     seconds: float = 0.0
+
+
+class _Session:
+    """What several checks of one verify run share, each computed once: the designs per set of
+    joint modes, the plant of each scenario, the Python closed loop of each scenario and the
+    compiled controller's closed-loop metrics (for the requirements)."""
+
+    def __init__(self, spec: Spec) -> None:
+        from seadesign.runs import Designs
+
+        self.spec = spec
+        self.designs = Designs(spec)
+        self._setup: dict[str, tuple[Any, Any]] = {}
+        self._python: dict[str, Any] = {}
+        self.c_metrics: dict[str, dict[str, Any]] = {}
+
+    def setup(self, sc: Any) -> tuple[Any, Any]:
+        """(design, plant) of a scenario."""
+        from seadesign.simulate import build_plant
+
+        if sc.name not in self._setup:
+            d = self.designs.for_scenario(sc)
+            self._setup[sc.name] = (d, build_plant(d.spec, sc))
+        return self._setup[sc.name]
+
+    def python_run(self, sc: Any) -> Any:
+        """The Python reference controller's closed loop of a scenario."""
+        from seadesign.runs import make_controller
+        from seadesign.simulate import simulate
+
+        if sc.name not in self._python:
+            d, plant = self.setup(sc)
+            self._python[sc.name] = simulate(d.spec, sc, make_controller("proposed", d), plant)
+        return self._python[sc.name]
 
 
 def _rel(a: Any, b: Any) -> float:
@@ -122,13 +156,13 @@ def check_certificate(doc: dict[str, Any], i: int, spec: Spec) -> Check:
     )
 
 
-def _check_bound(spec: Spec, i: int) -> Check:
+def _check_bound(session: _Session, i: int) -> Check:
     """The method's certified bound where its assumptions hold: the continuous nominal loop of
     the spec's joint with disturbances at the spec's third-derivative bounds."""
     from seadesign.boundcheck import bound_holds
-    from seadesign.design import design_joint
 
-    jd = design_joint(spec, i)
+    spec = session.spec
+    jd = session.designs.for_modes(tuple(j.mode for j in spec.joints)).joints[i]
     ok, worst, bound = bound_holds(jd)
     return Check(
         f"bound[{jd.spec.name}]",
@@ -205,8 +239,9 @@ def verify(
     spec = validate_spec(doc["spec"], "design.json")
     name = spec.name
     checks: list[Check] = []
+    session = _Session(spec)
     for i in range(len(spec.joints)):
-        checks.append(_timed(f"bound[{i}]", lambda i=i: _check_bound(spec, i)))
+        checks.append(_timed(f"bound[{i}]", lambda i=i: _check_bound(session, i)))
         checks.append(_timed(f"certificate[{i}]", lambda i=i: check_certificate(doc, i, spec)))
         checks.append(_timed(f"law[{i}]", lambda i=i: check_law(doc, i, spec.sample_time)))
     joints = discrete_joints(doc)
@@ -237,7 +272,7 @@ def verify(
     if has_cc:
         checks.append(_timed("symbols", lambda: _check_symbols(root / "float32", name)))
         checks.append(_timed("sanitizers", lambda: _check_sanitizers(root / "float64", name)))
-        Y, R = _trajectory(spec, len(joints))
+        Y, R = _trajectory(spec, len(joints), session)
         for prec in ("float64", "float32"):
             checks.append(
                 _timed(
@@ -264,15 +299,17 @@ def verify(
             )
         for sc in spec.scenarios:
             if spec.data.get("robot") is not None and len(spec.joints) > 1:
-                checks.append(_timed(f"coupled[{sc.name}]", lambda sc=sc: _check_coupled(spec, sc)))
-            checks.append(
-                _timed(
-                    f"closed_loop[{sc.name}]", lambda sc=sc: _check_closed_loop(spec, sc, joints)
+                checks.append(
+                    _timed(f"coupled[{sc.name}]", lambda sc=sc: _check_coupled(session, sc))
                 )
+            checks.append(
+                _timed(f"closed_loop[{sc.name}]", lambda sc=sc: _check_closed_loop(session, sc))
             )
             if sc.requirements:
                 checks.append(
-                    _timed(f"requirements[{sc.name}]", lambda sc=sc: _check_requirements(sc))
+                    _timed(
+                        f"requirements[{sc.name}]", lambda sc=sc: _check_requirements(session, sc)
+                    )
                 )
     tmp.cleanup()
     return checks
@@ -327,14 +364,14 @@ def _check_sanitizers(d: Path, name: str) -> Check:
     )
 
 
-def _trajectory(spec: Spec, n: int) -> tuple[np.ndarray, np.ndarray]:
+def _trajectory(
+    spec: Spec, n: int, session: _Session | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """A realistic measurement/reference sequence: the Python closed loop of the spec's first
     scenario if it has one (unsaturated data; with saturation a last-bit difference can move a
     clip by a sample), else a small consistent motion of every joint."""
     if spec.scenarios:
-        from seadesign.runs import run_scenarios
-
-        res = run_scenarios(spec, [spec.scenarios[0]], ("proposed",))[0].result
+        res = (session or _Session(spec)).python_run(spec.scenarios[0])
         assert res.r is not None
         return res.y, res.r
     N = 4000
@@ -429,14 +466,12 @@ def _check_pil(name: str, joints: list[Any], Y: np.ndarray, R: np.ndarray, root:
     )
 
 
-def _check_coupled(spec: Spec, sc: Any) -> Check:
+def _check_coupled(session: _Session, sc: Any) -> Check:
     """The decentralised design closed around the arm's inertia matrix at the initial posture."""
     from seadesign.coupling import coupled_check
-    from seadesign.runs import Designs
-    from seadesign.simulate import build_plant
 
-    d = Designs(spec).for_scenario(sc)
-    plant = build_plant(d.spec, sc)
+    d, plant = session.setup(sc)
+    spec = session.spec
     q0 = np.array(sc.initial if sc.initial is not None else [0.0] * len(spec.joints))
     chk = coupled_check(d, plant.arms[0], q0)
     z = chk.worst
@@ -449,20 +484,18 @@ def _check_coupled(spec: Spec, sc: Any) -> Check:
     )
 
 
-def _check_closed_loop(spec: Spec, sc: Any, joints: list[Any]) -> Check:
-    from seadesign.metrics import metrics
-    from seadesign.runs import Designs, make_controller
-    from seadesign.sil import CompiledController
-    from seadesign.simulate import build_plant, simulate
-
-    d = Designs(spec).for_scenario(sc)
-    plant = build_plant(d.spec, sc)
-    py = metrics(simulate(d.spec, sc, make_controller("proposed", d), plant))
+def _check_closed_loop(session: _Session, sc: Any) -> Check:
     from seadesign.controller import discretise
+    from seadesign.metrics import metrics
+    from seadesign.sil import CompiledController
+    from seadesign.simulate import simulate
 
+    spec = session.spec
+    d, plant = session.setup(sc)
+    py = metrics(session.python_run(sc))
     cj = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
     cm = metrics(simulate(d.spec, sc, CompiledController(spec.name, cj, "float64"), plant))
-    _LAST_METRICS[sc.name] = cm
+    session.c_metrics[sc.name] = cm
     worst, where = 0.0, ""
     for j, m in py["joints"].items():
         a, b = m["rms_error"], cm["joints"][j]["rms_error"]
@@ -482,9 +515,6 @@ def _check_closed_loop(spec: Spec, sc: Any, joints: list[Any]) -> Check:
     )
 
 
-#: Closed-loop metrics of the compiled controller per scenario, kept for the requirements check.
-_LAST_METRICS: dict[str, dict[str, Any]] = {}
-
 #: Requirement keys and the metric each limits.
 REQUIREMENTS = {
     "max_error": "max_error",
@@ -495,9 +525,9 @@ REQUIREMENTS = {
 }
 
 
-def _check_requirements(sc: Any) -> Check:
+def _check_requirements(session: _Session, sc: Any) -> Check:
     """The compiled controller's closed-loop metrics against the scenario's requirements."""
-    m = _LAST_METRICS.get(sc.name)
+    m = session.c_metrics.get(sc.name)
     if m is None:
         return Check(f"requirements[{sc.name}]", False, None, None, "no closed-loop run")
     worst, worst_text, failures = -math.inf, "", []

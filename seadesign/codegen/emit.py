@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from seadesign.codegen.program import JointProgram, Terms, joint_program
-from seadesign.controller import DiscreteJoint
+from seadesign.controller import FLAG_NONFINITE, FLAG_SATURATED, DiscreteJoint
 
 
 @dataclass(frozen=True)
@@ -48,6 +48,12 @@ class Target:
         if "." not in text and "e" not in text and "inf" not in text:
             text += ".0"
         return text
+
+
+#: The flags the exported code must compile under without a warning (and what SIL builds use):
+#: C99, all warnings as errors, no multiply-add contraction (results match the interpreted
+#: program and the Cortex-M4F build bit for bit only without it).
+STRICT_CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-ffp-contract=off")
 
 
 def _operand(name: str, i: int) -> str:
@@ -173,8 +179,8 @@ def render(
         "",
         f"#define {P}_NUM_JOINTS {n}",
         f"#define {P}_SAMPLE_TIME {t.lit(joints[0].sample_time)}",
-        f"#define {P}_FLAG_SATURATED 1",
-        f"#define {P}_FLAG_NONFINITE 2",
+        f"#define {P}_FLAG_SATURATED {FLAG_SATURATED}",
+        f"#define {P}_FLAG_NONFINITE {FLAG_NONFINITE}",
         "",
         f"typedef {t.ctype} {p}_real;",
         "",
