@@ -103,13 +103,28 @@ def _mutated_back_to_back(doc: dict[str, Any], mutate: Any) -> Any:
 
 
 def _in_step(edit: Any) -> Any:
-    """Apply ``edit`` to the body of ``<name>_step`` only (not to reset)."""
+    """Apply ``edit`` to the code from the first step kernel on (not to the tables or reset)."""
 
     def apply(c: str) -> str:
         head, body = c.split("_step(", 1)
         return head + "_step(" + edit(body)
 
     return apply
+
+
+def _in_tables(edit: Any) -> Any:
+    """Apply ``edit`` to the coefficient tables only."""
+
+    def apply(c: str) -> str:
+        head, body = c.split("/* Kernel ", 1)
+        return edit(head) + "/* Kernel " + body
+
+    return apply
+
+
+def _skip_last_state(b: str) -> str:
+    """Off by one: the kernel's state update leaves the last observer state behind."""
+    return b.replace("k < 6; ++k) { j->z[k] = zn", "k < 5; ++k) { j->z[k] = zn")
 
 
 def _flip_law(b: str) -> str:
@@ -120,11 +135,11 @@ def _flip_law(b: str) -> str:
     "mutate",
     [
         pytest.param(
-            _in_step(lambda b: b.replace(".xp[k] = y[0 + k]", ".xp[k] = y[1 + k]", 1)),
+            _in_step(_skip_last_state),
             id="off-by-one-state-update",
         ),
         pytest.param(
-            _in_step(lambda b: re.sub(r"(\d\.\d{4})\d{3,}", r"\1", b, count=1)),
+            _in_tables(lambda b: re.sub(r"(\d\.\d{4})\d{3,}", r"\1", b, count=1)),
             id="truncated-literal",
         ),
         pytest.param(_in_step(_flip_law), id="flipped-sign-in-law"),

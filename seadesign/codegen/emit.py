@@ -3,11 +3,20 @@
 The numbers are those of ``controller.DiscreteJoint`` (the matrices the Python reference steps
 with); Python resolves everything - which coefficients are structurally zero, the order of every
 sum, each literal's text - and this module only prints it. Per joint and sample the generated
-``<name>_step`` runs the stages of ``DiscreteJoint`` as straight-line code over the non-zero
-coefficients only (the observer's two channels each see three of the four measurements, the
-torque enters the matched channel only, the generator sees only its own inputs), so the work is
-the arithmetic of the law and nothing else. No dynamic memory, no recursion, no library beyond
-``<math.h>`` (``isfinite``) and ``<stdint.h>``; every symbol and macro carries the spec's name.
+code runs the stages of ``DiscreteJoint`` as straight-line code over the non-zero coefficients
+only (the observer's two channels each see the spring deflection and one velocity, the torque
+enters the matched channel only, the generator sees only its own inputs), so the work is the
+arithmetic of the law and nothing else.
+
+Layout (what keeps flash small on a microcontroller): the code of a joint is a *kernel*, a
+static function that reads its coefficients from a ``static const`` table in the order it uses
+them; joints whose programs have the same shape (mode, operands, which coefficients are +-1)
+share one kernel and differ only in their table. A coefficient then costs one table word and
+one load with an immediate offset, instead of a literal-pool word, a PC-relative load and a copy
+of the code per joint. ``<name>_step`` calls each joint's kernel in spec order.
+
+No dynamic memory, no recursion, no library beyond ``<math.h>`` (``isfinite``) and
+``<stdint.h>``; every symbol and macro carries the spec's name.
 
 Literals: float64 as the shortest repr that round-trips (``repr``), float32 as the float32
 value's shortest round-trip text (9 significant digits at most) with an ``f`` suffix, so the
@@ -16,12 +25,14 @@ same design always prints the same bytes.
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from seadesign.codegen.program import JointProgram, Terms, joint_program
+from seadesign.codegen.program import DEFLECTION, JointProgram, Terms, joint_program, uses
 from seadesign.controller import FLAG_NONFINITE, FLAG_SATURATED, DiscreteJoint
 
 
@@ -56,106 +67,166 @@ class Target:
 STRICT_CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-ffp-contract=off")
 
 
-def _operand(name: str, i: int) -> str:
-    """C expression of a program operand of joint ``i``."""
-    J = f"s->j[{i}]"
-    for prefix, c in (
-        ("zn", "zn"),
-        ("gn", "gn"),
-        ("xp", f"{J}.xp"),
-        ("rp", f"{J}.rp"),
-        ("dp", f"{J}.dp"),
-    ):
+def _operand(name: str) -> str:
+    """C expression of a program operand inside a kernel (``j`` the joint's state, ``y``, ``r``
+    its slices of the inputs)."""
+    arrays = (("zn", "zn"), ("gn", "gn"), ("xp", "j->xp"), ("rp", "j->rp"), ("dp", "j->dp"))
+    for prefix, c in arrays:
         if name.startswith(prefix):
             return f"{c}[{name[len(prefix) :]}]"
     if name == "up":
-        return f"{J}.up"
+        return "j->up"
+    if name in DEFLECTION:
+        return name
     head, k = name[0], name[1:]
-    return {
-        "z": f"{J}.z[{k}]",
-        "g": f"{J}.g[{k}]",
-        "d": f"d[{k}]",
-        "y": f"y[{4 * i + int(k)}]",
-        "r": f"r[{5 * i + int(k)}]",
-    }[head]
+    return {"z": f"j->z[{k}]", "g": f"j->g[{k}]", "d": f"d[{k}]", "y": f"y[{k}]", "r": f"r[{k}]"}[
+        head
+    ]
 
 
-def _sum(terms: Terms, i: int, t: Target) -> str:
-    """``c1 * a1 + c2 * a2 + ...`` in the program's order (C's + associates left to right)."""
-    parts = []
-    for c, a in terms:
-        # Multiplying by +-1 is exact in IEEE arithmetic: print the operand (or its negation)
-        # and save the literal and the multiply; the interpreted program computes c * a and
-        # gets the same bits.
-        if float(c) == 1.0:
-            parts.append(_operand(a, i))
-        elif float(c) == -1.0:
-            parts.append(f"-{_operand(a, i)}")
-        else:
-            parts.append(f"{t.lit(float(c))} * {_operand(a, i)}")
-    return " + ".join(parts) if parts else t.lit(0.0)
+def _kind(c: Any) -> str:
+    """How a coefficient is printed: multiplying by +-1 is exact in IEEE arithmetic, so those
+    print as the operand (or its negation) - no load, no multiply - and the interpreted program,
+    which computes ``c * a``, gets the same bits. Every other coefficient is read from the
+    joint's table."""
+    return "+" if float(c) == 1.0 else ("-" if float(c) == -1.0 else "c")
 
 
-def joint_step(prog: JointProgram, i: int, t: Target, p: str) -> list[str]:
-    """Statements of one joint's step (inside ``<p>_step``; ``s->j[i]`` is its state)."""
-    J = f"s->j[{i}]"
-    ng = prog.ng
-    finite = " && ".join(
-        [f"isfinite(y[{4 * i + k}])" for k in range(4)]
-        + [f"isfinite(r[{5 * i + k}])" for k in range(5)]
-    )
-    lines = [f"/* joint {i}: {prog.name} ({prog.mode}) */"]
-    lines.append(f"if (!({finite})) {{")
-    lines.append(f"    u[{i}] = {J}.up; {J}.flags = {p.upper()}_FLAG_NONFINITE; /* hold */")
-    lines.append("} else {")
-    lines.append(f"    {t.ctype} zn[6], d[6];" + (f" {t.ctype} gn[{ng}];" if ng else ""))
-    lines.append(f"    if ({J}.first) {{")
-    lines.append("        for (k = 0; k < 6; ++k) { zn[k] = " + J + ".z[k]; }")
-    lines.append("    } else {")
-    lines += [f"        zn[{k}] = {_sum(prog.zn[k], i, t)};" for k in range(6)]
-    lines.append("    }")
-    lines += [f"    d[{k}] = {_sum(prog.d[k], i, t)};" for k in range(6)]  # Eq. (10)
-    if ng:
-        lines.append(f"    if ({J}.first) {{")
-        lines.append(f"        for (k = 0; k < {ng}; ++k) {{ gn[k] = {J}.g[k]; }}")
-        lines.append("    } else {")
-        lines += [f"        gn[{k}] = {_sum(prog.gn[k], i, t)};" for k in range(ng)]
-        lines.append("    }")
-    lines.append(f"    {{ {t.ctype} raw = {_sum(prog.raw, i, t)};")
+@dataclass(frozen=True)
+class Layout:
+    """A joint program with its coefficients taken out: the sums' operands and how each
+    coefficient prints (``_kind``), in program order, and the table of the other coefficients
+    in the order the kernel reads them. Joints with equal shapes share one kernel."""
+
+    shape: tuple[Any, ...]
+    table: tuple[Any, ...]
+
+
+def _rows(prog: JointProgram) -> list[Terms]:
+    """Every sum of the program, in the fixed order kernels and tables use."""
+    return [
+        *prog.zn,
+        *prog.d,
+        *prog.gn,
+        prog.raw,
+        *prog.reset_z,
+        *prog.reset_g,
+    ]
+
+
+def layout(prog: JointProgram) -> Layout:
+    shape: list[Any] = [prog.mode, prog.ng, prog.limit is not None]
+    table: list[Any] = []
+    for row in _rows(prog):
+        shape.append(tuple((a, _kind(c)) for c, a in row))
+        table += [c for c, _ in row if _kind(c) == "c"]
     if prog.limit is not None:
-        lim = t.lit(float(prog.limit))
-        lines.append(f"      {t.ctype} v = raw > {lim} ? {lim} : (raw < -{lim} ? -{lim} : raw);")
-        lines.append(f"      {J}.flags = (v != raw) ? {p.upper()}_FLAG_SATURATED : 0;")
-    else:
-        lines.append(f"      {t.ctype} v = raw;")
-        lines.append(f"      {J}.flags = 0;")
-    lines.append(f"      u[{i}] = v; {J}.up = v; }}")
-    lines.append("    for (k = 0; k < 6; ++k) { " + J + ".z[k] = zn[k]; }")
+        table.append(prog.limit)
+    return Layout(tuple(shape), tuple(table))
+
+
+class _Reader:
+    """Prints sums while numbering the table entries they read (the table's order)."""
+
+    def __init__(self, t: Target) -> None:
+        self.t, self.k = t, 0
+
+    def next(self) -> str:
+        self.k += 1
+        return f"c[{self.k - 1}]"
+
+    def sum(self, terms: Terms) -> str:
+        """``c1 * a1 + c2 * a2 + ...`` in the program's order (C's + associates left to right)."""
+        parts = []
+        for c, a in terms:
+            kind = _kind(c)
+            op = _operand(a)
+            if kind == "c":
+                op = f"{self.next()} * {op}"
+            parts.append(f"-{op}" if kind == "-" else op)
+        return " + ".join(parts) if parts else self.t.lit(0.0)
+
+
+def _deflections(rows: Sequence[Terms], indent: str, t: Target) -> list[str]:
+    """Declarations of the deflection operands the rows use (``program.DEFLECTION``)."""
+    return [
+        f"{indent}{t.ctype} {name} = {_operand(a)} - {_operand(b)};"
+        for name, (a, b) in DEFLECTION.items()
+        if uses(tuple(rows), name)
+    ]
+
+
+def kernel(prog: JointProgram, fn: str, t: Target, p: str) -> tuple[list[str], list[str]]:
+    """``(step, reset)``: the two static functions of one kernel, straight-line code over the
+    program's non-zero coefficients (read from the joint's table ``c``)."""
+    R = _Reader(t)
+    real, ng, P = f"{p}_real", prog.ng, p.upper()
+    finite = " && ".join(
+        [f"isfinite(y[{k}])" for k in range(4)] + [f"isfinite(r[{k}])" for k in range(5)]
+    )
+    step = [
+        f"static int {fn}_step(const {real} *c, {p}_joint_state *j, const {real} *y,",
+        f"    const {real} *r, {real} *u)",
+        "{",
+        "    int k;",
+        f"    {t.ctype} zn[6], d[6];" + (f" {t.ctype} gn[{ng}];" if ng else ""),
+        f"    if (!({finite})) {{",
+        f"        *u = j->up; j->flags = {P}_FLAG_NONFINITE; /* hold */",
+        "        return j->flags;",
+        "    }",
+        "    if (j->first) {",
+        "        for (k = 0; k < 6; ++k) { zn[k] = j->z[k]; }",
+        "    } else {",
+        *_deflections(prog.zn, "        ", t),
+    ]
+    step += [f"        zn[{k}] = {R.sum(prog.zn[k])};" for k in range(6)]  # Eq. (11), FOH
+    step.append("    }")
+    step += [f"    d[{k}] = {R.sum(prog.d[k])};" for k in range(6)]  # Eq. (10)
     if ng:
-        lines.append(f"    for (k = 0; k < {ng}; ++k) {{ {J}.g[k] = gn[k]; }}")
-        lines.append(f"    for (k = 0; k < 5; ++k) {{ {J}.rp[k] = r[{5 * i} + k]; }}")
-        lines.append(f"    for (k = 0; k < 6; ++k) {{ {J}.dp[k] = d[k]; }}")
-    lines.append(f"    for (k = 0; k < 4; ++k) {{ {J}.xp[k] = y[{4 * i} + k]; }}")
-    lines.append(f"    {J}.first = 0;")
-    lines.append("}")
-    lines.append(f"flags |= {J}.flags;")
-    return lines
-
-
-def joint_reset(prog: JointProgram, i: int, t: Target) -> list[str]:
-    J = f"s->j[{i}]"
-    out = [f"/* joint {i}: {prog.name} */"]
-    out += [f"{J}.z[{k}] = {_sum(prog.reset_z[k], i, t)};" for k in range(6)]
-    out += [f"{J}.g[{k}] = {_sum(prog.reset_g[k], i, t)};" for k in range(prog.ng)]
-    out.append(f"for (k = 0; k < 4; ++k) {{ {J}.xp[k] = y[{4 * i} + k]; }}")
-    out.append(f"for (k = 0; k < 5; ++k) {{ {J}.rp[k] = {t.lit(0.0)}; }}")
-    out.append(f"for (k = 0; k < 6; ++k) {{ {J}.dp[k] = {t.lit(0.0)}; }}")
-    out += [f"{J}.up = {t.lit(0.0)};", f"{J}.flags = 0;", f"{J}.first = 1;"]
-    return out
-
-
-def _indent(lines: list[str], n: int = 4) -> list[str]:
-    return [(" " * n + line) if line else line for line in lines]
+        step.append("    if (j->first) {")
+        step.append(f"        for (k = 0; k < {ng}; ++k) {{ gn[k] = j->g[k]; }}")
+        step.append("    } else {")
+        step += [f"        gn[{k}] = {R.sum(prog.gn[k])};" for k in range(ng)]
+        step.append("    }")
+    step.append(f"    {{ {t.ctype} raw = {R.sum(prog.raw)};")  # Eqs. (15)-(16)
+    reset_rows = (*prog.reset_z, *prog.reset_g)
+    n_reset = sum(1 for row in reset_rows for c, _ in row if _kind(c) == "c")
+    if prog.limit is not None:
+        lim = f"c[{R.k + n_reset}]"
+        step.append(f"      {t.ctype} v = raw > {lim} ? {lim} : (raw < -{lim} ? -{lim} : raw);")
+        step.append(f"      j->flags = (v != raw) ? {P}_FLAG_SATURATED : 0;")
+    else:
+        step.append(f"      {t.ctype} v = raw;")
+        step.append("      j->flags = 0;")
+    step.append("      *u = v; j->up = v; }")
+    step.append("    for (k = 0; k < 6; ++k) { j->z[k] = zn[k]; }")
+    if ng:
+        step.append(f"    for (k = 0; k < {ng}; ++k) {{ j->g[k] = gn[k]; }}")
+        step.append("    for (k = 0; k < 5; ++k) { j->rp[k] = r[k]; }")
+        step.append("    for (k = 0; k < 6; ++k) { j->dp[k] = d[k]; }")
+    step.append("    for (k = 0; k < 4; ++k) { j->xp[k] = y[k]; }")
+    step.append("    j->first = 0;")
+    step.append("    return j->flags;")
+    step.append("}")
+    zero = t.lit(0.0)
+    reset = [
+        f"static void {fn}_reset(const {real} *c, {p}_joint_state *j, const {real} *y)",
+        "{",
+        "    int k;",
+        *_deflections(prog.reset_z, "    ", t),
+    ]
+    reset += [f"    j->z[{k}] = {R.sum(prog.reset_z[k])};" for k in range(6)]
+    reset += [f"    j->g[{k}] = {R.sum(prog.reset_g[k])};" for k in range(ng)]
+    reset += [
+        "    for (k = 0; k < 4; ++k) { j->xp[k] = y[k]; }",
+        f"    for (k = 0; k < 5; ++k) {{ j->rp[k] = {zero}; }}",
+        f"    for (k = 0; k < 6; ++k) {{ j->dp[k] = {zero}; }}",
+        f"    j->up = {zero};",
+        "    j->flags = 0;",
+        "    j->first = 1;",
+        "}",
+    ]
+    return step, reset
 
 
 def render(
@@ -213,22 +284,38 @@ def render(
         f"#endif /* {P}_H */",
         "",
     ]
+    progs = [joint_program(j, precision) for j in joints]
+    layouts = [layout(q) for q in progs]
+    shapes = list(dict.fromkeys(lay.shape for lay in layouts))  # first-use order
     c = [stamp, f'#include "{p}.h"', "", "#include <math.h>", ""]
+    c.append("/* Per joint, the coefficients its kernel reads, in reading order. */")
+    for i, (q, lay) in enumerate(zip(progs, layouts, strict=True)):
+        entries = ", ".join(t.lit(float(v)) for v in lay.table) or t.lit(0.0)
+        c.append(f"static const {p}_real {p}_c{i}[{max(len(lay.table), 1)}] = {{ /* {q.name} */")
+        c += [f"    {line}" for line in textwrap.wrap(entries, 92)]
+        c.append("};")
+    c.append("")
+    kernel_of = [shapes.index(lay.shape) for lay in layouts]
+    for s_i in range(len(shapes)):
+        users = [progs[i].name for i in range(n) if kernel_of[i] == s_i]
+        first = progs[kernel_of.index(s_i)]
+        c.append(f"/* Kernel {s_i} ({first.mode}): {', '.join(users)}. */")
+        step, reset = kernel(first, f"{p}_k{s_i}", t, p)
+        c += [*reset, "", *step, ""]
     c.append(f"void {p}_reset({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS])")
     c.append("{")
-    c.append("    int k;")
-    progs = [joint_program(j, precision) for j in joints]
-    for i, prog in enumerate(progs):
-        c += _indent(joint_reset(prog, i, t))
+    c += [f"    {p}_k{kernel_of[i]}_reset({p}_c{i}, &s->j[{i}], y + {4 * i});" for i in range(n)]
     c.append("}")
     c.append("")
     c.append(f"int {p}_step({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS],")
     c.append(f"    const {p}_real r[5 * {P}_NUM_JOINTS], {p}_real u[{P}_NUM_JOINTS])")
     c.append("{")
-    c.append("    int k;")
     c.append("    int flags = 0;")
-    for i, prog in enumerate(progs):
-        c += _indent(joint_step(prog, i, t, p))
+    c += [
+        f"    flags |= {p}_k{kernel_of[i]}_step({p}_c{i}, &s->j[{i}], y + {4 * i}, r + {5 * i}, "
+        f"u + {i});"
+        for i in range(n)
+    ]
     c.append("    return flags;")
     c.append("}")
     c.append("")

@@ -45,16 +45,38 @@ def _terms(pairs: list[tuple[float, str]], rnd: Any) -> Terms:
     return tuple((rnd(c), a) for c, a in pairs if c != 0.0)
 
 
+#: Derived operands, computed once per step before any sum: the spring deflection ``qJ - qm``
+#: of this sample (``w``) and of the last one (``wp``).
+DEFLECTION = {"w": ("y0", "y2"), "wp": ("xp0", "xp2")}
+
+
+def _measurement(coef: Any, prefix: str) -> list[tuple[float, str]]:
+    """Terms of ``coef @ x`` over the four measurements ``<prefix>0..3``. Where the motor and
+    link angle enter with exactly opposite coefficients (the spring deflection, as in the
+    observer: ``discretise`` keeps that structure exactly), one term on the deflection
+    operand replaces the two: ``c x0 - c x2 = c (x0 - x2)``."""
+    c = [float(v) for v in coef]
+    if c[0] != 0.0 and c[0] == -c[2]:
+        name = "w" if prefix == "y" else "wp"
+        return [(c[0], name), (c[1], f"{prefix}1"), (c[3], f"{prefix}3")]
+    return [(c[k], f"{prefix}{k}") for k in range(4)]
+
+
+def uses(rows: tuple[Terms, ...], operand: str) -> bool:
+    return any(a == operand for row in rows for _, a in row)
+
+
 def joint_program(j: DiscreteJoint, precision: str) -> JointProgram:
     """Operands: ``z0..z5, g0.., xp0..xp3, up, rp0..rp4, dp0..dp5`` (state), ``y0..y3,
-    r0..r4`` (inputs), ``zn0.., d0.., gn0..`` (computed in this order)."""
+    r0..r4`` (inputs), ``w, wp`` (``DEFLECTION``), ``zn0.., d0.., gn0..`` (computed in this
+    order)."""
     rnd = rounder(precision)
     ng = j.n_generator
     zn = tuple(
         _terms(
             [(j.Phi[k, c], f"z{c}") for c in range(6)]
-            + [(j.G0[k, c], f"xp{c}") for c in range(4)]
-            + [(j.G1[k, c], f"y{c}") for c in range(4)]
+            + _measurement(j.G0[k], "xp")
+            + _measurement(j.G1[k], "y")
             + [(j.Gu[k], "up")],
             rnd,
         )
@@ -83,7 +105,7 @@ def joint_program(j: DiscreteJoint, precision: str) -> JointProgram:
         rnd,
     )
     init_z = j.init_d + j.Lx
-    reset_z = tuple(_terms([(init_z[k, c], f"y{c}") for c in range(4)], rnd) for k in range(6))
+    reset_z = tuple(_terms(_measurement(init_z[k], "y"), rnd) for k in range(6))
     reset_g = tuple(_terms([(j.init_g[k, c], f"y{c}") for c in range(4)], rnd) for k in range(ng))
     limit = rnd(j.torque_limit) if math.isfinite(j.torque_limit) else None
     return JointProgram(j.name, j.mode.value, ng, zn, d, gn, raw, limit, reset_z, reset_g)
@@ -116,6 +138,7 @@ class ProgramController:
         self._st = []
         for i, p in enumerate(self.programs):
             env = {f"y{c}": self.rnd(y[4 * i + c]) for c in range(4)}
+            env["w"] = env["y0"] - env["y2"]
             st: dict[str, Any] = {f"z{k}": evaluate(t, env, z0) for k, t in enumerate(p.reset_z)}
             st.update({f"g{k}": evaluate(t, env, z0) for k, t in enumerate(p.reset_g)})
             st.update({f"xp{c}": env[f"y{c}"] for c in range(4)})
@@ -138,6 +161,8 @@ class ProgramController:
             env = dict(st)
             env.update({f"y{c}": yi[c] for c in range(4)})
             env.update({f"r{c}": ri[c] for c in range(5)})
+            env["w"] = yi[0] - yi[2]
+            env["wp"] = st["xp0"] - st["xp2"]
             for k in range(6):
                 env[f"zn{k}"] = st[f"z{k}"] if st["first"] else evaluate(p.zn[k], env, z0)
             for k in range(6):

@@ -10,6 +10,7 @@ torques and flags back; the caller compares them with the host float32 build bit
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 from dataclasses import dataclass
@@ -157,12 +158,18 @@ def run_pil(
         nm = subprocess.run(
             ["arm-none-eabi-nm", "-S", str(elf)], capture_output=True, text=True, check=True
         ).stdout
+        # The step function and the kernels it calls (static: local symbols of the object).
+        counted = re.compile(rf"{re.escape(name)}(_k\d+)?_step")
+        args = []
         for line in nm.splitlines():
             parts = line.split()
-            if len(parts) == 4 and parts[3] == f"{name}_step":
-                start = int(parts[0], 16) & ~1  # Thumb: clear the interworking bit
-                stop = start + int(parts[1], 16)
-                extra = ["-plugin", f"{plugin},start={start:#x},end={stop:#x}", "-d", "plugin"]
+            if len(parts) == 4 and parts[2] in "tT" and counted.fullmatch(parts[3]):
+                lo = int(parts[0], 16) & ~1  # Thumb: clear the interworking bit
+                args.append(f"range={lo:#x}:{lo + int(parts[1], 16):#x}")
+                if parts[3] == f"{name}_step":
+                    args.append(f"entry={lo:#x}")
+        if any(a.startswith("entry=") for a in args):
+            extra = ["-plugin", ",".join([str(plugin), *args]), "-d", "plugin"]
     res = subprocess.run(
         [*QEMU, *extra, "-kernel", str(elf)],
         cwd=workdir,
