@@ -13,6 +13,8 @@ angle) are marginal by construction and are not counted.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import SimpleNamespace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,7 +22,11 @@ from numpy.typing import NDArray
 from seadesign.design import Design
 from seadesign.law import continuous_controller
 from seadesign.plants import Arm
-from seadesign.spec import Mode
+from seadesign.plants.parameters import Actuator
+from seadesign.spec import Mode, Spec
+
+if TYPE_CHECKING:
+    from seadesign.scenarios import Scenario
 
 Array = NDArray[np.float64]
 
@@ -39,10 +45,11 @@ class CouplingCheck:
         return self.eigenvalues[0]
 
 
-def coupled_check(d: Design, arm: Arm, q0: Array) -> CouplingCheck:
+def coupled_check(d: Design, arm: Arm, q0: Array, payload: Array | None = None) -> CouplingCheck:
+    """The decentralised controllers closed around ``M(q0)`` (``payload`` masses attached)."""
     n = len(d.joints)
     p = arm.params
-    M = arm.mass_matrix(q0)
+    M = arm.mass_matrix(q0, payload if arm.n_payloads else None)
     J = np.array([a.motor_inertia for a in p.actuators])
     bJ = np.array([a.motor_damping for a in p.actuators])
     k = np.array([a.stiffness for a in p.actuators])
@@ -94,4 +101,137 @@ def coupled_check(d: Design, arm: Arm, q0: Array) -> CouplingCheck:
         posture=tuple(float(x) for x in q0),
         eigenvalues=tuple(complex(z) for z in ranked[:4]),
         stable=bool(ranked[0].real < UNSTABLE_TOL) if ranked else True,
+    )
+
+
+#: Postures sampled per scenario by ``scan`` (uniform in time, plus both sides of every payload
+#: attachment): the reference moves smoothly, and M(q) with it, over seconds.
+POSTURE_SAMPLES = 41
+#: Search range and resolution of ``link_inertia_tolerance`` (ratio actual/nominal).
+TOLERANCE_RANGE = (1e-3, 1e3)
+TOLERANCE_BISECTIONS = 30
+
+
+@dataclass(frozen=True)
+class Posture:
+    time: float
+    q: Array  # link angles
+    payload: Array  # payload masses attached at this time (kg)
+
+
+@dataclass(frozen=True)
+class CouplingScan:
+    """``coupled_check`` over a scenario's postures, and the spread of the link inertia the
+    joints meet there relative to their nominal ``m_n``."""
+
+    check: CouplingCheck  # the rightmost one over the postures
+    time: float  # when the scenario reaches that posture
+    ratio_range: tuple[float, float]  # min / max eigenvalue of diag(m_n)^-1 M(q) over postures
+    tolerance: tuple[float, float]  # intersection of the joints' link_inertia_tolerance
+
+    n_postures: int
+
+    @property
+    def stable(self) -> bool:
+        return self.check.stable
+
+    def summary(self) -> str:
+        z = self.check.worst
+        (a, b), (lo, hi) = self.ratio_range, self.tolerance
+        return (
+            f"rightmost eigenvalue {z.real:.4g}{z.imag:+.4g}j 1/s at t = {self.time:.3g} s "
+            f"({self.n_postures} postures); eig(m_n^-1 M) spans {a:.3g}-{b:.3g}, "
+            f"the joints alone tolerate {lo:.3g}-{hi:.3g}"
+        )
+
+
+def scenario_postures(spec: Spec, sc: Scenario, samples: int = POSTURE_SAMPLES) -> list[Posture]:
+    """Where a scenario takes the arm: position joints at their reference (which the
+    controller tracks to millimetres when it works), force joints at the initial posture (a
+    contact holds them near it); payloads attached from their time on."""
+    from seadesign.references import sample
+    from seadesign.simulate import scenario_modes
+
+    n = len(spec.joints)
+    q0 = np.array(sc.initial if sc.initial is not None else [0.0] * n, dtype=np.float64)
+    masses = np.array([p.mass for p in sc.payloads], dtype=np.float64)
+    attach = np.array([p.time for p in sc.payloads], dtype=np.float64)
+    eps = 1e-6 * sc.duration
+    times = np.linspace(0.0, sc.duration, samples)
+    extra = [t for a in attach for t in (a - eps, a + eps) if 0.0 <= t <= sc.duration]
+    times = np.unique(np.concatenate([times, np.array(extra, dtype=np.float64)]))
+    Q = np.tile(q0, (times.size, 1))
+    for i, (ref, mode) in enumerate(zip(sc.references, scenario_modes(spec, sc), strict=True)):
+        if mode is Mode.POSITION:
+            Q[:, i] = sample(ref, times, float(q0[i]))[:, 0]
+    return [
+        Posture(float(t), Q[k], np.where(attach <= t, masses, 0.0)) for k, t in enumerate(times)
+    ]
+
+
+def inertia_ratios(d: Design, M: Array) -> Array:
+    """Eigenvalues of ``diag(m_n)^-1 M`` (real and positive: similar to the symmetric
+    ``D^-1/2 M D^-1/2``), ascending: how much heavier than nominal the arm is along its
+    principal directions."""
+    mn = np.array([jd.spec.nominal.link_inertia for jd in d.joints])
+    s = 1.0 / np.sqrt(mn)
+    return np.asarray(np.linalg.eigvalsh(s[:, None] * M * s[None, :]), dtype=np.float64)
+
+
+def link_inertia_tolerance(d: Design, index: int) -> tuple[float, float]:
+    """The interval of actual/nominal link inertia, around 1, over which joint ``index``'s
+    continuous loop alone (its nominal motor and spring) stays stable; bisected on a log scale.
+
+    When the joints of an arm share the same spring-link frequency, design region and observer,
+    the coupled loop splits along the eigenvectors of ``diag(m_n)^-1 M`` and is stable exactly
+    when every eigenvalue (``inertia_ratios``) lies in this interval; otherwise the comparison
+    is an indicator, and ``coupled_check`` is the test.
+    """
+    jd = d.joints[index]
+    nom = jd.spec.nominal
+    act = Actuator(nom.motor_inertia, nom.motor_damping, nom.stiffness, nom.link_damping)
+    single = Design(d.spec, (jd,))
+
+    def stable(ratio: float) -> bool:
+        arm = SimpleNamespace(
+            params=SimpleNamespace(actuators=[act]),
+            n_payloads=0,
+            mass_matrix=lambda q, w=None: np.array([[ratio * nom.link_inertia]]),
+        )
+        return coupled_check(single, arm, np.zeros(1)).stable  # type: ignore[arg-type]
+
+    if not stable(1.0):
+        return (1.0, 1.0)
+    lo_lim, hi_lim = TOLERANCE_RANGE
+
+    def edge(limit: float) -> float:
+        if stable(limit):
+            return limit
+        a, b = 0.0, float(np.log(limit))  # stable at exp(a), unstable at exp(b)
+        for _ in range(TOLERANCE_BISECTIONS):
+            m = 0.5 * (a + b)
+            a, b = (m, b) if stable(float(np.exp(m))) else (a, m)
+        return float(np.exp(a))
+
+    return edge(lo_lim), edge(hi_lim)
+
+
+def scan(d: Design, arm: Arm, postures: list[Posture]) -> CouplingScan:
+    """``coupled_check`` at every posture; the rightmost result, and the inertia spread."""
+    worst: CouplingCheck | None = None
+    worst_t, lo, hi = 0.0, np.inf, 0.0
+    for p in postures:
+        chk = coupled_check(d, arm, p.q, p.payload)
+        if worst is None or chk.worst.real > worst.worst.real:
+            worst, worst_t = chk, p.time
+        r = inertia_ratios(d, arm.mass_matrix(p.q, p.payload if arm.n_payloads else None))
+        lo, hi = min(lo, float(r[0])), max(hi, float(r[-1]))
+    assert worst is not None, "no postures"
+    tol = [link_inertia_tolerance(d, i) for i in range(len(d.joints))]
+    return CouplingScan(
+        check=worst,
+        time=worst_t,
+        n_postures=len(postures),
+        ratio_range=(lo, hi),
+        tolerance=(max(t[0] for t in tol), min(t[1] for t in tol)),
     )

@@ -75,12 +75,9 @@ def run_scenarios(
         plant = build_plant(d.spec, sc)
         check = None
         if len(plant.arms) == 1 and len(d.joints) > 1:
-            import numpy as np
+            from seadesign.coupling import scan, scenario_postures
 
-            from seadesign.coupling import coupled_check
-
-            q0 = np.array(sc.initial if sc.initial is not None else [0.0] * len(d.joints))
-            check = coupled_check(d, plant.arms[0], q0)
+            check = scan(d, plant.arms[0], scenario_postures(d.spec, sc))
         for name in controllers:
             ctrl = make_controller(name, d)
             label = f"{sc.name}/{name}"
@@ -115,10 +112,15 @@ def metrics_document(runs: list[Run]) -> dict[str, Any]:
             {"duration": r.scenario.duration, "settle": r.scenario.settle, "controllers": {}},
         )
         if r.coupling is not None:
+            c = r.coupling
             sc["coupled_linear_check"] = {
-                "posture": list(r.coupling.posture),
-                "stable": r.coupling.stable,
-                "rightmost_eigenvalues": [[z.real, z.imag] for z in r.coupling.eigenvalues],
+                "stable": c.stable,
+                "postures": c.n_postures,
+                "worst_time": c.time,
+                "worst_posture": list(c.check.posture),
+                "rightmost_eigenvalues": [[z.real, z.imag] for z in c.check.eigenvalues],
+                "inertia_ratio_range": list(c.ratio_range),
+                "single_joint_tolerance": list(c.tolerance),
             }
         sc["controllers"][r.result.controller] = {
             "joints": r.metrics["joints"],

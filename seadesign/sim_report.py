@@ -61,12 +61,10 @@ def markdown(spec: Spec, runs: list[Run]) -> str:
         lines += [f"## Scenario `{name}`", ""]
         chk = next((r.coupling for r in group if r.coupling is not None), None)
         if chk is not None:
-            z = chk.worst
             verdict = "stable" if chk.stable else "UNSTABLE"
             lines += [
-                "Linearised coupled arm at the initial posture with the proposed (decentralised) "
-                f"controllers: **{verdict}**, rightmost eigenvalue {z.real:.4g} "
-                f"{'+' if z.imag >= 0 else '-'} {abs(z.imag):.4g}j 1/s.",
+                "Linearised coupled arm along the scenario's postures with the proposed "
+                f"(decentralised) controllers: **{verdict}**; {chk.summary()}.",
                 "",
             ]
         lines += [

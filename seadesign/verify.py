@@ -16,7 +16,9 @@ Checks (each with a measured value and the limit it is held to):
    printed from, bit for bit at every step (float32 and float64), and the program against the
    matrix reference (float64, to round-off).
 7. ``coupled[scenario]`` (arms): the decentralised design closed around the arm's inertia
-   matrix at the scenario's initial posture must be stable (``coupling.coupled_check``).
+   matrix, payloads included, must be stable at every posture the scenario visits
+   (``coupling.scan``); the detail compares the spread of ``eig(m_n^-1 M)`` with the link
+   inertia ratio each joint tolerates alone, which says which way to move the nominal inertias.
 8. ``closed_loop[scenario]``: the C controller in the loop with the plant (SIL) against the
    Python closed loop, per scenario of the spec.
 9. ``requirements[scenario]``: the compiled controller's closed-loop metrics against the
@@ -467,20 +469,17 @@ def _check_pil(name: str, joints: list[Any], Y: np.ndarray, R: np.ndarray, root:
 
 
 def _check_coupled(session: _Session, sc: Any) -> Check:
-    """The decentralised design closed around the arm's inertia matrix at the initial posture."""
-    from seadesign.coupling import coupled_check
+    """The decentralised design closed around the arm's inertia matrix along the scenario."""
+    from seadesign.coupling import scan, scenario_postures
 
     d, plant = session.setup(sc)
-    spec = session.spec
-    q0 = np.array(sc.initial if sc.initial is not None else [0.0] * len(spec.joints))
-    chk = coupled_check(d, plant.arms[0], q0)
-    z = chk.worst
+    res = scan(d, plant.arms[0], scenario_postures(session.spec, sc))
     return Check(
         f"coupled[{sc.name}]",
-        chk.stable,
-        z.real,
+        res.stable,
+        res.check.worst.real,
         0.0,
-        f"rightmost eigenvalue {z.real:.4g}{z.imag:+.4g}j of the linearised arm loop",
+        f"linearised arm loop: {res.summary()}",
     )
 
 

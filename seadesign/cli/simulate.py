@@ -128,12 +128,11 @@ def simulate(
         )
         for r in runs:
             if r.coupling is not None and not r.coupling.stable:
-                z = r.coupling.worst
                 err(
                     f"warning: {r.scenario.name}: the decentralised proposed design is unstable "
-                    "on the coupled arm linearised at the initial posture (eigenvalue "
-                    f"{z.real:.4g}{z.imag:+.4g}j): each joint is designed for its own nominal "
-                    "link inertia, and the arm's inertia coupling breaks that assumption"
+                    f"on the coupled arm ({r.coupling.summary()}): each joint is designed for "
+                    "its own nominal link inertia, and the arm's inertia coupling breaks that "
+                    "assumption"
                 )
             err(
                 f"{r.scenario.name}/{r.result.controller}: {r.result.t[-1]:.3g} s simulated in "

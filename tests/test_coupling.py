@@ -1,0 +1,112 @@
+"""The coupled-arm checks: single-joint inertia tolerance, inertia spread, posture scan."""
+
+from __future__ import annotations
+
+import warnings
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import pytest
+
+from seadesign.coupling import (
+    TOLERANCE_BISECTIONS,
+    TOLERANCE_RANGE,
+    coupled_check,
+    inertia_ratios,
+    link_inertia_tolerance,
+    scan,
+    scenario_postures,
+)
+from seadesign.design import Design
+from seadesign.plants.parameters import Actuator
+
+from .conftest import SPECS
+
+#: Bisection resolution of the tolerance edges on the log scale (ln of the ratio).
+EDGE_STEP = np.log(TOLERANCE_RANGE[1]) / 2**TOLERANCE_BISECTIONS
+
+
+def _arm(d: Design, M: Any) -> Any:
+    """An "arm" whose inertia matrix is ``M`` everywhere (the nominal actuators)."""
+    acts = [
+        Actuator(n.motor_inertia, n.motor_damping, n.stiffness, n.link_damping)
+        for n in (jd.spec.nominal for jd in d.joints)
+    ]
+    return SimpleNamespace(
+        params=SimpleNamespace(actuators=acts),
+        n_payloads=0,
+        mass_matrix=lambda q, w=None: np.asarray(M, dtype=np.float64),
+    )
+
+
+def _stable_at(d: Design, ratio: float) -> bool:
+    m = d.joints[0].spec.nominal.link_inertia
+    return coupled_check(d, _arm(d, [[ratio * m]]), np.zeros(1)).stable
+
+
+def test_tolerance_edges_are_edges(bench_design: Design) -> None:
+    """Just inside each edge the single joint is stable, just outside it is not; and the
+    interval is the measured one (0.35-1.6 for the bench design)."""
+    lo, hi = link_inertia_tolerance(bench_design, 0)
+    assert 0.2 < lo < 0.5 and 1.3 < hi < 2.0, (lo, hi)
+    step = np.exp(4 * EDGE_STEP)
+    assert _stable_at(bench_design, lo * step) and not _stable_at(bench_design, lo / step)
+    assert _stable_at(bench_design, hi / step) and not _stable_at(bench_design, hi * step)
+
+
+def test_decoupled_arm_is_stable_exactly_inside_the_tolerances(bench_design: Design) -> None:
+    """With a diagonal M the joints do not interact: the arm is stable iff every ratio
+    M_ii / m_n,i lies inside that joint's tolerance."""
+    d = Design(bench_design.spec, (bench_design.joints[0], bench_design.joints[0]))
+    lo, hi = link_inertia_tolerance(d, 0)
+    m = d.joints[0].spec.nominal.link_inertia
+    for r1, r2 in ((1.0, 1.0), (0.9 * hi, 1.1 * lo), (1.1 * hi, 1.0), (1.0, 0.9 * lo)):
+        inside = lo <= r1 <= hi and lo <= r2 <= hi
+        chk = coupled_check(d, _arm(d, np.diag([r1 * m, r2 * m])), np.zeros(2))
+        assert chk.stable == inside, (r1, r2, chk.worst)
+
+
+def test_inertia_ratios_are_the_generalised_eigenvalues(bench_design: Design) -> None:
+    d = Design(bench_design.spec, (bench_design.joints[0],) * 3)
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(3, 3))
+    M = A @ A.T + 0.1 * np.eye(3)
+    mn = np.array([jd.spec.nominal.link_inertia for jd in d.joints])
+    want = np.sort(np.linalg.eigvals(np.diag(1.0 / mn) @ M).real)
+    assert np.allclose(inertia_ratios(d, M), want, rtol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def planar3() -> Any:
+    from seadesign.runs import Designs
+    from seadesign.simulate import build_plant
+    from seadesign.spec import load_spec
+
+    spec = load_spec(SPECS / "planar3.yaml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        designs = Designs(spec)
+        sc = spec.scenarios[0]
+        return spec, sc, designs.for_scenario(sc), build_plant(spec, sc)
+
+
+def test_postures_follow_the_reference_and_attach_payloads(planar3: Any) -> None:
+    spec, sc, _, _ = planar3
+    ps = scenario_postures(spec, sc)
+    times = np.array([p.time for p in ps])
+    assert times[0] == 0.0 and times[-1] == sc.duration and np.all(np.diff(times) > 0)
+    attach = sc.payloads[0].time
+    before = max((p for p in ps if p.time < attach), key=lambda p: p.time)
+    after = min((p for p in ps if p.time > attach), key=lambda p: p.time)
+    assert not before.payload.any() and np.all(after.payload == [p.mass for p in sc.payloads])
+    end = ps[-1].q  # the steps' final values
+    assert np.allclose(end, [ref.steps[-1][1] for ref in sc.references])
+
+
+def test_planar3_scan_finds_the_light_direction_unstable(planar3: Any) -> None:
+    spec, sc, d, plant = planar3
+    res = scan(d, plant.arms[0], scenario_postures(spec, sc))
+    assert not res.stable and res.check.worst.real > 0
+    assert res.ratio_range[0] < res.tolerance[0] < 1.0 < res.tolerance[1] < res.ratio_range[1]
+    assert "tolerate" in res.summary()
