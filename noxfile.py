@@ -34,7 +34,7 @@ def typecheck(session: nox.Session) -> None:
 @nox.session
 def verify(session: nox.Session) -> None:
     """``seadesign verify`` on every bundled spec (fails while planar3's design is unstable on
-    the coupled arm: see docs/engineering-notes.md)."""
+    the coupled arm: see docs/engineering-notes.md; planar3_stiff passes)."""
     from pathlib import Path
 
     failed = []

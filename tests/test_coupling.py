@@ -110,3 +110,23 @@ def test_planar3_scan_finds_the_light_direction_unstable(planar3: Any) -> None:
     assert not res.stable and res.check.worst.real > 0
     assert res.ratio_range[0] < res.tolerance[0] < 1.0 < res.tolerance[1] < res.ratio_range[1]
     assert "tolerate" in res.summary()
+
+
+def test_stiff_arm_ratios_lie_inside_the_tolerance() -> None:
+    """planar3_stiff: every eigenvalue of diag(m_n)^-1 M over the scenarios is inside what the
+    joints tolerate alone, and the coupled loop is stable, as the reduction predicts."""
+    from seadesign.runs import Designs
+    from seadesign.simulate import build_plant
+    from seadesign.spec import load_spec
+
+    spec = load_spec(SPECS / "planar3_stiff.yaml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        designs = Designs(spec)
+    for sc in spec.scenarios:
+        res = scan(
+            designs.for_scenario(sc), build_plant(spec, sc).arms[0], scenario_postures(spec, sc)
+        )
+        (a, b), (lo, hi) = res.ratio_range, res.tolerance
+        assert lo <= a and b <= hi, res.summary()
+        assert res.stable, res.summary()

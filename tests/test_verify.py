@@ -200,3 +200,16 @@ def test_requirements_are_checked_and_can_fail(tmp_path: Path) -> None:
     spec.write_text(yaml.safe_dump(data))
     bad = CliRunner().invoke(app, ["verify", str(spec)])
     assert bad.exit_code == 2 and "unknown joint 'nope'" in bad.stderr
+
+
+def test_verify_passes_on_the_stiff_arm(tmp_path: Path) -> None:
+    """The whole gate on a coupled 3-link arm where the decentralised design holds: the
+    closed-loop SIL of the compiled controller with both payloads meets the requirements."""
+    out = tmp_path / "v.json"
+    res = CliRunner().invoke(app, ["verify", str(SPECS / "planar3_stiff.yaml"), "--json", str(out)])
+    assert res.exit_code == 0, res.stdout + res.stderr
+    checks = {c["name"]: c for c in json.loads(out.read_text())["checks"]}
+    for sc in ("regulation", "tracking"):
+        assert checks[f"coupled[{sc}]"]["passed"] and checks[f"coupled[{sc}]"]["value"] < 0
+        assert checks[f"closed_loop[{sc}]"]["passed"]
+        assert checks[f"requirements[{sc}]"]["passed"]
