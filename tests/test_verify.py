@@ -213,3 +213,18 @@ def test_verify_passes_on_the_stiff_arm(tmp_path: Path) -> None:
         assert checks[f"coupled[{sc}]"]["passed"] and checks[f"coupled[{sc}]"]["value"] < 0
         assert checks[f"closed_loop[{sc}]"]["passed"]
         assert checks[f"requirements[{sc}]"]["passed"]
+
+
+def test_stack_depth_adds_the_kernel_frame_to_the_entry_point(tmp_path: Path) -> None:
+    from seadesign.pil.run import _stack_depth
+
+    su = tmp_path / "arm.su"
+    su.write_text(
+        "arm.c:45:13:arm_k0_reset\t8\tstatic\n"
+        "arm.c:63:12:arm_k0_step\t56\tstatic\n"
+        "arm.c:80:12:arm_k1_step\t72\tstatic\n"
+        "arm.c:100:6:arm_reset\t16\tstatic\n"
+        "arm.c:107:5:arm_step\t40\tstatic\n"
+    )
+    assert _stack_depth("arm", su) == 40 + 72
+    assert _stack_depth("arm", tmp_path / "missing.su") == 0

@@ -76,7 +76,7 @@ class PilResult:
     flags: NDArray[np.int32]
     text_bytes: int  # flash used by the controller object (.text + .rodata + .data)
     ram_bytes: int  # state + static data of the controller object (.data + .bss)
-    stack_bytes: int  # deepest frame of <name>_step / <name>_reset (-fstack-usage)
+    stack_bytes: int  # deepest call chain of <name>_step / <name>_reset (-fstack-usage)
     instructions_per_step: float | None = None  # exact, counted by a QEMU plugin
 
 
@@ -197,13 +197,7 @@ def run_pil(
             sections[parts[0]] = int(parts[1])
     text = sum(v for k, v in sections.items() if k.startswith((".text", ".rodata", ".data")))
     ram = sum(v for k, v in sections.items() if k.startswith((".data", ".bss")))
-    stack = 0
-    su = workdir / f"{name}.su"
-    if su.exists():
-        for line in su.read_text().splitlines():
-            parts = line.split()
-            if len(parts) >= 2 and parts[-2].isdigit():
-                stack = max(stack, int(parts[-2]))
+    stack = _stack_depth(name, workdir / f"{name}.su")
     per_step = None
     for line in (res.stdout + res.stderr).splitlines():
         if line.startswith("insns="):
@@ -218,6 +212,26 @@ def run_pil(
         stack_bytes=stack,
         instructions_per_step=per_step,
     )
+
+
+def _stack_depth(name: str, su: Path) -> int:
+    """Stack of the deepest call chain: an entry point's frame plus the largest frame of the
+    kernels it calls (``<name>_step`` -> ``<name>_k<i>_step``, the same for reset; the kernels
+    call nothing). Frames from GCC's ``-fstack-usage`` file (static sizes: the generated code
+    has no variable-length arrays)."""
+    if not su.exists():
+        return 0
+    frames: dict[str, int] = {}
+    for line in su.read_text().splitlines():
+        parts = line.split()
+        if len(parts) >= 3 and parts[-2].isdigit():
+            frames[parts[0].rsplit(":", 1)[-1]] = int(parts[-2])
+    depth = 0
+    for entry in ("step", "reset"):
+        kernel = re.compile(rf"{re.escape(name)}_k\d+_{entry}")
+        callee = max([v for f, v in frames.items() if kernel.fullmatch(f)], default=0)
+        depth = max(depth, frames.get(f"{name}_{entry}", 0) + callee)
+    return depth
 
 
 def _build_counter(workdir: Path) -> Path | None:
