@@ -459,7 +459,9 @@ def _check_pil(name: str, joints: list[Any], Y: np.ndarray, R: np.ndarray, root:
         float(mismatched),
         0.0,
         f"{Y.shape[0]} steps on mps2-an386 == host float32 bit for bit; flash "
-        f"{res.text_bytes} B ({res.text_bytes / n:.0f} B/joint), stack {res.stack_bytes} B, "
+        f"{res.text_bytes} B ({res.text_bytes / n:.0f} B/joint), RAM {res.state_bytes} B of "
+        f"state ({res.state_bytes / n:.0f} B/joint) + {res.ram_bytes} B static, stack "
+        f"{res.stack_bytes} B, "
         + (
             f"{res.instructions_per_step / n:.0f} instructions per joint per step"
             if res.instructions_per_step

@@ -180,6 +180,10 @@ def test_pil_on_emulated_cortex_m4_is_bit_identical(doc: dict[str, Any], tmp_pat
     Up = np.array([prog.step(Y[k], R[k]) for k in range(Y.shape[0])]).astype(np.float32)
     assert np.array_equal(res.u, Up)
     assert res.text_bytes > 0
+    # The state is what the header declares: per joint z[6], g[ng], xp[4], rp[5], dp[6], up
+    # (floats) and two int32 flags.
+    ng = max([j.n_generator for j in joints] + [1])
+    assert res.state_bytes == len(joints) * (4 * (6 + ng + 4 + 5 + 6 + 1) + 8)
     # Instructions per step are counted exactly (a QEMU plugin): the same on a second run.
     assert res.instructions_per_step is not None and res.instructions_per_step > 50
     again = run_pil(spec.name, h, c, Y, R, tmp_path / "again")

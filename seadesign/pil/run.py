@@ -48,8 +48,9 @@ HARNESS = r"""
 #include <stdio.h>
 #include "@N@.h"
 #define NJ @P@_NUM_JOINTS
+@N@_state pil_state; /* the controller state, where firmware keeps it: its size is measured */
 int main(void) {
-    static @N@_state s;
+    @N@_state *s = &pil_state;
     @N@_real y[4 * NJ], r[5 * NJ], u[NJ];
     int steps = 0, k, flags;
     FILE *in = fopen("in.bin", "rb");
@@ -58,8 +59,8 @@ int main(void) {
     if (fread(&steps, sizeof steps, 1, in) != 1) { return 4; }
     for (k = 0; k < steps; ++k) {
         if (fread(y, sizeof y, 1, in) != 1 || fread(r, sizeof r, 1, in) != 1) { return 5; }
-        if (k == 0) { @N@_reset(&s, y); }
-        flags = @N@_step(&s, y, r, u);
+        if (k == 0) { @N@_reset(s, y); }
+        flags = @N@_step(s, y, r, u);
         fwrite(u, sizeof u, 1, out);
         fwrite(&flags, sizeof flags, 1, out);
     }
@@ -75,7 +76,8 @@ class PilResult:
     u: NDArray[np.float32]
     flags: NDArray[np.int32]
     text_bytes: int  # flash used by the controller object (.text + .rodata + .data)
-    ram_bytes: int  # state + static data of the controller object (.data + .bss)
+    ram_bytes: int  # static data of the controller object (.data + .bss)
+    state_bytes: int  # sizeof(<name>_state), the RAM the caller provides (nm -S on the ELF)
     stack_bytes: int  # deepest call chain of <name>_step / <name>_reset (-fstack-usage)
     instructions_per_step: float | None = None  # exact, counted by a QEMU plugin
 
@@ -198,6 +200,7 @@ def run_pil(
     text = sum(v for k, v in sections.items() if k.startswith((".text", ".rodata", ".data")))
     ram = sum(v for k, v in sections.items() if k.startswith((".data", ".bss")))
     stack = _stack_depth(name, workdir / f"{name}.su")
+    state = _symbol_size(elf, "pil_state")
     per_step = None
     for line in (res.stdout + res.stderr).splitlines():
         if line.startswith("insns="):
@@ -210,8 +213,20 @@ def run_pil(
         text_bytes=text,
         ram_bytes=ram,
         stack_bytes=stack,
+        state_bytes=state,
         instructions_per_step=per_step,
     )
+
+
+def _symbol_size(elf: Path, symbol: str) -> int:
+    nm = subprocess.run(
+        ["arm-none-eabi-nm", "-S", str(elf)], capture_output=True, text=True, check=True
+    ).stdout
+    for line in nm.splitlines():
+        parts = line.split()
+        if len(parts) == 4 and parts[3] == symbol:
+            return int(parts[1], 16)
+    raise RuntimeError(f"{symbol} not found in {elf.name}")
 
 
 def _stack_depth(name: str, su: Path) -> int:
