@@ -12,6 +12,7 @@ angle) are marginal by construction and are not counted.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import TYPE_CHECKING
@@ -32,17 +33,22 @@ Array = NDArray[np.float64]
 
 #: An eigenvalue with Re above this (1/s) counts as unstable (0 computes as ~1e-10 here).
 UNSTABLE_TOL = 1e-6
+#: An eigenvalue this small relative to the spectrum's largest is a zero mode (exact zeros
+#: compute at ~1e-13 relative; the slowest real modes here are ~1e-3 relative).
+ZERO_RTOL = 1e-9
 
 
 @dataclass(frozen=True)
 class CouplingCheck:
     posture: tuple[float, ...]
-    eigenvalues: tuple[complex, ...]  # the rightmost few, beyond the marginal reference modes
+    eigenvalues: tuple[complex, ...]  # the rightmost few, beyond the marginal and zero modes
     stable: bool
+    zero_modes: int = 0  # further eigenvalues at 0 (force joints: directions the free arm's
+    # linearisation leaves undetermined without the contact), marginal, not counted
 
     @property
     def worst(self) -> complex:
-        return self.eigenvalues[0]
+        return self.eigenvalues[0] if self.eigenvalues else 0j
 
 
 def coupled_check(d: Design, arm: Arm, q0: Array, payload: Array | None = None) -> CouplingCheck:
@@ -97,19 +103,27 @@ def coupled_check(d: Design, arm: Arm, q0: Array, payload: Array | None = None) 
         for jd in d.joints
     )
     ranked = sorted(eig, key=lambda z: -z.real)[marginal:]
+    scale = max((abs(z) for z in eig), default=1.0)
+    zero = [z for z in ranked if abs(z) <= ZERO_RTOL * scale]
+    rest = [z for z in ranked if abs(z) > ZERO_RTOL * scale]
     return CouplingCheck(
         posture=tuple(float(x) for x in q0),
-        eigenvalues=tuple(complex(z) for z in ranked[:4]),
-        stable=bool(ranked[0].real < UNSTABLE_TOL) if ranked else True,
+        eigenvalues=tuple(complex(z) for z in rest[:4]),
+        stable=bool(rest[0].real < UNSTABLE_TOL) if rest else True,
+        zero_modes=len(zero),
     )
 
 
 #: Postures sampled per scenario by ``scan`` (uniform in time, plus both sides of every payload
 #: attachment): the reference moves smoothly, and M(q) with it, over seconds.
 POSTURE_SAMPLES = 41
-#: Search range and resolution of ``link_inertia_tolerance`` (ratio actual/nominal).
+#: Search range of ``link_inertia_tolerance`` (ratio actual/nominal): an edge reported at a
+#: bound means none was found inside it.
 TOLERANCE_RANGE = (1e-3, 1e3)
-TOLERANCE_BISECTIONS = 30
+#: Grid steps per decade walking outward from ratio 1 (a stable island narrower than one step,
+#: 4.7 %, can be missed), then bisections between the last stable and first unstable point.
+TOLERANCE_STEPS_PER_DECADE = 50
+TOLERANCE_BISECTIONS = 20
 
 
 @dataclass(frozen=True)
@@ -138,10 +152,15 @@ class CouplingScan:
     def summary(self) -> str:
         z = self.check.worst
         (a, b), (lo, hi) = self.ratio_range, self.tolerance
+        alone = (
+            "a joint is unstable alone at its nominal link inertia"
+            if math.isnan(lo) or math.isnan(hi)
+            else f"the joints alone tolerate {_edge_text(lo)}-{_edge_text(hi)}"
+        )
+        zeros = f", {self.check.zero_modes} more at 0" if self.check.zero_modes else ""
         return (
-            f"rightmost eigenvalue {z.real:.4g}{z.imag:+.4g}j 1/s at t = {self.time:.3g} s "
-            f"({self.n_postures} postures); eig(m_n^-1 M) spans {a:.3g}-{b:.3g}, "
-            f"the joints alone tolerate {lo:.3g}-{hi:.3g}"
+            f"rightmost eigenvalue {z.real:.4g}{z.imag:+.4g}j 1/s{zeros} at t = {self.time:.3g} s "
+            f"({self.n_postures} sampled postures); eig(m_n^-1 M) spans {a:.3g}-{b:.3g}, {alone}"
         )
 
 
@@ -179,8 +198,13 @@ def inertia_ratios(d: Design, M: Array) -> Array:
 
 
 def link_inertia_tolerance(d: Design, index: int) -> tuple[float, float]:
-    """The interval of actual/nominal link inertia, around 1, over which joint ``index``'s
-    continuous loop alone (its nominal motor and spring) stays stable; bisected on a log scale.
+    """The interval of actual/nominal link inertia containing 1 over which joint ``index``'s
+    continuous loop alone (its nominal motor and spring) stays stable.
+
+    Walks outward from 1 on a log grid to the first unstable ratio on each side and bisects
+    that step; stability can return further out (the planar3 wrist is stable again below
+    0.005), which does not count. An edge equal to a bound of ``TOLERANCE_RANGE`` means no edge
+    inside it; NaN means the joint is unstable at its own nominal inertia.
 
     When the joints of an arm share the same spring-link frequency, design region and observer,
     the coupled loop splits along the eigenvectors of ``diag(m_n)^-1 M`` and is stable exactly
@@ -192,7 +216,8 @@ def link_inertia_tolerance(d: Design, index: int) -> tuple[float, float]:
     act = Actuator(nom.motor_inertia, nom.motor_damping, nom.stiffness, nom.link_damping)
     single = Design(d.spec, (jd,))
 
-    def stable(ratio: float) -> bool:
+    def stable(log_ratio: float) -> bool:
+        ratio = float(np.exp(log_ratio))
         arm = SimpleNamespace(
             params=SimpleNamespace(actuators=[act]),
             n_payloads=0,
@@ -200,20 +225,32 @@ def link_inertia_tolerance(d: Design, index: int) -> tuple[float, float]:
         )
         return coupled_check(single, arm, np.zeros(1)).stable  # type: ignore[arg-type]
 
-    if not stable(1.0):
-        return (1.0, 1.0)
-    lo_lim, hi_lim = TOLERANCE_RANGE
+    if not stable(0.0):
+        return (math.nan, math.nan)
+    step = math.log(10.0) / TOLERANCE_STEPS_PER_DECADE
 
     def edge(limit: float) -> float:
-        if stable(limit):
-            return limit
-        a, b = 0.0, float(np.log(limit))  # stable at exp(a), unstable at exp(b)
-        for _ in range(TOLERANCE_BISECTIONS):
+        end = math.log(limit)
+        sign = 1.0 if end > 0 else -1.0
+        a = 0.0  # stable
+        while True:
+            b = sign * min(abs(a) + step, abs(end))
+            if not stable(b):
+                break
+            if b == end:
+                return limit
+            a = b
+        for _ in range(TOLERANCE_BISECTIONS):  # stable at a, unstable at b
             m = 0.5 * (a + b)
-            a, b = (m, b) if stable(float(np.exp(m))) else (a, m)
-        return float(np.exp(a))
+            a, b = (m, b) if stable(m) else (a, m)
+        return math.exp(a)
 
-    return edge(lo_lim), edge(hi_lim)
+    return edge(TOLERANCE_RANGE[0]), edge(TOLERANCE_RANGE[1])
+
+
+def _edge_text(x: float) -> str:
+    lo, hi = TOLERANCE_RANGE
+    return f"<={lo:g}" if x <= lo else (f">={hi:g}" if x >= hi else f"{x:.3g}")
 
 
 def scan(d: Design, arm: Arm, postures: list[Posture]) -> CouplingScan:
@@ -228,10 +265,13 @@ def scan(d: Design, arm: Arm, postures: list[Posture]) -> CouplingScan:
         lo, hi = min(lo, float(r[0])), max(hi, float(r[-1]))
     assert worst is not None, "no postures"
     tol = [link_inertia_tolerance(d, i) for i in range(len(d.joints))]
+    unstable_alone = any(math.isnan(t[0]) for t in tol)
     return CouplingScan(
         check=worst,
         time=worst_t,
         n_postures=len(postures),
         ratio_range=(lo, hi),
-        tolerance=(max(t[0] for t in tol), min(t[1] for t in tol)),
+        tolerance=(math.nan, math.nan)
+        if unstable_alone
+        else (max(t[0] for t in tol), min(t[1] for t in tol)),
     )

@@ -28,7 +28,7 @@ class Run:
     scenario: Scenario
     result: SimulationResult
     metrics: dict[str, Any]
-    coupling: Any = None  # CouplingCheck of the proposed design on the arm (arm scenarios)
+    coupling: Any = None  # coupling.CouplingScan of the proposed design (arm scenarios)
 
 
 class Designs:

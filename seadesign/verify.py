@@ -16,8 +16,9 @@ Checks (each with a measured value and the limit it is held to):
    printed from, bit for bit at every step (float32 and float64), and the program against the
    matrix reference (float64, to round-off).
 7. ``coupled[scenario]`` (arms): the decentralised design closed around the arm's inertia
-   matrix, payloads included, must be stable at every posture the scenario visits
-   (``coupling.scan``); the detail compares the spread of ``eig(m_n^-1 M)`` with the link
+   matrix, payloads included, must be stable at postures sampled along the scenario
+   (``coupling.scenario_postures``: 41 times plus both sides of every payload attachment;
+   ``coupling.scan``); the detail compares the spread of ``eig(m_n^-1 M)`` with the link
    inertia ratio each joint tolerates alone, which says which way to move the nominal inertias.
 8. ``closed_loop[scenario]``: the C controller in the loop with the plant (SIL) against the
    Python closed loop, per scenario of the spec.
@@ -48,7 +49,7 @@ import numpy as np
 from seadesign.codegen.emit import STRICT_CFLAGS as STRICT
 from seadesign.codegen.emit import render
 from seadesign.codegen.load import discrete_joints
-from seadesign.controller import FLAG_NONFINITE, ProposedController, foh_discretise
+from seadesign.controller import FLAG_NONFINITE, FLAG_SATURATED, ProposedController, foh_discretise
 from seadesign.spec import DesignRegion, Spec, validate_spec
 
 #: The program (the C's arithmetic, interpreted) vs the fused matrix reference in float64: the
@@ -399,6 +400,33 @@ def _trajectory(
     return Y, R
 
 
+#: Samples of the saturating replay of ``back_to_back`` (the clip and the flags exercised).
+SATURATING_STEPS = 1000
+#: Reference offset of that replay: position joints rad, force joints N m per N m of limit.
+SATURATING_OFFSET = 1.0
+
+
+def _saturating(joints: list[Any], Y: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The first samples of the sequence with every reference offset far from the measurement
+    (1 rad, or 1 + the torque limit in N m), so that every limited joint clips: the branch an
+    unsaturated replay never takes."""
+    Ys, Rs = Y[:SATURATING_STEPS].copy(), R[:SATURATING_STEPS].copy()
+    for i, j in enumerate(joints):
+        lim = j.torque_limit if math.isfinite(j.torque_limit) else 0.0
+        Rs[:, 5 * i] += SATURATING_OFFSET * (1.0 if j.mode.value == "position" else 1.0 + lim)
+    return Ys, Rs
+
+
+def _replay(ctrl: Any, Y: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Outputs and (OR-ed, as ``<name>_step`` returns them) flags over a replay."""
+    ctrl.reset(Y[0])
+    U, F = np.empty((Y.shape[0], Y.shape[1] // 4)), np.empty(Y.shape[0], dtype=np.int64)
+    for k in range(Y.shape[0]):
+        U[k] = ctrl.step(Y[k], R[k])
+        F[k] = int(np.bitwise_or.reduce(ctrl.flags))
+    return U, F
+
+
 def _check_back_to_back(
     name: str,
     joints: list[Any],
@@ -408,21 +436,26 @@ def _check_back_to_back(
     R: np.ndarray,
     source: str | None = None,
 ) -> Check:
-    """C vs the program interpreter (bit for bit) and the interpreter vs the matrix reference."""
+    """C vs the program interpreter (bit for bit, outputs and flags) on the sequence and on a
+    saturating replay of it, and the interpreter vs the matrix reference on the sequence."""
     from seadesign.codegen.program import ProgramController
     from seadesign.sil import CompiledController
 
     c = CompiledController(name, joints, prec, source)
     prog = ProgramController(joints, prec)
-    c.reset(Y[0])
-    prog.reset(Y[0])
-    Uc = np.array([c.step(Y[k], R[k]) for k in range(Y.shape[0])])
-    Up = np.array([prog.step(Y[k], R[k]) for k in range(Y.shape[0])])
-    mismatched = int(np.count_nonzero(Uc != Up))
-    detail = (
-        f"{Y.shape[0]} steps: C == program bit for bit"
-        if not mismatched
-        else (f"{mismatched} outputs differ from the program")
+    Ys, Rs = _saturating(joints, Y, R)
+    mismatched = clipped = 0
+    Up = np.empty(0)
+    for Yk, Rk, sat in ((Y, R, False), (Ys, Rs, True)):
+        Uc, Fc = _replay(c, Yk, Rk)
+        Upk, Fp = _replay(prog, Yk, Rk)
+        mismatched += int(np.count_nonzero(Uc != Upk)) + int(np.count_nonzero(Fc != Fp))
+        if sat:
+            clipped = int(np.count_nonzero(Fp & FLAG_SATURATED))
+        else:
+            Up = Upk
+    detail = f"{Y.shape[0]} steps + {Ys.shape[0]} saturating ({clipped} clipped): " + (
+        "C == program bit for bit" if not mismatched else f"{mismatched} outputs/flags differ"
     )
     ok = mismatched == 0
     if prec == "float64":

@@ -22,7 +22,7 @@ joints:
     observer:
       bandwidth: 12.0
     design:              # slow region: the loop stays below sqrt(k / m_n) = 110 rad/s, which
-      decay_rate: 5.0    # widens the inertia ratio a joint tolerates to ~0.001-2.8
+      decay_rate: 5.0    # widens the inertia ratio a joint tolerates to <=0.001-2.9
       min_damping: 0.7
       max_natural_frequency: 100.0
     disturbance_bounds:
@@ -40,7 +40,7 @@ joints:
     observer:
       bandwidth: 12.0
     design:              # slow region: the loop stays below sqrt(k / m_n) = 110 rad/s, which
-      decay_rate: 5.0    # widens the inertia ratio a joint tolerates to ~0.001-2.8
+      decay_rate: 5.0    # widens the inertia ratio a joint tolerates to <=0.001-2.9
       min_damping: 0.7
       max_natural_frequency: 100.0
     disturbance_bounds:
@@ -58,7 +58,7 @@ joints:
     observer:
       bandwidth: 12.0
     design:              # slow region: the loop stays below sqrt(k / m_n) = 110 rad/s, which
-      decay_rate: 5.0    # widens the inertia ratio a joint tolerates to ~0.001-2.8
+      decay_rate: 5.0    # widens the inertia ratio a joint tolerates to <=0.001-2.9
       min_damping: 0.7
       max_natural_frequency: 100.0
     disturbance_bounds:

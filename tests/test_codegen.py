@@ -263,3 +263,27 @@ def test_firmware_example_builds_and_runs(built: dict[str, Any], tmp_path: Path)
     ).stdout
     assert "angle after 2 s" in out
     assert abs(float(out.split(":")[1].split()[0]) - 0.1) < 1e-3
+
+
+def test_joints_of_one_shape_share_a_kernel_over_the_structural_terms(tmp_path: Path) -> None:
+    """planar3: three position joints, one kernel, three tables; each observer row carries only
+    its channel's terms (3 states + deflection and velocity, now and before, + torque for the
+    matched channel), not the 15 of a dense row."""
+    from seadesign.codegen.emit import layout, render
+    from seadesign.codegen.program import joint_program
+    from seadesign.controller import discretise
+    from seadesign.design import design
+    from seadesign.spec import load_spec
+
+    spec = load_spec(SPECS / "planar3.yaml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        d = design(spec, workers=1)
+    joints = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
+    _, c = render(spec.name, joints, "float32", "x", "x")
+    assert c.count("/* Kernel ") == 1 and c.count("static const planar3_real planar3_c") == 3
+    progs = [joint_program(j, "float32") for j in joints]
+    assert len({layout(p).shape for p in progs}) == 1
+    rows = [len(row) for row in progs[0].zn]
+    assert rows == [8, 8, 8, 7, 7, 7], rows
+    assert all(a in {"z0", "z1", "z2", "w", "wp", "xp1", "y1", "up"} for _, a in progs[0].zn[0])

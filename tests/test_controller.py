@@ -150,3 +150,42 @@ def test_reset_at_rest_holds_a_static_load(bench_dict: dict[str, Any]) -> None:
     u = ctrl.step(x, np.zeros(5))
     assert ctrl.estimates()[3] == pytest.approx(20.0)
     assert u[0] == pytest.approx(20.0, rel=1e-6)
+
+
+def _foh_unreduced(A: Any, B: Any, T: float, Bz: Any) -> tuple[Any, ...]:
+    """The FOH discretisation straight from expm of the augmented generator: no structure."""
+    n, m, p = A.shape[0], B.shape[1], Bz.shape[1]
+    M = np.zeros((n + 2 * m + p, n + 2 * m + p))
+    M[:n, :n], M[:n, n : n + m], M[:n, n + 2 * m :] = A, B, Bz
+    M[n : n + m, n + m : n + 2 * m] = np.eye(m)
+    E = scipy.linalg.expm(M * T)
+    Gb = E[:n, n + m : n + 2 * m] / T
+    return E[:n, :n], E[:n, n : n + m] - Gb, Gb, E[:n, n + 2 * m :]
+
+
+def test_foh_keeps_structure_and_agrees_with_plain_expm() -> None:
+    """Negated, duplicated, zero and unrelated input columns, block-decoupled states: the
+    structured discretisation equals the plain one to round-off, has exact zeros where no path
+    exists, and exactly negated columns where B has them."""
+    rng = np.random.default_rng(11)
+    for _ in range(40):
+        n1, n2 = 2, 3
+        A = np.zeros((n1 + n2, n1 + n2))
+        A[:n1, :n1] = rng.normal(size=(n1, n1)) - 2 * np.eye(n1)
+        A[n1:, n1:] = rng.normal(size=(n2, n2)) - 2 * np.eye(n2)
+        b0, b1 = rng.normal(size=n1 + n2), rng.normal(size=n1 + n2)
+        b1[:n1] = 0.0  # drives the second block only
+        B = np.column_stack([b0, b1, -b0, np.zeros(n1 + n2), b1])
+        Bz = np.zeros((n1 + n2, 1))
+        Bz[:n1, 0] = rng.normal(size=n1)  # the first block only
+        T = 10 ** rng.uniform(-3, -1)
+        got = foh_discretise(A, B, T, Bz)
+        want = _foh_unreduced(A, B, T, Bz)
+        for g, w in zip(got, want, strict=True):
+            assert np.allclose(g, w, rtol=1e-12, atol=1e-14 * np.abs(w).max())
+        Phi, G0, G1, Gv = got
+        assert not Phi[:n1, n1:].any() and not Phi[n1:, :n1].any()  # decoupled blocks
+        assert not G0[:n1, 1].any() and not G1[:n1, 4].any()  # b1 never reaches block 1
+        assert not Gv[n1:].any()
+        assert np.array_equal(G0[:, 2], -G0[:, 0]) and np.array_equal(G1[:, 2], -G1[:, 0])
+        assert not G0[:, 3].any() and not G1[:, 3].any()

@@ -12,6 +12,7 @@ import pytest
 from seadesign.coupling import (
     TOLERANCE_BISECTIONS,
     TOLERANCE_RANGE,
+    TOLERANCE_STEPS_PER_DECADE,
     coupled_check,
     inertia_ratios,
     link_inertia_tolerance,
@@ -24,7 +25,7 @@ from seadesign.plants.parameters import Actuator
 from .conftest import SPECS
 
 #: Bisection resolution of the tolerance edges on the log scale (ln of the ratio).
-EDGE_STEP = np.log(TOLERANCE_RANGE[1]) / 2**TOLERANCE_BISECTIONS
+EDGE_STEP = np.log(10.0) / TOLERANCE_STEPS_PER_DECADE / 2**TOLERANCE_BISECTIONS
 
 
 def _arm(d: Design, M: Any) -> Any:
@@ -40,9 +41,10 @@ def _arm(d: Design, M: Any) -> Any:
     )
 
 
-def _stable_at(d: Design, ratio: float) -> bool:
-    m = d.joints[0].spec.nominal.link_inertia
-    return coupled_check(d, _arm(d, [[ratio * m]]), np.zeros(1)).stable
+def _stable_at(d: Design, ratio: float, index: int = 0) -> bool:
+    single = Design(d.spec, (d.joints[index],))
+    m = d.joints[index].spec.nominal.link_inertia
+    return coupled_check(single, _arm(single, [[ratio * m]]), np.zeros(1)).stable
 
 
 def test_tolerance_edges_are_edges(bench_design: Design) -> None:
@@ -50,7 +52,7 @@ def test_tolerance_edges_are_edges(bench_design: Design) -> None:
     interval is the measured one (0.35-1.6 for the bench design)."""
     lo, hi = link_inertia_tolerance(bench_design, 0)
     assert 0.2 < lo < 0.5 and 1.3 < hi < 2.0, (lo, hi)
-    step = np.exp(4 * EDGE_STEP)
+    step = np.exp(max(4 * EDGE_STEP, 1e-4))
     assert _stable_at(bench_design, lo * step) and not _stable_at(bench_design, lo / step)
     assert _stable_at(bench_design, hi / step) and not _stable_at(bench_design, hi * step)
 
@@ -128,5 +130,33 @@ def test_stiff_arm_ratios_lie_inside_the_tolerance() -> None:
             designs.for_scenario(sc), build_plant(spec, sc).arms[0], scenario_postures(spec, sc)
         )
         (a, b), (lo, hi) = res.ratio_range, res.tolerance
-        assert lo <= a and b <= hi, res.summary()
+        # No light-side edge down to the search bound; the heavy side is a real edge.
+        assert lo == TOLERANCE_RANGE[0] and a > lo, res.summary()
+        assert 1.0 < b <= hi < TOLERANCE_RANGE[1], res.summary()
         assert res.stable, res.summary()
+
+
+def test_tolerance_is_the_piece_around_one(planar3: Any) -> None:
+    """The planar3 wrist is stable on ~0.048-1.69 and again below ~0.0045: the tolerance is the
+    stable interval containing 1, not what a bisection from the search bound would find."""
+    _, _, d, _ = planar3
+    lo, hi = link_inertia_tolerance(d, 2)
+    assert 0.03 < lo < 0.07 and 1.5 < hi < 1.9, (lo, hi)
+    step = np.exp(max(4 * EDGE_STEP, 1e-4))
+    assert _stable_at(d, lo * step, 2) and not _stable_at(d, lo / step, 2)
+    assert not _stable_at(d, 0.01, 2) and _stable_at(d, 0.002, 2)  # the island further out
+
+
+def test_force_joints_report_zero_modes_apart(planar3: Any) -> None:
+    """Force control on the free arm (no contact in the linearisation) leaves zero eigenvalues;
+    they are counted apart and the rightmost reported eigenvalue is a real decay."""
+    from seadesign.runs import Designs
+
+    spec = planar3[0]
+    sc = next(s for s in spec.scenarios if s.mode == "force")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        d = Designs(spec).for_scenario(sc)
+    _, _, _, plant = planar3
+    chk = coupled_check(d, plant.arms[0], np.array(sc.initial))
+    assert chk.stable and chk.zero_modes == 2 and chk.worst.real < -1.0, chk

@@ -232,3 +232,35 @@ def test_stack_depth_adds_the_kernel_frame_to_the_entry_point(tmp_path: Path) ->
     )
     assert _stack_depth("arm", su) == 40 + 72
     assert _stack_depth("arm", tmp_path / "missing.su") == 0
+
+
+@pytest.fixture(scope="module")
+def limited_doc(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """A design whose joint has a torque limit (bench_scenarios: 300 N m)."""
+    out = tmp_path_factory.mktemp("lim")
+    spec = SPECS / "bench_scenarios.yaml"
+    res = CliRunner().invoke(app, ["synth", str(spec), "-o", str(out), "--no-report"])
+    assert res.exit_code == 0
+    return dict(json.loads((out / "design.json").read_text()))
+
+
+def _wrong_limit_entry(b: str) -> str:
+    """The clip reads the table entry before the limit (an off-by-one in the table index)."""
+    return re.sub(r"raw > c\[(\d+)\]", lambda m: f"raw > c[{int(m[1]) - 1}]", b, count=1)
+
+
+def test_a_wrong_clip_is_caught_by_the_saturating_replay(limited_doc: dict[str, Any]) -> None:
+    """The unsaturated replay never clips; the saturating one must, and a clip against the
+    wrong table entry (or none at all) differs from the program."""
+    spec = _spec(limited_doc)
+    joints = discrete_joints(limited_doc)
+    Y, R = _trajectory(spec, len(joints))
+    Y, R = Y[:400], R[:400]
+    _, c = render(spec.name, joints, "float64", "x", "x")
+    good = _check_back_to_back(spec.name, joints, spec, "float64", Y, R, c)
+    assert good.passed and "(400 clipped)" in good.detail, good.detail
+    for mutate in (_wrong_limit_entry, lambda b: b.replace("raw > c[", "raw > 1e300 + c[", 1)):
+        bad = mutate(c)
+        assert bad != c
+        chk = _check_back_to_back(spec.name, joints, spec, "float64", Y, R, bad)
+        assert not chk.passed, chk.detail

@@ -170,6 +170,7 @@ def kernel(prog: JointProgram, fn: str, t: Target, p: str) -> tuple[list[str], l
         "{",
         "    int k;",
         f"    {t.ctype} zn[6], d[6];" + (f" {t.ctype} gn[{ng}];" if ng else ""),
+        "    (void)c; /* a kernel whose coefficients are all +-1 reads no table */",
         f"    if (!({finite})) {{",
         f"        *u = j->up; j->flags = {P}_FLAG_NONFINITE; /* hold */",
         "        return j->flags;",
@@ -214,6 +215,7 @@ def kernel(prog: JointProgram, fn: str, t: Target, p: str) -> tuple[list[str], l
         "{",
         "    int k;",
         *_deflections(prog.reset_z, "    ", t),
+        "    (void)c;",
     ]
     reset += [f"    j->z[{k}] = {R.sum(prog.reset_z[k])};" for k in range(6)]
     reset += [f"    j->g[{k}] = {R.sum(prog.reset_g[k])};" for k in range(ng)]

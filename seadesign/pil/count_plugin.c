@@ -52,8 +52,9 @@ int qemu_plugin_install(qemu_plugin_id_t id, const qemu_info_t *info, int argc, 
     int i; (void)info;
     for (i = 0; i < argc; ++i) {
         if (strncmp(argv[i], "entry=", 6) == 0) { entry = strtoull(argv[i] + 6, NULL, 0); }
-        if (strncmp(argv[i], "range=", 6) == 0 && n_ranges < MAX_RANGES) {
+        if (strncmp(argv[i], "range=", 6) == 0) {
             char *sep;
+            if (n_ranges == MAX_RANGES) { return 1; } /* refuse rather than undercount */
             lo[n_ranges] = strtoull(argv[i] + 6, &sep, 0);
             if (*sep != ':') { return 1; }
             hi[n_ranges] = strtoull(sep + 1, NULL, 0);

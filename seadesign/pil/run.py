@@ -161,7 +161,8 @@ def run_pil(
             ["arm-none-eabi-nm", "-S", str(elf)], capture_output=True, text=True, check=True
         ).stdout
         # The step function and the kernels it calls (static: local symbols of the object).
-        counted = re.compile(rf"{re.escape(name)}(_k\d+)?_step")
+        # GCC may emit clones of a kernel (.isra.0, .constprop.0, .part.0): counted too.
+        counted = re.compile(rf"{re.escape(name)}(_k\d+)?_step(\.\w+)*")
         args = []
         for line in nm.splitlines():
             parts = line.split()
@@ -170,6 +171,11 @@ def run_pil(
                 args.append(f"range={lo:#x}:{lo + int(parts[1], 16):#x}")
                 if parts[3] == f"{name}_step":
                     args.append(f"entry={lo:#x}")
+        ranges = sum(a.startswith("range=") for a in args)
+        if ranges > MAX_COUNTED_RANGES:
+            raise RuntimeError(
+                f"{ranges} functions to count, the plugin takes {MAX_COUNTED_RANGES} (MAX_RANGES)"
+            )
         if any(a.startswith("entry=") for a in args):
             extra = ["-plugin", ",".join([str(plugin), *args]), "-d", "plugin"]
     res = subprocess.run(
@@ -218,6 +224,10 @@ def run_pil(
     )
 
 
+#: Address ranges the counting plugin accepts (``MAX_RANGES`` in count_plugin.c).
+MAX_COUNTED_RANGES = 16
+
+
 def _symbol_size(elf: Path, symbol: str) -> int:
     nm = subprocess.run(
         ["arm-none-eabi-nm", "-S", str(elf)], capture_output=True, text=True, check=True
@@ -243,7 +253,7 @@ def _stack_depth(name: str, su: Path) -> int:
             frames[parts[0].rsplit(":", 1)[-1]] = int(parts[-2])
     depth = 0
     for entry in ("step", "reset"):
-        kernel = re.compile(rf"{re.escape(name)}_k\d+_{entry}")
+        kernel = re.compile(rf"{re.escape(name)}_k\d+_{entry}(\.\w+)*")
         callee = max([v for f, v in frames.items() if kernel.fullmatch(f)], default=0)
         depth = max(depth, frames.get(f"{name}_{entry}", 0) + callee)
     return depth
