@@ -76,6 +76,7 @@ class CompiledController:
         self._ct = ctypes.c_float if precision == "float32" else ctypes.c_double
         self._reset = getattr(self._lib, f"{name}_reset")
         self._step = getattr(self._lib, f"{name}_step")
+        self._joint_flags = getattr(self._lib, f"{name}_joint_flags")
         self._state = ctypes.create_string_buffer(STATE_BYTES_PER_JOINT * self.n_joints)
         self._y = np.zeros(4 * self.n_joints, dtype=self._dt)
         self._r = np.zeros(5 * self.n_joints, dtype=self._dt)
@@ -83,6 +84,7 @@ class CompiledController:
         p = ctypes.POINTER(self._ct)
         self._py, self._pr, self._pu = (a.ctypes.data_as(p) for a in (self._y, self._r, self._u))
         self.flags = np.zeros(self.n_joints, dtype=np.int32)
+        self.returned = 0  # what <name>_step returned (the OR of the joints' flags)
 
     def reset(self, y: Array) -> None:
         self._y[:] = y
@@ -91,7 +93,9 @@ class CompiledController:
     def step(self, y: Array, r: Array) -> Array:
         self._y[:] = y
         self._r[:] = r
-        self.flags[:] = self._step(self._state, self._py, self._pr, self._pu)
+        self.returned = int(self._step(self._state, self._py, self._pr, self._pu))
+        for i in range(self.n_joints):  # per joint, as the Python controllers report them
+            self.flags[i] = self._joint_flags(self._state, i)
         return np.array(self._u, dtype=np.float64)  # a copy: the buffer is reused
 
     def estimates(self) -> Any:

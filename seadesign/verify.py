@@ -417,14 +417,18 @@ def _saturating(joints: list[Any], Y: np.ndarray, R: np.ndarray) -> tuple[np.nda
     return Ys, Rs
 
 
-def _replay(ctrl: Any, Y: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Outputs and (OR-ed, as ``<name>_step`` returns them) flags over a replay."""
+def _replay(ctrl: Any, Y: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Outputs, per-joint flags and the step's return value (the C's ``<name>_step``; the OR
+    of the flags for the interpreter) over a replay."""
     ctrl.reset(Y[0])
-    U, F = np.empty((Y.shape[0], Y.shape[1] // 4)), np.empty(Y.shape[0], dtype=np.int64)
+    n = Y.shape[1] // 4
+    U, F = np.empty((Y.shape[0], n)), np.empty((Y.shape[0], n), dtype=np.int64)
+    ret = np.empty(Y.shape[0], dtype=np.int64)
     for k in range(Y.shape[0]):
         U[k] = ctrl.step(Y[k], R[k])
-        F[k] = int(np.bitwise_or.reduce(ctrl.flags))
-    return U, F
+        F[k] = ctrl.flags
+        ret[k] = getattr(ctrl, "returned", int(np.bitwise_or.reduce(ctrl.flags)))
+    return U, F, ret
 
 
 def _check_back_to_back(
@@ -447,11 +451,12 @@ def _check_back_to_back(
     mismatched = clipped = 0
     Up = np.empty(0)
     for Yk, Rk, sat in ((Y, R, False), (Ys, Rs, True)):
-        Uc, Fc = _replay(c, Yk, Rk)
-        Upk, Fp = _replay(prog, Yk, Rk)
+        Uc, Fc, rc = _replay(c, Yk, Rk)
+        Upk, Fp, rp = _replay(prog, Yk, Rk)
         mismatched += int(np.count_nonzero(Uc != Upk)) + int(np.count_nonzero(Fc != Fp))
+        mismatched += int(np.count_nonzero(rc != rp))
         if sat:
-            clipped = int(np.count_nonzero(Fp & FLAG_SATURATED))
+            clipped = int(np.count_nonzero((Fp & FLAG_SATURATED).any(axis=1)))
         else:
             Up = Upk
     detail = f"{Y.shape[0]} steps + {Ys.shape[0]} saturating ({clipped} clipped): " + (

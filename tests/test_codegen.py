@@ -287,3 +287,30 @@ def test_joints_of_one_shape_share_a_kernel_over_the_structural_terms(tmp_path: 
     rows = [len(row) for row in progs[0].zn]
     assert rows == [8, 8, 8, 7, 7, 7], rows
     assert all(a in {"z0", "z1", "z2", "w", "wp", "xp1", "y1", "up"} for _, a in progs[0].zn[0])
+
+
+def test_per_joint_flags_name_the_joint_that_saturated() -> None:
+    """Only the shoulder's reference is pushed out of reach: the C reports the saturation on
+    that joint alone (``<name>_joint_flags``), as the interpreted program does, and
+    ``<name>_step`` returns their OR."""
+    from seadesign.codegen.program import ProgramController
+    from seadesign.controller import FLAG_SATURATED, discretise
+    from seadesign.design import design
+    from seadesign.sil import CompiledController
+    from seadesign.spec import load_spec
+
+    spec = load_spec(SPECS / "planar3.yaml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        d = design(spec, workers=1)
+    joints = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
+    c, prog = CompiledController(spec.name, joints, "float64"), ProgramController(joints, "float64")
+    y, r = np.zeros(12), np.zeros(15)
+    r[0] = 1.0  # 1 rad step on the shoulder only
+    for ctrl in (c, prog):
+        ctrl.reset(y)
+    for _ in range(20):
+        assert np.array_equal(c.step(y, r), prog.step(y, r))
+        assert list(c.flags) == list(prog.flags) == [FLAG_SATURATED, 0, 0]
+        assert c.returned == FLAG_SATURATED
+    assert c._joint_flags(c._state, 3) == 0 and c._joint_flags(c._state, -1) == 0

@@ -283,6 +283,10 @@ def render(
         f"int {p}_step({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS],",
         f"    const {p}_real r[5 * {P}_NUM_JOINTS], {p}_real u[{P}_NUM_JOINTS]);",
         "",
+        "/* The flags of one joint (0-based, spec order) at the last step: which joint saturated",
+        "   or held. 0 for a joint index out of range. */",
+        f"int {p}_joint_flags(const {p}_state *s, int joint);",
+        "",
         f"#endif /* {P}_H */",
         "",
     ]
@@ -319,6 +323,11 @@ def render(
         for i in range(n)
     ]
     c.append("    return flags;")
+    c.append("}")
+    c.append("")
+    c.append(f"int {p}_joint_flags(const {p}_state *s, int joint)")
+    c.append("{")
+    c.append(f"    return (joint >= 0 && joint < {P}_NUM_JOINTS) ? (int)s->j[joint].flags : 0;")
     c.append("}")
     c.append("")
     return "\n".join(h), "\n".join(c)
