@@ -197,6 +197,29 @@ def inertia_ratios(d: Design, M: Array) -> Array:
     return np.asarray(np.linalg.eigvalsh(s[:, None] * M * s[None, :]), dtype=np.float64)
 
 
+def fixed_inertia_arm(d: Design, M: Array) -> Arm:
+    """An arm of the design's nominal actuators whose link inertia matrix is ``M`` at every
+    posture (what ``coupled_check`` needs of an arm): for single-joint and decoupled studies."""
+    acts = [
+        Actuator(n.motor_inertia, n.motor_damping, n.stiffness, n.link_damping)
+        for n in (jd.spec.nominal for jd in d.joints)
+    ]
+    M = np.asarray(M, dtype=np.float64)
+    arm = SimpleNamespace(
+        params=SimpleNamespace(actuators=acts), n_payloads=0, mass_matrix=lambda q, w=None: M
+    )
+    return arm  # type: ignore[return-value]
+
+
+def single_joint_stable(d: Design, index: int, ratio: float) -> bool:
+    """Joint ``index``'s continuous loop alone, its link ``ratio`` times its nominal inertia."""
+    single = Design(d.spec, (d.joints[index],))
+    m = d.joints[index].spec.nominal.link_inertia
+    return coupled_check(
+        single, fixed_inertia_arm(single, np.array([[ratio * m]])), np.zeros(1)
+    ).stable
+
+
 def link_inertia_tolerance(d: Design, index: int) -> tuple[float, float]:
     """The interval of actual/nominal link inertia containing 1 over which joint ``index``'s
     continuous loop alone (its nominal motor and spring) stays stable.
@@ -211,19 +234,9 @@ def link_inertia_tolerance(d: Design, index: int) -> tuple[float, float]:
     when every eigenvalue (``inertia_ratios``) lies in this interval; otherwise the comparison
     is an indicator, and ``coupled_check`` is the test.
     """
-    jd = d.joints[index]
-    nom = jd.spec.nominal
-    act = Actuator(nom.motor_inertia, nom.motor_damping, nom.stiffness, nom.link_damping)
-    single = Design(d.spec, (jd,))
 
     def stable(log_ratio: float) -> bool:
-        ratio = float(np.exp(log_ratio))
-        arm = SimpleNamespace(
-            params=SimpleNamespace(actuators=[act]),
-            n_payloads=0,
-            mass_matrix=lambda q, w=None: np.array([[ratio * nom.link_inertia]]),
-        )
-        return coupled_check(single, arm, np.zeros(1)).stable  # type: ignore[arg-type]
+        return single_joint_stable(d, index, math.exp(log_ratio))
 
     if not stable(0.0):
         return (math.nan, math.nan)

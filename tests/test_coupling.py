@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import warnings
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -14,37 +13,19 @@ from seadesign.coupling import (
     TOLERANCE_RANGE,
     TOLERANCE_STEPS_PER_DECADE,
     coupled_check,
+    fixed_inertia_arm,
     inertia_ratios,
     link_inertia_tolerance,
     scan,
     scenario_postures,
+    single_joint_stable,
 )
 from seadesign.design import Design
-from seadesign.plants.parameters import Actuator
 
 from .conftest import SPECS
 
 #: Bisection resolution of the tolerance edges on the log scale (ln of the ratio).
 EDGE_STEP = np.log(10.0) / TOLERANCE_STEPS_PER_DECADE / 2**TOLERANCE_BISECTIONS
-
-
-def _arm(d: Design, M: Any) -> Any:
-    """An "arm" whose inertia matrix is ``M`` everywhere (the nominal actuators)."""
-    acts = [
-        Actuator(n.motor_inertia, n.motor_damping, n.stiffness, n.link_damping)
-        for n in (jd.spec.nominal for jd in d.joints)
-    ]
-    return SimpleNamespace(
-        params=SimpleNamespace(actuators=acts),
-        n_payloads=0,
-        mass_matrix=lambda q, w=None: np.asarray(M, dtype=np.float64),
-    )
-
-
-def _stable_at(d: Design, ratio: float, index: int = 0) -> bool:
-    single = Design(d.spec, (d.joints[index],))
-    m = d.joints[index].spec.nominal.link_inertia
-    return coupled_check(single, _arm(single, [[ratio * m]]), np.zeros(1)).stable
 
 
 def test_tolerance_edges_are_edges(bench_design: Design) -> None:
@@ -53,8 +34,9 @@ def test_tolerance_edges_are_edges(bench_design: Design) -> None:
     lo, hi = link_inertia_tolerance(bench_design, 0)
     assert 0.2 < lo < 0.5 and 1.3 < hi < 2.0, (lo, hi)
     step = np.exp(max(4 * EDGE_STEP, 1e-4))
-    assert _stable_at(bench_design, lo * step) and not _stable_at(bench_design, lo / step)
-    assert _stable_at(bench_design, hi / step) and not _stable_at(bench_design, hi * step)
+    d = bench_design
+    assert single_joint_stable(d, 0, lo * step) and not single_joint_stable(d, 0, lo / step)
+    assert single_joint_stable(d, 0, hi / step) and not single_joint_stable(d, 0, hi * step)
 
 
 def test_decoupled_arm_is_stable_exactly_inside_the_tolerances(bench_design: Design) -> None:
@@ -65,7 +47,7 @@ def test_decoupled_arm_is_stable_exactly_inside_the_tolerances(bench_design: Des
     m = d.joints[0].spec.nominal.link_inertia
     for r1, r2 in ((1.0, 1.0), (0.9 * hi, 1.1 * lo), (1.1 * hi, 1.0), (1.0, 0.9 * lo)):
         inside = lo <= r1 <= hi and lo <= r2 <= hi
-        chk = coupled_check(d, _arm(d, np.diag([r1 * m, r2 * m])), np.zeros(2))
+        chk = coupled_check(d, fixed_inertia_arm(d, np.diag([r1 * m, r2 * m])), np.zeros(2))
         assert chk.stable == inside, (r1, r2, chk.worst)
 
 
@@ -143,8 +125,9 @@ def test_tolerance_is_the_piece_around_one(planar3: Any) -> None:
     lo, hi = link_inertia_tolerance(d, 2)
     assert 0.03 < lo < 0.07 and 1.5 < hi < 1.9, (lo, hi)
     step = np.exp(max(4 * EDGE_STEP, 1e-4))
-    assert _stable_at(d, lo * step, 2) and not _stable_at(d, lo / step, 2)
-    assert not _stable_at(d, 0.01, 2) and _stable_at(d, 0.002, 2)  # the island further out
+    assert single_joint_stable(d, 2, lo * step) and not single_joint_stable(d, 2, lo / step)
+    # The island further out:
+    assert not single_joint_stable(d, 2, 0.01) and single_joint_stable(d, 2, 0.002)
 
 
 def test_force_joints_report_zero_modes_apart(planar3: Any) -> None:

@@ -155,21 +155,18 @@ def run_pil(
             fh.write(Y[k].astype(np.float32).tobytes())
             fh.write(R[k].astype(np.float32).tobytes())
     plugin = _build_counter(workdir)
+    symbols = _symbols(elf)
     extra: list[str] = []
     if plugin is not None:
-        nm = subprocess.run(
-            ["arm-none-eabi-nm", "-S", str(elf)], capture_output=True, text=True, check=True
-        ).stdout
         # The step function and the kernels it calls (static: local symbols of the object).
         # GCC may emit clones of a kernel (.isra.0, .constprop.0, .part.0): counted too.
         counted = re.compile(rf"{re.escape(name)}(_k\d+)?_step(\.\w+)*")
         args = []
-        for line in nm.splitlines():
-            parts = line.split()
-            if len(parts) == 4 and parts[2] in "tT" and counted.fullmatch(parts[3]):
-                lo = int(parts[0], 16) & ~1  # Thumb: clear the interworking bit
-                args.append(f"range={lo:#x}:{lo + int(parts[1], 16):#x}")
-                if parts[3] == f"{name}_step":
+        for sym, (addr, length, kind) in symbols.items():
+            if kind in "tT" and counted.fullmatch(sym):
+                lo = addr & ~1  # Thumb: clear the interworking bit
+                args.append(f"range={lo:#x}:{lo + length:#x}")
+                if sym == f"{name}_step":
                     args.append(f"entry={lo:#x}")
         ranges = sum(a.startswith("range=") for a in args)
         if ranges > MAX_COUNTED_RANGES:
@@ -206,7 +203,9 @@ def run_pil(
     text = sum(v for k, v in sections.items() if k.startswith((".text", ".rodata", ".data")))
     ram = sum(v for k, v in sections.items() if k.startswith((".data", ".bss")))
     stack = _stack_depth(name, workdir / f"{name}.su")
-    state = _symbol_size(elf, "pil_state")
+    if "pil_state" not in symbols:
+        raise RuntimeError(f"pil_state not found in {elf.name}")
+    state = symbols["pil_state"][1]
     per_step = None
     for line in (res.stdout + res.stderr).splitlines():
         if line.startswith("insns="):
@@ -228,15 +227,17 @@ def run_pil(
 MAX_COUNTED_RANGES = 16
 
 
-def _symbol_size(elf: Path, symbol: str) -> int:
+def _symbols(elf: Path) -> dict[str, tuple[int, int, str]]:
+    """``name -> (address, size, nm type letter)`` of the ELF's sized symbols (``nm -S``)."""
     nm = subprocess.run(
         ["arm-none-eabi-nm", "-S", str(elf)], capture_output=True, text=True, check=True
     ).stdout
+    out = {}
     for line in nm.splitlines():
         parts = line.split()
-        if len(parts) == 4 and parts[3] == symbol:
-            return int(parts[1], 16)
-    raise RuntimeError(f"{symbol} not found in {elf.name}")
+        if len(parts) == 4:
+            out[parts[3]] = (int(parts[0], 16), int(parts[1], 16), parts[2])
+    return out
 
 
 def _stack_depth(name: str, su: Path) -> int:
