@@ -37,13 +37,13 @@ int main(void) {
 
 def main() -> None:
     warnings.simplefilter("ignore")
-    from seadesign.design import design
-    from seadesign.document import document, dumps
-    from seadesign.spec import load_spec
+    from seadesign.design.document import document, dumps
+    from seadesign.design.pipeline import design
+    from seadesign.spec.spec import load_spec
 
     doc = json.loads(dumps(document(design(load_spec(ROOT / "specs" / "planar3.yaml")))))
-    from seadesign.codegen.emit import render
-    from seadesign.codegen.load import discrete_joints
+    from seadesign.embedded.codegen.emit import render
+    from seadesign.embedded.codegen.load import discrete_joints
 
     joints = discrete_joints(doc)
     out: dict[str, float] = {}
@@ -79,10 +79,10 @@ def main() -> None:
             out[f"step_ns_{prec}"] = min(runs)
             out[f"step_ns_per_joint_{prec}"] = min(runs) / 3
     # Closed-loop SIL real-time factor: the compiled controller in the loop with the arm plant.
-    from seadesign.controller import discretise
-    from seadesign.runs import Designs
-    from seadesign.sil import CompiledController
-    from seadesign.simulate import build_plant, simulate
+    from seadesign.design.controller import discretise
+    from seadesign.embedded.sil import CompiledController
+    from seadesign.sim.runs import Designs
+    from seadesign.sim.simulate import build_plant, simulate
 
     spec = load_spec(ROOT / "specs" / "planar3.yaml")
     sc = spec.scenarios[0]

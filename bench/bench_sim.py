@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from seadesign.runs import Designs, make_controller
-from seadesign.simulate import build_plant, simulate
-from seadesign.spec import load_spec
+from seadesign.sim.runs import Designs, make_controller
+from seadesign.sim.simulate import build_plant, simulate
+from seadesign.spec.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 PLAIN_SECONDS = 1.0
@@ -60,7 +60,7 @@ def main() -> None:
     ctrl.reset(xs[perm])
     refs = np.zeros((steps, 15))
     for i, ref in enumerate(sc.references):
-        from seadesign.references import sample
+        from seadesign.spec.references import sample
 
         refs[:, 5 * i : 5 * i + 5] = sample(ref, np.arange(steps) * spec.sample_time, 0.0)
     t0 = time.perf_counter()

@@ -13,9 +13,9 @@ import warnings
 import cvxpy as cp  # noqa: TID251 (an analysis script, outside the package)
 import numpy as np
 
-from seadesign.coupling import scenario_postures
-from seadesign.simulate import build_plant
-from seadesign.spec import load_spec
+from seadesign.sim.coupling import scenario_postures
+from seadesign.sim.simulate import build_plant
+from seadesign.spec.spec import load_spec
 
 warnings.simplefilter("ignore")
 spec = load_spec(sys.argv[1])

@@ -26,8 +26,8 @@ def bench_dict(bench_data: dict[str, Any]) -> dict[str, Any]:
 
 
 def _design(name: str) -> Any:
-    from seadesign.design import design
-    from seadesign.spec import load_spec
+    from seadesign.design.pipeline import design
+    from seadesign.spec.spec import load_spec
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

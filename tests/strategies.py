@@ -6,7 +6,7 @@ from typing import Any
 
 from hypothesis import strategies as st
 
-from seadesign.spec import DesignRegion, NominalParameters
+from seadesign.spec.spec import DesignRegion, NominalParameters
 
 
 def log_uniform(lo: float, hi: float) -> st.SearchStrategy[float]:

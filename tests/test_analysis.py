@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from seadesign.design import JointDesign
-from seadesign.spec import Mode
+from seadesign.design.pipeline import JointDesign
+from seadesign.spec.spec import Mode
 
 #: A k-fold repeated eigenvalue is only accurate to ~eps^(1/k) relative (the observer poles
 #: appear twice, each channel a triple root): 6-fold -> ~2e-3 relative.

@@ -19,7 +19,9 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from seadesign.baselines import (
+from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED
+from seadesign.design.pipeline import JointDesign, design_joint
+from seadesign.sim.baselines import (
     MIN_DELAY_MARGIN_SAMPLES,
     MIN_PHASE_MARGIN_DEG,
     BaselineTuning,
@@ -29,9 +31,7 @@ from seadesign.baselines import (
     observer_bandwidth,
     tune,
 )
-from seadesign.controller import FLAG_NONFINITE, FLAG_SATURATED
-from seadesign.design import JointDesign, design_joint
-from seadesign.spec import Mode, load_spec, validate_spec
+from seadesign.spec.spec import Mode, load_spec, validate_spec
 
 from .conftest import SPECS
 

@@ -183,7 +183,7 @@ def test_check_bundled_spec(name: str) -> None:
 
 
 def test_check_prints_the_spec_hash() -> None:
-    from seadesign.spec import load_spec
+    from seadesign.spec.spec import load_spec
 
     result = invoke("check", SPECS / "bench_sea.yaml")
     assert result.exit_code == 0, result.stderr
@@ -366,7 +366,7 @@ def test_synth_report_images_exist(bench_run: tuple[Result, Path]) -> None:
 
 
 def test_design_json_header(bench_doc: dict[str, Any]) -> None:
-    from seadesign.spec import load_spec
+    from seadesign.spec.spec import load_spec
 
     spec = load_spec(SPECS / "bench_sea.yaml")
     assert bench_doc["design_format"] == 1
@@ -407,7 +407,7 @@ def test_design_json_joint(bench_doc: dict[str, Any]) -> None:
 
 
 def test_design_json_is_canonical(bench_run: tuple[Result, Path]) -> None:
-    from seadesign.document import dumps
+    from seadesign.design.document import dumps
 
     _, out = bench_run
     text = (out / "design.json").read_text()
@@ -460,12 +460,12 @@ def test_synth_infeasible_region_keeps_earlier_result(tmp_path: Path, good_dir: 
 
 
 def _fail_in_dumps(monkeypatch: pytest.MonkeyPatch) -> None:
-    import seadesign.document
+    import seadesign.design.document
 
     def dumps(doc: dict[str, Any]) -> str:
         raise RuntimeError("injected failure in dumps")
 
-    monkeypatch.setattr(seadesign.document, "dumps", dumps)
+    monkeypatch.setattr(seadesign.design.document, "dumps", dumps)
 
 
 def _fail_in_fsync_of_design_json(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -622,9 +622,9 @@ def test_synth_is_reproducible_across_processes(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_design_is_independent_of_worker_count() -> None:
-    from seadesign.design import design
-    from seadesign.document import document, dumps
-    from seadesign.spec import load_spec
+    from seadesign.design.document import document, dumps
+    from seadesign.design.pipeline import design
+    from seadesign.spec.spec import load_spec
 
     spec = load_spec(SPECS / "planar3.yaml")
     with warnings.catch_warnings():

@@ -15,8 +15,8 @@ import pytest
 from typer.testing import CliRunner
 
 from seadesign.cli.main import app
-from seadesign.codegen.load import discrete_joints, load_design
-from seadesign.controller import FLAG_NONFINITE, ProposedController
+from seadesign.design.controller import FLAG_NONFINITE, ProposedController
+from seadesign.embedded.codegen.load import discrete_joints, load_design
 
 from .conftest import SPECS
 
@@ -94,8 +94,8 @@ def test_generation_is_byte_reproducible(built: dict[str, Any], tmp_path: Path) 
 
 def _trajectory(built: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, Any]:
     """Measurements and references of a real closed-loop run (bench regulation)."""
-    from seadesign.runs import run_scenarios
-    from seadesign.spec import load_spec
+    from seadesign.sim.runs import run_scenarios
+    from seadesign.spec.spec import load_spec
 
     spec = load_spec(SPECS / "bench_scenarios.yaml")
     with warnings.catch_warnings():
@@ -103,7 +103,7 @@ def _trajectory(built: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, Any]:
         run = run_scenarios(spec, [spec.scenarios[0]], ("proposed",))[0]
     res = run.result
     R = np.zeros((res.t.size, 5))
-    from seadesign.references import sample
+    from seadesign.spec.references import sample
 
     R[:] = sample(spec.scenarios[0].references[0], res.t, float(res.y[0, 2]))
     doc, _ = load_design(built["design"])
@@ -228,11 +228,11 @@ def test_closed_loop_sil_matches_the_python_closed_loop(
 ) -> None:
     """The compiled controller in the loop with the bench plant: metrics match the Python
     controller's (float32's rounding is corrected by the loop, unlike in an open replay)."""
-    from seadesign.metrics import metrics
-    from seadesign.runs import Designs, make_controller
-    from seadesign.sil import CompiledController
-    from seadesign.simulate import build_plant, simulate
-    from seadesign.spec import load_spec
+    from seadesign.embedded.sil import CompiledController
+    from seadesign.sim.metrics import metrics
+    from seadesign.sim.runs import Designs, make_controller
+    from seadesign.sim.simulate import build_plant, simulate
+    from seadesign.spec.spec import load_spec
 
     spec = load_spec(SPECS / "bench_scenarios.yaml")
     sc = spec.scenarios[1]  # tracking
@@ -269,11 +269,11 @@ def test_joints_of_one_shape_share_a_kernel_over_the_structural_terms(tmp_path: 
     """planar3: three position joints, one kernel, three tables; each observer row carries only
     its channel's terms (3 states + deflection and velocity, now and before, + torque for the
     matched channel), not the 15 of a dense row."""
-    from seadesign.codegen.emit import layout, render
-    from seadesign.codegen.program import joint_program
-    from seadesign.controller import discretise
-    from seadesign.design import design
-    from seadesign.spec import load_spec
+    from seadesign.design.controller import discretise
+    from seadesign.design.pipeline import design
+    from seadesign.embedded.codegen.emit import layout, render
+    from seadesign.embedded.codegen.program import joint_program
+    from seadesign.spec.spec import load_spec
 
     spec = load_spec(SPECS / "planar3.yaml")
     with warnings.catch_warnings():
@@ -293,11 +293,11 @@ def test_per_joint_flags_name_the_joint_that_saturated() -> None:
     """Only the shoulder's reference is pushed out of reach: the C reports the saturation on
     that joint alone (``<name>_joint_flags``), as the interpreted program does, and
     ``<name>_step`` returns their OR."""
-    from seadesign.codegen.program import ProgramController
-    from seadesign.controller import FLAG_SATURATED, discretise
-    from seadesign.design import design
-    from seadesign.sil import CompiledController
-    from seadesign.spec import load_spec
+    from seadesign.design.controller import FLAG_SATURATED, discretise
+    from seadesign.design.pipeline import design
+    from seadesign.embedded.codegen.program import ProgramController
+    from seadesign.embedded.sil import CompiledController
+    from seadesign.spec.spec import load_spec
 
     spec = load_spec(SPECS / "planar3.yaml")
     with warnings.catch_warnings():

@@ -10,15 +10,15 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from seadesign.controller import (
+from seadesign.design.controller import (
     FLAG_NONFINITE,
     FLAG_SATURATED,
     ProposedController,
     discretise,
     foh_discretise,
 )
-from seadesign.design import design_joint
-from seadesign.spec import validate_spec
+from seadesign.design.pipeline import design_joint
+from seadesign.spec.spec import validate_spec
 
 #: On the nominal plant with no disturbance the only estimation error is the curvature of x
 #: between samples that the first-order hold misses: O(T^2) of the plant's third derivative.

@@ -8,7 +8,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from seadesign.coupling import (
+from seadesign.design.pipeline import Design
+from seadesign.sim.coupling import (
     TOLERANCE_BISECTIONS,
     TOLERANCE_RANGE,
     TOLERANCE_STEPS_PER_DECADE,
@@ -20,7 +21,6 @@ from seadesign.coupling import (
     scenario_postures,
     single_joint_stable,
 )
-from seadesign.design import Design
 
 from .conftest import SPECS
 
@@ -63,9 +63,9 @@ def test_inertia_ratios_are_the_generalised_eigenvalues(bench_design: Design) ->
 
 @pytest.fixture(scope="module")
 def planar3() -> Any:
-    from seadesign.runs import Designs
-    from seadesign.simulate import build_plant
-    from seadesign.spec import load_spec
+    from seadesign.sim.runs import Designs
+    from seadesign.sim.simulate import build_plant
+    from seadesign.spec.spec import load_spec
 
     spec = load_spec(SPECS / "planar3.yaml")
     with warnings.catch_warnings():
@@ -99,9 +99,9 @@ def test_planar3_scan_finds_the_light_direction_unstable(planar3: Any) -> None:
 def test_stiff_arm_ratios_lie_inside_the_tolerance() -> None:
     """planar3_stiff: every eigenvalue of diag(m_n)^-1 M over the scenarios is inside what the
     joints tolerate alone, and the coupled loop is stable, as the reduction predicts."""
-    from seadesign.runs import Designs
-    from seadesign.simulate import build_plant
-    from seadesign.spec import load_spec
+    from seadesign.sim.runs import Designs
+    from seadesign.sim.simulate import build_plant
+    from seadesign.spec.spec import load_spec
 
     spec = load_spec(SPECS / "planar3_stiff.yaml")
     with warnings.catch_warnings():
@@ -133,7 +133,7 @@ def test_tolerance_is_the_piece_around_one(planar3: Any) -> None:
 def test_force_joints_report_zero_modes_apart(planar3: Any) -> None:
     """Force control on the free arm (no contact in the linearisation) leaves zero eigenvalues;
     they are counted apart and the rightmost reported eigenvalue is a real decay."""
-    from seadesign.runs import Designs
+    from seadesign.sim.runs import Designs
 
     spec = planar3[0]
     sc = next(s for s in spec.scenarios if s.mode == "force")

@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from seadesign.boundcheck import bound_holds, simulate
-from seadesign.design import JointDesign, design_joint
-from seadesign.spec import validate_spec
+from seadesign.design.boundcheck import bound_holds, simulate
+from seadesign.design.pipeline import JointDesign, design_joint
+from seadesign.spec.spec import validate_spec
 
 #: Agreement between simulated and predicted Brunovsky error, relative to the error's peak.
 PREDICTION_TOL = 1e-5

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 
+from seadesign.design.model import MAX_CONDITION, joint_model, symbolic_model
 from seadesign.errors import ModelError
-from seadesign.model import MAX_CONDITION, joint_model, symbolic_model
-from seadesign.spec import NominalParameters
+from seadesign.spec.spec import NominalParameters
 
 from .strategies import nominal_parameters
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from seadesign.observer import binomial_gains, design_observer, gains_from_poles, stacked
+from seadesign.design.observer import binomial_gains, design_observer, gains_from_poles, stacked
 
 #: Exact algebra on gains of size up to g^3 ~ 1e9: float64 round-off only.
 GAIN_RTOL = 1e-12

@@ -1,4 +1,4 @@
-"""The simulated SEA arm (seadesign.plants) against independent computations."""
+"""The simulated SEA arm (seadesign.sim.plants) against independent computations."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ import control
 import numpy as np
 import pytest
 
+from seadesign.design.model import symbolic_model
 from seadesign.errors import SpecError
-from seadesign.model import symbolic_model
-from seadesign.plants import (
+from seadesign.sim.plants import (
     Actuator,
     Arm,
     ArmParameters,
@@ -22,7 +22,7 @@ from seadesign.plants import (
     Link,
     PayloadSlot,
 )
-from seadesign.plants.symbolic import lagrange_reference
+from seadesign.sim.plants.symbolic import lagrange_reference
 
 #: Energy of the undamped, unforced arm over 2 s (4000 periods of 4 RK4 substeps): RK4 loses
 #: ~(h w)^6 / 72 of an undamped mode's energy per step; the fastest mode here is ~630 rad/s, so

@@ -15,11 +15,11 @@ from typer.testing import CliRunner
 
 from seadesign.cli.main import app
 from seadesign.errors import SpecError
-from seadesign.references import sample, smoothstep
-from seadesign.runs import run_scenarios
-from seadesign.scenarios import Reference
-from seadesign.sensors import SensorModel, Sensors
-from seadesign.spec import validate_spec
+from seadesign.sim.runs import run_scenarios
+from seadesign.sim.sensors import SensorModel, Sensors
+from seadesign.spec.references import sample, smoothstep
+from seadesign.spec.scenarios import Reference
+from seadesign.spec.spec import validate_spec
 
 from .conftest import SPECS
 
@@ -111,7 +111,7 @@ def test_force_regulation_on_a_ball(scen_data: dict[str, Any]) -> None:
 
 
 def test_rrd_trace_reads_back(scen_data: dict[str, Any], tmp_path: Path) -> None:
-    from seadesign.trace import read_scalars, write_rrd
+    from seadesign.sim.trace import read_scalars, write_rrd
 
     run = _runs(scen_data, ["regulation"], ("proposed",))[0]
     path = tmp_path / "reg.rrd"
@@ -227,7 +227,7 @@ def test_simulate_cli(tmp_path: Path) -> None:
 def test_coupled_arm_check_flags_the_planar3_design_unstable() -> None:
     """A recorded finding: the decentralised design is unstable on the coupled 3-link arm, and
     the linear check says so before the (diverging, saturating) simulation shows it."""
-    from seadesign.spec import load_spec
+    from seadesign.spec.spec import load_spec
 
     s = load_spec(SPECS / "planar3.yaml")
     with warnings.catch_warnings():

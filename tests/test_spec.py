@@ -23,7 +23,7 @@ import yaml
 from jsonschema import Draft202012Validator
 
 from seadesign.errors import EXIT_BAD_INPUT, SpecError
-from seadesign.spec import (
+from seadesign.spec.spec import (
     MAX_POLE_SAMPLE_PRODUCT,
     Mode,
     Spec,

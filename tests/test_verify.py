@@ -14,10 +14,10 @@ import pytest
 from typer.testing import CliRunner
 
 from seadesign.cli.main import app
-from seadesign.codegen.emit import render
-from seadesign.codegen.load import discrete_joints
-from seadesign.spec import validate_spec
-from seadesign.verify import _check_back_to_back, _trajectory, check_certificate, check_law
+from seadesign.embedded.codegen.emit import render
+from seadesign.embedded.codegen.load import discrete_joints
+from seadesign.spec.spec import validate_spec
+from seadesign.verify.gate import _check_back_to_back, _trajectory, check_certificate, check_law
 
 from .conftest import SPECS
 
@@ -163,11 +163,11 @@ def test_verify_refuses_bad_input(tmp_path: Path) -> None:
 
 
 def test_pil_on_emulated_cortex_m4_is_bit_identical(doc: dict[str, Any], tmp_path: Path) -> None:
-    from seadesign.pil.run import available, run_pil
+    from seadesign.embedded.pil.run import available, run_pil
 
     if not available():
         pytest.skip("no Cortex-M toolchain / QEMU (scripts/setup.sh installs them)")
-    from seadesign.codegen.program import ProgramController
+    from seadesign.embedded.codegen.program import ProgramController
 
     spec = _spec(doc)
     joints = discrete_joints(doc)
@@ -220,7 +220,7 @@ def test_verify_passes_on_the_stiff_arm(tmp_path: Path) -> None:
 
 
 def test_stack_depth_adds_the_kernel_frame_to_the_entry_point(tmp_path: Path) -> None:
-    from seadesign.pil.run import _stack_depth
+    from seadesign.embedded.pil.run import _stack_depth
 
     su = tmp_path / "arm.su"
     su.write_text(

@@ -18,8 +18,8 @@ def check(
 ) -> None:
     """Validate SPEC (format, physics, numerical conditioning) and print a summary."""
     with guarded():
-        from seadesign.model import models_of
-        from seadesign.spec import load_spec
+        from seadesign.design.model import models_of
+        from seadesign.spec.spec import load_spec
 
         s = load_spec(spec)
         models = models_of(s)

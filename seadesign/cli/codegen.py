@@ -27,8 +27,8 @@ def codegen(
     """Export the discrete controller of DESIGN as C99: one header and one source named after
     the spec, every symbol prefixed, no dynamic memory, byte-for-byte reproducible."""
     with guarded():
-        from seadesign.codegen.emit import render
-        from seadesign.codegen.load import discrete_joints, load_design
+        from seadesign.embedded.codegen.emit import render
+        from seadesign.embedded.codegen.load import discrete_joints, load_design
         from seadesign.outputs import write_files
 
         doc, sha = load_design(design)

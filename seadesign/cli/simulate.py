@@ -53,7 +53,7 @@ def simulate(
     contact, sensors) with the proposed controller (and the baselines), print the metrics."""
     with guarded():
         from seadesign.errors import Problem, SpecError
-        from seadesign.spec import load_spec
+        from seadesign.spec.spec import load_spec
 
         s = load_spec(spec)
         if not s.scenarios:
@@ -84,7 +84,7 @@ def simulate(
                     s.source,
                 )
             chosen = [sc for sc in s.scenarios if sc.name in scenario]
-        from seadesign.runs import CONTROLLERS, metrics_document, run_scenarios
+        from seadesign.sim.runs import CONTROLLERS, metrics_document, run_scenarios
 
         controllers = CONTROLLERS if baselines else ("proposed",)
         with warnings.catch_warnings():
@@ -147,7 +147,7 @@ def simulate(
             write_files(json_out.parent, {json_out.name: doc.encode()})
             print(f"wrote {json_out}")
         if rrd is not None:
-            from seadesign.trace import write_rrd
+            from seadesign.sim.trace import write_rrd
 
             for r in runs:
                 path = (
@@ -158,7 +158,7 @@ def simulate(
                 write_rrd(r.result, path)
                 print(f"wrote {path}")
         if report is not None:
-            from seadesign.sim_report import report_files
+            from seadesign.sim.report import report_files
 
             write_files(report, report_files(s, runs))
             print(f"wrote {report / 'report.md'}")

@@ -27,15 +27,15 @@ def synth(
     """
     t0 = time.perf_counter()
     with guarded():
-        from seadesign.spec import load_spec
+        from seadesign.spec.spec import load_spec
 
         s = load_spec(spec)
         from seadesign.outputs import check_destination
 
         check_destination(out)  # refuse a bad destination before the work, not after
         t1 = time.perf_counter()
-        from seadesign.design import design
-        from seadesign.document import document, dumps
+        from seadesign.design.document import document, dumps
+        from seadesign.design.pipeline import design
         from seadesign.outputs import write_files
 
         t2 = time.perf_counter()
@@ -45,7 +45,7 @@ def synth(
         t3 = time.perf_counter()
         files: dict[str, bytes] = {}
         if report:
-            from seadesign.report import report_files
+            from seadesign.design.report import report_files
 
             files.update(report_files(d))
         files["design.json"] = dumps(document(d)).encode()

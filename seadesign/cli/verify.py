@@ -31,20 +31,20 @@ def verify(
     """Verify a design end to end: re-checked certificates and law, generated C compiled strictly
     and under sanitizers, back-to-back and closed-loop SIL against the Python reference."""
     with guarded():
-        from seadesign.codegen.load import load_design
+        from seadesign.embedded.codegen.load import load_design
         from seadesign.outputs import write_files
-        from seadesign.verify import as_json
-        from seadesign.verify import junit as to_junit
-        from seadesign.verify import verify as run_verify
+        from seadesign.verify.gate import as_json
+        from seadesign.verify.gate import junit as to_junit
+        from seadesign.verify.gate import verify as run_verify
 
         if target.suffix == ".json":
             doc, sha = load_design(target)
         else:
             import hashlib
 
-            from seadesign.design import design
-            from seadesign.document import document, dumps
-            from seadesign.spec import load_spec
+            from seadesign.design.document import document, dumps
+            from seadesign.design.pipeline import design
+            from seadesign.spec.spec import load_spec
 
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")

@@ -1,0 +1,207 @@
+"""Frequency-domain analysis of the continuous nominal closed loop with python-control.
+
+The loop is the nominal plant of Eq. (7), the two-channel DOb (``observer.stacked``), the force
+reference generator where present, and the law of ``law.py``. Two views:
+
+* the loop broken at the plant input, ``L(s) = -C(s) P(s)``, where ``C`` maps the measured state
+  to the commanded torque (the observer is fed the commanded torque, as in the implementation):
+  gain, phase and delay margins (the delay margin is the smallest ``PM / w_c`` over all gain
+  crossovers);
+* the closed loop from the reference to the link angle (position) or spring torque (force, with
+  the link held still) with the reference's derivatives *not* fed forward: the feedback
+  bandwidth. With the derivatives fed
+  forward the nominal transfer is exactly 1 (the error system is not excited), so that is the
+  number a user would otherwise misread.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import control
+import numpy as np
+from numpy.typing import NDArray
+
+from seadesign.design.law import ControlLaw, continuous_controller
+from seadesign.design.model import JointModel
+from seadesign.design.observer import StackedObserver
+from seadesign.spec.spec import Mode
+
+Array = NDArray[np.float64]
+
+#: Frequencies (rad/s) of the Bode plots and of the bandwidth search: from well below the decay
+#: rate to well above the fastest pole.
+BODE_POINTS = 600
+#: The -3 dB bandwidth is where |T| first falls below |T(0)| / sqrt(2).
+BANDWIDTH_DROP = 1.0 / math.sqrt(2.0)
+
+
+@dataclass(frozen=True)
+class StateSpaceData:
+    """(A, B, C, D) of a continuous LTI system; plain arrays, so designs pickle and compare."""
+
+    A: Array
+    B: Array
+    C: Array
+    D: Array
+
+    def system(self) -> control.StateSpace:
+        return control.ss(self.A, self.B, self.C, self.D)
+
+
+@dataclass(frozen=True)
+class LoopModels:
+    """The continuous systems the analysis is done on."""
+
+    loop: StateSpaceData  # L(s) = -C(s) P(s), SISO
+    closed: StateSpaceData  # r0 -> controlled output, derivatives of r not fed forward
+    closed_poles: tuple[complex, ...]
+
+
+@dataclass(frozen=True)
+class Margins:
+    """Robustness of the loop at the plant input and the feedback bandwidth.
+
+    The DOb makes the loop gain very large at low frequency, so the loop is typically
+    conditionally stable: besides the usual (upper) gain margin there is a gain-reduction margin,
+    the factor by which the loop gain may *drop* before instability (negative dB).
+    """
+
+    gain_margin_db: float  # upper; inf when no phase crossover has |L| < 1
+    gain_margin_frequency: float  # rad/s (nan if none)
+    gain_reduction_margin_db: float  # lower, <= 0; -inf when no phase crossover has |L| > 1
+    gain_reduction_frequency: float
+    phase_margin_deg: float
+    gain_crossover: float  # rad/s
+    delay_margin: float  # s
+    stability_margin: float  # min |1 + L(jw)| on the analysis grid
+    bandwidth: float  # rad/s, feedback bandwidth (see module doc)
+    bandwidth_output: str
+
+
+def loop_models(model: JointModel, obs: StackedObserver, law: ControlLaw) -> LoopModels:
+    """Build the loop transfer at the plant input and the closed loop (nominal, continuous)."""
+    A, b = model.A, model.b
+    ng = law.n_generator
+    # Controller states q = [z, g]; u_c = Cq q + Dx x (r = 0 for the loop).
+    cc = continuous_controller(law, obs.Az, obs.Bzx, obs.Bzu, obs.Lx)
+    Ac, Bc, Cq, Dx = cc.Ac, cc.Bc, cc.Cq, cc.Dx
+    C = control.ss(Ac, Bc, Cq, Dx)
+    P = control.ss(A, b[:, None], np.eye(4), np.zeros((4, 1)))
+    L = -control.series(P, C)
+    loop = StateSpaceData(np.asarray(L.A), np.asarray(L.B), np.asarray(L.C), np.asarray(L.D))
+    # Closed loop, states [x, q]; input r0 only; output qm or tau_s.
+    Br = (
+        np.concatenate([b * law.Fr[0], obs.Bzu * law.Fr[0], law.Bgr[:, 0]])
+        if ng
+        else np.concatenate([b * law.Fr[0], obs.Bzu * law.Fr[0]])
+    )
+    Acl = np.block([[A + np.outer(b, Dx), b[:, None] @ Cq], [Bc, Ac]])
+    if law.mode is Mode.POSITION:
+        out = np.concatenate([np.eye(4)[2], np.zeros(6 + ng)])
+    else:
+        k = model.parameters.stiffness
+        out = np.concatenate([k * np.array([1.0, 0.0, -1.0, 0.0]), np.zeros(6 + ng)])
+    poles = np.linalg.eigvals(Acl)
+    if law.mode is Mode.POSITION:
+        closed = StateSpaceData(Acl, Br[:, None], out[None, :], np.zeros((1, 1)))
+    else:
+        closed = _locked_link_loop(model, law, Cq, Dx, Ac, Bc, obs, ng)
+    return LoopModels(
+        loop=loop,
+        closed=closed,
+        closed_poles=tuple(complex(p) for p in sorted(poles, key=lambda z: (z.real, z.imag))),
+    )
+
+
+def _locked_link_loop(
+    model: JointModel,
+    law: ControlLaw,
+    Cq: Array,
+    Dx: Array,
+    Ac: Array,
+    Bc: Array,
+    obs: StackedObserver,
+    ng: int,
+) -> StateSpaceData:
+    """tau_ref -> tau_s with the link held still (qm = 0): the usual torque-control bandwidth.
+
+    In free space a regularised force joint has no static spring torque (nothing to push
+    against), so its free-space bandwidth is not meaningful; an SEA's torque bandwidth is
+    measured against a locked output, as in the open SEA benchmark.
+    """
+    A, b = model.A, model.b
+    E = np.eye(4)[:, :2]  # x = [qJ, qJ', 0, 0]
+    Al, bl = A[:2, :2], b[:2]
+    Acl = np.block([[Al + np.outer(bl, Dx[0] @ E), bl[:, None] @ Cq], [Bc @ E, Ac]])
+    Br = np.concatenate([bl * law.Fr[0], obs.Bzu * law.Fr[0], law.Bgr[:, 0]])
+    k = model.parameters.stiffness
+    out = np.concatenate([[k, 0.0], np.zeros(6 + ng)])
+    return StateSpaceData(Acl, Br[:, None], out[None, :], np.zeros((1, 1)))
+
+
+def frequency_grid(low: float, high: float) -> Array:
+    return np.geomspace(low, high, BODE_POINTS)
+
+
+def _response(sys: control.StateSpace, w: Array) -> Array:
+    resp = control.frequency_response(sys, w)
+    return np.asarray(resp.complex, dtype=complex).reshape(-1)
+
+
+def margins(models: LoopModels, mode: Mode, low: float, high: float) -> Margins:
+    """Margins of ``L`` (python-control's crossings) and the closed loop's feedback bandwidth."""
+    loop, closed = models.loop.system(), models.closed.system()
+    gm, pm, _, wpc, wgc, _ = control.stability_margins(loop, returnall=True)
+    gm, pm = np.atleast_1d(gm).astype(float), np.atleast_1d(pm).astype(float)
+    wpc, wgc = np.atleast_1d(wpc).astype(float), np.atleast_1d(wgc).astype(float)
+    up = [(g, w) for g, w in zip(gm, wpc, strict=True) if g > 1.0]
+    down = [(g, w) for g, w in zip(gm, wpc, strict=True) if 0.0 < g < 1.0]
+    gm_up, w_up = min(up, default=(math.inf, math.nan))
+    gm_down, w_down = max(down, default=(0.0, math.nan))
+    if pm.size:
+        j = int(np.argmin(pm))
+        pm_deg, w_c = float(pm[j]), float(wgc[j])
+        delay = min(
+            (math.radians(p % 360.0) / w for p, w in zip(pm, wgc, strict=True) if w > 0),
+            default=math.inf,
+        )
+    else:
+        pm_deg, w_c, delay = math.inf, math.nan, math.inf
+    w = frequency_grid(low, high)
+    sm = float(np.min(np.abs(1.0 + _response(loop, w))))
+    T = np.abs(_response(closed, w))
+    t0 = T[0]
+    below = np.nonzero(t0 * BANDWIDTH_DROP > T)[0]
+    bw = math.inf
+    if below.size:
+        k = int(below[0])
+        bw = float(w[0])
+        if k > 0:  # interpolate the crossing in log-log coordinates
+            x0, x1 = math.log(w[k - 1]), math.log(w[k])
+            y0, y1 = math.log(T[k - 1]), math.log(T[k])
+            yt = math.log(t0 * BANDWIDTH_DROP)
+            bw = math.exp(x0 + (yt - y0) * (x1 - x0) / (y1 - y0))
+    return Margins(
+        gain_margin_db=20 * math.log10(gm_up) if math.isfinite(gm_up) else math.inf,
+        gain_margin_frequency=float(w_up),
+        gain_reduction_margin_db=20 * math.log10(gm_down) if gm_down > 0 else -math.inf,
+        gain_reduction_frequency=float(w_down),
+        phase_margin_deg=pm_deg,
+        gain_crossover=w_c,
+        delay_margin=float(delay),
+        stability_margin=sm,
+        bandwidth=bw,
+        bandwidth_output="link angle" if mode is Mode.POSITION else "spring torque",
+    )
+
+
+def bode_data(models: LoopModels, low: float, high: float) -> dict[str, Array]:
+    """Frequency responses for the plots: loop L and closed loop T."""
+    w = frequency_grid(low, high)
+    return {
+        "w": w,
+        "L": _response(models.loop.system(), w),
+        "T": _response(models.closed.system(), w),
+    }

@@ -1,0 +1,349 @@
+"""The discrete-time robust motion controller: the one reference implementation of the law.
+
+Per joint, at every sample ``k`` (period ``T``), with the measurement ``x_k``, the reference
+``r_k`` and the torque ``u_{k-1}`` actually applied over the last period:
+
+1. DOb (Eq. 11), both channels, integrated exactly over ``[t_{k-1}, t_k]`` with the measured
+   state *linear* between samples (first-order hold) and the torque *constant* (zero-order hold,
+   which is what the drive applied)::
+
+       z_k = Phi z_{k-1} + G0 x_{k-1} + G1 x_k + Gu u_{k-1}
+       dhat_k = z_k - Lx x_k                                                      (10)
+
+   (Franklin, Powell & Workman, *Digital Control of Dynamic Systems*, sec. 6.3.2: the FOH
+   equivalent). Holding x constant over the period instead (plain ZOH) injects an error of
+   order ``L1 x' T`` into the estimate, which is what made the naive discretisation of the notes
+   (section 3) useless; with FOH the estimate of a disturbance-free nominal plant stays at the
+   level of the plant's curvature between samples.
+2. Force joints: the reference generator ``g' = Ag g + Bgr r + Bgd dhat`` (law.py), discretised
+   the same way with ``(r, dhat)`` linear between samples.
+3. The law of Eqs. (15)-(16): ``u_k = sat(Fx x_k + Fr r_k + Fg g_k + Fd dhat_k)``, ``sat`` the
+   torque limit of the joint.
+
+All matrices are computed once at design time (``discretise``); a step is a handful of
+matrix-vector products, the arithmetic a microcontroller runs. The joints are independent and
+are stepped together with block-diagonal matrices.
+
+Initialisation (``reset``): the observer starts from the *static* estimate - zero matched
+disturbance and a mismatched one equal to the spring torque the link is holding (at rest,
+``m_n qm'' + b_mn qm' = 0`` so ``tau_mmtc = k_n (qJ - qm)``) - and the force generator from the
+flat output of the measured state, so that a controller switched on at rest starts with no jump.
+
+Non-finite input: a joint whose measurement or reference contains NaN or inf keeps its state
+(nothing is integrated) and holds its last output; the step reports it in ``flags``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from seadesign.design.law import N_DHAT, N_REF
+from seadesign.design.pipeline import JointDesign
+from seadesign.spec.spec import Mode
+
+Array = NDArray[np.float64]
+
+#: Bit flags returned by ``step`` (per joint) and mirrored by the generated C code.
+FLAG_SATURATED = 1
+FLAG_NONFINITE = 2
+
+
+def structural_reach(M: Array) -> NDArray[np.bool_]:
+    """Pattern of ``exp(M t)``: ``[i, j]`` is True iff state ``i`` is reachable from ``j`` in the
+    graph of ``M`` (``M[i, j] != 0`` an edge ``j -> i``), itself included - the transitive
+    closure of ``I + (M != 0)``, by repeated boolean squaring."""
+    R: NDArray[np.bool_] = (M != 0.0) | np.eye(M.shape[0], dtype=bool)
+    while True:
+        R2: NDArray[np.bool_] = (R.astype(np.int64) @ R.astype(np.int64)) > 0
+        if np.array_equal(R2, R):
+            return R
+        R = R2
+
+
+def foh_discretise(A: Array, B: Array, T: float, Bz: Array | None = None) -> tuple[Array, ...]:
+    """Exact discretisation of ``z' = A z + B w + Bz v``, w linear between samples, v held.
+
+    Returns ``(Phi, G0, G1, Gv)`` with ``z_k = Phi z_{k-1} + G0 w_{k-1} + G1 w_k + Gv v_{k-1}``,
+    from the exponential of the augmented generator ``[[A, B, 0, Bz], [0, 0, I/T, 0], 0, 0]``.
+
+    Structure is kept exactly, so that the generated code can exploit it:
+
+    - a column of ``B`` that is the exact negation of an earlier one (the spring deflection
+      ``qJ - qm`` drives the observer) gives exactly negated columns of ``G0`` and ``G1``: only
+      the distinct columns are discretised and the rest are copied with their sign;
+    - entries of ``exp(M T)`` that vanish for every value of the non-zero entries of ``M`` (no
+      path between the two states in its graph, ``structural_reach``) are exactly zero; expm
+      leaves rounding residue there (1e-17 relative), which would cost a multiply-add each and
+      couple channels that are decoupled (the observer's matched and mismatched channels).
+    """
+    sign, source = np.ones(B.shape[1]), np.arange(B.shape[1])
+    for c in range(B.shape[1]):
+        for e in range(c):
+            if source[e] == e and B[:, c].any() and np.array_equal(B[:, c], -B[:, e]):
+                sign[c], source[c] = -1.0, e
+                break
+    keep = np.flatnonzero(source == np.arange(B.shape[1]))
+    Bk = B[:, keep]
+    n, m = A.shape[0], Bk.shape[1]
+    p = 0 if Bz is None else Bz.shape[1]
+    size = n + 2 * m + p
+    M = np.zeros((size, size))
+    M[:n, :n] = A
+    M[:n, n : n + m] = Bk
+    M[n : n + m, n + m : n + 2 * m] = np.eye(m)
+    if Bz is not None:
+        M[:n, n + 2 * m :] = Bz
+    E = np.where(structural_reach(M), scipy.linalg.expm(M * T), 0.0)
+    Phi = E[:n, :n]
+    Ga = E[:n, n : n + m]
+    Gb = E[:n, n + m : n + 2 * m] / T  # integral of the ramp part, per unit of (w1 - w0)
+    Gv = E[:n, n + 2 * m :]
+    col = np.searchsorted(keep, source)  # column of the reduced problem for each input
+    return Phi, (Ga - Gb)[:, col] * sign, Gb[:, col] * sign, Gv
+
+
+@dataclass(frozen=True)
+class DiscreteJoint:
+    """The fixed matrices of one joint's discrete controller (what the C code embeds)."""
+
+    name: str
+    mode: Mode
+    sample_time: float
+    torque_limit: float
+    Phi: Array  # 6x6
+    G0: Array  # 6x4, x_{k-1}
+    G1: Array  # 6x4, x_k
+    Gu: Array  # 6, u_{k-1}
+    Lx: Array  # 6x4
+    Phi_g: Array  # ng x ng
+    Gg0: Array  # ng x 11, [r; dhat]_{k-1}
+    Gg1: Array  # ng x 11, [r; dhat]_k
+    Fx: Array
+    Fr: Array
+    Fg: Array
+    Fd: Array
+    init_d: Array  # 6x4: dhat at reset = init_d @ x (static estimate)
+    init_g: Array  # ng x 4: g at reset = init_g @ x
+    torque_scale: Array  # 6: dhat (acceleration units) -> torque units
+
+    @property
+    def n_generator(self) -> int:
+        return int(self.Phi_g.shape[0])
+
+
+def discretise(jd: JointDesign, sample_time: float, torque_limit: float) -> DiscreteJoint:
+    """The discrete controller of one designed joint at ``sample_time``."""
+    om, law, m = jd.observer_matrices, jd.law, jd.model
+    Phi, G0, G1, Gu = foh_discretise(om.Az, om.Bzx, sample_time, om.Bzu[:, None])
+    ng = law.n_generator
+    if ng:
+        Bg = np.hstack([law.Bgr, law.Bgd])
+        Phi_g, Gg0, Gg1, _ = foh_discretise(law.Ag, Bg, sample_time)
+    else:
+        Phi_g, Gg0, Gg1 = np.zeros((0, 0)), np.zeros((0, N_REF + N_DHAT)), np.zeros((0, 11))
+    p = m.parameters
+    init_d = np.zeros((N_DHAT, 4))
+    init_d[3] = p.stiffness / p.link_inertia * np.array([1.0, 0.0, -1.0, 0.0])
+    init_g = m.T[[0, 1, 0]] if ng else np.zeros((0, 4))  # [phi0, phi1, anchor] from x
+    scale = np.array([p.motor_inertia] * 3 + [p.link_inertia] * 3)
+    return DiscreteJoint(
+        name=jd.spec.name,
+        mode=jd.spec.mode,
+        sample_time=sample_time,
+        torque_limit=torque_limit,
+        Phi=Phi,
+        G0=G0,
+        G1=G1,
+        Gu=Gu[:, 0],
+        Lx=om.Lx,
+        Phi_g=Phi_g,
+        Gg0=Gg0,
+        Gg1=Gg1,
+        Fx=law.Fx,
+        Fr=law.Fr,
+        Fg=law.Fg,
+        Fd=law.Fd,
+        init_d=init_d,
+        init_g=np.asarray(init_g, dtype=np.float64),
+        torque_scale=scale,
+    )
+
+
+def _block(mats: list[Array]) -> Array:
+    """Block-diagonal matrix of per-joint blocks (each rows x cols, possibly empty)."""
+    out = np.zeros((sum(m.shape[0] for m in mats), sum(m.shape[1] for m in mats)))
+    r = c = 0
+    for mat in mats:
+        out[r : r + mat.shape[0], c : c + mat.shape[1]] = mat
+        r += mat.shape[0]
+        c += mat.shape[1]
+    return out
+
+
+class ProposedController:
+    """All joints' discrete controllers, stepped together.
+
+    The per-joint stages of ``DiscreteJoint`` (observer, generator, law) are linear in the
+    previous state and the new sample, so they are composed once, at construction, into one
+    matrix: with ``S = [z, g, x_prev, u_prev, r_prev]`` (all joints) and ``q = [S, y, r]``,
+    ``[z', g', u_raw] = M q`` - one product per sample. Joints do not interact (M is the
+    composition of block-diagonal maps).
+    """
+
+    name = "proposed"
+
+    def __init__(self, joints: list[DiscreteJoint]) -> None:
+        self.joints = tuple(joints)
+        self.n_joints = n = len(joints)
+        self.sample_time = joints[0].sample_time
+        if any(j.sample_time != self.sample_time for j in joints):
+            raise ValueError("all joints must share one sample time")
+        blk = _block
+        Phi, G0, G1 = (
+            blk([j.Phi for j in joints]),
+            blk([j.G0 for j in joints]),
+            blk([j.G1 for j in joints]),
+        )
+        Gu, Lx = blk([j.Gu[:, None] for j in joints]), blk([j.Lx for j in joints])
+        Phi_g, Gg0, Gg1 = (
+            blk([j.Phi_g for j in joints]),
+            blk([j.Gg0 for j in joints]),
+            blk([j.Gg1 for j in joints]),
+        )
+        Fx, Fr = blk([j.Fx[None, :] for j in joints]), blk([j.Fr[None, :] for j in joints])
+        Fg, Fd = blk([j.Fg[None, :] for j in joints]), blk([j.Fd[None, :] for j in joints])
+        nz, ng, nx, nu, nr = 6 * n, Phi_g.shape[0], 4 * n, n, 5 * n
+        self._sizes = (nz, ng, nx, nu, nr)
+        sl = np.cumsum([0, nz, ng, nx, nu, nr, nx, nr])
+        Nq = int(sl[-1])
+        self._ns = int(sl[5])
+
+        def E(k: int) -> Array:  # selector of block k of q
+            m = np.zeros((sl[k + 1] - sl[k], Nq))
+            m[:, sl[k] : sl[k + 1]] = np.eye(sl[k + 1] - sl[k])
+            return m
+
+        Ez, Eg, Exp, Eup, Erp, Ey, Er = (E(k) for k in range(7))
+        # Per joint generator input v_j = [r_j (5), dhat_j (6)]: selectors from r and dhat.
+        Sr = blk([np.vstack([np.eye(5), np.zeros((6, 5))]) for _ in joints])
+        Sd = blk([np.vstack([np.zeros((5, 6)), np.eye(6)]) for _ in joints])
+
+        def compose(integrate: bool) -> Array:
+            Zn = Phi @ Ez + G0 @ Exp + G1 @ Ey + Gu @ Eup if integrate else Ez
+            Dn = Zn - Lx @ Ey
+            Dp = Ez - Lx @ Exp
+            Vn = Sr @ Er + Sd @ Dn
+            Vp = Sr @ Erp + Sd @ Dp
+            Gn = Phi_g @ Eg + Gg0 @ Vp + Gg1 @ Vn if integrate else Eg
+            U = Fx @ Ey + Fr @ Er + Fg @ Gn + Fd @ Dn
+            return np.asarray(np.vstack([Zn, Gn, U]), dtype=np.float64)
+
+        self._M = compose(True)
+        self._M0 = compose(False)  # first sample: nothing to integrate yet
+        self._Lx = Lx
+        self._init = np.vstack(
+            [
+                blk([j.init_d for j in joints]) + Lx,  # z = dhat + Lx x
+                blk([j.init_g for j in joints]),
+            ]
+        )
+        self._umax = np.array([j.torque_limit for j in joints])
+        self._scale = np.concatenate([j.torque_scale for j in joints])
+        # Indices of each joint's entries in S (for the non-finite guard).
+        offs = sl[:5]
+        gen = np.cumsum([0] + [j.n_generator for j in joints])
+        self._joint_state = [
+            np.concatenate(
+                [
+                    offs[0] + np.arange(6 * i, 6 * i + 6),
+                    offs[1] + np.arange(gen[i], gen[i + 1]),
+                    offs[2] + np.arange(4 * i, 4 * i + 4),
+                    offs[3] + np.array([i]),
+                    offs[4] + np.arange(5 * i, 5 * i + 5),
+                ]
+            ).astype(np.intp)
+            for i in range(n)
+        ]
+        self._S = np.zeros(self._ns)
+        self._q = np.zeros(Nq)
+        self._nzg = nz + ng
+        self._umin = -self._umax
+        self._first = True
+        self.flags = np.zeros(n, dtype=np.int32)
+
+    def reset(self, y: Array) -> None:
+        y = np.asarray(y, dtype=np.float64)
+        nu, nr = self._sizes[3], self._sizes[4]
+        zg = self._init @ y
+        self._S = np.concatenate([zg, y, np.zeros(nu), np.zeros(nr)])
+        self._first = True
+        self.flags = np.zeros(self.n_joints, dtype=np.int32)
+
+    def step(self, y: Array, r: Array) -> Array:
+        """One sample; returns the saturated torques and sets ``flags`` per joint.
+
+        One finiteness check of the assembled input vector (state, measurement, reference)
+        guards the step; the state is only committed after it.
+        """
+        q = self._q
+        ns, nx = self._ns, self._sizes[2]
+        q[:ns] = self._S
+        q[ns : ns + nx] = y
+        q[ns + nx :] = r
+        if not np.isfinite(q).all():
+            return self._step_guarded(
+                np.asarray(y, dtype=np.float64), np.asarray(r, dtype=np.float64)
+            )
+        out = (self._M0 if self._first else self._M) @ q
+        return self._commit(out, q)
+
+    def _commit(self, out: Array, q: Array) -> Array:
+        self._first = False
+        nzg = self._nzg
+        raw = out[nzg:]
+        u: Array = np.minimum(np.maximum(raw, self._umin), self._umax)
+        self.flags = (u != raw).astype(np.int32) * FLAG_SATURATED
+        S = self._S
+        ns, nx = self._ns, self._sizes[2]
+        S[:nzg] = out[:nzg]
+        S[nzg : nzg + nx] = q[ns : ns + nx]
+        S[nzg + nx : nzg + nx + self.n_joints] = u
+        S[nzg + nx + self.n_joints :] = q[ns + nx :]
+        return u
+
+    def _advance(self, y: Array, r: Array) -> Array:
+        q = np.concatenate([self._S, y, r])
+        out = (self._M0 if self._first else self._M) @ q
+        return self._commit(out, q)
+
+    def _step_guarded(self, y: Array, r: Array) -> Array:
+        """Joints with non-finite input keep their state and hold their last output."""
+        n = self.n_joints
+        nz, ng, nx, nu, _ = self._sizes
+        bad = ~np.array(
+            [
+                np.isfinite(y[4 * i : 4 * i + 4]).all() and np.isfinite(r[5 * i : 5 * i + 5]).all()
+                for i in range(n)
+            ]
+        )
+        old = self._S.copy()
+        xp = old[nz + ng : nz + ng + nx]
+        up = old[nz + ng + nx : nz + ng + nx + nu].copy()
+        u = self._advance(np.where(np.repeat(bad, 4), xp, y), np.where(np.repeat(bad, 5), 0.0, r))
+        for i in np.nonzero(bad)[0]:
+            self._S[self._joint_state[i]] = old[self._joint_state[i]]
+        u = np.where(bad, up, u)
+        self.flags = np.where(bad, FLAG_NONFINITE, self.flags).astype(np.int32)
+        return u
+
+    def estimates(self) -> Array:
+        """Disturbance estimates in torque units (N m, N m/s, N m/s^2) per joint:
+        ``dhat = z - Lx x`` at the last sample, scaled by ``J_n`` and ``m_n``."""
+        nz, ng, nx, _, _ = self._sizes
+        z = self._S[:nz]
+        x = self._S[nz + ng : nz + ng + nx]
+        return np.asarray((z - self._Lx @ x) * self._scale, dtype=np.float64)

@@ -1,0 +1,200 @@
+"""The design pipeline per joint: spec -> model -> observer -> LMI synthesis -> analysis.
+
+``design(spec)`` returns a ``Design``: for each joint the evaluated model and Brunovsky form, the
+observer and its error bounds, K and P of Eq. (18) with their re-checked certificate, the
+certified ultimate bound, the control law's matrices and the frequency-domain analysis.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from seadesign.design.analysis import LoopModels, Margins, loop_models, margins
+from seadesign.design.law import ControlLaw, Regulariser, control_law, error_input_map, output_row
+from seadesign.design.model import JointModel, model_of, models_of, symbolic_model
+from seadesign.design.observer import ObserverDesign, StackedObserver, design_observer, stacked
+from seadesign.design.synthesis import Synthesis, synthesise
+from seadesign.errors import DesignError, Problem, SpecError
+from seadesign.spec.spec import JointSpec, Mode, Spec
+
+Array = NDArray[np.float64]
+
+#: Analysis frequency range relative to the design: from 1/100 of the decay rate to 10 times the
+#: fastest of the observer and the closed-loop poles.
+ANALYSIS_LOW_FACTOR = 1e-2
+ANALYSIS_HIGH_FACTOR = 10.0
+#: Poles of the nominal loop with Re above -MARGINAL_TOL * max_natural_frequency count as on the
+#: imaginary axis (a true zero eigenvalue computes as ~1e-10 here).
+MARGINAL_TOL = 1e-7
+#: Robustness below which a design gets a warning (it is still a valid design of the spec).
+WARN_DELAY_SAMPLES = 2.0  # delay margin in sample periods
+WARN_STABILITY_MARGIN = 0.5  # min |1 + L(jw)|
+WARN_PHASE_MARGIN = 30.0  # deg
+
+
+@dataclass(frozen=True)
+class EstimationBounds:
+    """Peak estimation-error bounds of the DOb (torques and their derivatives, N m, N m/s, ...)."""
+
+    matched: Array  # [e, e', e''] of tau_mtc
+    mismatched: Array  # [e, e', e''] of tau_mmtc
+
+
+@dataclass(frozen=True)
+class JointDesign:
+    spec: JointSpec
+    model: JointModel
+    observer: ObserverDesign
+    observer_matrices: StackedObserver
+    estimation_bounds: EstimationBounds
+    error_map: Array  # D of e' = Acl e + D g, |g_i| <= 1
+    synthesis: Synthesis
+    law: ControlLaw
+    loops: LoopModels
+    margins: Margins
+    analysis_range: tuple[float, float]
+    warnings: tuple[str, ...] = ()
+    timings: dict[str, float] = field(default_factory=dict, compare=False)
+
+    @property
+    def output_name(self) -> str:
+        return "link angle error" if self.spec.mode is Mode.POSITION else "spring torque error"
+
+    @property
+    def output_unit(self) -> str:
+        return "rad" if self.spec.mode is Mode.POSITION else "N m"
+
+
+@dataclass(frozen=True)
+class Design:
+    spec: Spec
+    joints: tuple[JointDesign, ...]
+    timings: dict[str, float] = field(default_factory=dict, compare=False)
+
+
+def design_joint(spec: Spec, index: int) -> JointDesign:
+    """Design the controller of joint ``index`` of ``spec``."""
+    j = spec.joints[index]
+    path = f"joints[{index}]"
+    t0 = time.perf_counter()
+    model = model_of(spec, index)
+    t1 = time.perf_counter()
+    try:
+        obs = design_observer(j.observer.poles)
+    except ValueError as err:
+        raise SpecError([Problem(f"{path}.observer", str(err))], spec.source) from err
+    gains = obs.error_gains
+    bounds = EstimationBounds(
+        matched=gains * j.disturbance_bounds.matched,
+        mismatched=gains * j.disturbance_bounds.mismatched,
+    )
+    reg = Regulariser(*j.force_regulariser)
+    M = error_input_map(model, obs.L, j.mode, reg)
+    D = M @ model.G @ np.diag([bounds.matched[0], bounds.mismatched[0]])
+    c = output_row(model, j.mode)
+    t2 = time.perf_counter()
+    syn = synthesise(j.name, model.Lambda, model.beta, D, c, j.design)
+    t3 = time.perf_counter()
+    law = control_law(model, syn.K, j.mode, reg)
+    obs_m = stacked(obs, model.A, model.b)
+    loops = loop_models(model, obs_m, law)
+    fastest = max(j.design.max_natural_frequency, *(abs(p) for p in obs.poles))
+    rng = (ANALYSIS_LOW_FACTOR * j.design.decay_rate, ANALYSIS_HIGH_FACTOR * fastest)
+    mg = margins(loops, j.mode, *rng)
+    _check_nominal_loop(j, loops.closed_poles)
+    t4 = time.perf_counter()
+    return JointDesign(
+        spec=j,
+        model=model,
+        observer=obs,
+        observer_matrices=obs_m,
+        estimation_bounds=bounds,
+        error_map=D,
+        warnings=_robustness_warnings(mg, spec.sample_time),
+        synthesis=syn,
+        law=law,
+        loops=loops,
+        margins=mg,
+        analysis_range=rng,
+        timings={"model": t1 - t0, "observer": t2 - t1, "lmi": t3 - t2, "analysis": t4 - t3},
+    )
+
+
+def _check_nominal_loop(j: JointSpec, poles: tuple[complex, ...]) -> None:
+    """Every pole of the nominal loop in the open left half plane, but the generator's.
+
+    Force joints carry an anchor state (always a zero eigenvalue) and, without a regulariser
+    spring, the generator's link angle (a second one): both are reference states, not feedback.
+    """
+    tol = MARGINAL_TOL * j.design.max_natural_frequency
+    expected = 0 if j.mode is Mode.POSITION else (1 if j.force_regulariser[0] > 0 else 2)
+    ranked = sorted(poles, key=lambda p: -p.real)
+    marginal, others = ranked[:expected], ranked[expected:]
+    bad = [p for p in others if p.real >= -tol] + [p for p in marginal if p.real > tol]
+    if bad:
+        raise DesignError(
+            j.name,
+            "the nominal closed loop (plant + DOb + law) is not stable: poles "
+            + ", ".join(f"{p.real:.4g}{p.imag:+.4g}j" for p in bad),
+            "the joint is too extreme for this design; check its parameters and region",
+        )
+
+
+def _robustness_warnings(mg: Margins, sample_time: float) -> tuple[str, ...]:
+    out = []
+    if mg.delay_margin < WARN_DELAY_SAMPLES * sample_time:
+        out.append(
+            f"delay margin {mg.delay_margin * 1e3:.3g} ms is below {WARN_DELAY_SAMPLES:g} sample "
+            f"periods ({WARN_DELAY_SAMPLES * sample_time * 1e3:.3g} ms): sampling and velocity "
+            "estimation may destabilise the loop; lower design.max_natural_frequency or the "
+            "observer bandwidth"
+        )
+    if mg.stability_margin < WARN_STABILITY_MARGIN:
+        out.append(f"the loop passes within {mg.stability_margin:.3g} of -1 (min |1 + L|)")
+    if mg.phase_margin_deg < WARN_PHASE_MARGIN:
+        out.append(f"phase margin {mg.phase_margin_deg:.3g} deg is below {WARN_PHASE_MARGIN:g}")
+    return tuple(out)
+
+
+_SPEC: list[Spec] = []
+
+
+def _design_index(i: int) -> JointDesign:
+    return design_joint(_SPEC[0], i)
+
+
+def design(spec: Spec, workers: int | None = None) -> Design:
+    """Design every joint of the spec, in order.
+
+    Joints are independent, so with several cores they are designed in forked worker processes
+    (``workers``: how many; default one per core, at most one per joint). Results are the same
+    bytes whichever process computed them; the first failing joint's error is raised.
+    """
+    import multiprocessing as mp
+    import os
+    import warnings
+
+    t0 = time.perf_counter()
+    symbolic_model()  # derive once here, so that forked workers inherit it
+    models_of(spec)  # refuse every ill-conditioned joint at once, before any design work
+    t_sym = time.perf_counter() - t0
+    n = len(spec.joints)
+    k = workers if workers is not None else min(os.cpu_count() or 1, n)
+    if k > 1 and n > 1 and "fork" in mp.get_all_start_methods():
+        _SPEC[:] = [spec]
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                with mp.get_context("fork").Pool(k) as pool:
+                    joints = tuple(pool.map(_design_index, range(n)))
+        finally:
+            _SPEC.clear()
+    else:
+        joints = tuple(design_joint(spec, i) for i in range(n))
+    return Design(
+        spec=spec, joints=joints, timings={"symbolic": t_sym, "total": time.perf_counter() - t0}
+    )

@@ -1,0 +1,333 @@
+"""C99 source of the discrete controller, printed from the one Python definition.
+
+The numbers are those of ``controller.DiscreteJoint`` (the matrices the Python reference steps
+with); Python resolves everything - which coefficients are structurally zero, the order of every
+sum, each literal's text - and this module only prints it. Per joint and sample the generated
+code runs the stages of ``DiscreteJoint`` as straight-line code over the non-zero coefficients
+only (the observer's two channels each see the spring deflection and one velocity, the torque
+enters the matched channel only, the generator sees only its own inputs), so the work is the
+arithmetic of the law and nothing else.
+
+Layout (what keeps flash small on a microcontroller): the code of a joint is a *kernel*, a
+static function that reads its coefficients from a ``static const`` table in the order it uses
+them; joints whose programs have the same shape (mode, operands, which coefficients are +-1)
+share one kernel and differ only in their table. A coefficient then costs one table word and
+one load with an immediate offset, instead of a literal-pool word, a PC-relative load and a copy
+of the code per joint. ``<name>_step`` calls each joint's kernel in spec order.
+
+No dynamic memory, no recursion, no library beyond ``<math.h>`` (``isfinite``) and
+``<stdint.h>``; every symbol and macro carries the spec's name.
+
+Literals: float64 as the shortest repr that round-trips (``repr``), float32 as the float32
+value's shortest round-trip text (9 significant digits at most) with an ``f`` suffix, so the
+same design always prints the same bytes.
+"""
+
+from __future__ import annotations
+
+import textwrap
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED, DiscreteJoint
+from seadesign.embedded.codegen.program import DEFLECTION, JointProgram, Terms, joint_program, uses
+
+
+@dataclass(frozen=True)
+class Target:
+    precision: str  # "float32" | "float64"
+
+    @property
+    def ctype(self) -> str:
+        return "float" if self.precision == "float32" else "double"
+
+    def lit(self, x: float) -> str:
+        if self.precision == "float32":
+            v = np.float32(x)
+            text = (
+                np.format_float_positional(v, unique=True, trim="-")
+                if abs(v) >= 1e-4 and abs(v) < 1e7
+                else np.format_float_scientific(v, unique=True, trim="-")
+            )
+            if "." not in text and "e" not in text:
+                text += ".0"
+            return f"{text}f"
+        text = repr(float(x))
+        if "." not in text and "e" not in text and "inf" not in text:
+            text += ".0"
+        return text
+
+
+#: The flags the exported code must compile under without a warning (and what SIL builds use):
+#: C99, all warnings as errors, no multiply-add contraction (results match the interpreted
+#: program and the Cortex-M4F build bit for bit only without it).
+STRICT_CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-ffp-contract=off")
+
+
+def _operand(name: str) -> str:
+    """C expression of a program operand inside a kernel (``j`` the joint's state, ``y``, ``r``
+    its slices of the inputs)."""
+    arrays = (("zn", "zn"), ("gn", "gn"), ("xp", "j->xp"), ("rp", "j->rp"), ("dp", "j->dp"))
+    for prefix, c in arrays:
+        if name.startswith(prefix):
+            return f"{c}[{name[len(prefix) :]}]"
+    if name == "up":
+        return "j->up"
+    if name in DEFLECTION:
+        return name
+    head, k = name[0], name[1:]
+    return {"z": f"j->z[{k}]", "g": f"j->g[{k}]", "d": f"d[{k}]", "y": f"y[{k}]", "r": f"r[{k}]"}[
+        head
+    ]
+
+
+def _kind(c: Any) -> str:
+    """How a coefficient is printed: multiplying by +-1 is exact in IEEE arithmetic, so those
+    print as the operand (or its negation) - no load, no multiply - and the interpreted program,
+    which computes ``c * a``, gets the same bits. Every other coefficient is read from the
+    joint's table."""
+    return "+" if float(c) == 1.0 else ("-" if float(c) == -1.0 else "c")
+
+
+@dataclass(frozen=True)
+class Layout:
+    """A joint program with its coefficients taken out: the sums' operands and how each
+    coefficient prints (``_kind``), in program order, and the table of the other coefficients
+    in the order the kernel reads them. Joints with equal shapes share one kernel."""
+
+    shape: tuple[Any, ...]
+    table: tuple[Any, ...]
+
+
+def _rows(prog: JointProgram) -> list[Terms]:
+    """Every sum of the program, in the fixed order kernels and tables use."""
+    return [
+        *prog.zn,
+        *prog.d,
+        *prog.gn,
+        prog.raw,
+        *prog.reset_z,
+        *prog.reset_g,
+    ]
+
+
+def layout(prog: JointProgram) -> Layout:
+    shape: list[Any] = [prog.mode, prog.ng, prog.limit is not None]
+    table: list[Any] = []
+    for row in _rows(prog):
+        shape.append(tuple((a, _kind(c)) for c, a in row))
+        table += [c for c, _ in row if _kind(c) == "c"]
+    if prog.limit is not None:
+        table.append(prog.limit)
+    return Layout(tuple(shape), tuple(table))
+
+
+class _Reader:
+    """Prints sums while numbering the table entries they read (the table's order)."""
+
+    def __init__(self, t: Target) -> None:
+        self.t, self.k = t, 0
+
+    def next(self) -> str:
+        self.k += 1
+        return f"c[{self.k - 1}]"
+
+    def sum(self, terms: Terms) -> str:
+        """``c1 * a1 + c2 * a2 + ...`` in the program's order (C's + associates left to right)."""
+        parts = []
+        for c, a in terms:
+            kind = _kind(c)
+            op = _operand(a)
+            if kind == "c":
+                op = f"{self.next()} * {op}"
+            parts.append(f"-{op}" if kind == "-" else op)
+        return " + ".join(parts) if parts else self.t.lit(0.0)
+
+
+def _deflections(rows: Sequence[Terms], indent: str, t: Target) -> list[str]:
+    """Declarations of the deflection operands the rows use (``program.DEFLECTION``)."""
+    return [
+        f"{indent}{t.ctype} {name} = {_operand(a)} - {_operand(b)};"
+        for name, (a, b) in DEFLECTION.items()
+        if uses(tuple(rows), name)
+    ]
+
+
+def kernel(prog: JointProgram, fn: str, t: Target, p: str) -> tuple[list[str], list[str]]:
+    """``(step, reset)``: the two static functions of one kernel, straight-line code over the
+    program's non-zero coefficients (read from the joint's table ``c``)."""
+    R = _Reader(t)
+    real, ng, P = f"{p}_real", prog.ng, p.upper()
+    finite = " && ".join(
+        [f"isfinite(y[{k}])" for k in range(4)] + [f"isfinite(r[{k}])" for k in range(5)]
+    )
+    step = [
+        f"static int {fn}_step(const {real} *c, {p}_joint_state *j, const {real} *y,",
+        f"    const {real} *r, {real} *u)",
+        "{",
+        "    int k;",
+        f"    {t.ctype} zn[6], d[6];" + (f" {t.ctype} gn[{ng}];" if ng else ""),
+        "    (void)c; /* a kernel whose coefficients are all +-1 reads no table */",
+        f"    if (!({finite})) {{",
+        f"        *u = j->up; j->flags = {P}_FLAG_NONFINITE; /* hold */",
+        "        return j->flags;",
+        "    }",
+        "    if (j->first) {",
+        "        for (k = 0; k < 6; ++k) { zn[k] = j->z[k]; }",
+        "    } else {",
+        *_deflections(prog.zn, "        ", t),
+    ]
+    step += [f"        zn[{k}] = {R.sum(prog.zn[k])};" for k in range(6)]  # Eq. (11), FOH
+    step.append("    }")
+    step += [f"    d[{k}] = {R.sum(prog.d[k])};" for k in range(6)]  # Eq. (10)
+    if ng:
+        step.append("    if (j->first) {")
+        step.append(f"        for (k = 0; k < {ng}; ++k) {{ gn[k] = j->g[k]; }}")
+        step.append("    } else {")
+        step += [f"        gn[{k}] = {R.sum(prog.gn[k])};" for k in range(ng)]
+        step.append("    }")
+    step.append(f"    {{ {t.ctype} raw = {R.sum(prog.raw)};")  # Eqs. (15)-(16)
+    reset_rows = (*prog.reset_z, *prog.reset_g)
+    n_reset = sum(1 for row in reset_rows for c, _ in row if _kind(c) == "c")
+    if prog.limit is not None:
+        lim = f"c[{R.k + n_reset}]"
+        step.append(f"      {t.ctype} v = raw > {lim} ? {lim} : (raw < -{lim} ? -{lim} : raw);")
+        step.append(f"      j->flags = (v != raw) ? {P}_FLAG_SATURATED : 0;")
+    else:
+        step.append(f"      {t.ctype} v = raw;")
+        step.append("      j->flags = 0;")
+    step.append("      *u = v; j->up = v; }")
+    step.append("    for (k = 0; k < 6; ++k) { j->z[k] = zn[k]; }")
+    if ng:
+        step.append(f"    for (k = 0; k < {ng}; ++k) {{ j->g[k] = gn[k]; }}")
+        step.append("    for (k = 0; k < 5; ++k) { j->rp[k] = r[k]; }")
+        step.append("    for (k = 0; k < 6; ++k) { j->dp[k] = d[k]; }")
+    step.append("    for (k = 0; k < 4; ++k) { j->xp[k] = y[k]; }")
+    step.append("    j->first = 0;")
+    step.append("    return j->flags;")
+    step.append("}")
+    zero = t.lit(0.0)
+    reset = [
+        f"static void {fn}_reset(const {real} *c, {p}_joint_state *j, const {real} *y)",
+        "{",
+        "    int k;",
+        *_deflections(prog.reset_z, "    ", t),
+        "    (void)c;",
+    ]
+    reset += [f"    j->z[{k}] = {R.sum(prog.reset_z[k])};" for k in range(6)]
+    reset += [f"    j->g[{k}] = {R.sum(prog.reset_g[k])};" for k in range(ng)]
+    reset += [
+        "    for (k = 0; k < 4; ++k) { j->xp[k] = y[k]; }",
+        f"    for (k = 0; k < 5; ++k) {{ j->rp[k] = {zero}; }}",
+        f"    for (k = 0; k < 6; ++k) {{ j->dp[k] = {zero}; }}",
+        f"    j->up = {zero};",
+        "    j->flags = 0;",
+        "    j->first = 1;",
+        "}",
+    ]
+    return step, reset
+
+
+def render(
+    name: str, joints: Sequence[DiscreteJoint], precision: str, design_sha: str, spec_sha: str
+) -> tuple[str, str]:
+    """``(<name>.h, <name>.c)`` as text."""
+    t = Target(precision)
+    P, p = name.upper(), name
+    n = len(joints)
+    ng = max([j.n_generator for j in joints] + [1])
+    stamp = (
+        f"/* Generated by seadesign from design {design_sha} (spec {spec_sha}), "
+        f"{precision}. Do not edit. */"
+    )
+    h = [
+        stamp,
+        f"#ifndef {P}_H",
+        f"#define {P}_H",
+        "",
+        "#include <stdint.h>",
+        "",
+        f"#define {P}_NUM_JOINTS {n}",
+        f"#define {P}_SAMPLE_TIME {t.lit(joints[0].sample_time)}",
+        f"#define {P}_FLAG_SATURATED {FLAG_SATURATED}",
+        f"#define {P}_FLAG_NONFINITE {FLAG_NONFINITE}",
+        "",
+        f"typedef {t.ctype} {p}_real;",
+        "",
+        "/* One joint's controller state: observer z (matched, mismatched channels), force",
+        "   generator g, last measurement, applied torque and generator inputs. */",
+        "typedef struct {",
+        f"    {p}_real z[6];",
+        f"    {p}_real g[{ng}];",
+        f"    {p}_real xp[4];",
+        f"    {p}_real rp[5];",
+        f"    {p}_real dp[6];",
+        f"    {p}_real up;",
+        "    int32_t flags;",
+        "    int32_t first;",
+        f"}} {p}_joint_state;",
+        "",
+        f"typedef struct {{ {p}_joint_state j[{P}_NUM_JOINTS]; }} {p}_state;",
+        "",
+        "/* y: per joint qJ, qJ', qm, qm' (motor angle, motor velocity, link angle, link",
+        "   velocity). Starts the observers from the static estimate (no jump at rest). */",
+        f"void {p}_reset({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS]);",
+        "",
+        "/* r: per joint 5 values - position joints: q_ref and its first four derivatives;",
+        "   force joints: tau_ref, tau_ref', tau_ref'', 0, 0. u: per joint motor torque.",
+        "   Returns 0 or the OR of the joints' flags; a joint with a non-finite measurement",
+        "   or reference holds its last output and keeps its state (FLAG_NONFINITE). */",
+        f"int {p}_step({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS],",
+        f"    const {p}_real r[5 * {P}_NUM_JOINTS], {p}_real u[{P}_NUM_JOINTS]);",
+        "",
+        "/* The flags of one joint (0-based, spec order) at the last step: which joint saturated",
+        "   or held. 0 for a joint index out of range. */",
+        f"int {p}_joint_flags(const {p}_state *s, int joint);",
+        "",
+        f"#endif /* {P}_H */",
+        "",
+    ]
+    progs = [joint_program(j, precision) for j in joints]
+    layouts = [layout(q) for q in progs]
+    shapes = list(dict.fromkeys(lay.shape for lay in layouts))  # first-use order
+    c = [stamp, f'#include "{p}.h"', "", "#include <math.h>", ""]
+    c.append("/* Per joint, the coefficients its kernel reads, in reading order. */")
+    for i, (q, lay) in enumerate(zip(progs, layouts, strict=True)):
+        entries = ", ".join(t.lit(float(v)) for v in lay.table) or t.lit(0.0)
+        c.append(f"static const {p}_real {p}_c{i}[{max(len(lay.table), 1)}] = {{ /* {q.name} */")
+        c += [f"    {line}" for line in textwrap.wrap(entries, 92)]
+        c.append("};")
+    c.append("")
+    kernel_of = [shapes.index(lay.shape) for lay in layouts]
+    for s_i in range(len(shapes)):
+        users = [progs[i].name for i in range(n) if kernel_of[i] == s_i]
+        first = progs[kernel_of.index(s_i)]
+        c.append(f"/* Kernel {s_i} ({first.mode}): {', '.join(users)}. */")
+        step, reset = kernel(first, f"{p}_k{s_i}", t, p)
+        c += [*reset, "", *step, ""]
+    c.append(f"void {p}_reset({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS])")
+    c.append("{")
+    c += [f"    {p}_k{kernel_of[i]}_reset({p}_c{i}, &s->j[{i}], y + {4 * i});" for i in range(n)]
+    c.append("}")
+    c.append("")
+    c.append(f"int {p}_step({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS],")
+    c.append(f"    const {p}_real r[5 * {P}_NUM_JOINTS], {p}_real u[{P}_NUM_JOINTS])")
+    c.append("{")
+    c.append("    int flags = 0;")
+    c += [
+        f"    flags |= {p}_k{kernel_of[i]}_step({p}_c{i}, &s->j[{i}], y + {4 * i}, r + {5 * i}, "
+        f"u + {i});"
+        for i in range(n)
+    ]
+    c.append("    return flags;")
+    c.append("}")
+    c.append("")
+    c.append(f"int {p}_joint_flags(const {p}_state *s, int joint)")
+    c.append("{")
+    c.append(f"    return (joint >= 0 && joint < {P}_NUM_JOINTS) ? (int)s->j[joint].flags : 0;")
+    c.append("}")
+    c.append("")
+    return "\n".join(h), "\n".join(c)

@@ -1,0 +1,102 @@
+"""Software-in-the-loop: the exported C controller compiled for the host and run in the loop.
+
+``CompiledController`` loads the generated ``<name>.c`` (built with the host C compiler into a
+shared library) through ctypes and implements the same ``Controller`` protocol as the Python
+reference, so ``simulate`` runs it against the plants unchanged (closed-loop SIL).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from seadesign.design.controller import DiscreteJoint
+from seadesign.embedded.codegen.emit import STRICT_CFLAGS, render
+from seadesign.errors import SeadesignError
+
+Array = NDArray[np.float64]
+
+#: Flags the shared library is built with: the strict set of the exported code, plus -fPIC.
+HOST_CFLAGS = (*STRICT_CFLAGS, "-shared", "-fPIC")
+#: Bytes reserved for the C state struct (its size is 8 * (6+3+4+5+6+1) + 8 per joint).
+STATE_BYTES_PER_JOINT = 256
+
+
+class CompileError(SeadesignError, RuntimeError):
+    """The generated code did not compile (exit code 1: a verification failure)."""
+
+
+def build_library(
+    name: str,
+    joints: list[DiscreteJoint],
+    precision: str,
+    directory: Path,
+    source: str | None = None,
+) -> Path:
+    """Compile the generated code (or ``source``, a given text of ``<name>.c``)."""
+    if shutil.which("gcc") is None:
+        raise CompileError("no C compiler (gcc) on this machine")
+    h, c = render(name, joints, precision, "sil", "sil")
+    if source is not None:
+        c = source
+    (directory / f"{name}.h").write_text(h)
+    (directory / f"{name}.c").write_text(c)
+    lib = directory / f"lib{name}_{precision}.so"
+    res = subprocess.run(
+        ["gcc", *HOST_CFLAGS, str(directory / f"{name}.c"), "-o", str(lib)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if res.returncode != 0:
+        raise CompileError(f"generated code failed to compile:\n{res.stderr}")
+    return lib
+
+
+class CompiledController:
+    """The generated C controller behind the ``Controller`` protocol."""
+
+    def __init__(
+        self, name: str, joints: list[DiscreteJoint], precision: str, source: str | None = None
+    ) -> None:
+        self.name = f"c_{precision}"
+        self.n_joints = len(joints)
+        self.sample_time = joints[0].sample_time
+        self._tmp = tempfile.TemporaryDirectory(prefix="seadesign-sil-")
+        lib = build_library(name, joints, precision, Path(self._tmp.name), source)
+        self._lib = ctypes.CDLL(str(lib))
+        self._dt = np.float32 if precision == "float32" else np.float64
+        self._ct = ctypes.c_float if precision == "float32" else ctypes.c_double
+        self._reset = getattr(self._lib, f"{name}_reset")
+        self._step = getattr(self._lib, f"{name}_step")
+        self._joint_flags = getattr(self._lib, f"{name}_joint_flags")
+        self._state = ctypes.create_string_buffer(STATE_BYTES_PER_JOINT * self.n_joints)
+        self._y = np.zeros(4 * self.n_joints, dtype=self._dt)
+        self._r = np.zeros(5 * self.n_joints, dtype=self._dt)
+        self._u = np.zeros(self.n_joints, dtype=self._dt)
+        p = ctypes.POINTER(self._ct)
+        self._py, self._pr, self._pu = (a.ctypes.data_as(p) for a in (self._y, self._r, self._u))
+        self.flags = np.zeros(self.n_joints, dtype=np.int32)
+        self.returned = 0  # what <name>_step returned (the OR of the joints' flags)
+
+    def reset(self, y: Array) -> None:
+        self._y[:] = y
+        self._reset(self._state, self._py)
+
+    def step(self, y: Array, r: Array) -> Array:
+        self._y[:] = y
+        self._r[:] = r
+        self.returned = int(self._step(self._state, self._py, self._pr, self._pu))
+        for i in range(self.n_joints):  # per joint, as the Python controllers report them
+            self.flags[i] = self._joint_flags(self._state, i)
+        return np.array(self._u, dtype=np.float64)  # a copy: the buffer is reused
+
+    def estimates(self) -> Any:
+        return None

@@ -1,0 +1,413 @@
+"""The arm's equations of motion, derived once symbolically with CasADi (SX) for any n.
+
+Kinematics (relative angles, gravity along -y, base joint at the origin): with absolute link
+angles ``theta_i = qm_0 + ... + qm_i`` and ``e_i = [cos theta_i, sin theta_i]``,
+
+    o_0 = 0,   o_{i+1} = o_i + l_i e_i,   com_i = o_i + c_i e_i,   tip = o_n,
+
+and a payload of mass ``w_s`` in slot ``s = (i, d)`` sits at ``o_i + d e_i``.
+
+Lagrange (link side): ``T = 1/2 sum_b m_b |p_b'|^2 + 1/2 sum_i I_i theta_i'^2 = 1/2 qm'^T M qm'``
+over the bodies b (link centres of mass and payloads) and ``V = g sum_b m_b y_b`` give
+
+    M qm'' + C qm' + g(qm) = tau_s - bm qm' - f_link(qm') + J_tip^T F,
+
+which ``_chain`` evaluates by O(n) recursions (see there; ``lagrange_reference`` is the literal
+derivation by automatic differentiation of T and V, kept to check it). M is positive definite
+and solved by an unrolled Cholesky factorisation. Motor side, spring and gearbox:
+
+    J qJ'' = u - tau_s - bJ qJ' - f_motor(qJ') - tau_h,   tau_s = k (qJ - qm),
+    tau_h' = sigma (qJ' - |qJ'| tau_h / tau_h_max)                           (Dahl; 0 if none).
+
+Contact with the ball (centre c, radius R; tip radius r): ``d = tip - c``, ``n = d / |d|``,
+``delta = R + r - |d|``, ``delta' = -n . tip'`` and, while ``delta > 0``,
+``F = max(0, K delta + D delta') n`` (pushes only; zero when not touching).
+
+State ``x = [qJ, qJ', qm, qm', tau_h]`` (n each), input ``u`` (n motor torques), payload masses
+``w`` (one per slot). Parameters are numbers baked into the expressions, so absent effects (zero
+friction, no hysteresis, no ball) cost no operations in the simulation's hot path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+
+from seadesign.sim.plants.parameters import ArmParameters, Friction
+
+#: Smallest tip-to-centre distance used to form the contact normal, m. Only reached with the tip
+#: at the ball's centre (a penetration of R + r, physically meaningless); it keeps n finite.
+NORMAL_MIN_DISTANCE = 1e-12
+
+Vec = tuple[ca.SX, ca.SX]
+
+
+@dataclass(frozen=True)
+class ArmSymbolic:
+    """Compiled CasADi Functions of one parameter set (n joints, P payload slots).
+
+    * ``ode(x, u, w) -> x'`` (5n);
+    * ``outputs(x, u, w) -> qJ'', qm'', tau_s, points (n+1, 2), tip_velocity (2), force (2),
+      energy (1), tau_h (n)``;
+    * ``mass_matrix(q, w) -> M`` (n, n); ``gravity(q, w) -> g`` (n); ``kinematics(q) -> points
+      (n+1, 2), J_tip (2, n)``;
+    * ``static_load(q, w) -> g(q) - J_tip^T F(q, 0)``: the spring torque that holds the arm at
+      rest at ``q`` (contact included);
+    * ``linearisation(q) -> A`` (5n, 5n): d x'/d x of the contact-free ODE at its static
+      equilibrium at ``q`` (no payload, zero velocities, spring deflection holding gravity).
+    """
+
+    n: int
+    n_payloads: int
+    ode: ca.Function
+    outputs: ca.Function
+    mass_matrix: ca.Function
+    gravity: ca.Function
+    kinematics: ca.Function
+    static_load: ca.Function
+    linearisation: ca.Function
+
+
+def friction_torque(f: Friction, v: ca.SX) -> ca.SX:
+    """``(Fc + (Fs - Fc) exp(-(v / vs)^2)) tanh(v / v_eps)``; 0 without friction."""
+    if not f.active:
+        return ca.SX(0.0)
+    # Reciprocals of the parameters are folded into constants (multiplies, not divides).
+    level = ca.SX(f.coulomb)
+    if f.static != f.coulomb:
+        level = level + (f.static - f.coulomb) * ca.exp(v**2 * (-1.0 / f.stribeck_velocity**2))
+    return level * ca.tanh(v * (1.0 / f.smoothing_velocity))
+
+
+def cholesky_solve(M: ca.SX, b: ca.SX) -> ca.SX:
+    """Solve ``M z = b`` for symmetric positive definite ``M`` by an unrolled Cholesky
+    factorisation ``M = L L^T`` (forward then back substitution)."""
+    n = M.size1()
+    zero = ca.SX(0.0)
+    L = [[zero] * n for _ in range(n)]
+    for j in range(n):
+        L[j][j] = ca.sqrt(M[j, j] - sum((L[j][k] ** 2 for k in range(j)), zero))
+        for i in range(j + 1, n):
+            L[i][j] = (M[i, j] - sum((L[i][k] * L[j][k] for k in range(j)), zero)) / L[j][j]
+    y = [zero] * n
+    for i in range(n):
+        y[i] = (b[i] - sum((L[i][k] * y[k] for k in range(i)), zero)) / L[i][i]
+    z = [zero] * n
+    for i in reversed(range(n)):
+        z[i] = (y[i] - sum((L[k][i] * z[k] for k in range(i + 1, n)), zero)) / L[i][i]
+    return ca.vertcat(*z)
+
+
+@dataclass(frozen=True)
+class _Body:
+    """A point mass with rotational inertia ``inertia`` about itself, fixed on link ``link`` at
+    ``distance`` from its joint; ``mass`` is a number (link) or a symbol (payload). Numbers stay
+    Python floats so that sums of constants fold before they reach the expression graph."""
+
+    mass: ca.SX | float
+    link: int
+    distance: float
+    inertia: float
+
+
+def _bodies(p: ArmParameters, w: ca.SX) -> list[_Body]:
+    out: list[_Body] = [_Body(lk.mass, i, lk.com, lk.inertia) for i, lk in enumerate(p.links)]
+    out += [_Body(w[s], sl.link, sl.distance, 0.0) for s, sl in enumerate(p.payload_slots)]
+    return out
+
+
+def _cross(a: Vec, b: Vec) -> ca.SX:
+    """Planar cross product ``a_x b_y - a_y b_x``."""
+    return a[0] * b[1] - a[1] * b[0]
+
+
+@dataclass(frozen=True)
+class _Pose:
+    """Directions ``e_i``, absolute rates ``theta_i'``, joint points ``o_0..o_n`` (base to
+    tip) and the tip velocity, at ``(q, v)``."""
+
+    directions: list[Vec]
+    rates: list[ca.SX]
+    points: list[Vec]
+    tip_velocity: Vec
+
+
+def _pose(p: ArmParameters, q: ca.SX, v: ca.SX) -> _Pose:
+    zero = ca.SX(0.0)
+    theta, rates = [q[0]], [v[0]]
+    for i in range(1, p.n_joints):
+        theta.append(theta[-1] + q[i])
+        rates.append(rates[-1] + v[i])
+    e = [(ca.cos(t), ca.sin(t)) for t in theta]
+    points: list[Vec] = [(zero, zero)]
+    vel: Vec = (zero, zero)
+    for i, link in enumerate(p.links):
+        (c, s), o = e[i], points[-1]
+        points.append((o[0] + link.length * c, o[1] + link.length * s))
+        r = rates[i] * link.length
+        vel = (vel[0] - r * s, vel[1] + r * c)
+    return _Pose(e, rates, points, vel)
+
+
+def _chain(p: ArmParameters, pose: _Pose, w: ca.SX, tip_force: Vec) -> tuple[ca.SX, ca.SX]:
+    """``(M, h)`` with ``M q'' + h = tau``: Lagrange's equations of the chain by O(n) recursions.
+
+    For point masses ``m_b`` at ``p_b`` and link rotations ``theta_i`` (a scalar in the plane,
+    so there is no gyroscopic term), Lagrange's equations with the T and V of the module docstring
+    are ``M q'' + h = tau`` with
+
+        M = sum_b m_b Jv_b^T Jv_b + sum_i I_i Jw_i^T Jw_i,
+        h = C q' + g - J_tip^T F_tip = sum_b Jv_b^T f_b - J_tip^T F_tip,
+        f_b = m_b (a_b + g e_y),
+
+    where ``a_b = Jv_b' q'`` is the velocity-product acceleration, for a planar chain ``a_b =
+    -sum_{j < i} theta_j'^2 l_j e_j - theta_i'^2 d_b e_i``, and column j of ``Jv_b`` is
+    ``perp(p_b - o_j)``, so ``Jv_bj . f = (p_b - o_j) x f``. Backward over the links, with the
+    force ``F_i`` acting beyond joint i (``F_n = -F_tip`` at the tip) and, about joint i, the
+    mass ``S_i``, first moment ``R_i = sum m_b (p_b - o_i)`` and inertia ``Q_i = sum m_b |p_b -
+    o_i|^2 + sum_{j >= i} I_j`` of everything beyond it:
+
+        h_i = h_{i+1} + e_i x (l_i F_{i+1} + sum_{b on i} d_b f_b),  F_i = F_{i+1} + sum f_b,
+        Q_i = Q_{i+1} + 2 l_i e_i . R_{i+1} + l_i^2 S_{i+1} + sum_{b on i} (m_b d_b^2 + I_b),
+        R_i = R_{i+1} + (S_{i+1} l_i + sum_{b on i} m_b d_b) e_i,   S_i = S_{i+1} + sum m_b,
+        M_ii = Q_i,   M_ji = M_ij = Q_i + (o_i - o_j) . R_i   (j < i).
+    """
+    n = p.n_joints
+    e, rates = pose.directions, pose.rates
+    bodies = _bodies(p, w)
+    on_link = [[b for b in bodies if b.link == i] for i in range(n)]
+    zero = ca.SX(0.0)
+
+    # Forward: velocity-product accelerations of the joints, and the bodies' forces f_b.
+    ao: Vec = (zero, zero)
+    forces: list[list[Vec]] = []
+    for i, link in enumerate(p.links):
+        w2 = rates[i] ** 2
+        fs = []
+        for b in on_link[i]:
+            c = w2 * b.distance
+            fs.append((b.mass * (ao[0] - c * e[i][0]), b.mass * (ao[1] - c * e[i][1] + p.gravity)))
+        forces.append(fs)
+        c = w2 * link.length
+        ao = (ao[0] - c * e[i][0], ao[1] - c * e[i][1])
+
+    # Backward: bias torques and the composite-inertia terms.
+    F: Vec = (-tip_force[0], -tip_force[1])
+    h: list[ca.SX] = [zero] * n
+    Q: list[ca.SX] = [zero] * n
+    R: list[Vec] = [(zero, zero)] * n
+    h_next, Q_next, R_next = zero, zero, (zero, zero)
+    S: ca.SX | float = 0.0
+    for i in reversed(range(n)):
+        link, ei = p.links[i], e[i]
+        lever = (link.length * F[0], link.length * F[1])
+        for b, f in zip(on_link[i], forces[i], strict=True):
+            lever = (lever[0] + b.distance * f[0], lever[1] + b.distance * f[1])
+            F = (F[0] + f[0], F[1] + f[1])
+        h[i] = h_next + _cross(ei, lever)
+        own_inertia = sum((b.mass * b.distance**2 + b.inertia for b in on_link[i]), 0.0)
+        Q[i] = (
+            Q_next
+            + 2.0 * link.length * (ei[0] * R_next[0] + ei[1] * R_next[1])
+            + (link.length**2 * S + own_inertia)
+        )
+        coeff = S * link.length + sum((b.mass * b.distance for b in on_link[i]), 0.0)
+        R[i] = (R_next[0] + coeff * ei[0], R_next[1] + coeff * ei[1])
+        S = S + sum((b.mass for b in on_link[i]), 0.0)
+        h_next, Q_next, R_next = h[i], Q[i], R[i]
+
+    M = ca.SX.zeros(n, n)
+    for i in range(n):
+        M[i, i] = Q[i]
+        d: Vec = (zero, zero)  # o_i - o_j, grown for j = i-1 down to 0
+        for j in reversed(range(i)):
+            lj = p.links[j].length
+            d = (d[0] + lj * e[j][0], d[1] + lj * e[j][1])
+            M[j, i] = Q[i] + d[0] * R[i][0] + d[1] * R[i][1]
+            M[i, j] = M[j, i]
+    return M, ca.vertcat(*h)
+
+
+def _potential(p: ArmParameters, pose: _Pose, w: ca.SX) -> ca.SX:
+    """Gravity potential ``g sum_b m_b y_b`` (zero at the base height)."""
+    return p.gravity * sum(
+        (
+            b.mass * (pose.points[b.link][1] + b.distance * pose.directions[b.link][1])
+            for b in _bodies(p, w)
+        ),
+        ca.SX(0.0),
+    )
+
+
+def lagrange_reference(p: ArmParameters) -> ca.Function:
+    """``(q, v, w) -> (M, h, V)`` by the literal Lagrangian derivation, automatic
+    differentiation of T and V: ``M = d^2 T / dv^2``, ``h = d(M v)/dq v - dT/dq + dV/dq``.
+
+    Slower than the recursions of ``_chain`` (which the simulation uses); kept as the
+    independent check of them (no contact: ``h = C v + g``).
+    """
+    n = p.n_joints
+    q, v, w = ca.SX.sym("q", n), ca.SX.sym("v", n), ca.SX.sym("w", p.n_payloads)
+    theta = ca.cumsum(q)
+    joints = [ca.SX.zeros(2)]
+    for i, link in enumerate(p.links):
+        joints.append(joints[-1] + link.length * ca.vertcat(ca.cos(theta[i]), ca.sin(theta[i])))
+    T = ca.SX(0.0)
+    V = ca.SX(0.0)
+    for b in _bodies(p, w):
+        i = b.link
+        pos = joints[i] + b.distance * ca.vertcat(ca.cos(theta[i]), ca.sin(theta[i]))
+        vel = ca.jtimes(pos, q, v)
+        T = T + 0.5 * b.mass * ca.dot(vel, vel) + 0.5 * b.inertia * ca.sum1(v[: i + 1]) ** 2
+        V = V + b.mass * p.gravity * pos[1]
+    M = ca.hessian(T, v)[0]
+    h = ca.jtimes(M @ v, q, v) - ca.gradient(T, q) + ca.gradient(V, q)
+    return ca.Function("arm_lagrange", [q, v, w], [M, h, V], ["q", "v", "w"], ["M", "h", "V"])
+
+
+def _contact_force(p: ArmParameters, tip: Vec, tip_velocity: Vec) -> Vec:
+    """Force of the ball on the tip: Kelvin-Voigt along the outward normal, pushing only."""
+    zero = ca.SX(0.0)
+    if p.ball is None:
+        return (zero, zero)
+    b = p.ball
+    dx, dy = tip[0] - b.x, tip[1] - b.y
+    dist = ca.fmax(ca.sqrt(dx**2 + dy**2), NORMAL_MIN_DISTANCE)
+    nx, ny = dx / dist, dy / dist
+    delta = b.radius + p.tip_radius - dist
+    delta_rate = -(nx * tip_velocity[0] + ny * tip_velocity[1])
+    magnitude = ca.if_else(
+        delta > 0, ca.fmax(0.0, b.stiffness * delta + b.damping * delta_rate), 0.0
+    )
+    return (magnitude * nx, magnitude * ny)
+
+
+def _split(x: ca.SX, n: int) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
+    return x[0:n], x[n : 2 * n], x[2 * n : 3 * n], x[3 * n : 4 * n], x[4 * n : 5 * n]
+
+
+@dataclass(frozen=True)
+class _Dynamics:
+    xdot: ca.SX
+    motor_acc: ca.SX
+    link_acc: ca.SX
+    tau_s: ca.SX
+    pose: _Pose
+    M: ca.SX
+    force: Vec
+
+
+def _dynamics(p: ArmParameters, x: ca.SX, u: ca.SX, w: ca.SX, contact: bool) -> _Dynamics:
+    n = p.n_joints
+    qJ, vJ, qm, vm, th = _split(x, n)
+    pose = _pose(p, qm, vm)
+    zero = ca.SX(0.0)
+    force = _contact_force(p, pose.points[-1], pose.tip_velocity) if contact else (zero, zero)
+    M, h = _chain(p, pose, w, force)
+    tau_s = [a.stiffness * (qJ[i] - qm[i]) for i, a in enumerate(p.actuators)]
+    aJ, rhs, th_rate = [], [], []
+    for i, a in enumerate(p.actuators):
+        motor = u[i] - tau_s[i] - friction_torque(p.motor_friction[i], vJ[i])
+        if a.motor_damping:
+            motor = motor - a.motor_damping * vJ[i]
+        hy = p.hysteresis[i]
+        if hy.active:
+            motor = motor - th[i]
+            th_rate.append(hy.stiffness_sigma * (vJ[i] - ca.fabs(vJ[i]) * th[i] / hy.max_torque))
+        else:
+            th_rate.append(zero)
+        aJ.append(motor * (1.0 / a.motor_inertia))
+        link = tau_s[i] - h[i] - friction_torque(p.link_friction[i], vm[i])
+        if a.link_damping:
+            link = link - a.link_damping * vm[i]
+        rhs.append(link)
+    am = cholesky_solve(M, ca.vertcat(*rhs))
+    motor_acc = ca.vertcat(*aJ)
+    xdot = ca.vertcat(vJ, motor_acc, vm, am, ca.vertcat(*th_rate))
+    return _Dynamics(xdot, motor_acc, am, ca.vertcat(*tau_s), pose, M, force)
+
+
+def _matrix(points: list[Vec]) -> ca.SX:
+    return ca.vertcat(*[ca.horzcat(x, y) for x, y in points])
+
+
+@lru_cache(maxsize=16)
+def build_arm(p: ArmParameters) -> ArmSymbolic:
+    """Derive and compile the Functions of ``p`` (cached per parameter set)."""
+    n, P = p.n_joints, p.n_payloads
+    x, u, w = ca.SX.sym("x", 5 * n), ca.SX.sym("u", n), ca.SX.sym("w", P)
+    q = ca.SX.sym("q", n)
+    zeros = ca.SX.zeros(n)
+    xw = ["x", "u", "w"]
+
+    dyn = _dynamics(p, x, u, w, contact=True)
+    _, vJ, qm, vm, th = _split(x, n)
+    spring = x[0:n] - qm
+    energy = (
+        0.5 * sum(a.motor_inertia * vJ[i] ** 2 for i, a in enumerate(p.actuators))
+        + 0.5 * ca.dot(vm, dyn.M @ vm)
+        + _potential(p, dyn.pose, w)
+        + 0.5 * sum(a.stiffness * spring[i] ** 2 for i, a in enumerate(p.actuators))
+    )
+    ode = ca.Function("arm_ode", [x, u, w], [dyn.xdot], xw, ["xdot"])
+    outputs = ca.Function(
+        "arm_outputs",
+        [x, u, w],
+        [
+            dyn.motor_acc,
+            dyn.link_acc,
+            dyn.tau_s,
+            _matrix(dyn.pose.points),
+            ca.vertcat(*dyn.pose.tip_velocity),
+            ca.vertcat(*dyn.force),
+            energy,
+            th,
+        ],
+        xw,
+        ["motor_acc", "link_acc", "tau_s", "points", "tip_velocity", "force", "energy", "tau_h"],
+    )
+
+    pose = _pose(p, q, zeros)
+    no_force = (ca.SX(0.0), ca.SX(0.0))
+    M, g = _chain(p, pose, w, no_force)
+    rest_force = _contact_force(p, pose.points[-1], no_force)
+    _, load = _chain(p, pose, w, rest_force)
+    tip = ca.vertcat(*pose.points[-1])
+    mass_matrix = ca.Function("arm_M", [q, w], [M], ["q", "w"], ["M"])
+    gravity = ca.Function("arm_g", [q, w], [g], ["q", "w"], ["g"])
+    kinematics = ca.Function(
+        "arm_kinematics",
+        [q],
+        [_matrix(pose.points), ca.jacobian(tip, q)],
+        ["q"],
+        ["points", "J_tip"],
+    )
+    static_load = ca.Function("arm_static_load", [q, w], [load], ["q", "w"], ["tau"])
+
+    free = _dynamics(p, x, u, ca.SX.zeros(P), contact=False).xdot
+    g0 = ca.substitute(g, w, ca.SX.zeros(P))
+    k = ca.DM([a.stiffness for a in p.actuators])
+    rest = ca.vertcat(q + g0 / k, zeros, q, zeros, zeros)
+    A = ca.substitute(ca.jacobian(free, x), ca.vertcat(x, u), ca.vertcat(rest, g0))
+    linearisation = ca.Function("arm_linearisation", [q], [A], ["q"], ["A"])
+    return ArmSymbolic(
+        n, P, ode, outputs, mass_matrix, gravity, kinematics, static_load, linearisation
+    )
+
+
+def rk4_step(sym: ArmSymbolic, dt: float, substeps: int) -> ca.Function:
+    """``step(x, u, w) -> x(t + dt)``: ``substeps`` classical RK4 steps of ``dt / substeps``
+    with ``u`` and ``w`` held constant (zero-order hold), expanded into one SX Function."""
+    n, P = sym.n, sym.n_payloads
+    x0, u, w = ca.SX.sym("x", 5 * n), ca.SX.sym("u", n), ca.SX.sym("w", P)
+    h = dt / substeps
+    x = x0
+    for _ in range(substeps):
+        k1 = sym.ode(x, u, w)
+        k2 = sym.ode(x + 0.5 * h * k1, u, w)
+        k3 = sym.ode(x + 0.5 * h * k2, u, w)
+        k4 = sym.ode(x + h * k3, u, w)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return ca.Function("arm_step", [x0, u, w], [x], ["x", "u", "w"], ["x_next"])

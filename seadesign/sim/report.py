@@ -1,0 +1,114 @@
+"""The simulation report: per scenario a figure (reference and controlled quantity per joint for
+every controller, and the errors), the metrics table and the baseline ratios."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from seadesign.design.report import _png, _pyplot
+from seadesign.sim.runs import Run
+from seadesign.spec.spec import Spec
+
+COLORS = {"proposed": "tab:red", "pid": "tab:blue", "dob": "tab:green"}
+
+
+def scenario_figure(runs: list[Run]) -> bytes:
+    """Rows: joints; left: reference and controlled quantity, right: error (all controllers)."""
+    plt = _pyplot()
+    first = runs[0].result
+    n = len(first.joint_names)
+    fig, axes = plt.subplots(n, 2, figsize=(11.0, 2.4 * n + 0.6), squeeze=False, sharex=True)
+    for i, name in enumerate(first.joint_names):
+        unit = "rad" if first.modes[i] == "position" else "N m"
+        a, b = axes[i]
+        a.plot(first.t, first.reference[:, i], color="k", lw=1.0, ls="--", label="reference")
+        for r in runs:
+            res = r.result
+            c = COLORS.get(res.controller)
+            a.plot(res.t, res.controlled[:, i], color=c, lw=0.9, label=res.controller)
+            b.plot(res.t, res.error[:, i], color=c, lw=0.9, label=res.controller)
+        a.set_ylabel(f"{name} [{unit}]")
+        b.set_ylabel(f"error [{unit}]")
+        for ax in (a, b):
+            ax.grid(True, alpha=0.3)
+    axes[0][0].legend(fontsize=7, loc="best")
+    axes[-1][0].set_xlabel("t [s]")
+    axes[-1][1].set_xlabel("t [s]")
+    kind = "link angle" if first.modes[0] == "position" else "spring torque"
+    fig.suptitle(f"{first.scenario}: {kind}", fontsize=9)
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.08, top=0.93, wspace=0.25, hspace=0.25)
+    return _png(fig)
+
+
+def _fmt(x: Any) -> str:
+    return "-" if x is None else f"{x:.3g}"
+
+
+def markdown(spec: Spec, runs: list[Run]) -> str:
+    lines = [
+        f"# Simulation report: `{spec.name}`",
+        "",
+        f"Spec SHA-256 `{spec.sha256}`. Plant: the spec's actual parameters (seeded "
+        "uncertainty, friction, hysteresis, payloads, contact), 23-bit-class encoders and "
+        "differenced velocities as configured; plant integrated by fixed-step RK4 between "
+        "samples. Errors after each scenario's settling window.",
+        "",
+    ]
+    by_scenario: dict[str, list[Run]] = {}
+    for r in runs:
+        by_scenario.setdefault(r.scenario.name, []).append(r)
+    for name, group in by_scenario.items():
+        lines += [f"## Scenario `{name}`", ""]
+        chk = next((r.coupling for r in group if r.coupling is not None), None)
+        if chk is not None:
+            verdict = "stable" if chk.stable else "UNSTABLE"
+            lines += [
+                "Linearised coupled arm along the scenario's postures with the proposed "
+                f"(decentralised) controllers: **{verdict}**; {chk.summary()}.",
+                "",
+            ]
+        lines += [
+            f"![{name}]({name}.png)",
+            "",
+            "| controller | joint | rms error | max error | settling s | overshoot % "
+            "| peak torque | rms torque | saturated s |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        for r in group:
+            for j, m in r.metrics["joints"].items():
+                lines.append(
+                    f"| {r.result.controller} | {j} | {_fmt(m['rms_error'])} {m['unit']} | "
+                    f"{_fmt(m['max_error'])} | {_fmt(m['settling_time'])} | "
+                    f"{_fmt(m['overshoot_percent'])} | {_fmt(m['peak_torque'])} | "
+                    f"{_fmt(m['rms_torque'])} | {_fmt(m['saturation_time'])} |"
+                )
+        proposed = next((r for r in group if r.result.controller == "proposed"), None)
+        others = [r for r in group if r.result.controller != "proposed"]
+        if proposed is not None and others:
+            lines += [
+                "",
+                "RMS error of each baseline divided by the proposed controller's:",
+                "",
+                "| joint | " + " | ".join(r.result.controller for r in others) + " |",
+                "|---|" + "---|" * len(others),
+            ]
+            for j, m in proposed.metrics["joints"].items():
+                ratios = []
+                for r in others:
+                    base = r.metrics["joints"][j]["rms_error"]
+                    ratios.append(f"{base / m['rms_error']:.3g}" if m["rms_error"] > 0 else "inf")
+                lines.append(f"| {j} | " + " | ".join(ratios) + " |")
+        rtf = ", ".join(
+            f"{r.result.controller} {r.result.info['real_time_factor']:.3g}x" for r in group
+        )
+        lines += ["", f"Real-time factor: {rtf}.", ""]
+    return "\n".join(lines) + "\n"
+
+
+def report_files(spec: Spec, runs: list[Run]) -> dict[str, bytes]:
+    files: dict[str, bytes] = {}
+    names = list(dict.fromkeys(r.scenario.name for r in runs))
+    for name in names:
+        files[f"{name}.png"] = scenario_figure([r for r in runs if r.scenario.name == name])
+    files["report.md"] = markdown(spec, runs).encode()
+    return files

@@ -1,0 +1,131 @@
+"""Running a spec's scenarios: designs per mode, controllers, closed loops, metrics.
+
+A scenario may control every joint in force or in position mode whatever the joint's default
+(the paper runs position and force experiments on one robot), so designs are made per set of
+modes and cached. The same designs feed the proposed controller and the baselines.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any
+
+from seadesign.design.controller import ProposedController, discretise
+from seadesign.design.pipeline import Design, design
+from seadesign.results import Controller, SimulationResult
+from seadesign.sim.metrics import metrics
+from seadesign.sim.simulate import build_plant, scenario_modes, simulate, spec_for_modes
+from seadesign.spec.scenarios import Scenario
+from seadesign.spec.spec import Mode, Spec
+
+CONTROLLERS = ("proposed", "pid", "dob")
+
+
+@dataclass(frozen=True)
+class Run:
+    scenario: Scenario
+    result: SimulationResult
+    metrics: dict[str, Any]
+    coupling: Any = None  # coupling.CouplingScan of the proposed design (arm scenarios)
+
+
+class Designs:
+    """Designs of a spec per tuple of joint modes (each made once)."""
+
+    def __init__(self, spec: Spec) -> None:
+        self.spec = spec
+        self._cache: dict[tuple[Mode, ...], Design] = {}
+
+    def for_modes(self, modes: tuple[Mode, ...]) -> Design:
+        if modes not in self._cache:
+            self._cache[modes] = design(spec_for_modes(self.spec, modes))
+        return self._cache[modes]
+
+    def for_scenario(self, sc: Scenario) -> Design:
+        return self.for_modes(scenario_modes(self.spec, sc))
+
+
+def make_controller(name: str, d: Design) -> Controller:
+    """A fresh controller of the given kind for a design (all joints)."""
+    T = d.spec.sample_time
+    if name == "proposed":
+        return ProposedController([discretise(jd, T, jd.spec.torque_limit) for jd in d.joints])
+    from seadesign.sim.baselines import DobPdController, PidController
+
+    if name == "pid":
+        return PidController(list(d.joints), T)
+    if name == "dob":
+        return DobPdController(list(d.joints), T)
+    raise ValueError(f"unknown controller {name!r} (expected one of {', '.join(CONTROLLERS)})")
+
+
+def run_scenarios(
+    spec: Spec,
+    scenarios: Iterable[Scenario],
+    controllers: Iterable[str],
+    progress: Callable[[str, float], None] | None = None,
+) -> list[Run]:
+    """Simulate every scenario with every controller (the plant is built once per scenario)."""
+    designs = Designs(spec)
+    runs = []
+    for sc in scenarios:
+        d = designs.for_scenario(sc)
+        plant = build_plant(d.spec, sc)
+        check = None
+        if len(plant.arms) == 1 and len(d.joints) > 1:
+            from seadesign.sim.coupling import scan, scenario_postures
+
+            check = scan(d, plant.arms[0], scenario_postures(d.spec, sc))
+        for name in controllers:
+            ctrl = make_controller(name, d)
+            label = f"{sc.name}/{name}"
+
+            def report(f: float, label: str = label) -> None:
+                if progress is not None:
+                    progress(label, f)
+
+            res = simulate(d.spec, sc, ctrl, plant, report)
+            runs.append(Run(sc, res, metrics(res), check if name == "proposed" else None))
+    return runs
+
+
+def _finite(value: Any) -> Any:
+    """JSON has no NaN/inf: a diverged run's metrics become null."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def metrics_document(runs: list[Run]) -> dict[str, Any]:
+    """``{"scenarios": {S: {"controllers": {C: {"joints": {J: {...}}, ...}}}}}``; non-finite
+    numbers (a diverged run) are null."""
+    out: dict[str, Any] = {"scenarios": {}}
+    for r in runs:
+        sc = out["scenarios"].setdefault(
+            r.scenario.name,
+            {"duration": r.scenario.duration, "settle": r.scenario.settle, "controllers": {}},
+        )
+        if r.coupling is not None:
+            c = r.coupling
+            sc["coupled_linear_check"] = {
+                "stable": c.stable,
+                "postures": c.n_postures,
+                "worst_time": c.time,
+                "worst_posture": list(c.check.posture),
+                "rightmost_eigenvalues": [[z.real, z.imag] for z in c.check.eigenvalues],
+                "inertia_ratio_range": list(c.ratio_range),
+                "single_joint_tolerance": list(c.tolerance),
+            }
+        sc["controllers"][r.result.controller] = {
+            "joints": r.metrics["joints"],
+            "wall_time": r.result.wall_time,
+            "real_time_factor": r.result.info["real_time_factor"],
+            "plant_steps_per_sample": r.result.plant_steps_per_sample,
+        }
+    return dict(_finite(out))

@@ -1,0 +1,373 @@
+"""Closed-loop simulation: a spec's scenario, its actual plant, sensors and a controller.
+
+The plant is integrated with fixed-step RK4, ``substeps`` steps per controller period with the
+torque held (``plants.arm``): deterministic, matched to the sampled controller (a zero-order
+hold is exactly what the drive applies) and cheap; the substep count resolves the fastest
+plant mode (spring, friction slope, ball contact). Everything that is random (uncertain
+parameters, sensor noise) is drawn from explicit seeds in the spec.
+
+True disturbances (for the traces) follow Eqs. (3)-(4) against the *nominal* design model:
+``tau_mtc = u - k_n (qJ - qm) - J_n qJ'' - b_Jn qJ'`` and ``tau_mmtc = k_n (qJ - qm) -
+m_n qm'' - b_mn qm'``, with the true accelerations differentiated from the logged velocities.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from seadesign.results import Controller, SimulationResult
+from seadesign.sim.plants import (
+    Actuator,
+    Arm,
+    ArmParameters,
+    Ball,
+    Friction,
+    Hysteresis,
+    Link,
+    PayloadSlot,
+)
+from seadesign.sim.sensors import SensorModel, Sensors
+from seadesign.spec.references import sample
+from seadesign.spec.scenarios import UNCERTAIN_KEYS, Scenario
+from seadesign.spec.spec import Mode, Spec
+
+Array = NDArray[np.float64]
+
+#: Smoothing velocity of the friction law's tanh (rad/s): far below the velocities of the
+#: scenarios (~0.1-1 rad/s), so friction is near-ideal Coulomb/Stribeck outside stiction. At
+#: 1e-3 the stiction slope became the fastest plant mode (33 RK4 substeps per sample on the arm
+#: instead of ~6) while the bench metrics moved by < 7 % (rms error 2.95e-4 vs 2.78e-4 rad).
+FRICTION_SMOOTHING = 1e-2
+#: A bench (no robot section) has a link of this length for the 2D view (m); it has no mass of
+#: its own: its inertia is the joint's link inertia.
+BENCH_LINK_LENGTH = 0.4
+
+
+@dataclass(frozen=True)
+class Plant:
+    """The actual plant of a spec: one arm, or one single-link bench per joint."""
+
+    arms: tuple[Arm, ...]
+    joint_of_arm: tuple[tuple[int, ...], ...]  # joints (spec indices) of each arm
+    stiffness: Array  # actual k per joint (for the actual spring torque)
+    slots: tuple[PayloadSlot, ...]
+
+
+def actual_parameters(spec: Spec, ball: Ball | None, slots: tuple[PayloadSlot, ...]) -> Any:
+    """The simulated plant's parameters: nominal values perturbed by the spec's uncertainty
+    (uniform, relative, seeded) and overridden by explicit values."""
+    data = spec.data
+    actual = data.get("actual") or {}
+    unc = actual.get("uncertainty") or {}
+    rng = np.random.default_rng(actual.get("seed", 0))
+    n = len(spec.joints)
+    # One draw per joint and key, in a fixed order, whether used or not: adding an explicit
+    # value for one parameter does not change the draws of the others.
+    draws = rng.uniform(-1.0, 1.0, size=(n, len(UNCERTAIN_KEYS)))
+    factor = {k: 1.0 + unc.get(k, 0.0) * draws[:, i] for i, k in enumerate(UNCERTAIN_KEYS)}
+    explicit = actual.get("joints") or [{} for _ in range(n)]
+    actuators, mfric, lfric, hyst = [], [], [], []
+    for i, j in enumerate(spec.joints):
+        e = explicit[i]
+        nom = j.nominal
+
+        def val(key: str, nominal: float, i: int = i, e: dict[str, Any] = e) -> float:
+            return float(e[key]) if key in e else nominal * float(factor[key][i])
+
+        actuators.append(
+            Actuator(
+                motor_inertia=val("motor_inertia", nom.motor_inertia),
+                motor_damping=val("motor_damping", nom.motor_damping),
+                stiffness=val("stiffness", nom.stiffness),
+                link_damping=val("link_damping", nom.link_damping),
+            )
+        )
+        mfric.append(_friction(e.get("motor_friction")))
+        lfric.append(_friction(e.get("link_friction")))
+        h = e.get("hysteresis")
+        hyst.append(Hysteresis(h["max_torque"], h["stiffness"]) if h else Hysteresis())
+    robot = data.get("robot")
+    if robot is not None:
+        links = tuple(
+            Link(
+                length=lk["length"],
+                mass=lk["mass"] * float(factor["link_mass"][i]),
+                com=lk["com"],
+                inertia=lk["inertia"] * float(factor["link_inertia"][i]),
+            )
+            for i, lk in enumerate(robot["links"])
+        )
+        return [
+            ArmParameters(
+                links=links,
+                actuators=tuple(actuators),
+                motor_friction=tuple(mfric),
+                link_friction=tuple(lfric),
+                hysteresis=tuple(hyst),
+                gravity=robot["gravity"],
+                tip_radius=robot["tip_radius"],
+                ball=ball,
+                payload_slots=slots,
+            )
+        ]
+    benches = []
+    for i, j in enumerate(spec.joints):
+        e = explicit[i]
+        inertia = (
+            float(e["link_inertia"])
+            if "link_inertia" in e
+            else (j.nominal.link_inertia * float(factor["link_inertia"][i]))
+        )
+        benches.append(
+            ArmParameters(
+                links=(Link(BENCH_LINK_LENGTH, 0.0, 0.0, inertia),),
+                actuators=(actuators[i],),
+                motor_friction=(mfric[i],),
+                link_friction=(lfric[i],),
+                hysteresis=(hyst[i],),
+                gravity=0.0,
+            )
+        )
+    return benches
+
+
+def _friction(f: dict[str, Any] | None) -> Friction:
+    if not f:
+        return Friction()
+    static = f["static"] if f.get("static") is not None else f["coulomb"]
+    return Friction(f["coulomb"], static, f["stribeck_velocity"], FRICTION_SMOOTHING)
+
+
+def build_plant(spec: Spec, sc: Scenario) -> Plant:
+    slots = tuple(PayloadSlot(p.link, p.position) for p in sc.payloads)
+    ball = (
+        Ball(sc.ball.x, sc.ball.y, sc.ball.radius, sc.ball.stiffness, sc.ball.damping)
+        if sc.ball
+        else None
+    )
+    params = actual_parameters(spec, ball, slots)
+    arms = tuple(Arm(p, spec.sample_time, sc.substeps) for p in params)
+    joints = (
+        (tuple(range(len(spec.joints))),)
+        if len(arms) == 1 and spec.data.get("robot")
+        else tuple((i,) for i in range(len(arms)))
+    )
+    k = np.concatenate([[a.stiffness for a in p.actuators] for p in params])
+    return Plant(arms=arms, joint_of_arm=joints, stiffness=k, slots=slots)
+
+
+def scenario_modes(spec: Spec, sc: Scenario) -> tuple[Mode, ...]:
+    return tuple(Mode(sc.mode) if sc.mode else j.mode for j in spec.joints)
+
+
+def spec_for_modes(spec: Spec, modes: tuple[Mode, ...]) -> Spec:
+    """The spec with each joint's mode replaced (a scenario may control force or position)."""
+    from seadesign.spec.spec import validate_spec
+
+    if all(j.mode is m for j, m in zip(spec.joints, modes, strict=True)):
+        return spec
+    data = spec.data
+    for j, m in zip(data["joints"], modes, strict=True):
+        j["mode"] = m.value
+    return replace(validate_spec(data, spec.source), source=spec.source)
+
+
+def _permutation(plant: Plant, n: int) -> NDArray[np.intp]:
+    """Indices into the concatenated arm states giving [qJ, qJ', qm, qm'] per joint."""
+    perm = np.empty(4 * n, dtype=np.intp)
+    offset = 0
+    for arm, js in zip(plant.arms, plant.joint_of_arm, strict=True):
+        m = len(js)
+        for local, j in enumerate(js):
+            perm[4 * j : 4 * j + 4] = offset + np.array([0, m, 2 * m, 3 * m]) + local
+        offset += arm.n_states
+    return perm
+
+
+def simulate(
+    spec: Spec,
+    sc: Scenario,
+    controller: Controller,
+    plant: Plant | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> SimulationResult:
+    """Run ``sc`` with ``controller`` on the spec's actual plant; everything sampled at T."""
+    plant = plant if plant is not None else build_plant(spec, sc)
+    n = len(spec.joints)
+    modes = scenario_modes(spec, sc)
+    T = spec.sample_time
+    N = math.floor(sc.duration / T + 1e-9) + 1
+    t: Array = np.arange(N, dtype=np.float64) * T
+    q0 = np.array(sc.initial if sc.initial is not None else [0.0] * n)
+    masses = np.array([p.mass for p in sc.payloads])
+    attach_at = np.array([p.time for p in sc.payloads])
+    # At rest at t = 0, springs holding the initial posture (payloads attached at t <= 0 too).
+    w = np.where(attach_at <= 0.0, masses, 0.0)
+    arms, groups = plant.arms, [list(js) for js in plant.joint_of_arm]
+    bounds = np.cumsum([0] + [a.n_states for a in arms])
+    state = np.concatenate(
+        [
+            a.rest_state(q0[js], w if a.n_payloads else None)
+            for a, js in zip(arms, groups, strict=True)
+        ]
+    )
+    perm = _permutation(plant, n)
+    sensors = Sensors(SensorModel.from_data(spec.data.get("sensors")), n, T, N)
+    y = sensors.reset(state[perm])
+    # References start where the robot is: the link angle, or the measured spring torque.
+    R = np.zeros((N, 5 * n))
+    for i, ref in enumerate(sc.references):
+        rest = (
+            y[4 * i + 2]
+            if modes[i] is Mode.POSITION
+            else spec.joints[i].nominal.stiffness * (y[4 * i] - y[4 * i + 2])
+        )
+        vals = sample(ref, t, float(rest))
+        if modes[i] is Mode.FORCE:
+            vals[:, 3:] = 0.0
+        R[:, 5 * i : 5 * i + 5] = vals
+    controller.reset(y)
+    X = np.empty((N, 4 * n))
+    Y = np.empty((N, 4 * n))
+    U = np.empty((N, n))
+    flags = np.zeros((N, n), dtype=np.int32)
+    E = np.empty((N, 6 * n)) if controller.estimates() is not None else None
+    events: dict[int, list[int]] = {}
+    for idx, k in enumerate(np.searchsorted(t, attach_at - 1e-12)):
+        events.setdefault(int(k), []).append(idx)
+    every = max(1, N // 100)
+    single = len(arms) == 1
+    arm0 = arms[0]
+    w_arg = w if arm0.n_payloads else None
+    has_flags = hasattr(controller, "flags")
+    x_true = state[perm]
+    t_start = time.perf_counter()
+    for k in range(N):
+        if k in events:
+            for idx in events[k]:
+                w[idx] = masses[idx]
+        u = controller.step(y, R[k])
+        X[k] = x_true
+        Y[k] = y
+        U[k] = u
+        if has_flags:
+            flags[k] = controller.flags  # type: ignore[attr-defined]
+        if E is not None:
+            E[k] = controller.estimates()
+        if single:
+            state = arm0.step(state, u, w_arg)
+        else:
+            state = np.concatenate(
+                [a.step(state[bounds[i] : bounds[i + 1]], u[groups[i]]) for i, a in enumerate(arms)]
+            )
+        x_true = state[perm]
+        y = sensors.measure(x_true)
+        if progress is not None and k % every == 0:
+            progress(k / N)
+    wall = time.perf_counter() - t_start
+    if progress is not None:
+        progress(1.0)
+    return _result(spec, sc, controller, plant, modes, t, R, X, Y, U, flags, E, wall)
+
+
+def _result(
+    spec: Spec,
+    sc: Scenario,
+    controller: Controller,
+    plant: Plant,
+    modes: tuple[Mode, ...],
+    t: Array,
+    R: Array,
+    X: Array,
+    Y: Array,
+    U: Array,
+    flags: NDArray[np.int32],
+    E: Array | None,
+    wall: float,
+) -> SimulationResult:
+    from seadesign.design.controller import FLAG_SATURATED
+
+    n = len(spec.joints)
+    T = spec.sample_time
+    nom = [j.nominal for j in spec.joints]
+    ref = R[:, 0::5]
+    qJ, dqJ, qm, dqm = (X[:, c::4] for c in range(4))
+    ddqJ = np.gradient(dqJ, T, axis=0)
+    ddqm = np.gradient(dqm, T, axis=0)
+    kn = np.array([p.stiffness for p in nom])
+    Jn = np.array([p.motor_inertia for p in nom])
+    bJ = np.array([p.motor_damping for p in nom])
+    mn = np.array([p.link_inertia for p in nom])
+    bm = np.array([p.link_damping for p in nom])
+    tau_n = kn * (qJ - qm)
+    dist = np.empty((t.size, 2 * n))
+    dist[:, 0::2] = U - tau_n - Jn * ddqJ - bJ * dqJ  # Eq. (3), against the nominal model
+    dist[:, 1::2] = tau_n - mn * ddqm - bm * dqm  # Eq. (4)
+    force = np.array([m is Mode.FORCE for m in modes])
+    actual = np.where(force, plant.stiffness * (qJ - qm), qm)
+    measured = np.where(force, kn * (Y[:, 0::4] - Y[:, 2::4]), Y[:, 2::4])
+    points, contact = _geometry(plant, qm, X, U, n)
+    ball = None
+    if sc.ball is not None:
+        ball = (sc.ball.x, sc.ball.y, sc.ball.radius)
+    return SimulationResult(
+        scenario=sc.name,
+        controller=controller.name,
+        joint_names=tuple(j.name for j in spec.joints),
+        modes=tuple(m.value for m in modes),
+        t=t,
+        reference=ref,
+        controlled=actual,
+        measured_controlled=measured,
+        motor_torque=U,
+        saturated=(flags & FLAG_SATURATED) != 0,
+        y=Y,
+        x=X,
+        disturbance=dist,
+        estimate=E,
+        points=points,
+        contact_force=contact,
+        ball=ball,
+        settle_time=sc.settle,
+        wall_time=wall,
+        plant_steps_per_sample=plant.arms[0].substeps,
+        info={"real_time_factor": float(t[-1] / wall) if wall > 0 else math.inf},
+        r=R,
+    )
+
+
+def _geometry(plant: Plant, qm: Array, X: Array, U: Array, n: int) -> tuple[Array, Array]:
+    """Joint and tip positions per sample (forward kinematics), and the contact force."""
+    N = qm.shape[0]
+    if len(plant.arms) == 1 and plant.joint_of_arm[0] == tuple(range(n)) and n > 0:
+        arm = plant.arms[0]
+        lengths = np.array([lk.length for lk in arm.params.links])
+        angles = np.cumsum(qm, axis=1)
+        steps = np.stack([lengths * np.cos(angles), lengths * np.sin(angles)], axis=2)
+        points = np.concatenate([np.zeros((N, 1, 2)), np.cumsum(steps, axis=1)], axis=1)
+        contact = np.zeros((N, 2))
+        if arm.params.ball is not None:
+            # Hysteresis state is not logged; it does not enter the contact force.
+            x = np.zeros(arm.n_states)
+            for k in range(N):
+                x[: 4 * n] = _unpermute(X[k], n)
+                contact[k] = arm.outputs(x, U[k]).contact_force
+        return points, contact
+    # Benches: each link drawn from its own base, side by side.
+    points = np.zeros((N, n + 1, 2))
+    for j in range(n):
+        points[:, j + 1, 0] = j * 2 * BENCH_LINK_LENGTH + BENCH_LINK_LENGTH * np.cos(qm[:, j])
+        points[:, j + 1, 1] = BENCH_LINK_LENGTH * np.sin(qm[:, j])
+    return points, np.zeros((N, 2))
+
+
+def _unpermute(row: Array, n: int) -> Array:
+    """[qJ, qJ', qm, qm'] per joint -> [qJ (n), qJ' (n), qm (n), qm' (n)] (one arm)."""
+    return np.concatenate([row[c::4] for c in range(4)])

@@ -1,0 +1,440 @@
+"""The simulation part of a spec: robot, actual plant, sensors and scenarios (format version 1).
+
+All sections are optional for ``synth``; ``simulate`` needs ``scenarios``. Without a ``robot``
+section each joint is simulated alone on a test bench (link on a fixed base, no gravity, link
+inertia from ``actual`` or the nominal one). SI units and radians throughout.
+
+References (one per joint, per scenario):
+
+* ``step``: piecewise-constant targets joined by C4-smooth transitions of ``transition``
+  seconds (the 9th-order polynomial whose first four derivatives vanish at both ends), because
+  position mode needs the reference up to its 4th derivative; ``start`` is the value before the
+  first step (default: where the robot is at t = 0: the initial link angle, or the spring torque
+  holding the initial posture);
+* ``sine``: ``offset + amplitude sin(2 pi frequency t + phase)``;
+* ``constant``: ``value`` (default: as ``start`` above).
+
+With ``relative: true`` every value (start, step targets, offset, constant) is an offset from
+where the robot is at t = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from seadesign.errors import Problem
+from seadesign.spec.schema import Boolean, Choice, Identifier, Number, Record, Seq, join
+
+UNCERTAIN_KEYS = (
+    "motor_inertia",
+    "motor_damping",
+    "stiffness",
+    "link_damping",
+    "link_mass",
+    "link_inertia",
+)
+
+_LINK = Record(
+    description="A rigid link, base to tip.",
+    fields={
+        "length": Number("m", "joint to next joint (or tip)", gt=0.0),
+        "mass": Number("kg", "", ge=0.0),
+        "com": Number("m", "centre of mass, distance from the link's joint", ge=0.0),
+        "inertia": Number("kg m^2", "about the centre of mass", ge=0.0),
+    },
+    required=("length", "mass", "com", "inertia"),
+)
+
+ROBOT_FORMAT = Record(
+    description="Planar arm in a vertical plane, one link per joint (the paper's Fig. 2).",
+    fields={
+        "gravity": Number("m/s^2", "along -y", ge=0.0),
+        "tip_radius": Number("m", "radius of the tip, for contact", ge=0.0),
+        "links": Seq(_LINK, "one per joint, in joint order", min_items=1),
+    },
+    required=("links",),
+    defaults={"gravity": 9.81, "tip_radius": 0.0},
+)
+
+_FRICTION = Record(
+    description="Stribeck friction: (Fc + (Fs - Fc) exp(-(v/vs)^2)) tanh(v/v_eps).",
+    fields={
+        "coulomb": Number("N m", "Fc", ge=0.0),
+        "static": Number("N m", "Fs (>= Fc for a Stribeck dip)", ge=0.0),
+        "stribeck_velocity": Number("rad/s", "vs", gt=0.0),
+    },
+    required=("coulomb",),
+    defaults={"static": None, "stribeck_velocity": 0.01},
+)
+
+_ACTUAL_JOINT = Record(
+    description="Actual parameters of one joint (explicit values override the uncertainty).",
+    fields={
+        "motor_inertia": Number("kg m^2", "", gt=0.0),
+        "motor_damping": Number("N m s/rad", "", ge=0.0),
+        "stiffness": Number("N m/rad", "", gt=0.0),
+        "link_damping": Number("N m s/rad", "", ge=0.0),
+        "link_inertia": Number(
+            "kg m^2", "bench only (with a robot it comes from the links)", gt=0.0
+        ),
+        "motor_friction": _FRICTION,
+        "link_friction": _FRICTION,
+        "hysteresis": Record(
+            description="Dahl hysteresis in the gearbox: h' = sigma (qJ' - |qJ'| h / h_max).",
+            fields={
+                "max_torque": Number("N m", "h_max", ge=0.0),
+                "stiffness": Number("N m/rad", "sigma", gt=0.0),
+            },
+            required=("max_torque", "stiffness"),
+        ),
+    },
+)
+
+ACTUAL_FORMAT = Record(
+    description="The plant used for simulation, which differs from the nominal design model.",
+    fields={
+        "seed": Number("", "seed of the draw of uncertain parameters", ge=0, integer=True),
+        "uncertainty": Record(
+            description="Relative uncertainty: actual = nominal (1 + u U[-1, 1]).",
+            fields={k: Number("", "relative", ge=0.0, lt=1.0) for k in UNCERTAIN_KEYS},
+        ),
+        "joints": Seq(_ACTUAL_JOINT, "per joint, in joint order"),
+    },
+    defaults={"seed": 0},
+)
+
+SENSORS_FORMAT = Record(
+    description="Encoders on motor and link; velocities derived as a drive does.",
+    fields={
+        "encoder_bits": Number("bit", "counts per revolution = 2^bits", ge=4, le=32, integer=True),
+        "motor_angle_noise": Number("rad", "standard deviation", ge=0.0),
+        "link_angle_noise": Number("rad", "standard deviation", ge=0.0),
+        "velocity": Choice(
+            ("difference", "ideal"),
+            "difference: backward difference of the encoder angle; ideal: the true velocity",
+        ),
+        "velocity_filter": Number("rad/s", "first-order low-pass on differenced velocity", gt=0.0),
+        "seed": Number("", "noise seed", ge=0, integer=True),
+    },
+    defaults={
+        "encoder_bits": 23,
+        "motor_angle_noise": 0.0,
+        "link_angle_noise": 0.0,
+        "velocity": "difference",
+        "velocity_filter": None,
+        "seed": 0,
+    },
+)
+
+_REFERENCE = Record(
+    description="Reference of one joint: step | sine | constant.",
+    fields={
+        "type": Choice(("step", "sine", "constant"), ""),
+        "relative": Boolean("values are offsets from where the robot is at t = 0"),
+        "start": Number("rad or N m", "value before the first step"),
+        "steps": Seq(
+            Record(
+                fields={
+                    "time": Number("s", "", ge=0.0),
+                    "value": Number("rad or N m", ""),
+                },
+                required=("time", "value"),
+            ),
+            "targets, in time order",
+            min_items=1,
+        ),
+        "transition": Number("s", "duration of each smooth transition", gt=0.0),
+        "amplitude": Number("rad or N m", ""),
+        "frequency": Number("Hz", "", gt=0.0),
+        "offset": Number("rad or N m", ""),
+        "phase": Number("rad", ""),
+        "value": Number("rad or N m", ""),
+    },
+    required=("type",),
+)
+DEFAULT_TRANSITION = 0.2
+
+_REQUIRED_BY_TYPE = {"step": ("steps",), "sine": ("amplitude", "frequency"), "constant": ()}
+_ALLOWED_BY_TYPE = {
+    "step": {"type", "relative", "start", "steps", "transition"},
+    "sine": {"type", "relative", "amplitude", "frequency", "offset", "phase"},
+    "constant": {"type", "relative", "value"},
+}
+
+SCENARIO_FORMAT = Record(
+    description="A closed-loop run.",
+    fields={
+        "name": Identifier(31, "scenario name"),
+        "duration": Number("s", "", gt=0.0),
+        "settle": Number("s", "metrics use t >= settle", ge=0.0),
+        "mode": Choice(("position", "force"), "override every joint's mode"),
+        "initial": Seq(Number("rad", "initial link angle"), "per joint, at rest"),
+        "references": Seq(_REFERENCE, "one per joint", min_items=1),
+        "payloads": Seq(
+            Record(
+                fields={
+                    "link": Number("", "link index, 0 = first", ge=0, integer=True),
+                    "position": Number("m", "distance along the link from its joint", ge=0.0),
+                    "mass": Number("kg", "", gt=0.0),
+                    "time": Number("s", "attached at", ge=0.0),
+                },
+                required=("link", "position", "mass", "time"),
+            ),
+            "point masses attached during the run",
+        ),
+        "ball": Record(
+            description="A ball the tip can touch (Kelvin-Voigt contact, no pulling).",
+            fields={
+                "center": Seq(Number("m", ""), "[x, y]", min_items=2, max_items=2),
+                "radius": Number("m", "", gt=0.0),
+                "stiffness": Number("N/m", "", gt=0.0),
+                "damping": Number("N s/m", "", ge=0.0),
+            },
+            required=("center", "radius", "stiffness", "damping"),
+        ),
+        "substeps": Number(
+            "", "plant RK4 steps per sample (default: chosen)", ge=1, le=1000, integer=True
+        ),
+        "requirements": Seq(
+            Record(
+                description="Limits on one joint's metrics in this scenario (checked by verify).",
+                fields={
+                    "joint": Identifier(31, "joint name"),
+                    "max_error": Number("rad or N m", "after the settling window", gt=0.0),
+                    "rms_error": Number("rad or N m", "after the settling window", gt=0.0),
+                    "settling_time": Number("s", "", gt=0.0),
+                    "max_torque": Number("N m", "peak motor torque", gt=0.0),
+                    "max_saturation_time": Number("s", "time spent saturated", ge=0.0),
+                },
+                required=("joint",),
+            ),
+            "per-joint requirements",
+        ),
+    },
+    required=("name", "duration", "references"),
+    defaults={
+        "settle": 0.0,
+        "payloads": [],
+        "mode": None,
+        "initial": None,
+        "ball": None,
+        "substeps": None,
+    },
+)
+
+
+@dataclass(frozen=True)
+class Reference:
+    type: str
+    start: float | None = None
+    steps: tuple[tuple[float, float], ...] = ()
+    transition: float = 0.2
+    amplitude: float = 0.0
+    frequency: float = 0.0
+    offset: float = 0.0
+    phase: float = 0.0
+    value: float | None = None
+    relative: bool = False
+
+
+@dataclass(frozen=True)
+class Payload:
+    link: int
+    position: float
+    mass: float
+    time: float
+
+
+@dataclass(frozen=True)
+class Ball:
+    x: float
+    y: float
+    radius: float
+    stiffness: float
+    damping: float
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    duration: float
+    settle: float
+    mode: str | None
+    initial: tuple[float, ...] | None
+    references: tuple[Reference, ...]
+    payloads: tuple[Payload, ...]
+    ball: Ball | None
+    substeps: int | None
+    requirements: tuple[dict[str, Any], ...] = ()
+
+
+def check_simulation(data: dict[str, Any], n_joints: int, problems: list[Problem]) -> None:
+    """Cross-field rules of the simulation sections (on data that passed the format)."""
+    robot = data.get("robot")
+    if robot is not None and len(robot["links"]) != n_joints:
+        problems.append(
+            Problem(
+                "robot.links",
+                f"expected one link per joint ({n_joints}), got {len(robot['links'])}",
+            )
+        )
+    actual = data.get("actual")
+    if actual is not None and "joints" in actual and len(actual["joints"]) != n_joints:
+        problems.append(
+            Problem(
+                "actual.joints",
+                f"expected one entry per joint ({n_joints}), got {len(actual['joints'])}",
+            )
+        )
+    if actual is not None and robot is not None:
+        for i, j in enumerate(actual.get("joints", [])):
+            if "link_inertia" in j:
+                problems.append(
+                    Problem(
+                        join(join("actual.joints", i), "link_inertia"),
+                        "not allowed with a robot section: the links define the inertia",
+                    )
+                )
+    names = []
+    for i, sc in enumerate(data.get("scenarios") or []):
+        path = join("scenarios", i)
+        names.append((join(path, "name"), sc["name"]))
+        _check_scenario(
+            path,
+            sc,
+            n_joints,
+            robot is not None,
+            data["sample_time"],
+            problems,
+            tuple(j["name"] for j in data["joints"]),
+        )
+    seen: dict[str, str] = {}
+    for p, name in names:
+        if name in seen:
+            problems.append(Problem(p, f"duplicate scenario name {name!r} (first at {seen[name]})"))
+        seen.setdefault(name, p)
+
+
+def _check_scenario(
+    path: str,
+    sc: dict[str, Any],
+    n: int,
+    has_robot: bool,
+    sample_time: float,
+    problems: list[Problem],
+    joint_names: tuple[str, ...] = (),
+) -> None:
+    if sc["settle"] >= sc["duration"]:
+        problems.append(
+            Problem(
+                join(path, "settle"),
+                f"must be < duration ({sc['duration']:g} s), got {sc['settle']:g}",
+            )
+        )
+    if sc["duration"] < 10 * sample_time:
+        problems.append(Problem(join(path, "duration"), "must cover at least 10 samples"))
+    if len(sc["references"]) != n:
+        problems.append(
+            Problem(
+                join(path, "references"),
+                f"expected one per joint ({n}), got {len(sc['references'])}",
+            )
+        )
+    if sc.get("initial") is not None and len(sc["initial"]) != n:
+        problems.append(
+            Problem(
+                join(path, "initial"), f"expected one per joint ({n}), got {len(sc['initial'])}"
+            )
+        )
+    for i, ref in enumerate(sc["references"]):
+        rp = join(join(path, "references"), i)
+        kind = ref["type"]
+        for key in _REQUIRED_BY_TYPE[kind]:
+            if key not in ref:
+                problems.append(Problem(join(rp, key), f"required for type {kind}"))
+        for key in sorted(set(ref) - _ALLOWED_BY_TYPE[kind]):
+            problems.append(Problem(join(rp, key), f"not a field of type {kind}"))
+        if kind == "step" and "steps" in ref:
+            times = [s["time"] for s in ref["steps"]]
+            tr = ref.get("transition", DEFAULT_TRANSITION)
+            for k in range(1, len(times)):
+                if times[k] < times[k - 1] + tr:
+                    problems.append(
+                        Problem(
+                            join(join(join(rp, "steps"), k), "time"),
+                            "steps must be in time order and at least one transition apart "
+                            f"(previous at {times[k - 1]:g} s, transition {tr:g} s)",
+                        )
+                    )
+            if times and times[-1] + tr > sc["duration"]:
+                problems.append(
+                    Problem(
+                        join(join(join(rp, "steps"), len(times) - 1), "time"),
+                        "the last transition must end within the duration",
+                    )
+                )
+        if kind == "sine" and "frequency" in ref and ref["frequency"] * sample_time > 0.05:
+            problems.append(
+                Problem(
+                    join(rp, "frequency"),
+                    "must be at most 1/20 of the sample "
+                    f"rate ({0.05 / sample_time:g} Hz), got {ref['frequency']:g}",
+                )
+            )
+    for i, pl in enumerate(sc["payloads"]):
+        pp = join(join(path, "payloads"), i)
+        if not has_robot:
+            problems.append(Problem(pp, "payloads need a robot section"))
+            break
+        if pl["link"] >= n:
+            problems.append(
+                Problem(join(pp, "link"), f"must be < {n} (number of links), got {pl['link']}")
+            )
+        if pl["time"] >= sc["duration"]:
+            problems.append(Problem(join(pp, "time"), "must be within the duration"))
+    for i, req in enumerate(sc.get("requirements") or []):
+        if req["joint"] not in joint_names:
+            problems.append(
+                Problem(
+                    join(join(join(path, "requirements"), i), "joint"),
+                    f"unknown joint {req['joint']!r} (joints: {', '.join(joint_names)})",
+                )
+            )
+    if sc.get("ball") is not None and not has_robot:
+        problems.append(Problem(join(path, "ball"), "contact needs a robot section"))
+
+
+def scenario(sc: dict[str, Any]) -> Scenario:
+    refs = tuple(
+        Reference(
+            type=r["type"],
+            start=r.get("start"),
+            steps=tuple((s["time"], s["value"]) for s in r.get("steps", [])),
+            transition=r.get("transition", DEFAULT_TRANSITION),
+            amplitude=r.get("amplitude", 0.0),
+            frequency=r.get("frequency", 0.0),
+            offset=r.get("offset", 0.0),
+            phase=r.get("phase", 0.0),
+            value=r.get("value"),
+            relative=r.get("relative", False),
+        )
+        for r in sc["references"]
+    )
+    ball = sc.get("ball")
+    return Scenario(
+        name=sc["name"],
+        duration=sc["duration"],
+        settle=sc["settle"],
+        mode=sc.get("mode"),
+        initial=tuple(sc["initial"]) if sc.get("initial") is not None else None,
+        references=refs,
+        payloads=tuple(Payload(**p) for p in sc["payloads"]),
+        ball=Ball(
+            ball["center"][0], ball["center"][1], ball["radius"], ball["stiffness"], ball["damping"]
+        )
+        if ball is not None
+        else None,
+        substeps=sc.get("substeps"),
+        requirements=tuple(dict(r) for r in sc.get("requirements") or []),
+    )

@@ -1,0 +1,584 @@
+"""The spec file: its format (version 1), safe loading, validation and the frozen description.
+
+A spec describes, per joint, the nominal SEA model of Eq. (2)/(7) of Sariyildiz (joint side of
+any gearing, SI units, radians), the second-order disturbance observer (Eqs. 9-12), the pole
+region that the state-feedback gain of Eq. (18) must place the error dynamics in, and bounds on
+the third time derivative of the matched and mismatched disturbances (used for the certified
+ultimate error bound).
+
+Loading is safe: only plain YAML scalars, lists and mappings are built (no tags that construct
+objects), duplicate keys are refused, and ``5e3`` is read as a number (PyYAML's YAML 1.1 resolver
+would read it as a string). Every problem of a file is reported at once, each with its field path.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from dataclasses import dataclass
+from enum import StrEnum
+from pathlib import Path
+from typing import Any
+
+from seadesign.errors import Problem, SpecError
+from seadesign.spec.scenarios import (
+    ACTUAL_FORMAT,
+    ROBOT_FORMAT,
+    SCENARIO_FORMAT,
+    SENSORS_FORMAT,
+    Scenario,
+    check_simulation,
+    scenario,
+)
+from seadesign.spec.schema import (
+    INVALID,
+    Choice,
+    Const,
+    Either,
+    Identifier,
+    Number,
+    Record,
+    Seq,
+    Text,
+    check_unique,
+    join,
+)
+
+SPEC_FORMAT_VERSION = 1
+
+#: Largest |pole| * sample_time accepted for the observer and for the closed loop. At 0.5 the
+#: sampling rate is 4*pi ~ 12.6 times the pole frequency; the discrete observer (trapezoidal
+#: integration) is then still within a few per cent of the continuous design, whereas beyond
+#: ~1 the discretised observer departs qualitatively from the continuous one (see the notes,
+#: section 3). Faster observers need a shorter sample time.
+MAX_POLE_SAMPLE_PRODUCT = 0.5
+
+#: Smallest damping ratio accepted for explicit observer poles.
+MIN_OBSERVER_DAMPING = 0.1
+
+#: Longest spec or joint name: the spec name prefixes exported C symbols (``<name>_reset``),
+#: and C99 guarantees 31 significant characters for external identifiers (5.2.4.1).
+MAX_SPEC_NAME = 24
+MAX_JOINT_NAME = 31
+MAX_JOINTS = 64
+
+
+class Mode(StrEnum):
+    """What a joint controls: the link angle (position) or the spring torque (force)."""
+
+    POSITION = "position"
+    FORCE = "force"
+
+
+# --------------------------------------------------------------------------------------------
+# The format (one definition: validation and JSON Schema both come from it)
+# --------------------------------------------------------------------------------------------
+
+_NOMINAL = Record(
+    description="Nominal (design) model of the joint, Eq. (2); joint side of any gearing.",
+    fields={
+        "motor_inertia": Number("kg m^2", "J_n: motor inertia", gt=0.0),
+        "motor_damping": Number("N m s/rad", "b_Jn: motor viscous damping", ge=0.0),
+        "stiffness": Number("N m/rad", "k_n: spring stiffness", gt=0.0),
+        "link_inertia": Number("kg m^2", "m_n: link inertia", gt=0.0),
+        "link_damping": Number("N m s/rad", "b_mn: link viscous damping", ge=0.0),
+    },
+    required=("motor_inertia", "motor_damping", "stiffness", "link_inertia", "link_damping"),
+)
+
+_COMPLEX_PAIR = Record(
+    description="A complex-conjugate pole pair re +/- j im (counts as two poles).",
+    fields={
+        "re": Number("rad/s", "real part", lt=0.0),
+        "im": Number("rad/s", "imaginary part (> 0; the conjugate is implied)", gt=0.0),
+    },
+    required=("re", "im"),
+)
+
+_OBSERVER = Record(
+    description=(
+        "Second-order disturbance observer, Eqs. (9)-(12): error polynomial "
+        "s^3 + L1 s^2 + L2 s + L3. Give a bandwidth (binomial (s+g)^3) or three poles."
+    ),
+    fields={
+        "bandwidth": Number("rad/s", "g: all three observer poles at -g", gt=0.0),
+        "poles": Seq(
+            Either(Number("rad/s", "a real pole", lt=0.0), _COMPLEX_PAIR),
+            "three poles: real numbers < 0, or {re, im} pairs counting as two",
+            min_items=1,
+            max_items=3,
+        ),
+    },
+    exclusive=(("bandwidth", "poles"),),
+)
+
+_DESIGN = Record(
+    description="Pole region of the closed-loop error dynamics (LMI regions, Chilali-Gahinet).",
+    fields={
+        "decay_rate": Number("rad/s", "every closed-loop pole has Re <= -decay_rate", gt=0.0),
+        "min_damping": Number(
+            "", "every closed-loop pole has damping ratio >= this", ge=0.0, lt=1.0
+        ),
+        "max_natural_frequency": Number("rad/s", "every closed-loop pole has |s| <= this", gt=0.0),
+    },
+    required=("decay_rate", "min_damping", "max_natural_frequency"),
+)
+
+_BOUNDS = Record(
+    description="Bounds on the third time derivative of the disturbances (for the ultimate bound).",
+    fields={
+        "matched": Number("N m/s^3", "sup |d^3/dt^3 tau_dis^mtc|", ge=0.0, le=1e12),
+        "mismatched": Number("N m/s^3", "sup |d^3/dt^3 tau_dis^mmtc|", ge=0.0, le=1e12),
+    },
+    required=("matched", "mismatched"),
+)
+
+_JOINT = Record(
+    description="One SEA-driven joint.",
+    fields={
+        "name": Identifier(MAX_JOINT_NAME, "joint name (a C identifier, unique in the spec)"),
+        "mode": Choice(("position", "force"), "controlled quantity: link angle or spring torque"),
+        "nominal": _NOMINAL,
+        "observer": _OBSERVER,
+        "design": _DESIGN,
+        "disturbance_bounds": _BOUNDS,
+        "torque_limit": Number("N m", "motor torque saturation (default: none)", gt=0.0),
+        "force_regulariser": Record(
+            description=(
+                "Force mode: virtual spring/damper tying the reference generator's link to its "
+                "angle at reset (keeps unconstrained directions bounded); default none."
+            ),
+            fields={
+                "stiffness": Number("N m/rad", "Kv", ge=0.0),
+                "damping": Number("N m s/rad", "Bv", ge=0.0),
+            },
+            defaults={"stiffness": 0.0, "damping": 0.0},
+        ),
+    },
+    required=("name", "mode", "nominal", "observer", "design", "disturbance_bounds"),
+)
+
+SPEC_FORMAT = Record(
+    description="seadesign spec: SEA-driven joints to design robust motion controllers for.",
+    fields={
+        "seadesign": Const(SPEC_FORMAT_VERSION, "spec format version"),
+        "name": Identifier(MAX_SPEC_NAME, "spec name; prefixes the generated C symbols"),
+        "description": Text("free text"),
+        "sample_time": Number("s", "controller period", gt=0.0),
+        "joints": Seq(_JOINT, "the joints, in order", min_items=1, max_items=MAX_JOINTS),
+        "robot": ROBOT_FORMAT,
+        "actual": ACTUAL_FORMAT,
+        "sensors": SENSORS_FORMAT,
+        "scenarios": Seq(SCENARIO_FORMAT, "closed-loop runs for simulate/verify", min_items=1),
+    },
+    required=("seadesign", "name", "sample_time", "joints"),
+    defaults={"description": ""},
+)
+
+
+def json_schema() -> dict[str, Any]:
+    """JSON Schema (draft 2020-12) of the spec format, for editor completion."""
+    out = SPEC_FORMAT.schema()
+    out["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    out["title"] = f"seadesign spec, format version {SPEC_FORMAT_VERSION}"
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# The frozen description
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class NominalParameters:
+    """The five nominal parameters of Eq. (7)."""
+
+    motor_inertia: float
+    motor_damping: float
+    stiffness: float
+    link_inertia: float
+    link_damping: float
+
+    NAMES = ("motor_inertia", "motor_damping", "stiffness", "link_inertia", "link_damping")
+
+    def as_tuple(self) -> tuple[float, float, float, float, float]:
+        """(J_n, b_Jn, k_n, m_n, b_mn), the argument order of the symbolic model."""
+        return (
+            self.motor_inertia,
+            self.motor_damping,
+            self.stiffness,
+            self.link_inertia,
+            self.link_damping,
+        )
+
+
+@dataclass(frozen=True)
+class ObserverSpec:
+    """Observer poles (always three, conjugate pairs adjacent); ``bandwidth`` if binomial."""
+
+    poles: tuple[complex, complex, complex]
+    bandwidth: float | None = None
+
+
+@dataclass(frozen=True)
+class DesignRegion:
+    decay_rate: float
+    min_damping: float
+    max_natural_frequency: float
+
+
+@dataclass(frozen=True)
+class DisturbanceBounds:
+    matched: float
+    mismatched: float
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    name: str
+    mode: Mode
+    nominal: NominalParameters
+    observer: ObserverSpec
+    design: DesignRegion
+    disturbance_bounds: DisturbanceBounds
+    torque_limit: float = math.inf
+    force_regulariser: tuple[float, float] = (0.0, 0.0)  # (Kv N m/rad, Bv N m s/rad)
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A validated spec. ``canonical`` is the validated data as canonical JSON (hashed)."""
+
+    name: str
+    sample_time: float
+    joints: tuple[JointSpec, ...]
+    description: str
+    canonical: str
+    source: str = ""
+    scenarios: tuple[Scenario, ...] = ()
+
+    @property
+    def data(self) -> dict[str, Any]:
+        result: dict[str, Any] = json.loads(self.canonical)
+        return result
+
+    @property
+    def sha256(self) -> str:
+        return hashlib.sha256(self.canonical.encode()).hexdigest()
+
+
+def canonical_json(data: Any) -> str:
+    """Canonical JSON: sorted keys, no spaces, shortest round-trip floats, no NaN."""
+    return json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+# --------------------------------------------------------------------------------------------
+# Loading
+# --------------------------------------------------------------------------------------------
+
+#: YAML 1.2 floats, plus the YAML 1.1 spellings PyYAML accepts (underscores): unlike PyYAML's
+#: resolver this reads 5e3, -.5 and .5e3 as numbers.
+_FLOAT_RE = re.compile(
+    r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+    |[-+]?\.[0-9][0-9_]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?\.(?:inf|Inf|INF)
+    |\.(?:nan|NaN|NAN))$""",
+    re.X,
+)
+
+#: Largest number of values a spec may expand to (after YAML aliases): refuses "alias bombs"
+#: whose expansion would make validation take exponential time.
+MAX_EXPANDED_NODES = 200_000
+
+
+def _make_loader() -> type:
+    import yaml
+
+    class SpecLoader(yaml.SafeLoader):  # type: ignore[misc]
+        """SafeLoader that refuses duplicate keys and reads 5e3 as a float."""
+
+    def construct_mapping(loader: Any, node: Any, deep: bool = False) -> dict[Any, Any]:
+        # Duplicates are judged among the keys written in this mapping; keys brought in by a
+        # merge (<<: *anchor) may be overridden, as YAML's merge-key rules say.
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            if key_node.tag == "tag:yaml.org,2002:merge":
+                continue
+            key = loader.construct_object(key_node, deep=deep)
+            try:
+                hash(key)
+            except TypeError as err:
+                raise yaml.constructor.ConstructorError(
+                    None, None, "a mapping key must be a plain value", key_node.start_mark
+                ) from err
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key!r}", key_node.start_mark
+                )
+            seen.add(key)
+        loader.flatten_mapping(node)
+        out: dict[Any, Any] = {}
+        for key_node, value_node in node.value:
+            out[loader.construct_object(key_node, deep=deep)] = loader.construct_object(
+                value_node, deep=deep
+            )
+        return out
+
+    SpecLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, construct_mapping)
+    # Replace the float resolver so that exponent forms without a dot (5e3) are numbers.
+    resolvers = {
+        k: [r for r in v if r[0] != "tag:yaml.org,2002:float"]
+        for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
+    }
+    SpecLoader.yaml_implicit_resolvers = resolvers
+    SpecLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_RE, list("-+0123456789."))
+    # Timestamps and binary blobs are not part of the format: read them as what they look like.
+    SpecLoader.yaml_implicit_resolvers = {
+        k: [r for r in v if r[0] != "tag:yaml.org,2002:timestamp"]
+        for k, v in SpecLoader.yaml_implicit_resolvers.items()
+    }
+    return SpecLoader
+
+
+def parse_yaml(text: str, source: str = "") -> Any:
+    """Parse YAML text safely; syntax errors become a SpecError with line and column."""
+    import yaml
+
+    try:
+        data = yaml.load(text, Loader=_make_loader())
+    except yaml.MarkedYAMLError as err:
+        mark = err.problem_mark or err.context_mark
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "?"
+        what = err.problem or str(err)
+        raise SpecError([Problem("", f"not valid YAML at {where}: {what}")], source) from err
+    except yaml.YAMLError as err:
+        raise SpecError([Problem("", f"not valid YAML: {err}")], source) from err
+    except RecursionError as err:
+        raise SpecError([Problem("", "nested too deeply to be a spec")], source) from err
+    if data is None:
+        raise SpecError([Problem("", "the file is empty (expected a spec mapping)")], source)
+    if _expanded_size(data, MAX_EXPANDED_NODES) > MAX_EXPANDED_NODES:
+        raise SpecError(
+            [
+                Problem(
+                    "",
+                    f"the document expands to more than {MAX_EXPANDED_NODES} values "
+                    "(through YAML aliases); a spec is far smaller",
+                )
+            ],
+            source,
+        )
+    return data
+
+
+def _expanded_size(data: Any, limit: int) -> int:
+    """Number of values in ``data`` with aliases expanded, counting stops just past ``limit``."""
+    count = 0
+    stack = [data]
+    while stack and count <= limit:
+        item = stack.pop()
+        count += 1
+        if isinstance(item, dict):
+            stack.extend(item.keys())
+            stack.extend(item.values())
+        elif isinstance(item, list):
+            stack.extend(item)
+    return count
+
+
+#: Largest spec file read (a spec is a few kB; this refuses devices and runaway files early).
+MAX_SPEC_BYTES = 1 << 20
+
+
+def read_text(path: Path) -> str:
+    """Read an input file; unreadable files become a SpecError (exit code 2)."""
+    try:
+        with path.open("rb") as fh:
+            raw = fh.read(MAX_SPEC_BYTES + 1)
+        if len(raw) > MAX_SPEC_BYTES:
+            raise SpecError(
+                [Problem("", f"larger than {MAX_SPEC_BYTES} bytes; not a spec")], str(path)
+            )
+        return raw.decode("utf-8")
+    except FileNotFoundError as err:
+        raise SpecError([Problem("", "file not found")], str(path)) from err
+    except IsADirectoryError as err:
+        raise SpecError([Problem("", "is a directory, expected a spec file")], str(path)) from err
+    except UnicodeDecodeError as err:
+        raise SpecError([Problem("", f"not UTF-8 text ({err.reason})")], str(path)) from err
+    except OSError as err:
+        raise SpecError([Problem("", f"cannot read: {err.strerror}")], str(path)) from err
+
+
+def load_spec(path: str | Path) -> Spec:
+    """Read, parse and validate a spec file."""
+    p = Path(path)
+    return validate_spec(parse_yaml(read_text(p), str(p)), str(p))
+
+
+def _poles(data: dict[str, Any]) -> tuple[complex, ...]:
+    if "bandwidth" in data:
+        g = data["bandwidth"]
+        return (complex(-g), complex(-g), complex(-g))
+    out: list[complex] = []
+    for p in data["poles"]:
+        if isinstance(p, dict):
+            out += [complex(p["re"], p["im"]), complex(p["re"], -p["im"])]
+        else:
+            out.append(complex(p))
+    return tuple(out)
+
+
+def validate_spec(raw: Any, source: str = "") -> Spec:
+    """Validate parsed data against the format and the cross-field rules; all problems at once."""
+    problems: list[Problem] = []
+    data = SPEC_FORMAT.validate(raw, "", problems)
+    if data is INVALID:
+        # Cross-field rules still run on the parts that were valid, to report all at once.
+        data = None
+    joints_data = _valid_joints(raw) if data is None else list(enumerate(data["joints"]))
+    sample_time = None
+    if data is not None:
+        sample_time = data["sample_time"]
+    elif (
+        isinstance(raw, dict)
+        and Number("s", gt=0.0).validate(raw.get("sample_time"), "", []) is not INVALID
+    ):
+        sample_time = float(raw["sample_time"])
+
+    check_unique(
+        [(join(join("joints", i), "name"), j["name"]) for i, j in joints_data if "name" in j],
+        problems,
+        "joint name",
+    )
+    for i, j in joints_data:
+        _check_joint(i, j, sample_time, problems)
+    if data is not None:
+        check_simulation(data, len(data["joints"]), problems)
+    if problems:
+        raise SpecError(problems, source)
+    assert data is not None
+    joints = tuple(_joint(j) for j in data["joints"])
+    return Spec(
+        name=data["name"],
+        sample_time=data["sample_time"],
+        joints=joints,
+        description=data["description"],
+        canonical=canonical_json(data),
+        source=source,
+        scenarios=tuple(scenario(sc) for sc in data.get("scenarios") or []),
+    )
+
+
+def _valid_joints(raw: Any) -> list[tuple[int, dict[str, Any]]]:
+    """The parts of each joint that validate on their own (for cross-field checks on bad files)."""
+    if not isinstance(raw, dict) or not isinstance(raw.get("joints"), list):
+        return []
+    out = []
+    for i, j in enumerate(raw["joints"]):
+        if not isinstance(j, dict):
+            continue
+        part: dict[str, Any] = {}
+        for key in ("name", "observer", "design"):
+            if key in j and key in _JOINT.fields:
+                v = _JOINT.fields[key].validate(j[key], "", [])
+                if v is not INVALID:
+                    part[key] = v
+        out.append((i, part))
+    return out
+
+
+def _check_joint(
+    i: int, j: dict[str, Any], sample_time: float | None, problems: list[Problem]
+) -> None:
+    path = join("joints", i)
+    obs = j.get("observer")
+    if obs is not None and "poles" in obs:
+        n = sum(2 if isinstance(p, dict) else 1 for p in obs["poles"])
+        if n != 3:
+            problems.append(
+                Problem(
+                    join(join(path, "observer"), "poles"),
+                    f"expected exactly 3 poles (a {{re, im}} pair counts as 2), got {n}",
+                )
+            )
+            obs = None
+    if sample_time is None:
+        return
+    if obs is not None:
+        poles = _poles(obs)
+        worst = min(-p.real / abs(p) for p in poles)
+        if worst < MIN_OBSERVER_DAMPING:
+            problems.append(
+                Problem(
+                    join(join(path, "observer"), "poles"),
+                    f"a pole pair has damping ratio {worst:.3g}; need >= {MIN_OBSERVER_DAMPING:g} "
+                    "(a lightly damped observer rings on every disturbance change and its error "
+                    "bound grows as 1/damping)",
+                )
+            )
+        fastest = max(abs(p) for p in poles)
+        key = "bandwidth" if "bandwidth" in obs else "poles"
+        _check_rate(
+            join(join(path, "observer"), key),
+            "the observer pole at",
+            fastest,
+            sample_time,
+            problems,
+        )
+    design = j.get("design")
+    if design is not None:
+        _check_rate(
+            join(join(path, "design"), "max_natural_frequency"),
+            "a closed-loop natural frequency of",
+            design["max_natural_frequency"],
+            sample_time,
+            problems,
+        )
+
+
+def _round_down(x: float, digits: int = 3) -> float:
+    """``x`` rounded towards zero to ``digits`` significant digits (a limit safe to follow)."""
+    if x <= 0:
+        return x
+    scale = 10.0 ** (math.floor(math.log10(x)) - digits + 1)
+    return math.floor(x / scale * (1 + 1e-12)) * scale
+
+
+def _check_rate(
+    path: str, what: str, omega: float, sample_time: float, problems: list[Problem]
+) -> None:
+    product = omega * sample_time
+    if product > MAX_POLE_SAMPLE_PRODUCT:
+        problems.append(
+            Problem(
+                path,
+                f"sample_time {sample_time:g} s cannot support {what} {omega:g} rad/s: need "
+                f"|pole| * sample_time <= {MAX_POLE_SAMPLE_PRODUCT:g} "
+                f"(sample_time <= {_round_down(MAX_POLE_SAMPLE_PRODUCT / omega):g} s, or a slower "
+                f"pole <= {_round_down(MAX_POLE_SAMPLE_PRODUCT / sample_time):g} rad/s), got "
+                f"{product:.6g}",
+            )
+        )
+
+
+def _joint(j: dict[str, Any]) -> JointSpec:
+    obs = j["observer"]
+    poles = _poles(obs)
+    return JointSpec(
+        name=j["name"],
+        mode=Mode(j["mode"]),
+        nominal=NominalParameters(**j["nominal"]),
+        observer=ObserverSpec(poles=(poles[0], poles[1], poles[2]), bandwidth=obs.get("bandwidth")),
+        design=DesignRegion(**j["design"]),
+        disturbance_bounds=DisturbanceBounds(**j["disturbance_bounds"]),
+        torque_limit=j.get("torque_limit", math.inf),
+        force_regulariser=(
+            (j["force_regulariser"]["stiffness"], j["force_regulariser"]["damping"])
+            if "force_regulariser" in j
+            else (0.0, 0.0)
+        ),
+    )
