@@ -21,16 +21,15 @@ import scipy.linalg
 
 from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED
 from seadesign.design.pipeline import JointDesign, design_joint
-from seadesign.sim.baselines import (
+from seadesign.sim.baseline_tuning import (
     MIN_DELAY_MARGIN_SAMPLES,
     MIN_PHASE_MARGIN_DEG,
     BaselineTuning,
-    DobPdController,
     Kind,
-    PidController,
     observer_bandwidth,
     tune,
 )
+from seadesign.sim.baselines import DobPdController, PidController
 from seadesign.spec.spec import Mode, load_spec, validate_spec
 
 from .conftest import SPECS

@@ -23,6 +23,7 @@ import yaml
 from jsonschema import Draft202012Validator
 
 from seadesign.errors import EXIT_BAD_INPUT, SpecError
+from seadesign.spec.loading import parse_yaml
 from seadesign.spec.spec import (
     MAX_POLE_SAMPLE_PRODUCT,
     Mode,
@@ -30,7 +31,6 @@ from seadesign.spec.spec import (
     canonical_json,
     json_schema,
     load_spec,
-    parse_yaml,
     validate_spec,
 )
 

@@ -17,7 +17,8 @@ from seadesign.cli.main import app
 from seadesign.embedded.codegen.emit import render
 from seadesign.embedded.codegen.load import discrete_joints
 from seadesign.spec.spec import validate_spec
-from seadesign.verify.gate import _check_back_to_back, _trajectory, check_certificate, check_law
+from seadesign.verify.code_checks import check_back_to_back, trajectory
+from seadesign.verify.design_checks import check_certificate, check_law
 
 from .conftest import SPECS
 
@@ -96,10 +97,10 @@ def _mutated_back_to_back(doc: dict[str, Any], mutate: Any) -> Any:
     _, c = render(spec.name, joints, "float64", "x", "x")
     mutated = mutate(c)
     assert mutated != c
-    Y, R = _trajectory(spec, len(joints))
+    Y, R = trajectory(spec, len(joints))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return _check_back_to_back(spec.name, joints, spec, "float64", Y[:400], R[:400], mutated)
+        return check_back_to_back(spec.name, joints, spec, "float64", Y[:400], R[:400], mutated)
 
 
 def _in_step(edit: Any) -> Any:
@@ -171,7 +172,7 @@ def test_pil_on_emulated_cortex_m4_is_bit_identical(doc: dict[str, Any], tmp_pat
 
     spec = _spec(doc)
     joints = discrete_joints(doc)
-    Y, R = _trajectory(spec, len(joints))
+    Y, R = trajectory(spec, len(joints))
     Y, R = Y[:300], R[:300]
     h, c = render(spec.name, joints, "float32", "x", "x")
     res = run_pil(spec.name, h, c, Y, R, tmp_path)
@@ -254,13 +255,13 @@ def test_a_wrong_clip_is_caught_by_the_saturating_replay(limited_doc: dict[str, 
     wrong table entry (or none at all) differs from the program."""
     spec = _spec(limited_doc)
     joints = discrete_joints(limited_doc)
-    Y, R = _trajectory(spec, len(joints))
+    Y, R = trajectory(spec, len(joints))
     Y, R = Y[:400], R[:400]
     _, c = render(spec.name, joints, "float64", "x", "x")
-    good = _check_back_to_back(spec.name, joints, spec, "float64", Y, R, c)
+    good = check_back_to_back(spec.name, joints, spec, "float64", Y, R, c)
     assert good.passed and "(400 clipped)" in good.detail, good.detail
     for mutate in (_wrong_limit_entry, lambda b: b.replace("raw > c[", "raw > 1e300 + c[", 1)):
         bad = mutate(c)
         assert bad != c
-        chk = _check_back_to_back(spec.name, joints, spec, "float64", Y, R, bad)
+        chk = check_back_to_back(spec.name, joints, spec, "float64", Y, R, bad)
         assert not chk.passed, chk.detail

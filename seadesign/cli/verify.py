@@ -33,8 +33,8 @@ def verify(
     with guarded():
         from seadesign.embedded.codegen.load import load_design
         from seadesign.outputs import write_files
-        from seadesign.verify.gate import as_json
-        from seadesign.verify.gate import junit as to_junit
+        from seadesign.verify.formats import as_json
+        from seadesign.verify.formats import junit as to_junit
         from seadesign.verify.gate import verify as run_verify
 
         if target.suffix == ".json":

@@ -13,7 +13,8 @@ import numpy as np
 from seadesign.design.controller import DiscreteJoint
 from seadesign.design.document import DESIGN_FORMAT_VERSION, DISCRETE_FIELDS
 from seadesign.errors import Problem, SpecError
-from seadesign.spec.spec import Mode, read_text
+from seadesign.spec.loading import read_text
+from seadesign.spec.spec import Mode
 
 
 def _num(v: Any) -> float:

@@ -1,0 +1,72 @@
+"""What every check of ``seadesign verify`` is and shares: the result (``Check``), the session
+that computes the designs, plants and Python closed loops once per run, and the helpers that
+time a check and compare arrays."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from seadesign.spec.spec import Spec
+
+
+@dataclass(frozen=True)
+class Check:
+    name: str
+    passed: bool
+    value: float | None  # measured
+    limit: float | None  # what it is held to
+    detail: str
+    seconds: float = 0.0
+
+
+class Session:
+    """What several checks of one verify run share, each computed once: the designs per set of
+    joint modes, the plant of each scenario, the Python closed loop of each scenario and the
+    compiled controller's closed-loop metrics (for the requirements)."""
+
+    def __init__(self, spec: Spec) -> None:
+        from seadesign.sim.runs import Designs
+
+        self.spec = spec
+        self.designs = Designs(spec)
+        self._setup: dict[str, tuple[Any, Any]] = {}
+        self._python: dict[str, Any] = {}
+        self.c_metrics: dict[str, dict[str, Any]] = {}
+
+    def setup(self, sc: Any) -> tuple[Any, Any]:
+        """(design, plant) of a scenario."""
+        from seadesign.sim.simulate import build_plant
+
+        if sc.name not in self._setup:
+            d = self.designs.for_scenario(sc)
+            self._setup[sc.name] = (d, build_plant(d.spec, sc))
+        return self._setup[sc.name]
+
+    def python_run(self, sc: Any) -> Any:
+        """The Python reference controller's closed loop of a scenario."""
+        from seadesign.sim.runs import make_controller
+        from seadesign.sim.simulate import simulate
+
+        if sc.name not in self._python:
+            d, plant = self.setup(sc)
+            self._python[sc.name] = simulate(d.spec, sc, make_controller("proposed", d), plant)
+        return self._python[sc.name]
+
+
+def relative_error(a: Any, b: Any) -> float:
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    scale = max(float(np.max(np.abs(b))), 1e-300)
+    return float(np.max(np.abs(a - b)) / scale)
+
+
+def timed(name: str, fn: Any) -> Check:
+    t0 = time.perf_counter()
+    try:
+        c: Check = fn()
+    except Exception as err:
+        c = Check(name, False, None, None, f"{type(err).__name__}: {err}")
+    return Check(c.name, c.passed, c.value, c.limit, c.detail, time.perf_counter() - t0)

@@ -1,0 +1,104 @@
+"""Checks on closed loops: the coupled arm's linearised stability along each scenario
+(``coupled[scenario]``), the compiled controller in the loop against the Python loop
+(``closed_loop[scenario]``, SIL) and the scenario's requirements on the compiled controller's
+loop (``requirements[scenario]``)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from seadesign.verify.check import Check, Session
+
+#: Closed-loop SIL: encoder rounding lets last-bit differences part the trajectories at the
+#: quantisation level (measured 2e-4 relative on the rms error).
+CLOSED_LOOP_RTOL = 1e-2
+
+
+def check_coupled(session: Session, sc: Any) -> Check:
+    """The decentralised design closed around the arm's inertia matrix along the scenario."""
+    from seadesign.sim.coupling import scan, scenario_postures
+
+    d, plant = session.setup(sc)
+    res = scan(d, plant.arms[0], scenario_postures(session.spec, sc))
+    return Check(
+        f"coupled[{sc.name}]",
+        res.stable,
+        res.check.worst.real,
+        0.0,
+        f"linearised arm loop: {res.summary()}",
+    )
+
+
+def check_closed_loop(session: Session, sc: Any) -> Check:
+    from seadesign.design.controller import discretise
+    from seadesign.embedded.sil import CompiledController
+    from seadesign.sim.metrics import metrics
+    from seadesign.sim.simulate import simulate
+
+    spec = session.spec
+    d, plant = session.setup(sc)
+    py = metrics(session.python_run(sc))
+    cj = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
+    cm = metrics(simulate(d.spec, sc, CompiledController(spec.name, cj, "float64"), plant))
+    session.c_metrics[sc.name] = cm
+    worst, where = 0.0, ""
+    for j, m in py["joints"].items():
+        a, b = m["rms_error"], cm["joints"][j]["rms_error"]
+        rel = (
+            abs(b - a) / max(abs(a), 1e-300)
+            if math.isfinite(a) and math.isfinite(b)
+            else (0.0 if (math.isnan(a) and math.isnan(b)) else math.inf)
+        )
+        if rel >= worst:
+            worst, where = rel, j
+    return Check(
+        f"closed_loop[{sc.name}]",
+        worst <= CLOSED_LOOP_RTOL,
+        worst,
+        CLOSED_LOOP_RTOL,
+        f"rms error of C vs Python closed loop (worst joint {where})",
+    )
+
+
+#: Requirement keys and the metric each limits.
+REQUIREMENTS = {
+    "max_error": "max_error",
+    "rms_error": "rms_error",
+    "settling_time": "settling_time",
+    "max_torque": "peak_torque",
+    "max_saturation_time": "saturation_time",
+}
+
+
+def check_requirements(session: Session, sc: Any) -> Check:
+    """The compiled controller's closed-loop metrics against the scenario's requirements."""
+    m = session.c_metrics.get(sc.name)
+    if m is None:
+        return Check(f"requirements[{sc.name}]", False, None, None, "no closed-loop run")
+    worst, worst_text, failures = -math.inf, "", []
+    for req in sc.requirements:
+        got = m["joints"][req["joint"]]
+        for key, metric in REQUIREMENTS.items():
+            if key not in req:
+                continue
+            value = got[metric]
+            limit = req[key]
+            if not math.isfinite(value):
+                ratio = math.inf
+            elif limit == 0.0:
+                ratio = 0.0 if value == 0.0 else math.inf
+            else:
+                ratio = value / limit
+            text = f"{req['joint']}.{key} {value:.3g} vs {req[key]:.3g}"
+            if ratio > worst:
+                worst, worst_text = ratio, text
+            if not ratio <= 1.0:
+                failures.append(text)
+    return Check(
+        f"requirements[{sc.name}]",
+        not failures,
+        worst,
+        1.0,
+        ("failed: " + "; ".join(failures)) if failures else f"worst {worst_text}",
+    )

@@ -1,0 +1,116 @@
+"""The package layout stays true to the pipeline: each stage imports only the stages before it,
+the shared top-level modules import no stage, and no module outgrows one concern."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parent.parent / "seadesign"
+
+#: The pipeline's order. A module of stage k may import stages 0..k; stage 0 is what every
+#: stage shares (the top-level modules errors, outputs, results).
+STAGES = ("spec", "design", "sim", "embedded", "verify", "cli")
+SHARED = ("errors", "outputs", "results")
+
+#: Longest module, in lines, before it is split along its concerns.
+MAX_MODULE_LINES = 500
+
+
+def stage_of(module: str) -> int:
+    """Rank of a dotted module name inside the package (0 for the shared modules)."""
+    parts = module.split(".")
+    assert parts[0] == "seadesign", module
+    if len(parts) == 1 or parts[1] in SHARED:
+        return 0
+    if parts[1] not in STAGES:
+        raise AssertionError(f"{module}: not in a stage package nor a shared module")
+    return 1 + STAGES.index(parts[1])
+
+
+def module_name(path: Path) -> str:
+    rel = path.relative_to(PACKAGE.parent).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def imported(source: str, module: str, is_package: bool) -> list[tuple[int, str]]:
+    """Every ``seadesign`` module a source imports, with its line, inside functions included
+    (a lazy import is still a dependency). Relative imports are resolved against ``module``."""
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, a.name) for a in node.names if a.name.startswith("seadesign")]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = module.split(".")
+                drop = node.level - 1 if is_package else node.level
+                base = base[: len(base) - drop]
+                target = ".".join([*base, node.module] if node.module else base)
+            else:
+                target = node.module or ""
+            if target.startswith("seadesign"):
+                found.append((node.lineno, target))
+    return found
+
+
+def upward_imports(source: str, module: str, is_package: bool = False) -> list[str]:
+    """The imports of ``source`` that reach a later stage than ``module``'s own."""
+    own = stage_of(module)
+    return [
+        f"{module}:{line} imports {target} (stage {STAGES[stage_of(target) - 1]})"
+        for line, target in imported(source, module, is_package)
+        if stage_of(target) > own
+    ]
+
+
+def modules() -> list[Path]:
+    return sorted(PACKAGE.rglob("*.py"))
+
+
+def test_no_module_imports_a_later_stage() -> None:
+    problems = []
+    for path in modules():
+        problems += upward_imports(
+            path.read_text(), module_name(path), is_package=path.name == "__init__.py"
+        )
+    assert not problems, "\n".join(problems)
+
+
+def test_the_check_sees_an_upward_import() -> None:
+    # The check above can fail: a design module that reaches into simulation, a lazy import
+    # inside a function and a relative import are all caught; an import of an earlier stage is
+    # not.
+    src = "from seadesign.sim.simulate import simulate\n"
+    assert upward_imports(src, "seadesign.design.pipeline")
+    lazy = "def f():\n    import seadesign.verify.gate\n"
+    assert upward_imports(lazy, "seadesign.embedded.sil")
+    relative = "from ..embedded.codegen import emit\n"
+    assert upward_imports(relative, "seadesign.sim.runs")
+    assert upward_imports("from seadesign.spec import spec\n", "seadesign.errors")
+    assert not upward_imports("from seadesign.spec.spec import Spec\n", "seadesign.sim.runs")
+
+
+def test_every_module_belongs_to_a_stage() -> None:
+    for path in modules():
+        stage_of(module_name(path))
+
+
+@pytest.mark.parametrize("stage", STAGES)
+def test_each_stage_says_what_it_owns_and_may_import(stage: str) -> None:
+    doc = ast.get_docstring(ast.parse((PACKAGE / stage / "__init__.py").read_text()))
+    assert doc, f"seadesign/{stage}/__init__.py has no docstring"
+    assert "May import" in doc, f"seadesign/{stage}: the docstring does not say what it may import"
+
+
+def test_no_module_over_the_line_limit() -> None:
+    long = [
+        f"{path.relative_to(PACKAGE.parent)}: {n} lines"
+        for path in modules()
+        if (n := len(path.read_text().splitlines())) > MAX_MODULE_LINES
+    ]
+    assert not long, f"split along their concerns (limit {MAX_MODULE_LINES}): {long}"
