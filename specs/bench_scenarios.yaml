@@ -39,7 +39,7 @@ actual:
     - motor_friction: {coulomb: 1.0, static: 1.5, stribeck_velocity: 0.05}
       link_friction: {coulomb: 0.3, static: 0.4, stribeck_velocity: 0.05}
       hysteresis: {max_torque: 0.5, stiffness: 1000.0}
-sensors:
+implementation:
   encoder_bits: 23
   motor_angle_noise: 2.0e-6
   link_angle_noise: 2.0e-6

@@ -92,7 +92,7 @@ actual:                  # the simulated arm: nominal values perturbed, plus fri
     - motor_friction: {coulomb: 0.4, static: 0.6, stribeck_velocity: 0.05}
       link_friction: {coulomb: 0.1, static: 0.15, stribeck_velocity: 0.05}
       hysteresis: {max_torque: 0.2, stiffness: 500.0}
-sensors:
+implementation:
   encoder_bits: 23
   motor_angle_noise: 2.0e-6
   link_angle_noise: 2.0e-6

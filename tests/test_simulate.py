@@ -70,7 +70,13 @@ def test_reference_derivatives_are_consistent(ref: Reference) -> None:
 
 
 def test_sensors_quantise_and_difference() -> None:
-    model = SensorModel(encoder_bits=12, velocity="difference")
+    model = SensorModel(
+        encoder_bits=(12,),
+        motor_angle_noise=(0.0,),
+        link_angle_noise=(0.0,),
+        velocity=("difference",),
+        velocity_filter=(math.inf,),  # no filter: the raw backward difference
+    )
     sens = Sensors(model, 1, 0.001, 10)
     x = np.array([0.1, 0.0, 0.2, 0.0])
     y0 = sens.reset(x)
@@ -83,7 +89,7 @@ def test_sensors_quantise_and_difference() -> None:
 def test_nominal_plant_ideal_sensors_tracks_tightly(scen_data: dict[str, Any]) -> None:
     data = copy.deepcopy(scen_data)
     data.pop("actual")
-    data["sensors"] = {"encoder_bits": 32, "velocity": "ideal"}
+    data["implementation"] = {"encoder_bits": 32, "velocity": "measured", "max_delay": 0.0}
     run = _runs(data, ["tracking"], ("proposed",))[0]
     assert run.metrics["joints"]["joint1"]["max_error"] < NOMINAL_TRACKING_TOL
     # The DOb sees (almost) nothing on the nominal plant.

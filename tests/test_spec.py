@@ -232,7 +232,7 @@ BAD_DICTS = [
         [(("colour",), "red")],
         "colour",
         "unknown key (expected one of: seadesign, name, description, sample_time, joints, "
-        "robot, actual, sensors, scenarios)",
+        "robot, actual, implementation, scenarios)",
     ),
     case(
         "unknown-key-joint", [((*J0, "gear_ratio"), 100.0)], "joints[0].gear_ratio", "unknown key"

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -21,11 +22,29 @@ def synth(
     ] = Path("build/design"),
     report: Annotated[bool, typer.Option(help="Also write report.md with PNG plots.")] = True,
     timings: Annotated[bool, typer.Option(help="Print a breakdown of where time went.")] = False,
+    adjust: Annotated[
+        bool,
+        typer.Option(
+            "--adjust",
+            help="If a joint's sampled loop does not hold under the implementation assumptions, "
+            "slow its region and observer to the largest that holds (and say what changed).",
+        ),
+    ] = False,
+    allow_fragile: Annotated[
+        bool,
+        typer.Option(
+            "--allow-fragile",
+            help="Write a design whose sampled loop does not hold (verify fails it).",
+        ),
+    ] = False,
 ) -> None:
     """Synthesise every joint: Brunovsky form, DOb gains, K and P of Eq. (18) with re-checked
     certificates, certified ultimate bounds and margins; write design.json and report.md.
     """
     t0 = time.perf_counter()
+    if adjust and allow_fragile:
+        err("error: --adjust and --allow-fragile exclude each other")
+        raise typer.Exit(code=2)
     with guarded():
         from seadesign.spec.spec import load_spec
 
@@ -35,13 +54,13 @@ def synth(
         check_destination(out)  # refuse a bad destination before the work, not after
         t1 = time.perf_counter()
         from seadesign.design.document import document, dumps
-        from seadesign.design.pipeline import design
+        from seadesign.design.robust import robust_design
         from seadesign.outputs import write_files
 
         t2 = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            d = design(s)
+            d = robust_design(s, "adjust" if adjust else "fragile" if allow_fragile else "refuse")
         t3 = time.perf_counter()
         files: dict[str, bytes] = {}
         if report:
@@ -65,6 +84,7 @@ def synth(
                 f"{mg.delay_margin * 1e3:.3g}",
                 f"{mg.bandwidth:.4g}",
                 "ok" if syn.certificate.passed else "FAILED",
+                _sampled_cell(jd.sampled),
             ]
         )
     print(
@@ -79,6 +99,7 @@ def synth(
                 "DM ms",
                 "BW rad/s",
                 "certificate",
+                "sampled loop (decay 1/s, delay margin ms)",
             ],
             rows,
         )
@@ -86,6 +107,13 @@ def synth(
     for jd in d.joints:
         for w in jd.warnings:
             err(f"warning: joint {jd.spec.name}: {w}")
+        if jd.adjustment:
+            err(f"note: joint {jd.spec.name}: {jd.adjustment}")
+        if jd.fragile and jd.sampled is not None:
+            err(
+                f"warning: joint {jd.spec.name}: FRAGILE (written on --allow-fragile; verify "
+                f"fails it): {jd.sampled.summary()}"
+            )
     print(f"wrote {out / 'design.json'}" + (f" and {out / 'report.md'}" if report else ""))
     if timings:
         err(
@@ -98,3 +126,10 @@ def synth(
             )
             + f"), outputs {t4 - t3:.3f} s"
         )
+
+
+def _sampled_cell(c: Any) -> str:
+    if c is None:
+        return "-"
+    dm = f"{c.delay_margin * 1e3:.3g}" if math.isfinite(c.delay_margin) else "inf"
+    return f"{'ok' if c.holds else 'FRAGILE'} {c.worst_decay_rate:.3g}, {dm}"

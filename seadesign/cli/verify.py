@@ -43,12 +43,14 @@ def verify(
             import hashlib
 
             from seadesign.design.document import document, dumps
-            from seadesign.design.pipeline import design
+            from seadesign.design.robust import robust_design
             from seadesign.spec.spec import load_spec
 
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                text = dumps(document(design(load_spec(target))))
+                # A joint whose sampled loop does not hold is designed anyway and marked
+                # fragile, so that every check runs and sampled[...] fails with the others.
+                text = dumps(document(robust_design(load_spec(target), "fragile")))
             import json
 
             doc, sha = json.loads(text), hashlib.sha256(text.encode()).hexdigest()

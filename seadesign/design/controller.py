@@ -36,14 +36,17 @@ Non-finite input: a joint whose measurement or reference contains NaN or inf kee
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
 from seadesign.design.law import N_DHAT, N_REF
-from seadesign.design.pipeline import JointDesign
 from seadesign.spec.spec import Mode
+
+if TYPE_CHECKING:  # the pipeline imports this module (sampled-loop certificate)
+    from seadesign.design.pipeline import JointDesign
 
 Array = NDArray[np.float64]
 
@@ -274,6 +277,23 @@ class ProposedController:
         self._umin = -self._umax
         self._first = True
         self.flags = np.zeros(n, dtype=np.int32)
+
+    def linear_map(self) -> tuple[Array, Array, Array, Array, Array, Array]:
+        """The step as a linear system, without saturation: ``(Ac, Bc, Rc, Cc, Dc, Ec)`` with
+        ``S_{k+1} = Ac S_k + Bc y_k + Rc r_k`` and ``u_k = Cc S_k + Dc y_k + Ec r_k``, ``S`` the
+        stored state ``[z, g, x_prev, u_prev, r_prev]`` (the same matrix the step multiplies, so
+        the sampled-loop analysis sees the controller exactly as it runs)."""
+        ns, nx, nzg, nu = self._ns, self._sizes[2], self._nzg, self.n_joints
+        nr = self._sizes[4]
+        M = self._M
+        Sq, Yq, Rq = M[:, :ns], M[:, ns : ns + nx], M[:, ns + nx :]
+        Ac, Bc, Rc = np.zeros((ns, ns)), np.zeros((ns, nx)), np.zeros((ns, nr))
+        Ac[:nzg], Bc[:nzg], Rc[:nzg] = Sq[:nzg], Yq[:nzg], Rq[:nzg]
+        Bc[nzg : nzg + nx] = np.eye(nx)  # x_prev <- y
+        u_rows = slice(nzg + nx, nzg + nx + nu)  # u_prev <- u
+        Ac[u_rows], Bc[u_rows], Rc[u_rows] = Sq[nzg:], Yq[nzg:], Rq[nzg:]
+        Rc[nzg + nx + nu :] = np.eye(nr)  # r_prev <- r
+        return Ac, Bc, Rc, Sq[nzg:].copy(), Yq[nzg:].copy(), Rq[nzg:].copy()
 
     def reset(self, y: Array) -> None:
         y = np.asarray(y, dtype=np.float64)

@@ -56,7 +56,9 @@ def assumptions(jd: JointDesign) -> list[str]:
         f"{b.mismatched:g} N m/s^3 at all times (Coulomb friction, backlash, impacts and "
         "saturation have unbounded derivatives and break this).",
         "Continuous-time controller with exact measurements of qJ, qJ', qm, qm': sampling, "
-        "quantisation, noise and velocity estimation are not covered.",
+        "quantisation, noise and velocity estimation are not covered by this bound (the "
+        "sampled loop's stability under the implementation assumptions is certified apart: "
+        "sampled_loop).",
         "No torque saturation.",
         "Holds after transients: the observer error decays from its initial value and the "
         "tracking error enters the invariant ellipsoid {e : e^T P e <= 1} at exponential rate "
@@ -202,6 +204,30 @@ def joint_document(jd: JointDesign) -> dict[str, Any]:
         },
         "solver": {"solves": syn.solves, "statuses": list(syn.solver_status)},
         "warnings": list(jd.warnings),
+        "implementation": jd.spec.implementation.as_dict(),
+        "sampled_loop": sampled_document(jd),
+    }
+
+
+def sampled_document(jd: JointDesign) -> dict[str, Any] | None:
+    """The sampled-loop certificate (``seadesign.design.sampled``), if the joint was certified."""
+    c = jd.sampled
+    if c is None:
+        return None
+    p = c.worst_parameters
+    return {
+        "holds": c.holds,
+        "fragile": jd.fragile,
+        "adjustment": jd.adjustment,
+        "worst_spectral_radius": _num(c.worst_radius),
+        "limit": _num(c.limit),
+        "min_decay_rate": _num(c.min_decay_rate),
+        "worst_decay_rate": _num(c.worst_decay_rate),
+        "worst_delay": _num(c.worst_delay),
+        "worst_parameters": {k: _num(getattr(p, k)) for k in p.NAMES},
+        "max_delay": _num(c.max_delay),
+        "nominal_zero_delay_radius": _num(c.nominal_zero_delay_radius),
+        "delay_margin": _num(c.delay_margin),
     }
 
 

@@ -17,6 +17,7 @@ from seadesign.design.analysis import LoopModels, Margins, loop_models, margins
 from seadesign.design.law import ControlLaw, Regulariser, control_law, error_input_map, output_row
 from seadesign.design.model import JointModel, model_of, models_of, symbolic_model
 from seadesign.design.observer import ObserverDesign, StackedObserver, design_observer, stacked
+from seadesign.design.sampled import SampledCertificate
 from seadesign.design.synthesis import Synthesis, synthesise
 from seadesign.errors import DesignError, Problem, SpecError
 from seadesign.spec.spec import JointSpec, Mode, Spec
@@ -59,6 +60,12 @@ class JointDesign:
     analysis_range: tuple[float, float]
     warnings: tuple[str, ...] = ()
     timings: dict[str, float] = field(default_factory=dict, compare=False)
+    #: The sampled-loop certificate (``seadesign.design.robust``); None until certified.
+    sampled: SampledCertificate | None = None
+    #: What was changed to make the sampled loop hold ("" if nothing).
+    adjustment: str = ""
+    #: Written although the sampled loop does not hold (``synth --allow-fragile``).
+    fragile: bool = False
 
     @property
     def output_name(self) -> str:

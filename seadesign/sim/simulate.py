@@ -13,6 +13,7 @@ m_n qm'' - b_mn qm'``, with the true accelerations differentiated from the logge
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Callable
@@ -191,6 +192,49 @@ def _permutation(plant: Plant, n: int) -> NDArray[np.intp]:
     return perm
 
 
+@dataclass(frozen=True)
+class Actuation:
+    """When each joint's computed torque reaches its motor: the implementation's ``max_delay``
+    (the worst case of the certified interval), ``d = m T + delta`` with ``0 <= delta < T``.
+    Over a period joint ``j`` sees ``u_{k-m-1}`` until ``delta`` and ``u_{k-m}`` after it, so the
+    period is split at the distinct ``delta`` into segments, each integrated with the torque
+    held (exact as the held torque of the sampled-loop certificate)."""
+
+    whole: NDArray[np.intp]  # m per joint
+    segments: tuple[tuple[float, NDArray[np.bool_]], ...]  # (length, joint still on u_old)
+
+    @classmethod
+    def of(cls, delays: list[float], T: float) -> Actuation:
+        d = np.array(delays, dtype=np.float64)
+        m = np.floor(d / T + 1e-9).astype(np.intp)
+        delta = np.where(np.abs(d - m * T) <= 1e-9 * T, 0.0, d - m * T)
+        cuts = sorted({0.0, *(float(x) for x in delta if x > 0.0), T})
+        segs = tuple(
+            (b - a, np.asarray(delta > a, dtype=bool)) for a, b in itertools.pairwise(cuts)
+        )
+        return cls(m, segs)
+
+    @property
+    def immediate(self) -> bool:
+        return len(self.segments) == 1 and not self.whole.any()
+
+
+def _segment_arms(plant: Plant, act: Actuation, T: float) -> list[tuple[Arm, ...]]:
+    """The arms that integrate each segment of a period (the plant's own for a whole period)."""
+    out = []
+    for length, _ in act.segments:
+        if abs(length - T) <= 1e-12 * T:
+            out.append(plant.arms)
+        else:
+            out.append(
+                tuple(
+                    Arm(a.params, length, max(1, math.ceil(a.substeps * length / T)))
+                    for a in plant.arms
+                )
+            )
+    return out
+
+
 def simulate(
     spec: Spec,
     sc: Scenario,
@@ -219,7 +263,18 @@ def simulate(
         ]
     )
     perm = _permutation(plant, n)
-    sensors = Sensors(SensorModel.from_data(spec.data.get("sensors")), n, T, N)
+    act = Actuation.of([j.implementation.max_delay for j in spec.joints], T)
+    seg_arms = _segment_arms(plant, act, T)
+    # Torques u_{k-i} (rows); before the first sample the drives hold the static load.
+    held = np.concatenate(
+        [
+            a.holding_torque(q0[js], w if a.n_payloads else None)
+            for a, js in zip(arms, groups, strict=True)
+        ]
+    )
+    history = np.tile(held, (int(act.whole.max()) + 2, 1)) if not act.immediate else None
+    joint_index = np.arange(n)
+    sensors = Sensors(SensorModel.of([j.implementation for j in spec.joints]), n, T, N)
     y = sensors.reset(state[perm])
     # References start where the robot is: the link angle, or the measured spring torque.
     R = np.zeros((N, 5 * n))
@@ -261,12 +316,16 @@ def simulate(
             flags[k] = controller.flags  # type: ignore[attr-defined]
         if E is not None:
             E[k] = controller.estimates()
-        if single:
-            state = arm0.step(state, u, w_arg)
+        if history is None:
+            state = _advance(state, u, arms, groups, bounds, w_arg, single)
         else:
-            state = np.concatenate(
-                [a.step(state[bounds[i] : bounds[i + 1]], u[groups[i]]) for i, a in enumerate(arms)]
-            )
+            history = np.roll(history, 1, axis=0)
+            history[0] = u
+            new, old = history[act.whole, joint_index], history[act.whole + 1, joint_index]
+            for (_, on_old), seg in zip(act.segments, seg_arms, strict=True):
+                state = _advance(
+                    state, np.where(on_old, old, new), seg, groups, bounds, w_arg, single
+                )
         x_true = state[perm]
         y = sensors.measure(x_true)
         if progress is not None and k % every == 0:
@@ -275,6 +334,23 @@ def simulate(
     if progress is not None:
         progress(1.0)
     return _result(spec, sc, controller, plant, modes, t, R, X, Y, U, flags, E, wall)
+
+
+def _advance(
+    state: Array,
+    u: Array,
+    arms: tuple[Arm, ...],
+    groups: list[list[int]],
+    bounds: NDArray[np.intp],
+    w: Array | None,
+    single: bool,
+) -> Array:
+    """The plant state after one segment with the torques ``u`` held."""
+    if single:
+        return arms[0].step(state, u, w)
+    return np.concatenate(
+        [a.step(state[bounds[i] : bounds[i + 1]], u[groups[i]]) for i, a in enumerate(arms)]
+    )
 
 
 def _result(

@@ -104,29 +104,6 @@ ACTUAL_FORMAT = Record(
     defaults={"seed": 0},
 )
 
-SENSORS_FORMAT = Record(
-    description="Encoders on motor and link; velocities derived as a drive does.",
-    fields={
-        "encoder_bits": Number("bit", "counts per revolution = 2^bits", ge=4, le=32, integer=True),
-        "motor_angle_noise": Number("rad", "standard deviation", ge=0.0),
-        "link_angle_noise": Number("rad", "standard deviation", ge=0.0),
-        "velocity": Choice(
-            ("difference", "ideal"),
-            "difference: backward difference of the encoder angle; ideal: the true velocity",
-        ),
-        "velocity_filter": Number("rad/s", "first-order low-pass on differenced velocity", gt=0.0),
-        "seed": Number("", "noise seed", ge=0, integer=True),
-    },
-    defaults={
-        "encoder_bits": 23,
-        "motor_angle_noise": 0.0,
-        "link_angle_noise": 0.0,
-        "velocity": "difference",
-        "velocity_filter": None,
-        "seed": 0,
-    },
-)
-
 _REFERENCE = Record(
     description="Reference of one joint: step | sine | constant.",
     fields={

@@ -21,12 +21,18 @@ from pathlib import Path
 from typing import Any
 
 from seadesign.errors import Problem, SpecError
+from seadesign.spec.implementation import (
+    IMPLEMENTATION_FORMAT,
+    JOINT_IMPLEMENTATION_FORMAT,
+    Implementation,
+    check_implementation,
+    resolve,
+)
 from seadesign.spec.loading import parse_yaml, read_text
 from seadesign.spec.scenarios import (
     ACTUAL_FORMAT,
     ROBOT_FORMAT,
     SCENARIO_FORMAT,
-    SENSORS_FORMAT,
     Scenario,
     check_simulation,
     scenario,
@@ -62,6 +68,14 @@ MIN_OBSERVER_DAMPING = 0.1
 MAX_SPEC_NAME = 24
 MAX_JOINT_NAME = 31
 MAX_JOINTS = 64
+
+
+#: What a spec with the old ``sensors`` section is told.
+RENAMED_SENSORS = (
+    "renamed to implementation (the same fields, with velocity: ideal now called measured, plus "
+    "max_delay, tolerance and min_decay_rate): one definition of how the controller runs, for "
+    "synth, verify and simulate"
+)
 
 
 class Mode(StrEnum):
@@ -155,6 +169,7 @@ _JOINT = Record(
             },
             defaults={"stiffness": 0.0, "damping": 0.0},
         ),
+        "implementation": JOINT_IMPLEMENTATION_FORMAT,
     },
     required=("name", "mode", "nominal", "observer", "design", "disturbance_bounds"),
 )
@@ -169,7 +184,7 @@ SPEC_FORMAT = Record(
         "joints": Seq(_JOINT, "the joints, in order", min_items=1, max_items=MAX_JOINTS),
         "robot": ROBOT_FORMAT,
         "actual": ACTUAL_FORMAT,
-        "sensors": SENSORS_FORMAT,
+        "implementation": IMPLEMENTATION_FORMAT,
         "scenarios": Seq(SCENARIO_FORMAT, "closed-loop runs for simulate/verify", min_items=1),
     },
     required=("seadesign", "name", "sample_time", "joints"),
@@ -242,6 +257,7 @@ class JointSpec:
     observer: ObserverSpec
     design: DesignRegion
     disturbance_bounds: DisturbanceBounds
+    implementation: Implementation
     torque_limit: float = math.inf
     force_regulariser: tuple[float, float] = (0.0, 0.0)  # (Kv N m/rad, Bv N m s/rad)
 
@@ -295,6 +311,9 @@ def _poles(data: dict[str, Any]) -> tuple[complex, ...]:
 def validate_spec(raw: Any, source: str = "") -> Spec:
     """Validate parsed data against the format and the cross-field rules; all problems at once."""
     problems: list[Problem] = []
+    if isinstance(raw, dict) and "sensors" in raw:
+        problems.append(Problem("sensors", RENAMED_SENSORS))
+        raw = {k: v for k, v in raw.items() if k != "sensors"}
     data = SPEC_FORMAT.validate(raw, "", problems)
     if data is INVALID:
         # Cross-field rules still run on the parts that were valid, to report all at once.
@@ -318,10 +337,18 @@ def validate_spec(raw: Any, source: str = "") -> Spec:
         _check_joint(i, j, sample_time, problems)
     if data is not None:
         check_simulation(data, len(data["joints"]), problems)
+        T = data["sample_time"]
+        check_implementation("implementation", data.get("implementation"), T, problems)
+        for i, j in enumerate(data["joints"]):
+            check_implementation(
+                join(join("joints", i), "implementation"), j.get("implementation"), T, problems
+            )
     if problems:
         raise SpecError(problems, source)
     assert data is not None
-    joints = tuple(_joint(j) for j in data["joints"])
+    joints = tuple(
+        _joint(j, data.get("implementation"), data["sample_time"]) for j in data["joints"]
+    )
     return Spec(
         name=data["name"],
         sample_time=data["sample_time"],
@@ -425,9 +452,10 @@ def _check_rate(
         )
 
 
-def _joint(j: dict[str, Any]) -> JointSpec:
+def _joint(j: dict[str, Any], implementation: Any, sample_time: float) -> JointSpec:
     obs = j["observer"]
     poles = _poles(obs)
+    impl = resolve(implementation, j.get("implementation"), sample_time, j["design"]["decay_rate"])
     return JointSpec(
         name=j["name"],
         mode=Mode(j["mode"]),
@@ -435,6 +463,7 @@ def _joint(j: dict[str, Any]) -> JointSpec:
         observer=ObserverSpec(poles=(poles[0], poles[1], poles[2]), bandwidth=obs.get("bandwidth")),
         design=DesignRegion(**j["design"]),
         disturbance_bounds=DisturbanceBounds(**j["disturbance_bounds"]),
+        implementation=impl,
         torque_limit=j.get("torque_limit", math.inf),
         force_regulariser=(
             (j["force_regulariser"]["stiffness"], j["force_regulariser"]["damping"])

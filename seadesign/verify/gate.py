@@ -53,6 +53,7 @@ from seadesign.verify.code_checks import (
 )
 from seadesign.verify.design_checks import check_bound, check_certificate, check_law
 from seadesign.verify.loop_checks import check_closed_loop, check_coupled, check_requirements
+from seadesign.verify.running_checks import check_running, check_sampled
 
 
 def verify(
@@ -69,6 +70,10 @@ def verify(
         checks.append(timed(f"certificate[{i}]", lambda i=i: check_certificate(doc, i, spec)))
         checks.append(timed(f"law[{i}]", lambda i=i: check_law(doc, i, spec.sample_time)))
     joints = discrete_joints(doc)
+    for i, joint in enumerate(joints):
+        checks.append(
+            timed(f"sampled[{i}]", lambda i=i, joint=joint: check_sampled(doc, i, spec, joint))
+        )
     tmp = tempfile.TemporaryDirectory(prefix="seadesign-verify-")
     root = out if out is not None else Path(tmp.name)
     has_cc = shutil.which("gcc") is not None
@@ -111,6 +116,13 @@ def verify(
                     None,
                     "SKIPPED: no arm-none-eabi-gcc / qemu-system-arm (install them, "
                     "see scripts/setup.sh)",
+                )
+            )
+        for i, joint in enumerate(joints):
+            checks.append(
+                timed(
+                    f"running[{i}]",
+                    lambda i=i, joint=joint: check_running(doc, i, spec, joint, name),
                 )
             )
         for sc in spec.scenarios:

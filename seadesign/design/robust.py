@@ -1,0 +1,231 @@
+"""Designs for the loop that runs: every joint's design is certified on its sampled loop
+(``sampled``), and a joint whose region cannot be met robustly is refused with a diagnosis,
+adjusted, or written as fragile, as the caller asks.
+
+Why the region and the observer are scaled together (measured on the bench joints, see
+docs/engineering-notes.md): the bound-minimising LMI puts the error poles at the edge of the
+region, so the fastest loop the spec allows is the one that breaks under delay and differenced
+velocities. Of the three one-parameter families tried - scaling ``max_natural_frequency`` alone,
+the observer poles alone, or both by one factor ``s`` - scaling both kept the smallest certified
+ultimate bound among the designs that hold (bench_sea: 5.2e-6 rad at s = 0.5, against 1.4e-5
+rad for the region alone at 0.26; the observer alone never held). The search scans ``s`` down
+from 1 in steps of ``SCALE_RATIO`` (whether a design holds is not monotone in ``s``: too slow a
+design loses the required decay rate at the tolerance corners) and bisects the last step.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+from collections.abc import Callable
+from typing import Any
+
+from seadesign.design.controller import discretise
+from seadesign.design.pipeline import Design, JointDesign, design, design_joint
+from seadesign.design.sampled import SampledCertificate, certify
+from seadesign.errors import DesignError
+from seadesign.spec.implementation import Implementation, Tolerance
+from seadesign.spec.spec import Spec, validate_spec
+
+#: What ``robust_design`` does with a joint whose sampled loop does not hold.
+POLICIES = ("refuse", "adjust", "fragile")
+#: Scan of the common scale factor: each step multiplies by this; below ``SCALE_MIN`` the joint
+#: is declared out of reach (a region 20 times slower than asked is not an adjustment).
+SCALE_RATIO = 0.7
+SCALE_MIN = 0.05
+#: Bisection steps between the last failing and the first holding scale (1 - 0.7 shrinks to
+#: ~2 % of the scale).
+SCALE_BISECTIONS = 4
+#: Significant digits of the adjusted values (rounded down: a value safe to write in a spec).
+ADJUST_DIGITS = 3
+
+
+def sampled_certificate(jd: JointDesign, sample_time: float) -> SampledCertificate:
+    """The sampled-loop certificate of a designed joint under its implementation assumptions."""
+    j = jd.spec
+    dj = discretise(jd, sample_time, j.torque_limit)
+    return certify(dj, j.nominal, j.implementation, jd.loops.closed_poles)
+
+
+def _round_down(x: float) -> float:
+    scale = 10.0 ** (math.floor(math.log10(x)) - ADJUST_DIGITS + 1)
+    return math.floor(x / scale * (1 + 1e-12)) * scale
+
+
+def scaled_spec(spec: Spec, index: int, s: float) -> tuple[Spec, dict[str, float]]:
+    """``spec`` with joint ``index``'s ``max_natural_frequency`` and observer poles scaled by
+    ``s`` (rounded down to ``ADJUST_DIGITS`` digits); returns the spec and the new values."""
+    data: dict[str, Any] = copy.deepcopy(spec.data)
+    j = data["joints"][index]
+    w = _round_down(s * j["design"]["max_natural_frequency"])
+    j["design"]["max_natural_frequency"] = w
+    obs = j["observer"]
+    changed = {"design.max_natural_frequency": w}
+    if "bandwidth" in obs:
+        obs["bandwidth"] = _round_down(s * obs["bandwidth"])
+        changed["observer.bandwidth"] = obs["bandwidth"]
+    else:
+        poles: list[Any] = []
+        for p in obs["poles"]:
+            if isinstance(p, dict):
+                poles.append({"re": -_round_down(-s * p["re"]), "im": _round_down(s * p["im"])})
+            else:
+                poles.append(-_round_down(-s * p))
+        obs["poles"] = poles
+        changed["observer.fastest_pole"] = max(
+            abs(complex(p["re"], p["im"])) if isinstance(p, dict) else abs(float(p)) for p in poles
+        )
+    return validate_spec(data, spec.source), changed
+
+
+def _attempt(spec: Spec, index: int, s: float) -> tuple[JointDesign, dict[str, float]] | None:
+    """The joint designed at scale ``s`` if its sampled loop holds, else None."""
+    try:
+        sp, changed = scaled_spec(spec, index, s)
+        jd = design_joint(sp, index)
+    except DesignError:
+        return None
+    cert = sampled_certificate(jd, sp.sample_time)
+    if not cert.holds:
+        return None
+    return dataclasses.replace(jd, sampled=cert), changed
+
+
+def largest_scale(spec: Spec, index: int) -> tuple[float, JointDesign, dict[str, float]] | None:
+    """The largest common scale of region and observer (scan, then bisection) whose design
+    holds on the sampled loop, with that design; None if none down to ``SCALE_MIN``."""
+    failing, s = 1.0, 1.0
+    found = None
+    while s * SCALE_RATIO >= SCALE_MIN:
+        s *= SCALE_RATIO
+        found = _attempt(spec, index, s)
+        if found is not None:
+            break
+        failing = s
+    if found is None:
+        return None
+    holding = s
+    for _ in range(SCALE_BISECTIONS):
+        mid = math.sqrt(holding * failing)
+        r = _attempt(spec, index, mid)
+        if r is not None:
+            holding, found = mid, r
+        else:
+            failing = mid
+    return holding, found[0], found[1]
+
+
+def _relaxations(jd: JointDesign, sample_time: float) -> list[str]:
+    """The single implementation assumptions whose relaxation makes the same design hold."""
+    base: Implementation = jd.spec.implementation
+    trials = {
+        "no delay (max_delay 0)": dataclasses.replace(base, max_delay=0.0),
+        "measured velocities": dataclasses.replace(base, velocity="measured"),
+        "the nominal actuator (tolerance 0)": dataclasses.replace(
+            base, tolerance=Tolerance(0.0, 0.0, 0.0)
+        ),
+    }
+    dj = discretise(jd, sample_time, jd.spec.torque_limit)
+    out = []
+    for what, impl in trials.items():
+        if certify(dj, jd.spec.nominal, impl, jd.loops.closed_poles).holds:
+            out.append(what)
+    return out
+
+
+def describe_assumptions(impl: Implementation) -> str:
+    vel = (
+        f"differenced velocities filtered at {impl.velocity_filter:.4g} rad/s"
+        if impl.velocity == "difference"
+        else "measured velocities"
+    )
+    t = impl.tolerance
+    return (
+        f"{vel}, delay up to {impl.max_delay * 1e3:.4g} ms, stiffness +-{t.stiffness:.0%}, "
+        f"motor inertia +-{t.motor_inertia:.0%}, link inertia +-{t.link_inertia:.0%}"
+    )
+
+
+def diagnosis(spec: Spec, index: int, jd: JointDesign, cert: SampledCertificate) -> str:
+    """What breaks the joint's sampled loop and what would hold (for the refusal)."""
+    impl = jd.spec.implementation
+    relax = _relaxations(jd, spec.sample_time)
+    text = f"assumed {describe_assumptions(impl)}; " + (
+        "it would hold with " + " or ".join(relax) + "; "
+        if relax
+        else "no single assumption relaxed makes it hold; "
+    )
+    best = largest_scale(spec, index)
+    if best is None:
+        text += (
+            f"no region down to {SCALE_MIN:g} times design.max_natural_frequency and the "
+            "observer bandwidth holds: relax the assumptions (implementation section) or "
+            "sample faster"
+        )
+    else:
+        s, _, changed = best
+        text += (
+            "the largest that holds: "
+            + ", ".join(f"{k} {v:g} rad/s" for k, v in changed.items())
+            + f" (both scaled by {s:.3g}); `synth --adjust` writes that design, "
+            "`--allow-fragile` this one (verify fails it)"
+        )
+    return text
+
+
+def robust_design(
+    spec: Spec,
+    policy: str = "refuse",
+    design_fn: Callable[[Spec], Design] = design,
+) -> Design:
+    """Design every joint and certify its sampled loop. A joint that does not hold is refused
+    (``DesignError`` with a diagnosis), adjusted (the largest common scale of its region and
+    observer that holds, recorded in ``JointDesign.adjustment``; the returned design's spec is
+    the adjusted one) or kept and marked fragile, as ``policy`` says."""
+    if policy not in POLICIES:
+        raise ValueError(f"policy must be one of {POLICIES}, got {policy!r}")
+    d = design_fn(spec)
+    joints = []
+    final = spec
+    for i, designed in enumerate(d.joints):
+        jd, s = _certified(spec, i, designed, policy)
+        if s is not None:
+            final, _ = scaled_spec(final, i, s)
+        joints.append(jd)
+    return dataclasses.replace(d, spec=final, joints=tuple(joints))
+
+
+def _certified(
+    spec: Spec, i: int, designed: JointDesign, policy: str
+) -> tuple[JointDesign, float | None]:
+    """One joint under the policy: (its design, the scale applied or None)."""
+    cert = sampled_certificate(designed, spec.sample_time)
+    jd = dataclasses.replace(designed, sampled=cert)
+    if cert.holds:
+        return jd, None
+    if policy == "fragile":
+        return dataclasses.replace(jd, fragile=True), None
+    if policy == "refuse":
+        raise DesignError(
+            jd.spec.name,
+            "the loop that runs is not stable with margin: " + cert.summary(),
+            diagnosis(spec, i, jd, cert),
+        )
+    best = largest_scale(spec, i)
+    if best is None:
+        raise DesignError(
+            jd.spec.name,
+            "the loop that runs is not stable with margin and no slower region holds: "
+            + cert.summary(),
+            diagnosis(spec, i, jd, cert),
+        )
+    s, adjusted, changed = best
+    note = (
+        "adjusted for the loop that runs ("
+        + describe_assumptions(adjusted.spec.implementation)
+        + "): "
+        + ", ".join(f"{k} -> {v:g} rad/s" for k, v in changed.items())
+        + f" (scaled by {s:.3g}; the spec's values gave {cert.summary()})"
+    )
+    return dataclasses.replace(adjusted, adjustment=note), s

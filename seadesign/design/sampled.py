@@ -1,0 +1,463 @@
+"""The loop that runs: the exact discrete closed loop of one joint under its implementation
+assumptions, and its certificate over the delay interval and the actuator tolerances.
+
+The loop, per sample ``T``, with ``x = [qJ, qJ', qm, qm']`` the plant state at ``t_k``:
+
+* the plant (Eq. 7 with the actual parameters, no disturbance), integrated exactly with the
+  torque held. A delay ``d = m T + delta`` (``0 < delta <= T``) means the torque computed at
+  sample ``k`` reaches the motor at ``t_k + d``: over ``[t_k, t_{k+1}]`` the motor sees
+  ``u_{k-m-1}`` for ``delta`` and ``u_{k-m}`` for ``T - delta``, so (Franklin, Powell &
+  Workman, *Digital Control of Dynamic Systems*, sec. 6.3.4: fractional delay)::
+
+      x_{k+1} = Phi x_k + G_old u_{k-m-1} + G_new u_{k-m},
+      G_new = int_0^{T-delta} e^{A s} ds b,   G_old = int_{T-delta}^{T} e^{A s} ds b,
+
+  with the past torques as extra states (a delay line of ``m + 1``);
+* the velocity estimate as configured: ``measured`` (the true velocity) or ``difference``,
+  ``v_k = a v_{k-1} + (1 - a) (q_k - q_{k-1}) / T``, ``a = exp(-w_f T)``, on both angles (the
+  previous angle and estimate are states);
+* the discrete controller exactly as exported (``ProposedController.linear_map``: the matrix
+  the step multiplies), at zero reference and without saturation.
+
+Encoder quantisation and noise do not enter (they are bounded inputs of a linear loop, not a
+change of its dynamics); saturation is covered by ``torque_limit_certificate`` in the synthesis.
+
+Certificate: the spectral radius of that loop is at most ``exp(-min_decay_rate T)`` for every
+delay in ``[0, max_delay]`` and every vertex of the tolerance box (stiffness, motor inertia and
+link inertia each at ``1 +- tolerance`` times nominal, plus the nominal point). The radius is a
+continuous function of the delay (the loop matrix is analytic in ``delta`` within each sample,
+and continuous across sample boundaries, where ``delta = T`` of ``m`` equals ``delta = 0`` of
+``m + 1``); it is evaluated on a uniform grid of ``DELAY_GRID`` points per interval plus both
+ends, and refined by golden-section search around the worst grid point. Force joints carry the
+free joint's position and the reference generator's free states as eigenvalues at exactly 1
+(reference states, not feedback); they are counted apart, like the continuous check does.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from itertools import product
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from seadesign.design.controller import DiscreteJoint, ProposedController
+from seadesign.spec.implementation import Implementation
+from seadesign.spec.spec import NominalParameters
+
+Array = NDArray[np.float64]
+
+#: Delay grid points over [0, max_delay] (both ends included), before refinement. The worst case
+#: of the bundled specs sits at an end of the interval; the refinement catches an interior one.
+DELAY_GRID = 17
+#: Golden-section iterations of the refinement (bracket shrinks by 0.618 each: 1e-4 of a grid
+#: step after 20).
+REFINE_ITERATIONS = 20
+#: A design-slow mode (``slow_targets``) counts as stable up to |z| = 1 + this (the free
+#: joint's position is an eigenvalue at exactly 1, computed to ~1e-12).
+MARGINAL_TOL = 1e-6
+#: The discrete delay margin is searched up to this many samples (beyond, "more than").
+DELAY_MARGIN_SAMPLES = 8.0
+#: Bisection steps for the delay margin (relative resolution 2^-30 of the search range).
+DELAY_MARGIN_BISECTIONS = 30
+
+
+def plant_matrices(p: NominalParameters) -> tuple[Array, Array]:
+    """``x' = A x + b u`` of Eq. (7) without disturbance, ``x = [qJ, qJ', qm, qm']``."""
+    J, bJ, k, m, bm = p.as_tuple()
+    A = np.array(
+        [
+            [0.0, 1.0, 0.0, 0.0],
+            [-k / J, -bJ / J, k / J, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+            [k / m, 0.0, -k / m, -bm / m],
+        ]
+    )
+    return A, np.array([0.0, 1.0 / J, 0.0, 0.0])
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """A linear SEA the loop is closed around: ``x' = A x + b u`` with the angles
+    ``[qJ, qm] = angles @ x``, the velocities ``[qJ', qm'] = rates @ x`` and the spring torque
+    ``tau_s = torque @ x``."""
+
+    A: Array
+    b: Array
+    angles: Array
+    rates: Array
+    torque: Array
+
+    @classmethod
+    def free(cls, p: NominalParameters) -> Actuator:
+        """The joint on its own: the link free (Eq. 7)."""
+        A, b = plant_matrices(p)
+        sel = np.eye(4)
+        return cls(A, b, sel[[0, 2]], sel[[1, 3]], p.stiffness * (sel[0] - sel[2]))
+
+    @classmethod
+    def locked(cls, p: NominalParameters) -> Actuator:
+        """The link against a rigid environment (``qm = 0``): motor and spring, ``x = [qJ, qJ']``;
+        the environment's reaction is the mismatched disturbance the observer estimates."""
+        J, bJ, k = p.motor_inertia, p.motor_damping, p.stiffness
+        A = np.array([[0.0, 1.0], [-k / J, -bJ / J]])
+        return cls(
+            A,
+            np.array([0.0, 1.0 / J]),
+            np.array([[1.0, 0.0], [0.0, 0.0]]),
+            np.array([[0.0, 1.0], [0.0, 0.0]]),
+            np.array([k, 0.0]),
+        )
+
+
+def delayed_hold(A: Array, b: Array, T: float, delta: float) -> tuple[Array, Array, Array]:
+    """``(Phi, G_new, G_old)`` of one period with the torque switching at ``delta`` (module
+    docstring), from one exponential of the augmented generator ``[[A, b], [0, 0]]``."""
+    n = A.shape[0]
+    M = np.zeros((n + 1, n + 1))
+    M[:n, :n], M[:n, n] = A, b
+    E_T = scipy.linalg.expm(M * T)
+    E_new = scipy.linalg.expm(M * (T - delta))
+    return E_T[:n, :n], E_new[:n, n], E_T[:n, n] - E_new[:n, n]
+
+
+@dataclass(frozen=True)
+class ControllerMap:
+    """The controller as a linear system (``ProposedController.linear_map``)."""
+
+    Ac: Array
+    Bc: Array
+    Rc: Array
+    Cc: Array
+    Dc: Array
+    Ec: Array
+
+    @classmethod
+    def of(cls, joint: DiscreteJoint) -> ControllerMap:
+        return cls(*ProposedController([joint]).linear_map())
+
+
+@dataclass(frozen=True)
+class SampledLoop:
+    """``s_{k+1} = A s_k + B r_k`` over the loop's state ``[x, u_{k-1}, ..., u_{k-m-1},
+    (q_prev, v_prev), S]``; ``u_k = U s_k + Ur r_k`` the torque computed at sample k."""
+
+    A: Array
+    B: Array
+    U: Array
+    Ur: Array
+    plant_states: int
+
+    def output(self, row: Array) -> Array:
+        """A row of the plant state (e.g. ``Actuator.torque``) as a row of the loop state."""
+        out = np.zeros(self.A.shape[0])
+        out[: self.plant_states] = row
+        return out
+
+
+def sampled_loop(
+    act: Actuator, T: float, delay: float, ctrl: ControllerMap, impl: Implementation
+) -> SampledLoop:
+    """The exact discrete closed loop of the module docstring."""
+    if delay < 0.0:
+        raise ValueError(f"delay must be >= 0, got {delay}")
+    m = math.floor(delay / T)
+    delta = delay - m * T
+    if m > 0 and delta <= 1e-12 * T:  # a whole number of samples: delta = T of m - 1
+        m, delta = m - 1, T
+    Phi, G_new, G_old = delayed_hold(act.A, act.b, T, delta)
+    n = act.A.shape[0]
+    nd = m + 1
+    differenced = impl.velocity == "difference"
+    ne = 4 if differenced else 0
+    nS = ctrl.Ac.shape[0]
+    N = n + nd + ne + nS
+    iW, iE, iS = n, n + nd, n + nd + ne
+    eye = np.eye(N)
+    angles = np.zeros((2, N))
+    angles[:, :n] = act.angles
+    # Measurement y_k = Y @ s_k, [qJ, qJ', qm, qm'] with the velocities as estimated at k.
+    Y = np.zeros((4, N))
+    Y[[0, 2]] = angles
+    if differenced:
+        a = math.exp(-impl.velocity_filter * T)
+        for c in range(2):  # v_k = a v_{k-1} + (1 - a) (q_k - q_{k-1}) / T
+            Y[2 * c + 1] = a * eye[iE + 2 + c] + (1.0 - a) / T * (angles[c] - eye[iE + c])
+    else:
+        Y[[1, 3], :n] = act.rates
+    U = ctrl.Cc @ eye[iS:] + ctrl.Dc @ Y  # u_k = U s_k + Ec r_k
+    nr = ctrl.Ec.shape[1]
+    old = eye[iW + m]  # u_{k-m-1}
+    A = np.zeros((N, N))
+    B = np.zeros((N, nr))
+    if m == 0:  # u_{k-m} = u_k
+        A[:n] = Phi @ eye[:n] + np.outer(G_old, old) + np.outer(G_new, U[0])
+        B[:n] = np.outer(G_new, ctrl.Ec[0])
+    else:
+        A[:n] = Phi @ eye[:n] + np.outer(G_old, old) + np.outer(G_new, eye[iW + m - 1])
+    A[iW], B[iW] = U[0], ctrl.Ec[0]
+    for i in range(1, nd):
+        A[iW + i] = eye[iW + i - 1]
+    if differenced:
+        A[iE], A[iE + 1] = angles[0], angles[1]
+        A[iE + 2], A[iE + 3] = Y[1], Y[3]
+    A[iS:] = ctrl.Ac @ eye[iS:] + ctrl.Bc @ Y
+    B[iS:] = ctrl.Rc
+    return SampledLoop(A, B, U, ctrl.Ec, n)
+
+
+def closed_loop(
+    A: Array, b: Array, T: float, delay: float, ctrl: ControllerMap, impl: Implementation
+) -> Array:
+    """The closed-loop matrix of the free joint with plant matrices ``A``, ``b`` (Eq. 7)."""
+    sel = np.eye(4)
+    act = Actuator(A, b, sel[[0, 2]], sel[[1, 3]], np.zeros(4))
+    return sampled_loop(act, T, delay, ctrl, impl).A
+
+
+def slow_targets(design_poles: Sequence[complex], min_decay_rate: float, T: float) -> Array:
+    """Where the modes the continuous design itself leaves slower than ``min_decay_rate`` sit in
+    the sampled loop (``exp(p T)``): force joints' free link (position at 0, velocity at
+    ``-b_m / m_n``) and their reference generator. The sampled loop must keep them stable; the
+    decay requirement is on every other mode."""
+    slow = [p for p in design_poles if p.real > -min_decay_rate]
+    return np.exp(np.array(slow, dtype=np.complex128) * T)
+
+
+def spectral_radius(Acl: Array, slow: Array) -> float:
+    """Largest |eigenvalue| apart from those matched (nearest first) to the ``slow`` targets,
+    which must lie within the unit circle or on it (else inf: such a mode diverges)."""
+    lam = list(np.linalg.eigvals(Acl))
+    for z in slow:
+        i = int(np.argmin([abs(x - z) for x in lam]))
+        if abs(lam[i]) > 1.0 + MARGINAL_TOL:
+            return math.inf
+        lam.pop(i)
+    return float(max(abs(x) for x in lam)) if lam else 0.0
+
+
+def vertices(nominal: NominalParameters, impl: Implementation) -> list[NominalParameters]:
+    """The nominal point and the corners of the tolerance box (stiffness, motor and link
+    inertia; the dampings stay nominal)."""
+    tol = impl.tolerance
+    out = [nominal]
+    signs = product((-1.0, 1.0), repeat=3)
+    for sk, sJ, sm in signs:
+        p = NominalParameters(
+            motor_inertia=nominal.motor_inertia * (1.0 + sJ * tol.motor_inertia),
+            motor_damping=nominal.motor_damping,
+            stiffness=nominal.stiffness * (1.0 + sk * tol.stiffness),
+            link_inertia=nominal.link_inertia * (1.0 + sm * tol.link_inertia),
+            link_damping=nominal.link_damping,
+        )
+        if p not in out:
+            out.append(p)
+    return out
+
+
+@dataclass(frozen=True)
+class SampledCertificate:
+    """The sampled loop's worst case over the delay interval and the tolerance box."""
+
+    worst_radius: float  # spectral radius
+    limit: float  # exp(-min_decay_rate T)
+    worst_delay: float  # s
+    worst_parameters: NominalParameters
+    nominal_zero_delay_radius: float
+    delay_margin: float  # s: largest delay with the nominal loop stable (inf: beyond the search)
+    max_delay: float
+    min_decay_rate: float
+    sample_time: float
+
+    @property
+    def holds(self) -> bool:
+        return self.worst_radius <= self.limit
+
+    @property
+    def worst_decay_rate(self) -> float:
+        """``-ln(rho) / T``: the decay rate the worst case keeps (negative: it diverges)."""
+        if self.worst_radius == 0.0:
+            return math.inf
+        return (
+            -math.log(self.worst_radius) / self.sample_time
+            if self.worst_radius < math.inf
+            else -math.inf
+        )
+
+    def summary(self) -> str:
+        p = self.worst_parameters
+        return (
+            f"worst spectral radius {self.worst_radius:.6g} (decay {self.worst_decay_rate:.4g} "
+            f"1/s) vs {self.limit:.6g} (min_decay_rate {self.min_decay_rate:g} 1/s) at delay "
+            f"{self.worst_delay * 1e3:.4g} ms, k {p.stiffness:.6g}, J {p.motor_inertia:.6g}, "
+            f"m {p.link_inertia:.6g}; discrete delay margin "
+            + (
+                f"{self.delay_margin * 1e3:.4g} ms"
+                if math.isfinite(self.delay_margin)
+                else f"> {DELAY_MARGIN_SAMPLES:g} samples"
+            )
+        )
+
+
+def _worst_over_delay(
+    p: NominalParameters,
+    T: float,
+    max_delay: float,
+    ctrl: ControllerMap,
+    impl: Implementation,
+    slow: Array,
+) -> tuple[float, float]:
+    """(worst radius, its delay) over [0, max_delay] for one parameter point."""
+    act = Actuator.free(p)
+
+    def rho(d: float) -> float:
+        return spectral_radius(sampled_loop(act, T, d, ctrl, impl).A, slow)
+
+    if max_delay <= 0.0:
+        return rho(0.0), 0.0
+    grid = np.linspace(0.0, max_delay, DELAY_GRID)
+    vals = [rho(float(d)) for d in grid]
+    i = int(np.argmax(vals))
+    best_r, best_d = vals[i], float(grid[i])
+    if not math.isfinite(best_r):
+        return best_r, best_d
+    lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, DELAY_GRID - 1)])
+    g = (math.sqrt(5.0) - 1.0) / 2.0
+    c, d = hi - g * (hi - lo), lo + g * (hi - lo)
+    rc, rd = rho(c), rho(d)
+    for _ in range(REFINE_ITERATIONS):
+        if rc >= rd:
+            hi, d, rd = d, c, rc
+            c = hi - g * (hi - lo)
+            rc = rho(c)
+        else:
+            lo, c, rc = c, d, rd
+            d = lo + g * (hi - lo)
+            rd = rho(d)
+    for r, dd in ((rc, c), (rd, d)):
+        if r > best_r:
+            best_r, best_d = r, dd
+    return best_r, best_d
+
+
+def delay_margin(
+    p: NominalParameters, T: float, ctrl: ControllerMap, impl: Implementation, slow: Array
+) -> float:
+    """Largest delay for which the loop (parameters ``p``) is stable, scanning from 0 in
+    quarter samples up to ``DELAY_MARGIN_SAMPLES`` and bisecting the first crossing (inf if it
+    never crosses; 0 if unstable without delay)."""
+    act = Actuator.free(p)
+
+    def stable(d: float) -> bool:
+        return spectral_radius(sampled_loop(act, T, d, ctrl, impl).A, slow) < 1.0
+
+    if not stable(0.0):
+        return 0.0
+    step = T / 4.0
+    lo = 0.0
+    while lo < DELAY_MARGIN_SAMPLES * T:
+        hi = lo + step
+        if not stable(hi):
+            for _ in range(DELAY_MARGIN_BISECTIONS):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+            return lo
+        lo = hi
+    return math.inf
+
+
+def certify(
+    joint: DiscreteJoint,
+    nominal: NominalParameters,
+    impl: Implementation,
+    design_poles: Sequence[complex],
+) -> SampledCertificate:
+    """The sampled-loop certificate of one joint (module docstring); ``design_poles`` are the
+    poles of the continuous nominal loop (plant, DOb, law) the joint was designed with."""
+    T = joint.sample_time
+    ctrl = ControllerMap.of(joint)
+    slow = slow_targets(design_poles, impl.min_decay_rate, T)
+    worst = (-math.inf, 0.0, nominal)
+    for p in vertices(nominal, impl):
+        r, d = _worst_over_delay(p, T, impl.max_delay, ctrl, impl, slow)
+        if r > worst[0] or not math.isfinite(r):
+            worst = (r, d, p)
+            if not math.isfinite(r):
+                break
+    r0 = spectral_radius(sampled_loop(Actuator.free(nominal), T, 0.0, ctrl, impl).A, slow)
+    return SampledCertificate(
+        worst_radius=worst[0],
+        limit=math.exp(-impl.min_decay_rate * T),
+        worst_delay=worst[1],
+        worst_parameters=worst[2],
+        nominal_zero_delay_radius=r0,
+        delay_margin=delay_margin(nominal, T, ctrl, impl, slow),
+        max_delay=impl.max_delay,
+        min_decay_rate=impl.min_decay_rate,
+        sample_time=T,
+    )
+
+
+#: Frequency grid of the tracking bandwidth (Hz, log-spaced up to Nyquist) and its points.
+BANDWIDTH_LOW_HZ = 0.1
+BANDWIDTH_POINTS = 400
+#: The tracking bandwidth: the first frequency where the gain leaves +-3 dB.
+BANDWIDTH_DB = 3.0
+
+
+def reference_phasor(w: float, mode: str) -> NDArray[np.complex128]:
+    """``r`` for a unit sinusoid ``e^{j w t}`` of the tracked quantity: its derivatives as the
+    reference vector carries them (position: four; force: two, the rest zero)."""
+    n = 5 if mode == "position" else 3
+    out = np.zeros(5, dtype=np.complex128)
+    out[:n] = (1j * w) ** np.arange(n)
+    return out
+
+
+def frequency_response(
+    loop: SampledLoop, row: Array, mode: str, hz: Array, T: float
+) -> NDArray[np.complex128]:
+    """``Y / R`` at the frequencies ``hz`` of the tracked quantity (``row``: its loop-state
+    row), from ``C (zI - A)^-1 B r(w)``, ``z = e^{j w T}``."""
+    c = loop.output(row)
+    N = loop.A.shape[0]
+    out = np.empty(hz.size, dtype=np.complex128)
+    for i, f in enumerate(hz):
+        w = 2.0 * math.pi * float(f)
+        z = np.exp(1j * w * T)
+        rhs = loop.B @ reference_phasor(w, mode)
+        out[i] = c @ np.linalg.solve(z * np.eye(N) - loop.A, rhs)
+    return out
+
+
+def tracking_bandwidth(hz: Array, response: NDArray[np.complex128]) -> float:
+    """First frequency (Hz, log-interpolated) where ``|response|`` leaves +-BANDWIDTH_DB dB;
+    inf if it never does on the grid, 0 if it is outside already at the first point."""
+    db = 20.0 * np.log10(np.maximum(np.abs(response), 1e-300))
+    out = np.abs(db) > BANDWIDTH_DB
+    if not out.any():
+        return math.inf
+    i = int(np.argmax(out))
+    if i == 0:
+        return 0.0
+    edge = BANDWIDTH_DB if db[i] > 0 else -BANDWIDTH_DB
+    f0, f1 = math.log(hz[i - 1]), math.log(hz[i])
+    frac = (edge - db[i - 1]) / (db[i] - db[i - 1])
+    return float(math.exp(f0 + frac * (f1 - f0)))
+
+
+def force_bandwidth(
+    joint: DiscreteJoint, nominal: NominalParameters, impl: Implementation
+) -> tuple[float, Array, NDArray[np.complex128]]:
+    """Force tracking bandwidth (Hz) of the sampled loop with the link against a rigid
+    environment, nominal actuator, the assumed velocity estimate and the longest delay; with
+    the frequency grid and the response."""
+    T = joint.sample_time
+    act = Actuator.locked(nominal)
+    loop = sampled_loop(act, T, impl.max_delay, ControllerMap.of(joint), impl)
+    hz = np.geomspace(BANDWIDTH_LOW_HZ, 0.5 / T, BANDWIDTH_POINTS)
+    resp = frequency_response(loop, act.torque, "force", hz, T)
+    return tracking_bandwidth(hz, resp), hz, resp

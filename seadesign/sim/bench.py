@@ -1,0 +1,179 @@
+"""One joint on a test bench, run the way firmware runs it: the linear actuator (link free, or
+against a rigid environment) integrated exactly between samples with the computed torque
+arriving after a delay, the encoders and velocity estimation of the implementation
+assumptions, and any controller (the Python reference or the compiled C).
+
+Between samples the plant is exact (``seadesign.design.sampled.delayed_hold``: the same held
+torque the sampled-loop certificate assumes, switching ``delay`` after the sample); the
+sensors are those of every simulation (``seadesign.sim.sensors``). The default references
+(``position_references``, ``force_references``) are what ``verify`` closes every joint on,
+also for a spec without scenarios.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from seadesign.design.sampled import Actuator, delayed_hold
+from seadesign.results import Controller
+from seadesign.sim.sensors import SensorModel, Sensors
+from seadesign.spec.implementation import Implementation
+
+Array = NDArray[np.float64]
+
+#: Default position references: a C4-smooth step of this amplitude (rad) over this transition
+#: (s), then a sine of the same amplitude at this frequency (Hz) starting at zero phase, i.e.
+#: with a velocity the link at rest does not have.
+STEP_AMPLITUDE = 0.05
+STEP_TRANSITION = 0.2
+SINE_FREQUENCY = 1.0
+#: Each phase lasts the certified settling time (``SETTLING_DECAYS / min_decay_rate``: the
+#: transient decays by exp(-5) < 1 %) plus the transition, at least ``MIN_PHASE`` s.
+SETTLING_DECAYS = 5.0
+MIN_PHASE = 0.25
+#: Force references: stepped sines of the spring torque at these frequencies (Hz), each for
+#: ``FORCE_PERIODS`` periods after a settling window, amplitude ``FORCE_AMPLITUDE`` N m (or a
+#: fifth of the torque limit, if smaller).
+FORCE_FREQUENCIES = (1.0, 2.0, 5.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 80.0, 100.0, 150.0, 200.0)
+FORCE_PERIODS = 6
+FORCE_AMPLITUDE = 10.0
+
+
+@dataclass(frozen=True)
+class BenchRun:
+    t: Array
+    reference: Array  # (N, 5)
+    x: Array  # true plant state at each sample
+    y: Array  # measurement [qJ, qJ', qm, qm']
+    u: Array  # torque computed at each sample
+    output: Array  # controlled output: link angle (rad) or spring torque (N m)
+
+
+def _smooth_step(t: Array, t0: float, duration: float, amplitude: float) -> Array:
+    """C4-smooth step (9th-order polynomial) and its first four derivatives, (N, 5)."""
+    s = np.clip((t - t0) / duration, 0.0, 1.0)
+    inside = ((t - t0) > 0) & ((t - t0) < duration)
+    c = np.array([126.0, -420.0, 540.0, -315.0, 70.0])  # s^5 .. s^9
+    powers = np.arange(5, 10)
+    out = np.zeros((t.size, 5))
+    out[:, 0] = amplitude * np.sum(c[:, None] * s[None, :] ** powers[:, None], axis=0)
+    for d in range(1, 5):
+        coef = c.copy()
+        pw = powers.copy().astype(float)
+        for _ in range(d):
+            coef = coef * pw
+            pw = pw - 1
+        val = np.sum(coef[:, None] * np.where(s > 0, s, 0.0)[None, :] ** pw[:, None], axis=0)
+        out[:, d] = np.where(inside, amplitude * val / duration**d, 0.0)
+    return out
+
+
+def _sine(t: Array, t0: float, amplitude: float, hz: float) -> Array:
+    w = 2.0 * math.pi * hz
+    a = w * (t - t0)
+    out = np.zeros((t.size, 5))
+    on = t >= t0
+    terms = (np.sin(a), w * np.cos(a), -(w**2) * np.sin(a), -(w**3) * np.cos(a), w**4 * np.sin(a))
+    for d, v in enumerate(terms):
+        out[:, d] = np.where(on, amplitude * v, 0.0)
+    return out
+
+
+def phase_length(impl: Implementation) -> float:
+    return max(SETTLING_DECAYS / impl.min_decay_rate + STEP_TRANSITION, MIN_PHASE)
+
+
+def position_references(T: float, impl: Implementation) -> tuple[Array, Array, list[float]]:
+    """(t, R, phase ends): a smooth step of ``STEP_AMPLITUDE``, then a sine from zero phase."""
+    L = phase_length(impl)
+    N = math.floor(2 * L / T + 1e-9) + 1
+    t = np.arange(N, dtype=np.float64) * T
+    R = _smooth_step(t, 0.0, STEP_TRANSITION, STEP_AMPLITUDE)
+    R += _sine(t, L, STEP_AMPLITUDE, SINE_FREQUENCY)
+    return t, R, [L, 2 * L]
+
+
+def force_segments(impl: Implementation) -> list[tuple[float, float, float]]:
+    """(frequency Hz, start s, end s) of each stepped sine."""
+    settle = SETTLING_DECAYS / impl.min_decay_rate
+    out, t0 = [], 0.0
+    for f in FORCE_FREQUENCIES:
+        dur = settle + FORCE_PERIODS / f
+        out.append((f, t0, t0 + dur))
+        t0 += dur
+    return out
+
+
+def force_references(
+    T: float, impl: Implementation, torque_limit: float
+) -> tuple[Array, Array, list[tuple[float, float, float]], float]:
+    """(t, R, segments, amplitude): stepped sines of the spring torque reference."""
+    amp = min(FORCE_AMPLITUDE, 0.2 * torque_limit)
+    segs = force_segments(impl)
+    N = math.floor(segs[-1][2] / T + 1e-9) + 1
+    t = np.arange(N, dtype=np.float64) * T
+    R = np.zeros((N, 5))
+    for f, a, b in segs:
+        on = (t >= a) & (t < b)
+        R[on, :3] = _sine(t[on], a, amp, f)[:, :3]
+    return t, R, segs, amp
+
+
+def run(
+    controller: Controller,
+    act: Actuator,
+    impl: Implementation,
+    delay: float,
+    T: float,
+    R: Array,
+    output: Array,
+) -> BenchRun:
+    """Close ``controller`` around ``act`` for the references ``R`` (rows per sample); the
+    torque computed at sample k reaches the motor ``delay`` later and is then held."""
+    N = R.shape[0]
+    n = act.A.shape[0]
+    m = math.floor(delay / T)
+    delta = delay - m * T
+    if m > 0 and delta <= 1e-12 * T:
+        m, delta = m - 1, T
+    Phi, G_new, G_old = delayed_hold(act.A, act.b, T, delta)
+    sensors = Sensors(SensorModel.of([impl]), 1, T, N)
+    x = np.zeros(n)
+    past = np.zeros(m + 2)  # past[i] = u_{k-i}
+
+    def true_state(x: Array) -> Array:
+        q, v = act.angles @ x, act.rates @ x
+        return np.array([q[0], v[0], q[1], v[1]])
+
+    y = sensors.reset(true_state(x))
+    controller.reset(y)
+    X, Y, U = np.empty((N, n)), np.empty((N, 4)), np.empty(N)
+    for k in range(N):
+        u = float(controller.step(y, R[k])[0])
+        X[k], Y[k], U[k] = x, y, u
+        past = np.roll(past, 1)
+        past[0] = u
+        x = Phi @ x + G_old * past[m + 1] + G_new * past[m]
+        if not np.all(np.isfinite(x)):
+            X[k + 1 :], Y[k + 1 :], U[k + 1 :] = np.nan, np.nan, np.nan
+            break
+        y = sensors.measure(true_state(x))
+    return BenchRun(np.arange(N, dtype=np.float64) * T, R, X, Y, U, X @ output)
+
+
+def sine_response(t: Array, signal: Array, hz: float, start: float, end: float) -> complex:
+    """Complex amplitude of the ``hz`` component of ``signal`` over the last
+    ``FORCE_PERIODS`` whole periods before ``end`` (least-squares fit of sin, cos, offset)."""
+    w = 2.0 * math.pi * hz
+    a = max(start, end - FORCE_PERIODS / hz)
+    on = (t >= a) & (t < end)
+    if not np.any(on) or not np.all(np.isfinite(signal[on])):
+        return complex(math.nan, math.nan)
+    ph = w * (t[on] - start)
+    basis = np.column_stack([np.sin(ph), np.cos(ph), np.ones(ph.size)])
+    coef, *_ = np.linalg.lstsq(basis, signal[on], rcond=None)
+    return complex(coef[0], coef[1])  # signal ~ Re(c) sin + Im(c) cos
