@@ -13,10 +13,13 @@ static function that reads its coefficients from a ``static const`` table in the
 them; joints whose programs have the same shape (mode, operands, which coefficients are +-1)
 share one kernel and differ only in their table. A coefficient then costs one table word and
 one load with an immediate offset, instead of a literal-pool word, a PC-relative load and a copy
-of the code per joint. ``<name>_step`` calls each joint's kernel in spec order.
+of the code per joint. ``<name>_step`` calls each joint's kernel in spec order. A kernel that
+too few joints share to fit the flash budget straight (``uses_loops``) is printed as loops over
+its table instead - one loop body per run of rows of one shape, a loop per long run of one
+array in a single sum - with every sum still added in the program's order.
 
-No dynamic memory, no recursion, no library beyond ``<math.h>`` (``isfinite``) and
-``<stdint.h>``; every symbol and macro carries the spec's name.
+No dynamic memory, no recursion, no library beyond ``<stdint.h>``; every symbol and macro
+carries the spec's name.
 
 Literals: float64 as the shortest repr that round-trips (``repr``), float32 as the float32
 value's shortest round-trip text (9 significant digits at most) with an ``f`` suffix, so the
@@ -25,6 +28,7 @@ same design always prints the same bytes.
 
 from __future__ import annotations
 
+import re
 import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -128,23 +132,148 @@ def layout(prog: JointProgram) -> Layout:
 class _Reader:
     """Prints sums while numbering the table entries they read (the table's order)."""
 
-    def __init__(self, t: Target) -> None:
-        self.t, self.k = t, 0
+    def __init__(self, t: Target, loops: bool = False) -> None:
+        self.t, self.k, self.loops = t, 0, loops
 
     def next(self) -> str:
         self.k += 1
         return f"c[{self.k - 1}]"
 
-    def sum(self, terms: Terms) -> str:
-        """``c1 * a1 + c2 * a2 + ...`` in the program's order (C's + associates left to right)."""
+    def sum(self, terms: Terms, ops: Sequence[str] | None = None, coef: Any = None) -> str:
+        """``c1 * a1 + c2 * a2 + ...`` in the program's order (C's + associates left to right).
+        ``ops``: the operands' C text (default ``_operand``); ``coef``: prints the i-th table
+        read of this sum (default the next entry of the table)."""
         parts = []
-        for c, a in terms:
+        i = 0
+        for n, (c, a) in enumerate(terms):
             kind = _kind(c)
-            op = _operand(a)
+            op = _operand(a) if ops is None else ops[n]
             if kind == "c":
-                op = f"{self.next()} * {op}"
+                op = f"{self.next() if coef is None else coef(i)} * {op}"
+                i += 1
             parts.append(f"-{op}" if kind == "-" else op)
         return " + ".join(parts) if parts else self.t.lit(0.0)
+
+    def stage(self, out: str, rows: Sequence[Terms], indent: str) -> list[str]:
+        """``out[i] = <sum of row i>`` for every row, a loop over each run of rows that
+        ``_runs`` groups (one row's code, the table read through ``q``)."""
+        lines: list[str] = []
+        runs = _runs(rows) if self.loops else [(i, 1, []) for i in range(len(rows))]
+        for start, count, ops in runs:
+            if count == 1:
+                lines.append(f"{indent}{out}[{start}] = {self.sum(rows[start])};")
+                continue
+            m = sum(1 for c, _ in rows[start] if _kind(c) == "c")
+            lines.append(f"{indent}for (k = 0; k < {count}; ++k) {{")
+            lines.append(f"{indent}    const {self.t.ctype} *q = c + {self.k} + {m} * k;")
+            body = self.sum(rows[start], ops, lambda i: f"q[{i}]")
+            idx = f"{start} + k" if start else "k"
+            lines.append(f"{indent}    {out}[{idx}] = {body};")
+            lines.append(f"{indent}}}")
+            self.k += m * count
+        return lines
+
+    def statements(self, out: str, terms: Terms, indent: str) -> list[str]:
+        """``out = <sum>`` as statements: each run of ``SEGMENT_MIN`` or more table terms over
+        consecutive elements of one array (``Fr r``: ``r[0..4]``) a loop, still adding left to
+        right (``out = out + c * a``, the order of the expression)."""
+        if not self.loops or not terms:
+            return [f"{indent}{out} = {self.sum(terms)};"]
+        loops = {start: length for start, length in _segments(terms)}
+        if 0 in loops:  # the sum starts with its first product, not with 0 + it
+            loops[1] = loops.pop(0) - 1
+        lines = [f"{indent}{out} = {self.sum(terms[:1])};"]
+        n = 1
+        while n < len(terms):
+            if n not in loops:
+                lines.append(f"{indent}{out} = {out} + {self.sum(terms[n : n + 1])};")
+                n += 1
+                continue
+            length, name = loops[n], terms[n][1]
+            text = _operand(name)
+            i0 = int(name[len(name.rstrip("0123456789")) :])
+            idx = f"{i0} + k" if i0 else "k"
+            lines.append(
+                f"{indent}for (k = 0; k < {length}; ++k) {{ "
+                f"{out} = {out} + c[{self.k} + k] * {text[: text.rindex('[')]}[{idx}]; }}"
+            )
+            self.k += length
+            n += length
+        return lines
+
+
+_INDEXED = re.compile(r"([a-z]+)(\d+)")
+
+#: Shortest run of terms over consecutive elements of one array that a loop layout sums in a
+#: loop rather than straight: a loop costs about 20 B of Thumb-2 code (set-up, increment,
+#: compare, branch) and 3 instructions per term more than straight-line code, which costs 12 B
+#: per term (coefficient load, multiply, add: three 32-bit FP instructions).
+SEGMENT_MIN = 3
+
+
+def _segments(terms: Terms) -> list[tuple[int, int]]:
+    """``(start, length)`` of the runs ``statements`` loops over: table terms whose operands are
+    ``a{i}, a{i+1}, ...`` of one array, at least ``SEGMENT_MIN`` long."""
+    out: list[tuple[int, int]] = []
+    n = 0
+    while n < len(terms):
+        m = _INDEXED.fullmatch(terms[n][1])
+        end = n + 1
+        if m and _kind(terms[n][0]) == "c" and m[1] not in ("w", "wp"):
+            while end < len(terms):
+                e = _INDEXED.fullmatch(terms[end][1])
+                if not (e and e[1] == m[1] and int(e[2]) == int(m[2]) + end - n):
+                    break
+                if _kind(terms[end][0]) != "c":
+                    break
+                end += 1
+        if end - n >= SEGMENT_MIN:
+            out.append((n, end - n))
+        n = end
+    return out
+
+
+def _runs(rows: Sequence[Terms]) -> list[tuple[int, int, list[str]]]:
+    """Consecutive rows that one loop body can compute: the same length and coefficient kinds,
+    and at each term either the same operand in every row or an array operand whose index steps
+    by one per row (``d[k] = zn[k] + c * y1``). ``(start, count, operand texts with k)``."""
+    out: list[tuple[int, int, list[str]]] = []
+    i = 0
+    while i < len(rows):
+        n = i + 1
+        ops: list[str] = []
+        while n < len(rows):
+            o = _loop_operands(rows[i : n + 1])
+            if o is None:
+                break
+            ops, n = o, n + 1
+        out.append((i, n - i, ops))
+        i = n
+    return out
+
+
+def _loop_operands(rows: Sequence[Terms]) -> list[str] | None:
+    first = rows[0]
+    if any(len(r) != len(first) for r in rows):
+        return None
+    ops = []
+    for t, (c0, a0) in enumerate(first):
+        if any(_kind(r[t][0]) != _kind(c0) for r in rows):
+            return None
+        names = [r[t][1] for r in rows]
+        if all(a == a0 for a in names):
+            ops.append(_operand(a0))
+            continue
+        m = [_INDEXED.fullmatch(a) for a in names]
+        if not all(m) or len({x[1] for x in m if x}) != 1:
+            return None
+        idx = [int(x[2]) for x in m if x]
+        if idx != list(range(idx[0], idx[0] + len(idx))):
+            return None
+        text = _operand(a0)
+        base = text[: text.rindex("[")]
+        ops.append(f"{base}[{idx[0]} + k]" if idx[0] else f"{base}[k]")
+    return ops
 
 
 def _deflections(rows: Sequence[Terms], indent: str, t: Target) -> list[str]:
@@ -156,13 +285,18 @@ def _deflections(rows: Sequence[Terms], indent: str, t: Target) -> list[str]:
     ]
 
 
-def kernel(prog: JointProgram, fn: str, t: Target, p: str) -> tuple[list[str], list[str]]:
+def kernel(
+    prog: JointProgram, fn: str, t: Target, p: str, loops: bool = False
+) -> tuple[list[str], list[str]]:
     """``(step, reset)``: the two static functions of one kernel, straight-line code over the
     program's non-zero coefficients (read from the joint's table ``c``)."""
-    R = _Reader(t)
+    R = _Reader(t, loops)
     real, ng, P = f"{p}_real", prog.ng, p.upper()
-    finite = " && ".join(
-        [f"isfinite(y[{k}])" for k in range(4)] + [f"isfinite(r[{k}])" for k in range(5)]
+    # x - x is +0 for a finite x and NaN for an infinite or NaN one, so the sum is +0 exactly
+    # when every input is finite (math.isfinite in the program): 17 additions instead of nine
+    # classify-compare-branch sequences, smaller and faster on the Cortex-M4F.
+    finite = " + ".join(
+        [f"(y[{k}] - y[{k}])" for k in range(4)] + [f"(r[{k}] - r[{k}])" for k in range(5)]
     )
     step = [
         f"static int {fn}_step(const {real} *c, {p}_joint_state *j, const {real} *y,",
@@ -171,7 +305,7 @@ def kernel(prog: JointProgram, fn: str, t: Target, p: str) -> tuple[list[str], l
         "    int k;",
         f"    {t.ctype} zn[6], d[6];" + (f" {t.ctype} gn[{ng}];" if ng else ""),
         "    (void)c; /* a kernel whose coefficients are all +-1 reads no table */",
-        f"    if (!({finite})) {{",
+        f"    if (!({finite} == {t.lit(0.0)})) {{",
         f"        *u = j->up; j->flags = {P}_FLAG_NONFINITE; /* hold */",
         "        return j->flags;",
         "    }",
@@ -180,16 +314,17 @@ def kernel(prog: JointProgram, fn: str, t: Target, p: str) -> tuple[list[str], l
         "    } else {",
         *_deflections(prog.zn, "        ", t),
     ]
-    step += [f"        zn[{k}] = {R.sum(prog.zn[k])};" for k in range(6)]  # Eq. (11), FOH
+    step += R.stage("zn", prog.zn, "        ")  # Eq. (11), FOH
     step.append("    }")
-    step += [f"    d[{k}] = {R.sum(prog.d[k])};" for k in range(6)]  # Eq. (10)
+    step += R.stage("d", prog.d, "    ")  # Eq. (10)
     if ng:
         step.append("    if (j->first) {")
         step.append(f"        for (k = 0; k < {ng}; ++k) {{ gn[k] = j->g[k]; }}")
         step.append("    } else {")
-        step += [f"        gn[{k}] = {R.sum(prog.gn[k])};" for k in range(ng)]
+        step += R.stage("gn", prog.gn, "        ")
         step.append("    }")
-    step.append(f"    {{ {t.ctype} raw = {R.sum(prog.raw)};")  # Eqs. (15)-(16)
+    step.append(f"    {{ {t.ctype} raw;")
+    step += R.statements("raw", prog.raw, "      ")  # Eqs. (15)-(16)
     reset_rows = (*prog.reset_z, *prog.reset_g)
     n_reset = sum(1 for row in reset_rows for c, _ in row if _kind(c) == "c")
     if prog.limit is not None:
@@ -217,8 +352,8 @@ def kernel(prog: JointProgram, fn: str, t: Target, p: str) -> tuple[list[str], l
         *_deflections(prog.reset_z, "    ", t),
         "    (void)c;",
     ]
-    reset += [f"    j->z[{k}] = {R.sum(prog.reset_z[k])};" for k in range(6)]
-    reset += [f"    j->g[{k}] = {R.sum(prog.reset_g[k])};" for k in range(ng)]
+    reset += R.stage("j->z", prog.reset_z, "    ")
+    reset += R.stage("j->g", prog.reset_g, "    ")
     reset += [
         "    for (k = 0; k < 4; ++k) { j->xp[k] = y[k]; }",
         f"    for (k = 0; k < 5; ++k) {{ j->rp[k] = {zero}; }}",
@@ -229,6 +364,40 @@ def kernel(prog: JointProgram, fn: str, t: Target, p: str) -> tuple[list[str], l
         "}",
     ]
     return step, reset
+
+
+#: Flash per joint the exported controller is laid out for (README: 1 KiB per joint on the
+#: Cortex-M4F, float32).
+FLASH_BUDGET_PER_JOINT = 1024
+#: Size model of a straight-line kernel on the Cortex-M4F (GCC -O2, Thumb-2), fitted to the
+#: PIL builds: a table term costs 12 B of code (coefficient load, multiply, add: three 32-bit FP
+#: instructions) and its 4 B table word, a +-1 term 8 B; the rest of the step and reset kernels
+#: (finiteness check, state copies, prologues, the first-step branch) about 400 B.
+STRAIGHT_BYTES_PER_TERM = 12
+STRAIGHT_BYTES_PER_UNIT_TERM = 8
+KERNEL_BYTES = 400
+TABLE_BYTES_PER_COEFFICIENT = 4
+
+
+def straight_bytes_per_joint(prog: JointProgram, users: int) -> float:
+    """Estimated flash per joint of ``prog``'s kernel as straight-line code shared by
+    ``users`` joints: the code divided among them, plus each joint's own table."""
+    terms = [c for row in _rows(prog) for c, _ in row]
+    n_table = sum(1 for c in terms if _kind(c) == "c")
+    code = (
+        KERNEL_BYTES
+        + STRAIGHT_BYTES_PER_TERM * n_table
+        + STRAIGHT_BYTES_PER_UNIT_TERM * (len(terms) - n_table)
+    )
+    return code / users + TABLE_BYTES_PER_COEFFICIENT * (n_table + (prog.limit is not None))
+
+
+def uses_loops(prog: JointProgram, users: int) -> bool:
+    """Straight-line code is the fastest (no loop overhead, operands in registers); a kernel
+    becomes loops - each run of rows of one shape one loop body, long single sums per array
+    (``_Reader.stage``, ``_Reader.statements``) - only where it would not fit the flash budget
+    per joint straight, which is where too few joints share it (one joint: ~1.4 KiB)."""
+    return straight_bytes_per_joint(prog, users) > FLASH_BUDGET_PER_JOINT
 
 
 def render(
@@ -293,7 +462,7 @@ def render(
     progs = [joint_program(j, precision) for j in joints]
     layouts = [layout(q) for q in progs]
     shapes = list(dict.fromkeys(lay.shape for lay in layouts))  # first-use order
-    c = [stamp, f'#include "{p}.h"', "", "#include <math.h>", ""]
+    c = [stamp, f'#include "{p}.h"', ""]
     c.append("/* Per joint, the coefficients its kernel reads, in reading order. */")
     for i, (q, lay) in enumerate(zip(progs, layouts, strict=True)):
         entries = ", ".join(t.lit(float(v)) for v in lay.table) or t.lit(0.0)
@@ -305,8 +474,12 @@ def render(
     for s_i in range(len(shapes)):
         users = [progs[i].name for i in range(n) if kernel_of[i] == s_i]
         first = progs[kernel_of.index(s_i)]
-        c.append(f"/* Kernel {s_i} ({first.mode}): {', '.join(users)}. */")
-        step, reset = kernel(first, f"{p}_k{s_i}", t, p)
+        loops = uses_loops(first, len(users))
+        c.append(
+            f"/* Kernel {s_i} ({first.mode}, {'loops' if loops else 'straight-line'}): "
+            f"{', '.join(users)}. */"
+        )
+        step, reset = kernel(first, f"{p}_k{s_i}", t, p, loops)
         c += [*reset, "", *step, ""]
     c.append(f"void {p}_reset({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS])")
     c.append("{")
