@@ -73,8 +73,9 @@ STRICT_CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", 
 
 def _operand(name: str) -> str:
     """C expression of a program operand inside a kernel (``j`` the joint's state, ``y``, ``r``
-    its slices of the inputs)."""
-    arrays = (("zn", "zn"), ("gn", "gn"), ("xp", "j->xp"), ("rp", "j->rp"), ("dp", "j->dp"))
+    its slices of the inputs; ``zs``, ``gs`` the observer's and generator's new states: the
+    stored ones in the first step)."""
+    arrays = (("zn", "zs"), ("gn", "gs"), ("xp", "j->xp"), ("rp", "j->rp"), ("dp", "j->dp"))
     for prefix, c in arrays:
         if name.startswith(prefix):
             return f"{c}[{name[len(prefix) :]}]"
@@ -130,14 +131,31 @@ def layout(prog: JointProgram) -> Layout:
 
 
 class _Reader:
-    """Prints sums while numbering the table entries they read (the table's order)."""
+    """Prints sums while numbering the table entries they read (the table's order, ``table``).
+    ``literals``: coefficients read outside loops print as literals instead (a kernel of one
+    joint, where GCC folds reads of a constant table at constant offsets into literals anyway:
+    in the table as well they would be stored twice)."""
 
-    def __init__(self, t: Target, loops: bool = False) -> None:
-        self.t, self.k, self.loops = t, 0, loops
+    def __init__(self, t: Target, loops: bool = False, literals: bool = False) -> None:
+        self.t, self.k, self.loops, self.literals = t, 0, loops, literals
+        self.table: list[Any] = []
+        self.scalars: set[str] = set()  # operands held in locals of their own name
 
-    def next(self) -> str:
+    def operand(self, name: str) -> str:
+        return name if name in self.scalars else _operand(name)
+
+    def next(self, c: Any) -> str:
+        if self.literals:
+            return self.t.lit(float(c))
+        self.table.append(c)
         self.k += 1
         return f"c[{self.k - 1}]"
+
+    def read(self, coefficients: Sequence[Any]) -> int:
+        """Appends the coefficients a loop reads to the table; their first index."""
+        self.table += list(coefficients)
+        self.k += len(coefficients)
+        return self.k - len(coefficients)
 
     def sum(self, terms: Terms, ops: Sequence[str] | None = None, coef: Any = None) -> str:
         """``c1 * a1 + c2 * a2 + ...`` in the program's order (C's + associates left to right).
@@ -147,9 +165,9 @@ class _Reader:
         i = 0
         for n, (c, a) in enumerate(terms):
             kind = _kind(c)
-            op = _operand(a) if ops is None else ops[n]
+            op = self.operand(a) if ops is None else ops[n]
             if kind == "c":
-                op = f"{self.next() if coef is None else coef(i)} * {op}"
+                op = f"{self.next(c) if coef is None else coef(i)} * {op}"
                 i += 1
             parts.append(f"-{op}" if kind == "-" else op)
         return " + ".join(parts) if parts else self.t.lit(0.0)
@@ -158,19 +176,21 @@ class _Reader:
         """``out[i] = <sum of row i>`` for every row, a loop over each run of rows that
         ``_runs`` groups (one row's code, the table read through ``q``)."""
         lines: list[str] = []
-        runs = _runs(rows) if self.loops else [(i, 1, []) for i in range(len(rows))]
+        runs = _runs(rows, self.operand) if self.loops else [(i, 1, []) for i in range(len(rows))]
         for start, count, ops in runs:
             if count == 1:
                 lines.append(f"{indent}{out}[{start}] = {self.sum(rows[start])};")
                 continue
             m = sum(1 for c, _ in rows[start] if _kind(c) == "c")
+            first = self.read(
+                [c for row in rows[start : start + count] for c, _ in row if _kind(c) == "c"]
+            )
             lines.append(f"{indent}for (k = 0; k < {count}; ++k) {{")
-            lines.append(f"{indent}    const {self.t.ctype} *q = c + {self.k} + {m} * k;")
+            lines.append(f"{indent}    const {self.t.ctype} *q = c + {first} + {m} * k;")
             body = self.sum(rows[start], ops, lambda i: f"q[{i}]")
             idx = f"{start} + k" if start else "k"
             lines.append(f"{indent}    {out}[{idx}] = {body};")
             lines.append(f"{indent}}}")
-            self.k += m * count
         return lines
 
     def statements(self, out: str, terms: Terms, indent: str) -> list[str]:
@@ -182,6 +202,8 @@ class _Reader:
         loops = {start: length for start, length in _segments(terms)}
         if 0 in loops:  # the sum starts with its first product, not with 0 + it
             loops[1] = loops.pop(0) - 1
+            if loops[1] < SEGMENT_MIN:
+                del loops[1]
         lines = [f"{indent}{out} = {self.sum(terms[:1])};"]
         n = 1
         while n < len(terms):
@@ -193,22 +215,25 @@ class _Reader:
             text = _operand(name)
             i0 = int(name[len(name.rstrip("0123456789")) :])
             idx = f"{i0} + k" if i0 else "k"
+            first = self.read([c for c, _ in terms[n : n + length]])
             lines.append(
                 f"{indent}for (k = 0; k < {length}; ++k) {{ "
-                f"{out} = {out} + c[{self.k} + k] * {text[: text.rindex('[')]}[{idx}]; }}"
+                f"{out} = {out} + c[{first} + k] * {text[: text.rindex('[')]}[{idx}]; }}"
             )
-            self.k += length
             n += length
         return lines
 
 
 _INDEXED = re.compile(r"([a-z]+)(\d+)")
 
-#: Shortest run of terms over consecutive elements of one array that a loop layout sums in a
-#: loop rather than straight: a loop costs about 20 B of Thumb-2 code (set-up, increment,
-#: compare, branch) and 3 instructions per term more than straight-line code, which costs 12 B
-#: per term (coefficient load, multiply, add: three 32-bit FP instructions).
-SEGMENT_MIN = 3
+#: Shortest loop a loop layout prints: a loop over ``SEGMENT_MIN`` or more terms of one sum
+#: (consecutive elements of one array), over a run of rows with at least ``RUN_MIN_TERMS`` table
+#: terms each. Straight-line code costs 12 B per term (coefficient load, multiply, add: three
+#: 32-bit FP instructions), a loop about 20 B more once and 3 instructions per term more, and
+#: GCC -O2 unrolls shorter loops completely anyway (three iterations of a small body, measured)
+#: - then it also folds the coefficients into literal pools, storing them twice.
+SEGMENT_MIN = 4
+RUN_MIN_TERMS = 2
 
 
 def _segments(terms: Terms) -> list[tuple[int, int]]:
@@ -233,7 +258,7 @@ def _segments(terms: Terms) -> list[tuple[int, int]]:
     return out
 
 
-def _runs(rows: Sequence[Terms]) -> list[tuple[int, int, list[str]]]:
+def _runs(rows: Sequence[Terms], operand: Any = _operand) -> list[tuple[int, int, list[str]]]:
     """Consecutive rows that one loop body can compute: the same length and coefficient kinds,
     and at each term either the same operand in every row or an array operand whose index steps
     by one per row (``d[k] = zn[k] + c * y1``). ``(start, count, operand texts with k)``."""
@@ -243,16 +268,19 @@ def _runs(rows: Sequence[Terms]) -> list[tuple[int, int, list[str]]]:
         n = i + 1
         ops: list[str] = []
         while n < len(rows):
-            o = _loop_operands(rows[i : n + 1])
+            o = _loop_operands(rows[i : n + 1], operand)
             if o is None:
                 break
             ops, n = o, n + 1
-        out.append((i, n - i, ops))
+        if sum(1 for c, _ in rows[i] if _kind(c) == "c") < RUN_MIN_TERMS:
+            out += [(k, 1, []) for k in range(i, n)]
+        else:
+            out.append((i, n - i, ops))
         i = n
     return out
 
 
-def _loop_operands(rows: Sequence[Terms]) -> list[str] | None:
+def _loop_operands(rows: Sequence[Terms], operand: Any = _operand) -> list[str] | None:
     first = rows[0]
     if any(len(r) != len(first) for r in rows):
         return None
@@ -262,7 +290,7 @@ def _loop_operands(rows: Sequence[Terms]) -> list[str] | None:
             return None
         names = [r[t][1] for r in rows]
         if all(a == a0 for a in names):
-            ops.append(_operand(a0))
+            ops.append(operand(a0))
             continue
         m = [_INDEXED.fullmatch(a) for a in names]
         if not all(m) or len({x[1] for x in m if x}) != 1:
@@ -286,18 +314,37 @@ def _deflections(rows: Sequence[Terms], indent: str, t: Target) -> list[str]:
 
 
 def kernel(
-    prog: JointProgram, fn: str, t: Target, p: str, loops: bool = False
-) -> tuple[list[str], list[str]]:
-    """``(step, reset)``: the two static functions of one kernel, straight-line code over the
-    program's non-zero coefficients (read from the joint's table ``c``)."""
-    R = _Reader(t, loops)
+    prog: JointProgram, fn: str, t: Target, p: str, loops: bool = False, literals: bool = False
+) -> tuple[list[str], list[str], list[Any]]:
+    """``(step, reset, table)``: the two static functions of one kernel, straight-line code
+    over the program's non-zero coefficients (read from the joint's table ``c``, or in loops:
+    ``loops``; ``literals``: see ``_Reader``), and the table they read, in reading order."""
+    R = _Reader(t, loops, literals)
     real, ng, P = f"{p}_real", prog.ng, p.upper()
     # x - x is +0 for a finite x and NaN for an infinite or NaN one, so the sum is +0 exactly
     # when every input is finite (math.isfinite in the program): 17 additions instead of nine
     # classify-compare-branch sequences, smaller and faster on the Cortex-M4F.
+    # In a loop layout the sum is two loops (half the code, ~10 instructions more).
     finite = " + ".join(
         [f"(y[{k}] - y[{k}])" for k in range(4)] + [f"(r[{k}] - r[{k}])" for k in range(5)]
     )
+    if loops:
+        check = [
+            f"    {{ {t.ctype} nf = y[0] - y[0];",
+            "      for (k = 1; k < 4; ++k) { nf = nf + (y[k] - y[k]); }",
+            "      for (k = 0; k < 5; ++k) { nf = nf + (r[k] - r[k]); }",
+            f"      if (!(nf == {t.lit(0.0)})) {{",
+            f"          *u = j->up; j->flags = {P}_FLAG_NONFINITE; /* hold */",
+            "          return j->flags;",
+            "      } }",
+        ]
+    else:
+        check = [
+            f"    if (!({finite} == {t.lit(0.0)})) {{",
+            f"        *u = j->up; j->flags = {P}_FLAG_NONFINITE; /* hold */",
+            "        return j->flags;",
+            "    }",
+        ]
     step = [
         f"static int {fn}_step(const {real} *c, {p}_joint_state *j, const {real} *y,",
         f"    const {real} *r, {real} *u)",
@@ -305,12 +352,10 @@ def kernel(
         "    int k;",
         f"    {t.ctype} zn[6], d[6];" + (f" {t.ctype} gn[{ng}];" if ng else ""),
         "    (void)c; /* a kernel whose coefficients are all +-1 reads no table */",
-        f"    if (!({finite} == {t.lit(0.0)})) {{",
-        f"        *u = j->up; j->flags = {P}_FLAG_NONFINITE; /* hold */",
-        "        return j->flags;",
-        "    }",
-        "    if (j->first) {",
-        "        for (k = 0; k < 6; ++k) { zn[k] = j->z[k]; }",
+        *check,
+        f"    const {t.ctype} *zs = zn;" + (f" const {t.ctype} *gs = gn;" if ng else ""),
+        "    if (j->first) { /* the first step starts from the stored states */",
+        "        zs = j->z;" + (" gs = j->g;" if ng else ""),
         "    } else {",
         *_deflections(prog.zn, "        ", t),
     ]
@@ -318,26 +363,25 @@ def kernel(
     step.append("    }")
     step += R.stage("d", prog.d, "    ")  # Eq. (10)
     if ng:
-        step.append("    if (j->first) {")
-        step.append(f"        for (k = 0; k < {ng}; ++k) {{ gn[k] = j->g[k]; }}")
-        step.append("    } else {")
+        step.append("    if (!j->first) {")
         step += R.stage("gn", prog.gn, "        ")
         step.append("    }")
     step.append(f"    {{ {t.ctype} raw;")
     step += R.statements("raw", prog.raw, "      ")  # Eqs. (15)-(16)
-    reset_rows = (*prog.reset_z, *prog.reset_g)
-    n_reset = sum(1 for row in reset_rows for c, _ in row if _kind(c) == "c")
     if prog.limit is not None:
-        lim = f"c[{R.k + n_reset}]"
+        lim = "@LIMIT@"  # the table entry after all the sums' (reset's come later)
         step.append(f"      {t.ctype} v = raw > {lim} ? {lim} : (raw < -{lim} ? -{lim} : raw);")
         step.append(f"      j->flags = (v != raw) ? {P}_FLAG_SATURATED : 0;")
     else:
         step.append(f"      {t.ctype} v = raw;")
         step.append("      j->flags = 0;")
     step.append("      *u = v; j->up = v; }")
-    step.append("    for (k = 0; k < 6; ++k) { j->z[k] = zn[k]; }")
+    step.append("    if (!j->first) {")
+    step.append("        for (k = 0; k < 6; ++k) { j->z[k] = zn[k]; }")
     if ng:
-        step.append(f"    for (k = 0; k < {ng}; ++k) {{ j->g[k] = gn[k]; }}")
+        step.append(f"        for (k = 0; k < {ng}; ++k) {{ j->g[k] = gn[k]; }}")
+    step.append("    }")
+    if ng:
         step.append("    for (k = 0; k < 5; ++k) { j->rp[k] = r[k]; }")
         step.append("    for (k = 0; k < 6; ++k) { j->dp[k] = d[k]; }")
     step.append("    for (k = 0; k < 4; ++k) { j->xp[k] = y[k]; }")
@@ -345,10 +389,13 @@ def kernel(
     step.append("    return j->flags;")
     step.append("}")
     zero = t.lit(0.0)
+    # The measurements the reset sums read, in locals: stores to the state could alias y.
+    R.scalars = {f"y{k}" for k in range(4) if uses((*prog.reset_z, *prog.reset_g), f"y{k}")}
     reset = [
         f"static void {fn}_reset(const {real} *c, {p}_joint_state *j, const {real} *y)",
         "{",
         "    int k;",
+        *[f"    const {t.ctype} {a} = y[{a[1:]}];" for a in sorted(R.scalars)],
         *_deflections(prog.reset_z, "    ", t),
         "    (void)c;",
     ]
@@ -363,7 +410,10 @@ def kernel(
         "    j->first = 1;",
         "}",
     ]
-    return step, reset
+    if prog.limit is not None:
+        step = [line.replace("@LIMIT@", f"c[{R.k}]") for line in step]
+        R.read([prog.limit])
+    return step, reset, R.table
 
 
 #: Flash per joint the exported controller is laid out for (README: 1 KiB per joint on the
@@ -462,25 +512,32 @@ def render(
     progs = [joint_program(j, precision) for j in joints]
     layouts = [layout(q) for q in progs]
     shapes = list(dict.fromkeys(lay.shape for lay in layouts))  # first-use order
+    kernel_of = [shapes.index(lay.shape) for lay in layouts]
+    tables = [list(lay.table) for lay in layouts]
+    kernels: list[str] = []
+    for s_i in range(len(shapes)):
+        users = [i for i in range(n) if kernel_of[i] == s_i]
+        first = progs[users[0]]
+        loops = uses_loops(first, len(users))
+        single = len(users) == 1
+        step, reset, table = kernel(first, f"{p}_k{s_i}", t, p, loops, literals=loops and single)
+        if loops and single:
+            tables[users[0]] = table
+        else:
+            assert table == tables[users[0]], "kernel and table disagree on the reading order"
+        names = ", ".join(progs[i].name for i in users)
+        layout_name = "loops" if loops else "straight-line"
+        kernels += [f"/* Kernel {s_i} ({first.mode}, {layout_name}): {names}. */"]
+        kernels += [*reset, "", *step, ""]
     c = [stamp, f'#include "{p}.h"', ""]
     c.append("/* Per joint, the coefficients its kernel reads, in reading order. */")
-    for i, (q, lay) in enumerate(zip(progs, layouts, strict=True)):
-        entries = ", ".join(t.lit(float(v)) for v in lay.table) or t.lit(0.0)
-        c.append(f"static const {p}_real {p}_c{i}[{max(len(lay.table), 1)}] = {{ /* {q.name} */")
+    for i, (q, table) in enumerate(zip(progs, tables, strict=True)):
+        entries = ", ".join(t.lit(float(v)) for v in table) or t.lit(0.0)
+        c.append(f"static const {p}_real {p}_c{i}[{max(len(table), 1)}] = {{ /* {q.name} */")
         c += [f"    {line}" for line in textwrap.wrap(entries, 92)]
         c.append("};")
     c.append("")
-    kernel_of = [shapes.index(lay.shape) for lay in layouts]
-    for s_i in range(len(shapes)):
-        users = [progs[i].name for i in range(n) if kernel_of[i] == s_i]
-        first = progs[kernel_of.index(s_i)]
-        loops = uses_loops(first, len(users))
-        c.append(
-            f"/* Kernel {s_i} ({first.mode}, {'loops' if loops else 'straight-line'}): "
-            f"{', '.join(users)}. */"
-        )
-        step, reset = kernel(first, f"{p}_k{s_i}", t, p, loops)
-        c += [*reset, "", *step, ""]
+    c += kernels
     c.append(f"void {p}_reset({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS])")
     c.append("{")
     c += [f"    {p}_k{kernel_of[i]}_reset({p}_c{i}, &s->j[{i}], y + {4 * i});" for i in range(n)]
