@@ -124,8 +124,15 @@ def _in_tables(edit: Any) -> Any:
 
 
 def _skip_last_state(b: str) -> str:
-    """Off by one: the kernel's state update leaves the last observer state behind."""
-    return b.replace("k < 6; ++k) { j->z[k] = zn", "k < 5; ++k) { j->z[k] = zn")
+    """Off by one: the kernel's state update leaves the last observer state behind (the loop
+    over the mismatched channel's rows, which writes the new states in place, stops a row
+    early)."""
+    return re.sub(
+        r"k < (\d+)(; \+\+k\) \{\n[^\n]*\n\s*j->z\[3 \+ k\] =)",
+        lambda m: f"k < {int(m[1]) - 1}{m[2]}",
+        b,
+        count=1,
+    )
 
 
 def _flip_law(b: str) -> str:

@@ -73,9 +73,9 @@ STRICT_CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", 
 
 def _operand(name: str) -> str:
     """C expression of a program operand inside a kernel (``j`` the joint's state, ``y``, ``r``
-    its slices of the inputs; ``zs``, ``gs`` the observer's and generator's new states: the
-    stored ones in the first step)."""
-    arrays = (("zn", "zs"), ("gn", "gs"), ("xp", "j->xp"), ("rp", "j->rp"), ("dp", "j->dp"))
+    its slices of the inputs). The new observer and generator states ``zn``, ``gn`` are
+    written over the stored ones (``kernel``)."""
+    arrays = (("zn", "j->z"), ("gn", "j->g"), ("xp", "j->xp"), ("rp", "j->rp"), ("dp", "j->dp"))
     for prefix, c in arrays:
         if name.startswith(prefix):
             return f"{c}[{name[len(prefix) :]}]"
@@ -292,6 +292,8 @@ def _loop_operands(rows: Sequence[Terms], operand: Any = _operand) -> list[str] 
         if all(a == a0 for a in names):
             ops.append(operand(a0))
             continue
+        if operand(a0) == a0:  # a local: no array to index
+            return None
         m = [_INDEXED.fullmatch(a) for a in names]
         if not all(m) or len({x[1] for x in m if x}) != 1:
             return None
@@ -313,6 +315,14 @@ def _deflections(rows: Sequence[Terms], indent: str, t: Target) -> list[str]:
     ]
 
 
+def _state_locals(R: _Reader, head: str, rows: Sequence[Terms], t: Target) -> list[str]:
+    """The stored states (``z<k>`` or ``g<k>``) that ``rows`` read, copied into locals of those
+    names before the rows write the new states over them (no copy of the new state after)."""
+    names = [f"{head}{k}" for k in range(6) if uses(tuple(rows), f"{head}{k}")]
+    R.scalars = set(names)
+    return [f"        const {t.ctype} {a} = j->{head}[{a[1:]}];" for a in names]
+
+
 def kernel(
     prog: JointProgram, fn: str, t: Target, p: str, loops: bool = False, literals: bool = False
 ) -> tuple[list[str], list[str], list[Any]]:
@@ -330,9 +340,9 @@ def kernel(
     )
     if loops:
         check = [
-            f"    {{ {t.ctype} nf = y[0] - y[0];",
-            "      for (k = 1; k < 4; ++k) { nf = nf + (y[k] - y[k]); }",
-            "      for (k = 0; k < 5; ++k) { nf = nf + (r[k] - r[k]); }",
+            f"    {{ {t.ctype} nf = r[0] - r[0];",  # two loops of 4: GCC keeps them
+            "      for (k = 1; k < 5; ++k) { nf = nf + (r[k] - r[k]); }",
+            "      for (k = 0; k < 4; ++k) { nf = nf + (y[k] - y[k]); }",
             f"      if (!(nf == {t.lit(0.0)})) {{",
             f"          *u = j->up; j->flags = {P}_FLAG_NONFINITE; /* hold */",
             "          return j->flags;",
@@ -350,22 +360,23 @@ def kernel(
         f"    const {real} *r, {real} *u)",
         "{",
         "    int k;",
-        f"    {t.ctype} zn[6], d[6];" + (f" {t.ctype} gn[{ng}];" if ng else ""),
+        f"    {t.ctype} d[6];",
         "    (void)c; /* a kernel whose coefficients are all +-1 reads no table */",
         *check,
-        f"    const {t.ctype} *zs = zn;" + (f" const {t.ctype} *gs = gn;" if ng else ""),
-        "    if (j->first) { /* the first step starts from the stored states */",
-        "        zs = j->z;" + (" gs = j->g;" if ng else ""),
-        "    } else {",
+        "    if (!j->first) { /* the first step starts from the stored states */",
         *_deflections(prog.zn, "        ", t),
+        *_state_locals(R, "z", prog.zn, t),
     ]
-    step += R.stage("zn", prog.zn, "        ")  # Eq. (11), FOH
+    step += R.stage("j->z", prog.zn, "        ")  # Eq. (11), FOH
     step.append("    }")
+    R.scalars = set()
     step += R.stage("d", prog.d, "    ")  # Eq. (10)
     if ng:
         step.append("    if (!j->first) {")
-        step += R.stage("gn", prog.gn, "        ")
+        step += _state_locals(R, "g", prog.gn, t)
+        step += R.stage("j->g", prog.gn, "        ")
         step.append("    }")
+        R.scalars = set()
     step.append(f"    {{ {t.ctype} raw;")
     step += R.statements("raw", prog.raw, "      ")  # Eqs. (15)-(16)
     if prog.limit is not None:
@@ -376,11 +387,6 @@ def kernel(
         step.append(f"      {t.ctype} v = raw;")
         step.append("      j->flags = 0;")
     step.append("      *u = v; j->up = v; }")
-    step.append("    if (!j->first) {")
-    step.append("        for (k = 0; k < 6; ++k) { j->z[k] = zn[k]; }")
-    if ng:
-        step.append(f"        for (k = 0; k < {ng}; ++k) {{ j->g[k] = gn[k]; }}")
-    step.append("    }")
     if ng:
         step.append("    for (k = 0; k < 5; ++k) { j->rp[k] = r[k]; }")
         step.append("    for (k = 0; k < 6; ++k) { j->dp[k] = d[k]; }")
