@@ -426,12 +426,15 @@ def kernel(
 #: Cortex-M4F, float32).
 FLASH_BUDGET_PER_JOINT = 1024
 #: Size model of a straight-line kernel on the Cortex-M4F (GCC -O2, Thumb-2), fitted to the
-#: PIL builds: a table term costs 12 B of code (coefficient load, multiply, add: three 32-bit FP
-#: instructions) and its 4 B table word, a +-1 term 8 B; the rest of the step and reset kernels
-#: (finiteness check, state copies, prologues, the first-step branch) about 400 B.
+#: PIL builds (bench_sea: 1396 B, one joint; planar3: 767 B/joint, three joints): a table term
+#: costs 12 B of code (coefficient load, multiply, add: three 32-bit FP instructions) and its
+#: 4 B table word, a +-1 term 8 B of code; the rest of the step and reset kernels (finiteness
+#: check, state copies, prologues, the first-step branch) about 200 B; a kernel that several
+#: joints share is not inlined, and each joint's call and pointer-relative code cost ~100 B.
 STRAIGHT_BYTES_PER_TERM = 12
 STRAIGHT_BYTES_PER_UNIT_TERM = 8
-KERNEL_BYTES = 400
+KERNEL_BYTES = 200
+SHARED_CALL_BYTES = 100
 TABLE_BYTES_PER_COEFFICIENT = 4
 
 
@@ -445,7 +448,8 @@ def straight_bytes_per_joint(prog: JointProgram, users: int) -> float:
         + STRAIGHT_BYTES_PER_TERM * n_table
         + STRAIGHT_BYTES_PER_UNIT_TERM * (len(terms) - n_table)
     )
-    return code / users + TABLE_BYTES_PER_COEFFICIENT * (n_table + (prog.limit is not None))
+    calls = SHARED_CALL_BYTES if users > 1 else 0
+    return code / users + calls + TABLE_BYTES_PER_COEFFICIENT * (n_table + (prog.limit is not None))
 
 
 def uses_loops(prog: JointProgram, users: int) -> bool:
