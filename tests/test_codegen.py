@@ -271,7 +271,7 @@ def test_joints_of_one_shape_share_a_kernel_over_the_structural_terms(tmp_path: 
     matched channel), not the 15 of a dense row."""
     from seadesign.design.controller import discretise
     from seadesign.design.pipeline import design
-    from seadesign.embedded.codegen.emit import layout, render
+    from seadesign.embedded.codegen.emit import layout, render, uses_loops
     from seadesign.embedded.codegen.program import joint_program
     from seadesign.spec.spec import load_spec
 
@@ -282,8 +282,12 @@ def test_joints_of_one_shape_share_a_kernel_over_the_structural_terms(tmp_path: 
     joints = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
     _, c = render(spec.name, joints, "float32", "x", "x")
     assert c.count("/* Kernel ") == 1 and c.count("static const planar3_real planar3_c") == 3
+    # Shared three ways, the straight-line kernel fits the flash budget: it stays straight.
+    assert "(position, straight-line)" in c and "for (k = 0; k < 3; ++k)" not in c
     progs = [joint_program(j, "float32") for j in joints]
     assert len({layout(p).shape for p in progs}) == 1
+    # One such joint alone would not fit straight (~1.4 KiB): it would get the loop layout.
+    assert uses_loops(progs[0], 1) and not uses_loops(progs[0], 3)
     rows = [len(row) for row in progs[0].zn]
     assert rows == [8, 8, 8, 7, 7, 7], rows
     assert all(a in {"z0", "z1", "z2", "w", "wp", "xp1", "y1", "up"} for _, a in progs[0].zn[0])

@@ -198,6 +198,46 @@ def test_pil_on_emulated_cortex_m4_is_bit_identical(doc: dict[str, Any], tmp_pat
     assert again.instructions_per_step == res.instructions_per_step
 
 
+#: Flash and work per joint on the Cortex-M4F the exported controller is laid out for
+#: (``emit.FLASH_BUDGET_PER_JOINT``; README): also for a joint whose kernel nothing shares.
+FLASH_PER_JOINT = 1024
+INSTRUCTIONS_PER_JOINT = 400
+
+
+def test_single_joint_controller_fits_the_flash_budget_on_cortex_m4(tmp_path: Path) -> None:
+    """bench_sea: one joint, so its kernel is printed as loops over its table (straight-line
+    code no other joint shares: ~1.4 KiB); it must fit 1 KiB of flash, stay within 400
+    instructions per step and equal the interpreted program bit for bit on the M4."""
+    from seadesign.embedded.pil.run import available, run_pil
+
+    if not available():
+        pytest.skip("no Cortex-M toolchain / QEMU (scripts/setup.sh installs them)")
+    from seadesign.embedded.codegen.emit import FLASH_BUDGET_PER_JOINT
+    from seadesign.embedded.codegen.program import ProgramController
+
+    assert FLASH_BUDGET_PER_JOINT == FLASH_PER_JOINT
+    res = CliRunner().invoke(
+        app, ["synth", str(SPECS / "bench_sea.yaml"), "-o", str(tmp_path / "d"), "--no-report"]
+    )
+    assert res.exit_code == 0
+    doc = json.loads((tmp_path / "d" / "design.json").read_text())
+    spec = _spec(doc)
+    joints = discrete_joints(doc)
+    assert len(joints) == 1
+    Y, R = trajectory(spec, 1)
+    Y, R = Y[:300], R[:300]
+    h, c = render(spec.name, joints, "float32", "x", "x")
+    assert "(position, loops)" in c
+    pil = run_pil(spec.name, h, c, Y, R, tmp_path / "pil")
+    prog = ProgramController(joints, "float32")
+    prog.reset(Y[0])
+    Up = np.array([prog.step(Y[k], R[k]) for k in range(Y.shape[0])]).astype(np.float32)
+    assert np.array_equal(pil.u.view(np.uint32), Up.view(np.uint32))
+    assert 0 < pil.text_bytes <= FLASH_PER_JOINT, pil.text_bytes
+    assert pil.instructions_per_step is not None
+    assert pil.instructions_per_step <= INSTRUCTIONS_PER_JOINT, pil.instructions_per_step
+
+
 def test_requirements_are_checked_and_can_fail(tmp_path: Path) -> None:
     import yaml
 
