@@ -150,6 +150,10 @@ def _flip_law(b: str) -> str:
             _in_tables(lambda b: re.sub(r"(\d\.\d{4})\d{3,}", r"\1", b, count=1)),
             id="truncated-literal",
         ),
+        pytest.param(  # one-joint loop kernels print the coefficients read outside loops
+            _in_step(lambda b: re.sub(r"(\d\.\d{4})\d{3,}", r"\1", b, count=1)),
+            id="truncated-literal-in-kernel",
+        ),
         pytest.param(_in_step(_flip_law), id="flipped-sign-in-law"),
     ],
 )

@@ -361,7 +361,7 @@ def kernel(
         "{",
         "    int k;",
         f"    {t.ctype} d[6];",
-        "    (void)c; /* a kernel whose coefficients are all +-1 reads no table */",
+        "    (void)c; /* no table: coefficients all +-1, or printed as literals */",
         *check,
         "    if (!j->first) { /* the first step starts from the stored states */",
         *_deflections(prog.zn, "        ", t),
