@@ -14,11 +14,11 @@ joints:
       link_inertia: 0.07
       link_damping: 0.005
     observer:
-      poles: [-350.0, {re: -300.0, im: 150.0}]
-    design:
+      poles: [-165.0, {re: -140.0, im: 70.0}]   # 0.47 x the first design's, which did not
+    design:                                     # hold with one sample of delay
       decay_rate: 40.0
       min_damping: 0.6
-      max_natural_frequency: 450.0
+      max_natural_frequency: 210.0
     disturbance_bounds:
       matched: 1000.0
       mismatched: 20000.0   # contact with an environment of 2000 N m/rad at ~1 Hz
@@ -31,11 +31,11 @@ joints:
       link_inertia: 0.07
       link_damping: 0.005
     observer:
-      bandwidth: 250.0
+      bandwidth: 140.0
     design:
       decay_rate: 25.0
       min_damping: 0.75
-      max_natural_frequency: 350.0
+      max_natural_frequency: 200.0
     disturbance_bounds:
       matched: 1000.0
       mismatched: 1000.0

@@ -11,11 +11,12 @@ joints:
       link_inertia: 0.07     # m_n  [kg m^2]
       link_damping: 0.005    # b_mn [N m s/rad]
     observer:
-      bandwidth: 300.0       # g [rad/s], error polynomial (s+g)^3
+      bandwidth: 150.0       # g [rad/s], error polynomial (s+g)^3
     design:
       decay_rate: 30.0               # every closed-loop pole has Re <= -30 rad/s
       min_damping: 0.7
-      max_natural_frequency: 400.0   # rad/s
+      max_natural_frequency: 200.0   # rad/s (400 with g = 300 diverges at a quarter sample of
+                                     # delay; synth's diagnosis named 200 / 150 as what holds)
     disturbance_bounds:      # sup of the third time derivative of each disturbance [N m/s^3]
       matched: 1000.0
       mismatched: 1000.0

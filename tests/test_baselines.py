@@ -319,8 +319,8 @@ def test_tuning_is_deterministic(position_joint: JointDesign) -> None:
 
 def test_observer_bandwidth_of_explicit_poles_is_the_smallest_magnitude() -> None:
     spec = load_spec(SPECS / "bench_force.yaml")
-    assert observer_bandwidth(spec.joints[0].observer) == pytest.approx(math.hypot(300, 150))
-    assert observer_bandwidth(spec.joints[1].observer) == 250.0
+    assert observer_bandwidth(spec.joints[0].observer) == pytest.approx(math.hypot(140, 70))
+    assert observer_bandwidth(spec.joints[1].observer) == 140.0
 
 
 # ---------------------------------------------------------------------------------------------
@@ -381,8 +381,8 @@ def test_pid_regulates_a_force_step(
     res = _run(_controller(PidController, force_joint, tunings), force_joint, _constant(10.0), 4.0)
     p = force_joint.model.parameters
     lag = p.motor_damping * (10.0 / p.link_inertia) / tunings[("force", "pid")].ki
-    assert abs(res["err"][-1]) < 1.1 * lag
-    assert np.max(np.abs(res["err"][len(res["err"]) // 2 :])) < 0.02 * 10.0
+    assert abs(res["err"][-1]) < 1.1 * lag, lag
+    assert np.max(np.abs(res["err"][len(res["err"]) // 2 :])) < 1.5 * lag, lag
 
 
 def test_dob_rejects_a_matched_but_not_a_mismatched_constant_disturbance(

@@ -345,7 +345,7 @@ def test_synth_bench_exit_and_table(bench_run: tuple[Result, Path]) -> None:
     result, out = bench_run
     assert result.exit_code == 0, result.stderr
     assert_no_traceback(result)
-    row = re.search(r"^joint1\s+position\s.*\bok$", result.stdout, re.M)
+    row = re.search(r"^joint1\s+position\s.*\bok\s+ok [-0-9.e+]+, [0-9.e+]+$", result.stdout, re.M)
     assert row, result.stdout
     assert "rad" in row.group(0)
     assert f"wrote {out / 'design.json'} and {out / 'report.md'}" in result.stdout
@@ -679,5 +679,5 @@ def test_synth_mixed_modes(force_run: tuple[Result, Path]) -> None:
     assert position["ultimate_bound"]["unit"] == "rad"
     assert position["ultimate_bound"]["output"] == "link angle error"
     assert all(j["certificate"]["passed"] for j in doc["joints"])
-    assert re.search(r"^torque_axis\s+force\s.*\sN m\s.*\bok$", result.stdout, re.M)
-    assert re.search(r"^position_axis\s+position\s.*\srad\s.*\bok$", result.stdout, re.M)
+    assert re.search(r"^torque_axis\s+force\s.*\sN m\s.*\bok\s+ok .*$", result.stdout, re.M)
+    assert re.search(r"^position_axis\s+position\s.*\srad\s.*\bok\s+ok .*$", result.stdout, re.M)

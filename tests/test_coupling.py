@@ -30,9 +30,9 @@ EDGE_STEP = np.log(10.0) / TOLERANCE_STEPS_PER_DECADE / 2**TOLERANCE_BISECTIONS
 
 def test_tolerance_edges_are_edges(bench_design: Design) -> None:
     """Just inside each edge the single joint is stable, just outside it is not; and the
-    interval is the measured one (0.35-1.6 for the bench design)."""
+    interval is the measured one (0.19-1.65 for the bench design)."""
     lo, hi = link_inertia_tolerance(bench_design, 0)
-    assert 0.2 < lo < 0.5 and 1.3 < hi < 2.0, (lo, hi)
+    assert 0.1 < lo < 0.5 and 1.3 < hi < 2.0, (lo, hi)
     step = np.exp(max(4 * EDGE_STEP, 1e-4))
     d = bench_design
     assert single_joint_stable(d, 0, lo * step) and not single_joint_stable(d, 0, lo / step)

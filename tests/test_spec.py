@@ -146,11 +146,11 @@ def test_bench_spec_loads_with_the_values_of_the_file() -> None:
     assert joint.nominal.stiffness == 5000.0
     assert joint.nominal.link_inertia == 0.07
     assert joint.nominal.link_damping == 0.005
-    assert joint.observer.bandwidth == 300.0
-    assert joint.observer.poles == (complex(-300.0), complex(-300.0), complex(-300.0))
+    assert joint.observer.bandwidth == 150.0
+    assert joint.observer.poles == (complex(-150.0), complex(-150.0), complex(-150.0))
     assert joint.design.decay_rate == 30.0
     assert joint.design.min_damping == 0.7
-    assert joint.design.max_natural_frequency == 400.0
+    assert joint.design.max_natural_frequency == 200.0
     assert joint.disturbance_bounds.matched == 1000.0
     assert joint.disturbance_bounds.mismatched == 1000.0
 
@@ -422,9 +422,9 @@ BAD_DICTS = [
     # sample time against the poles (0.0005 s supports up to 1000 rad/s)
     case(
         "sample-time-too-long-for-observer",
-        [(("sample_time",), 0.002), ((*DESIGN, "max_natural_frequency"), 200.0)],
+        [(("sample_time",), 0.004), ((*DESIGN, "max_natural_frequency"), 100.0)],
         "joints[0].observer.bandwidth",
-        "sample_time 0.002 s cannot support the observer pole at 300 rad/s",
+        "sample_time 0.004 s cannot support the observer pole at 150 rad/s",
     ),
     case(
         "bandwidth-too-fast-for-sample-time",
@@ -434,9 +434,9 @@ BAD_DICTS = [
     ),
     case(
         "sample-time-too-long-for-design",
-        [(("sample_time",), 0.002), ((*OBSERVER, "bandwidth"), 200.0)],
+        [(("sample_time",), 0.004), ((*OBSERVER, "bandwidth"), 100.0)],
         "joints[0].design.max_natural_frequency",
-        "sample_time 0.002 s cannot support a closed-loop natural frequency of 400 rad/s",
+        "sample_time 0.004 s cannot support a closed-loop natural frequency of 200 rad/s",
     ),
     case(
         "explicit-pole-too-fast",
@@ -654,7 +654,7 @@ BAD_YAML = [
         "duplicate-key-top",
         lambda: bench_text() + "sample_time: 0.001\n",
         "",
-        "not valid YAML at line 22",
+        "not valid YAML at line 23",
         "duplicate key 'sample_time'",
     ),
     _yaml_case(
@@ -877,7 +877,7 @@ def test_non_finite_yaml_numbers_are_refused(tmp_path: Path, text: str, phrase: 
 
 
 def test_explicit_poles_expand_conjugate_pairs(tmp_path: Path) -> None:
-    text = bench_text_with("bandwidth: 300.0", "poles: [-400, {re: -300, im: 200}]")
+    text = bench_text_with("bandwidth: 150.0", "poles: [-400, {re: -300, im: 200}]")
     spec = load_spec(write(tmp_path, text))
     observer = spec.joints[0].observer
     assert observer.bandwidth is None
@@ -890,7 +890,7 @@ def test_explicit_poles_expand_conjugate_pairs(tmp_path: Path) -> None:
 
 def test_bandwidth_expands_to_a_triple_pole() -> None:
     observer = load_spec(BENCH).joints[0].observer
-    assert observer.poles == (complex(-300.0),) * 3
+    assert observer.poles == (complex(-150.0),) * 3
 
 
 # --------------------------------------------------------------------------------------------
