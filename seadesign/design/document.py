@@ -206,6 +206,28 @@ def joint_document(jd: JointDesign) -> dict[str, Any]:
         "warnings": list(jd.warnings),
         "implementation": jd.spec.implementation.as_dict(),
         "sampled_loop": sampled_document(jd),
+        "torque_limit_certificate": torque_document(jd),
+    }
+
+
+def torque_document(jd: JointDesign) -> dict[str, Any]:
+    """Where the feedback torque stays within the limit (``seadesign.design.saturation``)."""
+    from seadesign.design.saturation import torque_limit_certificate
+
+    syn = jd.synthesis
+    c = torque_limit_certificate(
+        syn.K, syn.P, syn.X, jd.model.flat_output_gain, syn.output, jd.spec.torque_limit
+    )
+    return {
+        "torque_limit": _num(c.torque_limit),
+        "invariant_set_torque": _num(c.invariant_set_torque),
+        "covers": c.covers,
+        "lyapunov_level": _num(c.level),
+        "max_initial_angle_error": _num(c.max_angle_error),
+        "max_initial_velocity_error": _num(c.max_velocity_error),
+        "max_initial_output_error": _num(c.max_output_error),
+        "output_unit": jd.output_unit,
+        "note": "feedback share K e only; feedforward torque comes on top",
     }
 
 
@@ -228,6 +250,7 @@ def sampled_document(jd: JointDesign) -> dict[str, Any] | None:
         "max_delay": _num(c.max_delay),
         "nominal_zero_delay_radius": _num(c.nominal_zero_delay_radius),
         "delay_margin": _num(c.delay_margin),
+        "force_tracking_bandwidth_hz": _num(jd.force_bandwidth),
     }
 
 

@@ -7,6 +7,7 @@ certified ultimate bound, the control law's matrices and the frequency-domain an
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -66,6 +67,9 @@ class JointDesign:
     adjustment: str = ""
     #: Written although the sampled loop does not hold (``synth --allow-fragile``).
     fragile: bool = False
+    #: Force joints: spring-torque tracking bandwidth of the sampled loop against a rigid
+    #: environment (Hz, ``seadesign.design.sampled.force_bandwidth``); nan otherwise.
+    force_bandwidth: float = math.nan
 
     @property
     def output_name(self) -> str:

@@ -11,6 +11,7 @@ import numpy as np
 from seadesign.design.analysis import bode_data
 from seadesign.design.document import assumptions
 from seadesign.design.pipeline import Design, JointDesign
+from seadesign.design.running_report import running_section
 
 #: Fixed PNG metadata so that the images depend only on the design.
 PNG_METADATA: dict[str, Any] = {"Software": None}
@@ -190,6 +191,7 @@ def joint_section(jd: JointDesign) -> list[str]:
         "",
         *[f"- {a}" for a in assumptions(jd)],
         "",
+        *running_section(jd),
         "### Margins of the continuous nominal loop (plant input)",
         "",
         "| quantity | value |",

@@ -40,8 +40,9 @@ class TorqueLimitCertificate:
     torque_limit: float  # N m (inf: none)
     invariant_set_torque: float  # sup |K e| on the ultimate-bound ellipsoid, N m
     level: float  # c of the largest level set of P within the limit (inf without a limit)
-    max_angle_error: float  # rad (position joints) / flat-output units / gain (force joints)
-    max_velocity_error: float  # rad/s
+    max_angle_error: float  # rad: initial link-angle error, velocities matched
+    max_velocity_error: float  # rad/s: initial link-velocity error, angles matched
+    max_output_error: float  # output units (rad or N m), least-energy direction
 
     @property
     def covers(self) -> bool:
@@ -50,21 +51,26 @@ class TorqueLimitCertificate:
 
 
 def torque_limit_certificate(
-    K: Array, P: Array, X: Array, flat_gain: float, torque_limit: float
+    K: Array, P: Array, X: Array, flat_gain: float, output: Array, torque_limit: float
 ) -> TorqueLimitCertificate:
-    """The figures of the module docstring for one joint (``flat_gain = J_n m_n / k_n``)."""
+    """The figures of the module docstring for one joint (``flat_gain = J_n m_n / k_n``,
+    ``output`` the row of the controlled output's error, as for the ultimate bound). The
+    output error is the largest ``|c e0|`` absorbed when ``e0`` points where the Lyapunov
+    function is least for it (``e0 ~ P^-1 c^T``): ``sqrt(level * c P^-1 c^T)``."""
     K = np.asarray(K, dtype=np.float64)
-    fb = float(np.sqrt(max(K @ X @ K, 0.0)))
+    fb = math.sqrt(max(float(K @ X @ K), 0.0))
     if not math.isfinite(torque_limit):
-        return TorqueLimitCertificate(torque_limit, fb, math.inf, math.inf, math.inf)
+        return TorqueLimitCertificate(torque_limit, fb, math.inf, math.inf, math.inf, math.inf)
     w = np.linalg.solve(P, K)  # P^-1 K^T
     c = torque_limit**2 / float(K @ w)
+    out = np.asarray(output, dtype=np.float64)
     return TorqueLimitCertificate(
         torque_limit=torque_limit,
         invariant_set_torque=fb,
         level=c,
         max_angle_error=math.sqrt(c / P[0, 0]) / abs(flat_gain),
         max_velocity_error=math.sqrt(c / P[1, 1]) / abs(flat_gain),
+        max_output_error=math.sqrt(c * float(out @ np.linalg.solve(P, out))),
     )
 
 

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from seadesign.design.controller import foh_discretise
+from seadesign.design.saturation import torque_limit_certificate
 from seadesign.spec.spec import DesignRegion, Spec
 from seadesign.verify.check import Check, Session, relative_error
 
@@ -44,13 +45,27 @@ def check_certificate(doc: dict[str, Any], i: int, spec: Spec) -> Check:
         )
     if not eq18 <= CONSISTENCY_RTOL:
         failures.append(f"Eq. (18) residual with the stored P, Q is {eq18:.3g}")
+    limit = spec.joints[i].torque_limit
+    tc = torque_limit_certificate(K, P, X, 1.0, np.array(j["ultimate_bound"]["output_row"]), limit)
+    if not tc.covers:
+        failures.append(
+            f"the ultimate-bound ellipsoid needs up to {tc.invariant_set_torque:.4g} N m of "
+            f"feedback torque, above the torque limit {limit:g} N m"
+        )
     worst = max(cert.decay_max_eig, cert.disk_max_eig, cert.sector_max_eig, cert.ellipsoid_max_eig)
     return Check(
         f"certificate[{j['name']}]",
         not failures,
         worst,
         -cert.threshold,
-        "; ".join(failures) or "LMIs, P > 0, Q > 0, poles in the region, Eq. (18)",
+        "; ".join(failures)
+        or "LMIs, P > 0, Q > 0, poles in the region, Eq. (18)"
+        + (
+            f", feedback torque <= {tc.invariant_set_torque:.3g} N m in the invariant set "
+            f"(limit {limit:g})"
+            if np.isfinite(limit)
+            else ""
+        ),
     )
 
 
