@@ -681,3 +681,60 @@ def test_synth_mixed_modes(force_run: tuple[Result, Path]) -> None:
     assert all(j["certificate"]["passed"] for j in doc["joints"])
     assert re.search(r"^torque_axis\s+force\s.*\sN m\s.*\bok\s+ok .*$", result.stdout, re.M)
     assert re.search(r"^position_axis\s+position\s.*\srad\s.*\bok\s+ok .*$", result.stdout, re.M)
+
+
+# --------------------------------------------------------------------------------------------
+# The loop that runs: synth refuses, adjusts or writes fragile designs; verify fails them
+# --------------------------------------------------------------------------------------------
+
+
+def _fast_bench(tmp_path: Path) -> Path:
+    """The bench SEA with the first bench spec's region (400 rad/s, observer 300 rad/s): it
+    diverges with one sample of delay and differenced velocities."""
+    data = spec_data("bench_sea.yaml")
+    data["joints"][0]["design"]["max_natural_frequency"] = 400.0
+    data["joints"][0]["observer"] = {"bandwidth": 300.0}
+    return write_spec(tmp_path / "fast.yaml", data)
+
+
+def test_synth_refuses_a_region_the_running_loop_cannot_hold(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    result = invoke("synth", _fast_bench(tmp_path), "-o", out, "--no-report")
+    assert result.exit_code == 1, result.stdout
+    assert_no_traceback(result)
+    text = flat(result.stderr)
+    assert "the loop that runs is not stable with margin" in text
+    assert "it would hold with no delay (max_delay 0)" in text
+    assert re.search(r"design\.max_natural_frequency \d+ rad/s", text), text
+    assert "--adjust" in text and not out.exists()
+
+
+def test_synth_adjust_writes_the_largest_region_that_holds(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    result = invoke("synth", _fast_bench(tmp_path), "-o", out, "--no-report", "--adjust")
+    assert result.exit_code == 0, result.stderr
+    assert "note: joint joint1: adjusted for the loop that runs" in flat(result.stderr)
+    doc = json.loads((out / "design.json").read_text())
+    joint = doc["joints"][0]
+    w = doc["spec"]["joints"][0]["design"]["max_natural_frequency"]
+    assert w < 400.0 and joint["sampled_loop"]["holds"] and joint["sampled_loop"]["adjustment"]
+    assert re.search(r"^joint1\s.*\bok\s+ok [-0-9.e+]+, [0-9.e+]+$", result.stdout, re.M)
+
+
+def test_fragile_design_is_written_on_request_and_verify_fails_it(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    result = invoke("synth", _fast_bench(tmp_path), "-o", out, "--no-report", "--allow-fragile")
+    assert result.exit_code == 0, result.stderr
+    assert "FRAGILE" in result.stderr and "FRAGILE" in result.stdout
+    v = invoke("verify", out / "design.json", "--json", tmp_path / "v.json")
+    assert v.exit_code == 1
+    checks = {c["name"]: c for c in json.loads((tmp_path / "v.json").read_text())["checks"]}
+    assert not checks["sampled[joint1]"]["passed"]
+    assert "written as fragile" in checks["sampled[joint1]"]["detail"]
+    assert checks["sampled[joint1]"]["value"] > 1.0  # unstable with one sample of delay
+
+
+def test_adjust_and_allow_fragile_exclude_each_other(tmp_path: Path) -> None:
+    result = invoke("synth", _fast_bench(tmp_path), "--adjust", "--allow-fragile")
+    assert result.exit_code == 2
+    assert "exclude each other" in result.stderr

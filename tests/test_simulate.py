@@ -244,3 +244,61 @@ def test_coupled_arm_check_flags_the_planar3_design_unstable() -> None:
     # The light direction of the arm is outside what a joint alone tolerates.
     assert run.coupling.ratio_range[0] < run.coupling.tolerance[0]
     assert max(m["saturation_time"] for m in run.metrics["joints"].values()) > 1.0
+
+
+def test_actuation_splits_the_period_at_each_fractional_delay() -> None:
+    from seadesign.sim.simulate import Actuation
+
+    T = 0.001
+    a = Actuation.of([0.0, 0.001, 0.0025, 0.0004], T)
+    assert list(a.whole) == [0, 1, 2, 0]
+    lengths = [seg[0] for seg in a.segments]
+    assert lengths == pytest.approx([0.0004, 0.0001, 0.0005])
+    # In each segment a joint is on its older torque until its fraction of the period passed.
+    assert [list(seg[1]) for seg in a.segments] == [
+        [False, False, True, True],
+        [False, False, True, False],
+        [False, False, False, False],
+    ]
+    assert Actuation.of([0.0, 0.0], T).immediate and not a.immediate
+
+
+@pytest.mark.parametrize("delay_samples", [0.0, 0.5, 1.0, 1.5])
+def test_scenario_simulation_applies_the_delay(
+    scen_data: dict[str, Any], delay_samples: float
+) -> None:
+    """The arm plant (RK4) with the torque arriving ``delay`` after each sample agrees with the
+    exactly discretised bench (``sim.bench``) closed around the same controller."""
+    from seadesign.design.controller import ProposedController, discretise
+    from seadesign.design.pipeline import design
+    from seadesign.design.sampled import Actuator
+    from seadesign.sim import bench
+    from seadesign.sim.simulate import simulate
+
+    data = copy.deepcopy(scen_data)
+    data.pop("actual")
+    T = data["sample_time"]
+    data["implementation"] = {
+        "encoder_bits": 32,
+        "velocity": "measured",
+        "max_delay": delay_samples * T,
+    }
+    spec = validate_spec(data, "test")
+    sc = next(s for s in spec.scenarios if s.name == "tracking")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        d = design(spec)
+    dj = [discretise(jd, T, jd.spec.torque_limit) for jd in d.joints]
+    res = simulate(spec, sc, ProposedController(dj))
+    j = spec.joints[0]
+    ref = bench.run(
+        ProposedController(dj),
+        Actuator.free(j.nominal),
+        j.implementation,
+        j.implementation.max_delay,
+        T,
+        res.r,
+        np.eye(4)[2],
+    )
+    scale = float(np.max(np.abs(ref.x[:, 2])))
+    assert np.max(np.abs(res.x[:, 2] - ref.x[:, 2])) <= 1e-6 * scale

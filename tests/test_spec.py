@@ -1099,3 +1099,70 @@ def test_absurd_disturbance_bound_is_refused() -> None:
     raw = mutated(bench_dict(), ((*J0, "disturbance_bounds", "matched"), 1e300))
     with pytest.raises(SpecError, match="<= 1e\\+12"):
         validate_spec(raw)
+
+
+# --------------------------------------------------------------------------------------------
+# Implementation assumptions
+# --------------------------------------------------------------------------------------------
+
+
+def test_implementation_defaults_are_the_stated_conservative_ones() -> None:
+    spec = validate_spec(bench_dict(), "test.yaml")
+    impl = spec.joints[0].implementation
+    T = spec.sample_time
+    assert impl.velocity == "difference" and impl.velocity_filter == pytest.approx(1.0 / T)
+    assert impl.max_delay == T and impl.encoder_bits == 16
+    assert (impl.tolerance.stiffness, impl.tolerance.motor_inertia) == (0.1, 0.1)
+    assert impl.tolerance.link_inertia == 0.1
+    assert impl.min_decay_rate == pytest.approx(0.5 * spec.joints[0].design.decay_rate)
+
+
+def test_joint_implementation_overrides_the_spec_section_field_by_field() -> None:
+    data = bench_dict()
+    data["implementation"] = {
+        "max_delay": 0.0002,
+        "encoder_bits": 20,
+        "tolerance": {"stiffness": 0.2},
+    }
+    data["joints"][0]["implementation"] = {
+        "velocity": "measured",
+        "tolerance": {"link_inertia": 0.3},
+    }
+    impl = validate_spec(data, "test.yaml").joints[0].implementation
+    assert impl.velocity == "measured" and impl.max_delay == 0.0002 and impl.encoder_bits == 20
+    assert impl.tolerance.stiffness == 0.2 and impl.tolerance.link_inertia == 0.3
+    assert impl.tolerance.motor_inertia == 0.1
+    assert validate_spec(data, "t").data["implementation"]["max_delay"] == 0.0002
+
+
+@pytest.mark.parametrize(
+    ("change", "path", "phrase"),
+    [
+        ({"sensors": {"encoder_bits": 20}}, "sensors", "renamed to implementation"),
+        ({"implementation": {"max_delay": 0.01}}, "implementation.max_delay", "at most 8 samples"),
+        ({"implementation": {"max_delay": -1e-4}}, "implementation.max_delay", "must be >= 0"),
+        (
+            {"implementation": {"velocity": "measured", "velocity_filter": 500.0}},
+            "implementation.velocity_filter",
+            "only used with velocity: difference",
+        ),
+        (
+            {"implementation": {"tolerance": {"stiffness": 0.7}}},
+            "implementation.tolerance.stiffness",
+            "must be <= 0.5",
+        ),
+        ({"implementation": {"velocity": "ideal"}}, "implementation.velocity", "difference"),
+        ({"implementation": {"min_decay_rate": 0.0}}, "implementation.min_decay_rate", "> 0"),
+    ],
+)
+def test_bad_implementation_is_refused(change: dict[str, Any], path: str, phrase: str) -> None:
+    data = {**bench_dict(), **change}
+    assert_single_problem(refusal(data), path, phrase)
+
+
+def test_bad_joint_implementation_is_refused_with_its_path() -> None:
+    data = bench_dict()
+    data["joints"][0]["implementation"] = {"seed": 3}  # the seed is per spec
+    assert_single_problem(refusal(data), "joints[0].implementation.seed", "unknown key")
+    data["joints"][0]["implementation"] = {"max_delay": 1.0}
+    assert_single_problem(refusal(data), "joints[0].implementation.max_delay", "at most 8")

@@ -316,3 +316,41 @@ def test_a_wrong_clip_is_caught_by_the_saturating_replay(limited_doc: dict[str, 
         assert bad != c
         chk = check_back_to_back(spec.name, joints, spec, "float64", Y, R, bad)
         assert not chk.passed, chk.detail
+
+
+def test_loop_that_runs_is_checked_for_a_spec_without_scenarios(
+    doc: dict[str, Any], tmp_path: Path
+) -> None:
+    """bench_force has no scenarios: the sampled loop and the compiled controller's default
+    bench run are checked all the same, per joint (position: step and sine; force: stepped
+    sines against a rigid environment, with the tracking bandwidth)."""
+    res = CliRunner().invoke(app, ["verify", doc["_path"], "--json", str(tmp_path / "v.json")])
+    assert res.exit_code == 0, res.stdout + res.stderr
+    checks = {c["name"]: c for c in json.loads((tmp_path / "v.json").read_text())["checks"]}
+    for joint in ("torque_axis", "position_axis"):
+        assert checks[f"sampled[{joint}]"]["passed"]
+        assert checks[f"sampled[{joint}]"]["value"] < checks[f"sampled[{joint}]"]["limit"]
+        assert checks[f"running[{joint}]"]["passed"], checks[f"running[{joint}]"]["detail"]
+    force = checks["running[torque_axis]"]["detail"]
+    assert "force tracking bandwidth" in force and "Hz predicted" in force
+    assert checks["running[torque_axis]"]["value"] <= 1.0  # dB from the sampled loop's prediction
+    bw = doc["joints"][0]["sampled_loop"]["force_tracking_bandwidth_hz"]
+    assert 20.0 < bw < 1000.0, bw  # nominal actuator, longest delay
+
+
+def test_larger_gains_fail_the_sampled_check(doc: dict[str, Any], tmp_path: Path) -> None:
+    """A design hand-edited to 3x the feedback gain (law and discrete matrices alike, so that
+    only the loop's dynamics give it away) fails sampled[...]."""
+    edited = copy.deepcopy(doc)
+    edited.pop("_path")
+    j = edited["joints"][1]  # position_axis
+    for block in (j["control_law"], j["discrete"]):
+        for key in ("Fx", "Fr", "Fd"):
+            block[key] = [3.0 * v for v in block[key]]
+    path = tmp_path / "edited.json"
+    path.write_text(json.dumps(edited))
+    res = CliRunner().invoke(app, ["verify", str(path), "--json", str(tmp_path / "v.json")])
+    assert res.exit_code == 1
+    checks = {c["name"]: c for c in json.loads((tmp_path / "v.json").read_text())["checks"]}
+    assert not checks["sampled[position_axis]"]["passed"]
+    assert checks["sampled[torque_axis]"]["passed"]

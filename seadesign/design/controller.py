@@ -278,6 +278,11 @@ class ProposedController:
         self._first = True
         self.flags = np.zeros(n, dtype=np.int32)
 
+    @property
+    def state(self) -> Array:
+        """A copy of the stored state ``S = [z, g, x_prev, u_prev, r_prev]`` (all joints)."""
+        return self._S.copy()
+
     def linear_map(self) -> tuple[Array, Array, Array, Array, Array, Array]:
         """The step as a linear system, without saturation: ``(Ac, Bc, Rc, Cc, Dc, Ec)`` with
         ``S_{k+1} = Ac S_k + Bc y_k + Rc r_k`` and ``u_k = Cc S_k + Dc y_k + Ec r_k``, ``S`` the
