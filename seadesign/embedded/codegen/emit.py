@@ -387,9 +387,11 @@ def kernel(
         step.append(f"      {t.ctype} v = raw;")
         step.append("      j->flags = 0;")
     step.append("      *u = v; j->up = v; }")
-    if ng:
-        step.append("    for (k = 0; k < 5; ++k) { j->rp[k] = r[k]; }")
-        step.append("    for (k = 0; k < 6; ++k) { j->dp[k] = d[k]; }")
+    # The generator's inputs of this step, for the next: only the entries its rows read (a
+    # force generator reads one or two of the eleven); the others keep reset's zeros. The
+    # outputs are the same (nothing reads them), and the copy costs 2 instructions per entry.
+    step += [f"    j->rp[{c}] = r[{c}];" for c in range(5) if uses(prog.gn, f"rp{c}")]
+    step += [f"    j->dp[{c}] = d[{c}];" for c in range(6) if uses(prog.gn, f"dp{c}")]
     step.append("    for (k = 0; k < 4; ++k) { j->xp[k] = y[k]; }")
     step.append("    j->first = 0;")
     step.append("    return j->flags;")
@@ -487,7 +489,8 @@ def render(
         f"typedef {t.ctype} {p}_real;",
         "",
         "/* One joint's controller state: observer z (matched, mismatched channels), force",
-        "   generator g, last measurement, applied torque and generator inputs. */",
+        "   generator g, last measurement, applied torque, and the generator inputs its rows",
+        "   read (rp, dp; the entries no row reads stay zero). */",
         "typedef struct {",
         f"    {p}_real z[6];",
         f"    {p}_real g[{ng}];",
