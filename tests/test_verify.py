@@ -103,12 +103,14 @@ def _mutated_back_to_back(doc: dict[str, Any], mutate: Any) -> Any:
         return check_back_to_back(spec.name, joints, spec, "float64", Y[:400], R[:400], mutated)
 
 
-def _in_step(edit: Any) -> Any:
-    """Apply ``edit`` to the code from the first step kernel on (not to the tables or reset)."""
+def _in_step(edit: Any, at: str = "_step(") -> Any:
+    """Apply ``edit`` to the code from the first step function on (not to the tables or the
+    first reset); ``at``: from that function on instead (``_k0_step(``: kernel 0's step, after
+    a shared observer function)."""
 
     def apply(c: str) -> str:
-        head, body = c.split("_step(", 1)
-        return head + "_step(" + edit(body)
+        head, body = c.split(at, 1)
+        return head + at + edit(body)
 
     return apply
 
@@ -151,7 +153,7 @@ def _flip_law(b: str) -> str:
             id="truncated-literal",
         ),
         pytest.param(  # one-joint loop kernels print the coefficients read outside loops
-            _in_step(lambda b: re.sub(r"(\d\.\d{4})\d{3,}", r"\1", b, count=1)),
+            _in_step(lambda b: re.sub(r"(\d\.\d{4})\d{3,}", r"\1", b, count=1), "_k0_step("),
             id="truncated-literal-in-kernel",
         ),
         pytest.param(_in_step(_flip_law), id="flipped-sign-in-law"),

@@ -323,14 +323,9 @@ def _state_locals(R: _Reader, head: str, rows: Sequence[Terms], t: Target) -> li
     return [f"        const {t.ctype} {a} = j->{head}[{a[1:]}];" for a in names]
 
 
-def kernel(
-    prog: JointProgram, fn: str, t: Target, p: str, loops: bool = False, literals: bool = False
-) -> tuple[list[str], list[str], list[Any]]:
-    """``(step, reset, table)``: the two static functions of one kernel, straight-line code
-    over the program's non-zero coefficients (read from the joint's table ``c``, or in loops:
-    ``loops``; ``literals``: see ``_Reader``), and the table they read, in reading order."""
-    R = _Reader(t, loops, literals)
-    real, ng, P = f"{p}_real", prog.ng, p.upper()
+def _check(t: Target, P: str, loops: bool) -> list[str]:
+    """The finiteness check of a step's inputs: on a non-finite one the joint holds its output
+    and state, and the step returns ``FLAG_NONFINITE``."""
     # x - x is +0 for a finite x and NaN for an infinite or NaN one, so the sum is +0 exactly
     # when every input is finite (math.isfinite in the program): 17 additions instead of nine
     # classify-compare-branch sequences, smaller and faster on the Cortex-M4F.
@@ -355,6 +350,63 @@ def kernel(
             "        return j->flags;",
             "    }",
         ]
+    return check
+
+
+def _observer(R: _Reader, prog: JointProgram, t: Target) -> list[str]:
+    """The observer stage of a step: the new observer state (not on the first step) and the
+    disturbance estimates ``d`` (Eqs. (10)-(11)), the table's first reads."""
+    lines = [
+        "    if (!j->first) { /* the first step starts from the stored states */",
+        *_deflections(prog.zn, "        ", t),
+        *_state_locals(R, "z", prog.zn, t),
+    ]
+    lines += R.stage("j->z", prog.zn, "        ")  # Eq. (11), FOH
+    lines.append("    }")
+    R.scalars = set()
+    lines += R.stage("d", prog.d, "    ")  # Eq. (10)
+    return lines
+
+
+def observer_key(prog: JointProgram) -> tuple[Any, ...]:
+    """Kernels whose observer stages have this key print the same code for it (position and
+    force joints alike: the observer does not depend on the mode)."""
+    return tuple(tuple((a, _kind(c)) for c, a in row) for row in (*prog.zn, *prog.d))
+
+
+def observer_function(prog: JointProgram, fn: str, t: Target, p: str, loops: bool) -> list[str]:
+    """``_observer`` as a static function of its own (``fn``), which kernels of different
+    shapes with the same ``observer_key`` call: its code once instead of once per kernel."""
+    real = f"{p}_real"
+    body = [*_check(t, p.upper(), loops), *_observer(_Reader(t, loops), prog, t)]
+    uses_k = any(re.search(r"\bk\b", line) for line in body)
+    return [
+        f"static int {fn}(const {real} *c, {p}_joint_state *j, const {real} *y,",
+        f"    const {real} *r, {real} *u, {real} *d)",
+        "{",
+        *(["    int k;"] if uses_k else []),
+        *body,
+        "    return 0;",
+        "}",
+    ]
+
+
+def kernel(
+    prog: JointProgram,
+    fn: str,
+    t: Target,
+    p: str,
+    loops: bool = False,
+    literals: bool = False,
+    observer: str | None = None,
+) -> tuple[list[str], list[str], list[Any]]:
+    """``(step, reset, table)``: the two static functions of one kernel, straight-line code
+    over the program's non-zero coefficients (read from the joint's table ``c``, or in loops:
+    ``loops``; ``literals``: see ``_Reader``), and the table they read, in reading order.
+    ``observer``: the name of an ``observer_function`` the step calls for its observer stage
+    (whose table entries, read by that function, come first)."""
+    R = _Reader(t, loops, literals)
+    real, ng, P = f"{p}_real", prog.ng, p.upper()
     step = [
         f"static int {fn}_step(const {real} *c, {p}_joint_state *j, const {real} *y,",
         f"    const {real} *r, {real} *u)",
@@ -362,15 +414,16 @@ def kernel(
         "    int k;",
         f"    {t.ctype} d[6];",
         "    (void)c; /* no table: coefficients all +-1, or printed as literals */",
-        *check,
-        "    if (!j->first) { /* the first step starts from the stored states */",
-        *_deflections(prog.zn, "        ", t),
-        *_state_locals(R, "z", prog.zn, t),
     ]
-    step += R.stage("j->z", prog.zn, "        ")  # Eq. (11), FOH
-    step.append("    }")
-    R.scalars = set()
-    step += R.stage("d", prog.d, "    ")  # Eq. (10)
+    if observer is None:
+        step += _check(t, P, loops)
+        step += _observer(R, prog, t)
+    else:  # the shared function reads the table's first entries, in the same order
+        _observer(R0 := _Reader(t, loops), prog, t)
+        R.k, R.table = R0.k, list(R0.table)
+        step.append(f"    if ({observer}(c, j, y, r, u, d)) {{ /* held */")
+        step.append("        return j->flags;")
+        step.append("    }")
     if ng:
         step.append("    if (!j->first) {")
         step += _state_locals(R, "g", prog.gn, t)
@@ -438,6 +491,13 @@ STRAIGHT_BYTES_PER_UNIT_TERM = 8
 KERNEL_BYTES = 200
 SHARED_CALL_BYTES = 100
 TABLE_BYTES_PER_COEFFICIENT = 4
+
+
+#: Kernels that call one shared observer function instead of each printing the stage: two
+#: (bench_force: a position and a force joint, each one-of-a-kind). The stage is ~300 B of
+#: code in a loop layout; the call and the table reads replacing a one-joint kernel's
+#: literals cost ~20 B and ~10 instructions per joint.
+OBSERVER_SHARED_MIN = 2
 
 
 def straight_bytes_per_joint(prog: JointProgram, users: int) -> float:
@@ -528,12 +588,40 @@ def render(
     kernel_of = [shapes.index(lay.shape) for lay in layouts]
     tables = [list(lay.table) for lay in layouts]
     kernels: list[str] = []
+    users_of = [[i for i in range(n) if kernel_of[i] == s_i] for s_i in range(len(shapes))]
+    loops_of = [uses_loops(progs[u[0]], len(u)) for u in users_of]
+    # Loop-layout kernels (the ones too few joints share) with the same observer stage call
+    # one function for it (OBSERVER_SHARED_MIN of them or more: a call costs less than a copy).
+    keys = [
+        observer_key(progs[u[0]]) if lp else None for u, lp in zip(users_of, loops_of, strict=True)
+    ]
+    shared_obs: dict[Any, str] = {}
+    for key in dict.fromkeys(k for k in keys if k is not None):
+        callers = [i for i, k in enumerate(keys) if k == key]
+        if len(callers) < OBSERVER_SHARED_MIN:
+            continue
+        # Numbered after the kernels, as a kernel's step part: PIL counts <name>_k<n>_step.
+        shared_obs[key] = f"{p}_k{len(shapes) + len(shared_obs)}_step"
+        who = ", ".join(str(i) for i in callers)
+        kernels += [
+            f"/* Kernel {shared_obs[key][len(p) + 2 : -5]}: the observer stage of kernels {who}. */"
+        ]
+        prog0 = progs[users_of[callers[0]][0]]
+        kernels += [*observer_function(prog0, shared_obs[key], t, p, True), ""]
     for s_i in range(len(shapes)):
-        users = [i for i in range(n) if kernel_of[i] == s_i]
+        users = users_of[s_i]
         first = progs[users[0]]
-        loops = uses_loops(first, len(users))
+        loops = loops_of[s_i]
         single = len(users) == 1
-        step, reset, table = kernel(first, f"{p}_k{s_i}", t, p, loops, literals=loops and single)
+        step, reset, table = kernel(
+            first,
+            f"{p}_k{s_i}",
+            t,
+            p,
+            loops,
+            literals=loops and single,
+            observer=shared_obs.get(keys[s_i]),
+        )
         if loops and single:
             tables[users[0]] = table
         else:
