@@ -271,7 +271,8 @@ def test_joints_of_one_shape_share_a_kernel_over_the_structural_terms(tmp_path: 
     matched channel), not the 15 of a dense row."""
     from seadesign.design.controller import discretise
     from seadesign.design.pipeline import design
-    from seadesign.embedded.codegen.emit import layout, render, uses_loops
+    from seadesign.embedded.codegen.emit import render, uses_loops
+    from seadesign.embedded.codegen.kernels import layout
     from seadesign.embedded.codegen.program import joint_program
     from seadesign.spec.spec import load_spec
 

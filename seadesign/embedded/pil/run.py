@@ -160,7 +160,7 @@ def run_pil(
     if plugin is not None:
         # The step function and the kernels it calls (static: local symbols of the object).
         # GCC may emit clones of a kernel (.isra.0, .constprop.0, .part.0): counted too.
-        counted = re.compile(rf"{re.escape(name)}(_k\d+)?_step(\.\w+)*")
+        counted = re.compile(rf"{re.escape(name)}(_k\d+|_obs\d+)?_step(\.\w+)*")
         args = []
         for sym, (addr, length, kind) in symbols.items():
             if kind in "tT" and counted.fullmatch(sym):
@@ -242,8 +242,9 @@ def _symbols(elf: Path) -> dict[str, tuple[int, int, str]]:
 
 def _stack_depth(name: str, su: Path) -> int:
     """Stack of the deepest call chain: an entry point's frame plus the largest frame of the
-    kernels it calls (``<name>_step`` -> ``<name>_k<i>_step``, the same for reset; the kernels
-    call nothing). Frames from GCC's ``-fstack-usage`` file (static sizes: the generated code
+    kernels it calls (``<name>_step`` -> ``<name>_k<i>_step``, the same for reset) plus, for
+    the step, the largest shared observer stage a kernel calls (``<name>_obs<i>_step``, which
+    calls nothing). Frames from GCC's ``-fstack-usage`` file (static sizes: the generated code
     has no variable-length arrays)."""
     if not su.exists():
         return 0
@@ -256,6 +257,8 @@ def _stack_depth(name: str, su: Path) -> int:
     for entry in ("step", "reset"):
         kernel = re.compile(rf"{re.escape(name)}_k\d+_{entry}(\.\w+)*")
         callee = max([v for f, v in frames.items() if kernel.fullmatch(f)], default=0)
+        shared = re.compile(rf"{re.escape(name)}_obs\d+_{entry}(\.\w+)*")
+        callee += max([v for f, v in frames.items() if shared.fullmatch(f)], default=0)
         depth = max(depth, frames.get(f"{name}_{entry}", 0) + callee)
     return depth
 
