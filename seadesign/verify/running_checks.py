@@ -95,17 +95,19 @@ def check_running(
         limit = SETTLED_FRACTION * bench.STEP_AMPLITUDE + QUANTUM_COUNTS * impl.resolution
         worst = 0.0
         starts = [bench.STEP_TRANSITION + settle, ends[0] + settle]
+        finite = bool(np.all(np.isfinite(run.u)) and np.all(np.isfinite(e)))
         for a, b in zip(starts, ends, strict=True):
             window = (t >= min(a, b - T)) & (t <= b)
-            worst = max(worst, float(np.max(np.abs(e[window]))))
-        peak = float(np.nanmax(np.abs(run.u)))
-        ok = bool(np.all(np.isfinite(run.u))) and worst <= limit
+            worst = max(worst, float(np.max(np.abs(e[window]))) if finite else math.inf)
+        peak = float(np.nanmax(np.abs(run.u))) if finite else math.inf
+        ok = finite and worst <= limit
         return Check(
             f"running[{j.name}]",
             ok,
-            worst,
+            worst if math.isfinite(worst) else None,
             limit,
-            f"{where}: step {bench.STEP_AMPLITUDE:g} rad then a sine from zero phase; error "
+            ("DIVERGED; " if not finite else "")
+            + f"{where}: step {bench.STEP_AMPLITUDE:g} rad then a sine from zero phase; error "
             f"left after the certified settling {worst:.3g} rad (limit {limit:.3g}), rms "
             f"{float(np.sqrt(np.nanmean(e**2))):.3g} rad, peak torque {peak:.4g} N m"
             + (f" (limit {j.torque_limit:g})" if math.isfinite(j.torque_limit) else ""),
