@@ -3,6 +3,8 @@ only when it runs, so that ``seadesign --help`` stays instant."""
 
 from __future__ import annotations
 
+import gc
+
 import typer
 
 from seadesign.cli import check, codegen, schema, simulate, synth, verify
@@ -27,7 +29,12 @@ app.command("verify")(verify.verify)
 
 
 def run() -> None:
-    app()
+    try:
+        app()
+    finally:
+        # Exempt everything alive from the collector: the interpreter's collections at exit would
+        # otherwise traverse every object the heavy libraries made (~0.2 s after synth's imports).
+        gc.freeze()
 
 
 if __name__ == "__main__":
