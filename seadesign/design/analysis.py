@@ -12,14 +12,17 @@ reference generator where present, and the law of ``law.py``. Two views:
   bandwidth. With the derivatives fed
   forward the nominal transfer is exactly 1 (the error system is not excited), so that is the
   number a user would otherwise misread.
+
+python-control (with scipy.signal and matplotlib behind it, ~0.4 s) is imported when it is first
+needed, so that a caller can overlap that import with other work (``preload``).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 from numpy.typing import NDArray
 
@@ -27,6 +30,9 @@ from seadesign.design.law import ControlLaw, continuous_controller
 from seadesign.design.model import JointModel
 from seadesign.design.observer import StackedObserver
 from seadesign.spec.spec import Mode
+
+if TYPE_CHECKING:
+    import control
 
 Array = NDArray[np.float64]
 
@@ -47,7 +53,14 @@ class StateSpaceData:
     D: Array
 
     def system(self) -> control.StateSpace:
+        import control
+
         return control.ss(self.A, self.B, self.C, self.D)
+
+
+def preload() -> None:
+    """Import python-control now (the analysis functions would on their first call)."""
+    import control  # noqa: F401
 
 
 @dataclass(frozen=True)
@@ -82,6 +95,8 @@ class Margins:
 
 def loop_models(model: JointModel, obs: StackedObserver, law: ControlLaw) -> LoopModels:
     """Build the loop transfer at the plant input and the closed loop (nominal, continuous)."""
+    import control
+
     A, b = model.A, model.b
     ng = law.n_generator
     # Controller states q = [z, g]; u_c = Cq q + Dx x (r = 0 for the loop).
@@ -146,12 +161,30 @@ def frequency_grid(low: float, high: float) -> Array:
 
 
 def _response(sys: control.StateSpace, w: Array) -> Array:
+    import control
+
     resp = control.frequency_response(sys, w)
     return np.asarray(resp.complex, dtype=complex).reshape(-1)
 
 
+@dataclass(frozen=True)
+class BodeData:
+    """Frequency responses on the analysis grid: the loop L and the closed loop T."""
+
+    w: Array
+    L: Array
+    T: Array
+
+
 def margins(models: LoopModels, mode: Mode, low: float, high: float) -> Margins:
     """Margins of ``L`` (python-control's crossings) and the closed loop's feedback bandwidth."""
+    return analyse(models, mode, low, high)[0]
+
+
+def analyse(models: LoopModels, mode: Mode, low: float, high: float) -> tuple[Margins, BodeData]:
+    """``margins`` and the frequency responses they were computed from (what the plots show)."""
+    import control
+
     loop, closed = models.loop.system(), models.closed.system()
     gm, pm, _, wpc, wgc, _ = control.stability_margins(loop, returnall=True)
     gm, pm = np.atleast_1d(gm).astype(float), np.atleast_1d(pm).astype(float)
@@ -170,8 +203,9 @@ def margins(models: LoopModels, mode: Mode, low: float, high: float) -> Margins:
     else:
         pm_deg, w_c, delay = math.inf, math.nan, math.inf
     w = frequency_grid(low, high)
-    sm = float(np.min(np.abs(1.0 + _response(loop, w))))
-    T = np.abs(_response(closed, w))
+    L_w, T_w = _response(loop, w), _response(closed, w)
+    sm = float(np.min(np.abs(1.0 + L_w)))
+    T = np.abs(T_w)
     t0 = T[0]
     below = np.nonzero(t0 * BANDWIDTH_DROP > T)[0]
     bw = math.inf
@@ -183,7 +217,7 @@ def margins(models: LoopModels, mode: Mode, low: float, high: float) -> Margins:
             y0, y1 = math.log(T[k - 1]), math.log(T[k])
             yt = math.log(t0 * BANDWIDTH_DROP)
             bw = math.exp(x0 + (yt - y0) * (x1 - x0) / (y1 - y0))
-    return Margins(
+    mg = Margins(
         gain_margin_db=20 * math.log10(gm_up) if math.isfinite(gm_up) else math.inf,
         gain_margin_frequency=float(w_up),
         gain_reduction_margin_db=20 * math.log10(gm_down) if gm_down > 0 else -math.inf,
@@ -195,6 +229,7 @@ def margins(models: LoopModels, mode: Mode, low: float, high: float) -> Margins:
         bandwidth=bw,
         bandwidth_output="link angle" if mode is Mode.POSITION else "spring torque",
     )
+    return mg, BodeData(w=w, L=L_w, T=T_w)
 
 
 def bode_data(models: LoopModels, low: float, high: float) -> dict[str, Array]:

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.design.analysis import LoopModels, Margins, loop_models, margins
+from seadesign.design.analysis import BodeData, LoopModels, Margins, analyse, loop_models, preload
 from seadesign.design.law import ControlLaw, Regulariser, control_law, error_input_map, output_row
 from seadesign.design.model import JointModel, model_of, models_of, symbolic_model
 from seadesign.design.observer import ObserverDesign, StackedObserver, design_observer, stacked
@@ -59,6 +59,7 @@ class JointDesign:
     loops: LoopModels
     margins: Margins
     analysis_range: tuple[float, float]
+    bode: BodeData  # the frequency responses the margins were computed from (for the plots)
     warnings: tuple[str, ...] = ()
     timings: dict[str, float] = field(default_factory=dict, compare=False)
     #: The sampled-loop certificate (``seadesign.design.robust``); None until certified.
@@ -87,8 +88,20 @@ class Design:
     timings: dict[str, float] = field(default_factory=dict, compare=False)
 
 
-def design_joint(spec: Spec, index: int) -> JointDesign:
-    """Design the controller of joint ``index`` of ``spec``."""
+@dataclass(frozen=True)
+class _Synthesised:
+    """A joint's design up to and including the LMIs (what a worker process returns)."""
+
+    model: JointModel
+    observer: ObserverDesign
+    bounds: EstimationBounds
+    error_map: Array
+    synthesis: Synthesis
+    timings: dict[str, float]
+
+
+def _synthesise_joint(spec: Spec, index: int) -> _Synthesised:
+    """Model, observer and the LMI synthesis of joint ``index`` (no python-control)."""
     j = spec.joints[index]
     path = f"joints[{index}]"
     t0 = time.perf_counter()
@@ -110,12 +123,23 @@ def design_joint(spec: Spec, index: int) -> JointDesign:
     t2 = time.perf_counter()
     syn = synthesise(j.name, model.Lambda, model.beta, D, c, j.design)
     t3 = time.perf_counter()
+    return _Synthesised(
+        model, obs, bounds, D, syn, {"model": t1 - t0, "observer": t2 - t1, "lmi": t3 - t2}
+    )
+
+
+def _analyse_joint(spec: Spec, index: int, part: _Synthesised) -> JointDesign:
+    """The control law and the frequency-domain analysis of a synthesised joint."""
+    j = spec.joints[index]
+    model, obs, syn = part.model, part.observer, part.synthesis
+    t3 = time.perf_counter()
+    reg = Regulariser(*j.force_regulariser)
     law = control_law(model, syn.K, j.mode, reg)
     obs_m = stacked(obs, model.A, model.b)
     loops = loop_models(model, obs_m, law)
     fastest = max(j.design.max_natural_frequency, *(abs(p) for p in obs.poles))
     rng = (ANALYSIS_LOW_FACTOR * j.design.decay_rate, ANALYSIS_HIGH_FACTOR * fastest)
-    mg = margins(loops, j.mode, *rng)
+    mg, bode = analyse(loops, j.mode, *rng)
     _check_nominal_loop(j, loops.closed_poles)
     t4 = time.perf_counter()
     return JointDesign(
@@ -123,16 +147,22 @@ def design_joint(spec: Spec, index: int) -> JointDesign:
         model=model,
         observer=obs,
         observer_matrices=obs_m,
-        estimation_bounds=bounds,
-        error_map=D,
+        estimation_bounds=part.bounds,
+        error_map=part.error_map,
         warnings=_robustness_warnings(mg, spec.sample_time),
         synthesis=syn,
         law=law,
         loops=loops,
         margins=mg,
         analysis_range=rng,
-        timings={"model": t1 - t0, "observer": t2 - t1, "lmi": t3 - t2, "analysis": t4 - t3},
+        bode=bode,
+        timings={**part.timings, "analysis": t4 - t3},
     )
+
+
+def design_joint(spec: Spec, index: int) -> JointDesign:
+    """Design the controller of joint ``index`` of ``spec``."""
+    return _analyse_joint(spec, index, _synthesise_joint(spec, index))
 
 
 def _check_nominal_loop(j: JointSpec, poles: tuple[complex, ...]) -> None:
@@ -174,16 +204,18 @@ def _robustness_warnings(mg: Margins, sample_time: float) -> tuple[str, ...]:
 _SPEC: list[Spec] = []
 
 
-def _design_index(i: int) -> JointDesign:
-    return design_joint(_SPEC[0], i)
+def _synthesise_index(i: int) -> _Synthesised:
+    return _synthesise_joint(_SPEC[0], i)
 
 
 def design(spec: Spec, workers: int | None = None) -> Design:
     """Design every joint of the spec, in order.
 
-    Joints are independent, so with several cores they are designed in forked worker processes
-    (``workers``: how many; default one per core, at most one per joint). Results are the same
-    bytes whichever process computed them; the first failing joint's error is raised.
+    Joints are independent, so with several cores their LMIs are solved in forked worker
+    processes (``workers``: how many; default one per core, at most one per joint), while this
+    process imports python-control and then analyses each joint as its synthesis arrives.
+    Results are the same bytes whichever process computed them; the first failing joint's error
+    is raised.
     """
     import multiprocessing as mp
     import os
@@ -201,7 +233,9 @@ def design(spec: Spec, workers: int | None = None) -> Design:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 with mp.get_context("fork").Pool(k) as pool:
-                    joints = tuple(pool.map(_design_index, range(n)))
+                    parts = pool.imap(_synthesise_index, range(n))
+                    preload()  # overlaps with the workers' LMIs
+                    joints = tuple(_analyse_joint(spec, i, p) for i, p in enumerate(parts))
         finally:
             _SPEC.clear()
     else:

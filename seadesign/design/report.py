@@ -8,7 +8,6 @@ from typing import Any
 
 import numpy as np
 
-from seadesign.design.analysis import bode_data
 from seadesign.design.document import assumptions
 from seadesign.design.pipeline import Design, JointDesign
 from seadesign.design.running_report import running_section
@@ -92,20 +91,20 @@ def _bode_column(axes: Any, w: Any, H: Any, title: str, mark: tuple[float, str])
 def bode_plot(jd: JointDesign) -> bytes:
     """Bode of the loop at the plant input (left) and of the closed loop (right)."""
     plt = _pyplot()
-    data = bode_data(jd.loops, *jd.analysis_range)
+    data = jd.bode
     mg = jd.margins
     fig, axes = plt.subplots(2, 2, figsize=(10.0, 5.6), sharex=True)
     _bode_column(
         axes[:, 0],
-        data["w"],
-        data["L"],
+        data.w,
+        data.L,
         "loop at the plant input L = -C P",
         (mg.gain_crossover, f"PM {mg.phase_margin_deg:.3g} deg at {mg.gain_crossover:.4g} rad/s"),
     )
     _bode_column(
         axes[:, 1],
-        data["w"],
-        data["T"],
+        data.w,
+        data.T,
         f"reference -> {mg.bandwidth_output} (derivatives not fed forward)",
         (mg.bandwidth, f"-3 dB at {mg.bandwidth:.4g} rad/s"),
     )
