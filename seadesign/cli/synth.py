@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 import warnings
@@ -45,6 +46,10 @@ def synth(
     if adjust and allow_fragile:
         err("error: --adjust and --allow-fragile exclude each other")
         raise typer.Exit(code=2)
+    # A short-lived command: without the cyclic collector the heavy imports and cvxpy's expression
+    # trees run ~0.1 s faster (they trigger full collections), and forked workers do not touch
+    # (copy) the parent's pages by collecting; memory grows by ~8 MB (planar3).
+    gc.disable()
     with guarded():
         from seadesign.spec.spec import load_spec
 
