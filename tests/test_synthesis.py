@@ -11,11 +11,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from seadesign.design.certificate import recheck
 from seadesign.design.law import error_input_map, output_row
 from seadesign.design.model import joint_model
 from seadesign.design.observer import design_observer
 from seadesign.design.pipeline import design_joint
-from seadesign.design.synthesis import recheck, synthesise
+from seadesign.design.synthesis import synthesise
 from seadesign.errors import DesignError
 from seadesign.spec.spec import DesignRegion, Mode, NominalParameters, validate_spec
 

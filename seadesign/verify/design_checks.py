@@ -22,7 +22,7 @@ POLE_RTOL = 1e-6
 
 
 def check_certificate(doc: dict[str, Any], i: int, spec: Spec) -> Check:
-    from seadesign.design.synthesis import recheck
+    from seadesign.design.certificate import recheck
 
     j = doc["joints"][i]
     region: DesignRegion = spec.joints[i].design
