@@ -14,6 +14,16 @@ from seadesign.design.running_report import running_section
 
 #: Fixed PNG metadata so that the images depend only on the design.
 PNG_METADATA: dict[str, Any] = {"Software": None}
+#: Decade labels of the log frequency axes as plain text with superscripts (10⁻¹, 10², ...): it
+#: reads like matplotlib's default mathtext, which costs a parser and a layout per label.
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+def _decade(x: float, _pos: int | None = None) -> str:
+    e = math.log10(x) if x > 0 else math.nan
+    if not math.isfinite(e) or abs(e - round(e)) > 1e-9:
+        return ""
+    return "10" + str(round(e)).translate(_SUPERSCRIPT)
 
 
 def _pyplot() -> Any:
@@ -74,6 +84,8 @@ def pole_map(jd: JointDesign) -> bytes:
 
 
 def _bode_column(axes: Any, w: Any, H: Any, title: str, mark: tuple[float, str]) -> None:
+    from matplotlib.ticker import FuncFormatter
+
     a1, a2 = axes
     a1.semilogx(w, 20 * np.log10(np.abs(H)))
     a1.set_ylabel("|H| [dB]")
@@ -82,6 +94,7 @@ def _bode_column(axes: Any, w: Any, H: Any, title: str, mark: tuple[float, str])
     a2.set_xlabel("frequency [rad/s]")
     for a in (a1, a2):
         a.minorticks_off()  # minor ticks of log axes cost hundreds of artists each
+        a.xaxis.set_major_formatter(FuncFormatter(_decade))
         a.grid(True, alpha=0.3)
         if math.isfinite(mark[0]):
             a.axvline(mark[0], color="tab:red", lw=0.8, ls="--")
