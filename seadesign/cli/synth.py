@@ -6,12 +6,31 @@ import gc
 import math
 import time
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
 from seadesign.cli.common import err, guarded, table
+
+
+@contextmanager
+def _without_collector() -> Iterator[None]:
+    """Pause the cyclic garbage collector (restored afterwards: tests run commands in-process).
+
+    Without it the heavy imports and cvxpy's expression trees run ~0.1 s faster (they trigger
+    full collections), and forked workers do not touch (copy) the parent's pages by collecting;
+    memory grows by ~8 MB for planar3.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def synth(
@@ -46,11 +65,7 @@ def synth(
     if adjust and allow_fragile:
         err("error: --adjust and --allow-fragile exclude each other")
         raise typer.Exit(code=2)
-    # A short-lived command: without the cyclic collector the heavy imports and cvxpy's expression
-    # trees run ~0.1 s faster (they trigger full collections), and forked workers do not touch
-    # (copy) the parent's pages by collecting; memory grows by ~8 MB (planar3).
-    gc.disable()
-    with guarded():
+    with guarded(), _without_collector():
         from seadesign.spec.spec import load_spec
 
         s = load_spec(spec)
