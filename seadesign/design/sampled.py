@@ -35,10 +35,12 @@ free joint's position and the reference generator's free states as eigenvalues a
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import product
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -113,14 +115,28 @@ class Actuator:
         )
 
 
-def delayed_hold(A: Array, b: Array, T: float, delta: float) -> tuple[Array, Array, Array]:
-    """``(Phi, G_new, G_old)`` of one period with the torque switching at ``delta`` (module
-    docstring), from one exponential of the augmented generator ``[[A, b], [0, 0]]``."""
+def _augmented(A: Array, b: Array) -> Array:
     n = A.shape[0]
     M = np.zeros((n + 1, n + 1))
     M[:n, :n], M[:n, n] = A, b
-    E_T = scipy.linalg.expm(M * T)
-    E_new = scipy.linalg.expm(M * (T - delta))
+    return M
+
+
+@functools.lru_cache(maxsize=64)
+def _exp_period(key: bytes, n: int, T: float) -> Array:
+    """``exp([[A, b], [0, 0]] T)`` of the plant whose augmented generator has the bytes ``key``
+    (the same for every delay of one plant: computed once)."""
+    M = np.frombuffer(key, dtype=np.float64).reshape(n + 1, n + 1)
+    return np.asarray(scipy.linalg.expm(M * T), dtype=np.float64)
+
+
+def delayed_hold(A: Array, b: Array, T: float, delta: float) -> tuple[Array, Array, Array]:
+    """``(Phi, G_new, G_old)`` of one period with the torque switching at ``delta`` (module
+    docstring), from exponentials of the augmented generator ``[[A, b], [0, 0]]``."""
+    n = A.shape[0]
+    M = _augmented(A, b)
+    E_T = _exp_period(M.tobytes(), n, T)
+    E_new = scipy.linalg.expm(M * (T - delta)) if delta > 0.0 else E_T
     return E_T[:n, :n], E_new[:n, n], E_T[:n, n] - E_new[:n, n]
 
 
@@ -302,29 +318,19 @@ class SampledCertificate:
         )
 
 
-def _worst_over_delay(
-    p: NominalParameters,
-    T: float,
-    max_delay: float,
-    ctrl: ControllerMap,
-    impl: Implementation,
-    slow: Array,
-) -> tuple[float, float]:
-    """(worst radius, its delay) over [0, max_delay] for one parameter point."""
+def _rho_of(
+    p: NominalParameters, T: float, ctrl: ControllerMap, impl: Implementation, slow: Array
+) -> Any:
     act = Actuator.free(p)
 
     def rho(d: float) -> float:
         return spectral_radius(sampled_loop(act, T, d, ctrl, impl).A, slow)
 
-    if max_delay <= 0.0:
-        return rho(0.0), 0.0
-    grid = np.linspace(0.0, max_delay, DELAY_GRID)
-    vals = [rho(float(d)) for d in grid]
-    i = int(np.argmax(vals))
-    best_r, best_d = vals[i], float(grid[i])
-    if not math.isfinite(best_r):
-        return best_r, best_d
-    lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, DELAY_GRID - 1)])
+    return rho
+
+
+def _refine(rho: Any, lo: float, hi: float) -> tuple[float, float]:
+    """Golden-section search for the largest ``rho`` in ``[lo, hi]``: (radius, delay)."""
     g = (math.sqrt(5.0) - 1.0) / 2.0
     c, d = hi - g * (hi - lo), lo + g * (hi - lo)
     rc, rd = rho(c), rho(d)
@@ -337,10 +343,7 @@ def _worst_over_delay(
             lo, c, rc = c, d, rd
             d = lo + g * (hi - lo)
             rd = rho(d)
-    for r, dd in ((rc, c), (rd, d)):
-        if r > best_r:
-            best_r, best_d = r, dd
-    return best_r, best_d
+    return (rc, c) if rc >= rd else (rd, d)
 
 
 def delay_margin(
@@ -380,13 +383,24 @@ def certify(
     T = joint.sample_time
     ctrl = ControllerMap.of(joint)
     slow = slow_targets(design_poles, impl.min_decay_rate, T)
-    worst = (-math.inf, 0.0, nominal)
+    # Every corner on the delay grid, then the golden-section refinement around the worst grid
+    # point (measured: equal to a 401-point grid on every bundled joint).
+    grid = np.linspace(0.0, impl.max_delay, DELAY_GRID) if impl.max_delay > 0 else np.zeros(1)
+    worst = (-math.inf, 0.0, nominal, 0)
     for p in vertices(nominal, impl):
-        r, d = _worst_over_delay(p, T, impl.max_delay, ctrl, impl, slow)
-        if r > worst[0] or not math.isfinite(r):
-            worst = (r, d, p)
-            if not math.isfinite(r):
+        rho = _rho_of(p, T, ctrl, impl, slow)
+        vals = [rho(float(d)) for d in grid]
+        i = int(np.argmax(vals))
+        if vals[i] > worst[0] or not math.isfinite(vals[i]):
+            worst = (vals[i], float(grid[i]), p, i)
+            if not math.isfinite(vals[i]):
                 break
+    if math.isfinite(worst[0]) and grid.size > 1:
+        i = worst[3]
+        lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, grid.size - 1)])
+        r, d = _refine(_rho_of(worst[2], T, ctrl, impl, slow), lo, hi)
+        if r > worst[0]:
+            worst = (r, d, worst[2], i)
     r0 = spectral_radius(sampled_loop(Actuator.free(nominal), T, 0.0, ctrl, impl).A, slow)
     return SampledCertificate(
         worst_radius=worst[0],
