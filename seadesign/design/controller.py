@@ -46,6 +46,9 @@ from seadesign.design.law import N_DHAT, N_REF
 from seadesign.spec.spec import Mode
 
 if TYPE_CHECKING:  # the pipeline imports this module (sampled-loop certificate)
+    from seadesign.design.law import ControlLaw
+    from seadesign.design.model import JointModel
+    from seadesign.design.observer import StackedObserver
     from seadesign.design.pipeline import JointDesign
 
 Array = NDArray[np.float64]
@@ -140,7 +143,27 @@ class DiscreteJoint:
 
 def discretise(jd: JointDesign, sample_time: float, torque_limit: float) -> DiscreteJoint:
     """The discrete controller of one designed joint at ``sample_time``."""
-    om, law, m = jd.observer_matrices, jd.law, jd.model
+    return discretise_parts(
+        jd.spec.name,
+        jd.spec.mode,
+        jd.model,
+        jd.observer_matrices,
+        jd.law,
+        sample_time,
+        torque_limit,
+    )
+
+
+def discretise_parts(
+    name: str,
+    mode: Mode,
+    m: JointModel,
+    om: StackedObserver,
+    law: ControlLaw,
+    sample_time: float,
+    torque_limit: float,
+) -> DiscreteJoint:
+    """``discretise`` from the parts of a design (what a design worker has before analysis)."""
     Phi, G0, G1, Gu = foh_discretise(om.Az, om.Bzx, sample_time, om.Bzu[:, None])
     ng = law.n_generator
     if ng:
@@ -154,8 +177,8 @@ def discretise(jd: JointDesign, sample_time: float, torque_limit: float) -> Disc
     init_g = m.T[[0, 1, 0]] if ng else np.zeros((0, 4))  # [phi0, phi1, anchor] from x
     scale = np.array([p.motor_inertia] * 3 + [p.link_inertia] * 3)
     return DiscreteJoint(
-        name=jd.spec.name,
-        mode=jd.spec.mode,
+        name=name,
+        mode=mode,
         sample_time=sample_time,
         torque_limit=torque_limit,
         Phi=Phi,

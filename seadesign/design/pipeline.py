@@ -15,10 +15,23 @@ import numpy as np
 from numpy.typing import NDArray
 
 from seadesign.design.analysis import BodeData, LoopModels, Margins, analyse, loop_models, preload
-from seadesign.design.law import ControlLaw, Regulariser, control_law, error_input_map, output_row
+from seadesign.design.controller import discretise_parts
+from seadesign.design.law import (
+    ControlLaw,
+    Regulariser,
+    continuous_controller,
+    control_law,
+    error_input_map,
+    output_row,
+)
 from seadesign.design.model import JointModel, model_of, models_of, symbolic_model
 from seadesign.design.observer import ObserverDesign, StackedObserver, design_observer, stacked
-from seadesign.design.sampled import SampledCertificate
+from seadesign.design.sampled import (
+    SampledCertificate,
+    certify,
+    continuous_poles,
+    force_bandwidth,
+)
 from seadesign.design.synthesis import Synthesis, synthesise
 from seadesign.errors import DesignError, Problem, SpecError
 from seadesign.spec.spec import JointSpec, Mode, Spec
@@ -97,6 +110,10 @@ class _Synthesised:
     bounds: EstimationBounds
     error_map: Array
     synthesis: Synthesis
+    law: ControlLaw
+    observer_matrices: StackedObserver
+    sampled: SampledCertificate
+    force_bandwidth: float
     timings: dict[str, float]
 
 
@@ -123,9 +140,26 @@ def _synthesise_joint(spec: Spec, index: int) -> _Synthesised:
     t2 = time.perf_counter()
     syn = synthesise(j.name, model.Lambda, model.beta, D, c, j.design)
     t3 = time.perf_counter()
-    return _Synthesised(
-        model, obs, bounds, D, syn, {"model": t1 - t0, "observer": t2 - t1, "lmi": t3 - t2}
-    )
+    law = control_law(model, syn.K, j.mode, reg)
+    obs_m = stacked(obs, model.A, model.b)
+    sampled, bandwidth = _running_figures(spec, index, model, obs_m, law)
+    t4 = time.perf_counter()
+    timings = {"model": t1 - t0, "observer": t2 - t1, "lmi": t3 - t2, "sampled": t4 - t3}
+    return _Synthesised(model, obs, bounds, D, syn, law, obs_m, sampled, bandwidth, timings)
+
+
+def _running_figures(
+    spec: Spec, index: int, model: JointModel, obs_m: StackedObserver, law: ControlLaw
+) -> tuple[SampledCertificate, float]:
+    """The loop that runs (``seadesign.design.sampled``): the sampled-loop certificate under the
+    joint's implementation assumptions and, for force joints, the force tracking bandwidth."""
+    j = spec.joints[index]
+    dj = discretise_parts(j.name, j.mode, model, obs_m, law, spec.sample_time, j.torque_limit)
+    cc = continuous_controller(law, obs_m.Az, obs_m.Bzx, obs_m.Bzu, obs_m.Lx)
+    poles = continuous_poles(model.A, model.b, cc.Ac, cc.Bc, cc.Cq, cc.Dx)
+    cert = certify(dj, j.nominal, j.implementation, tuple(complex(p) for p in poles))
+    bw = force_bandwidth(dj, j.nominal, j.implementation)[0] if j.mode is Mode.FORCE else math.nan
+    return cert, bw
 
 
 def _analyse_joint(spec: Spec, index: int, part: _Synthesised) -> JointDesign:
@@ -133,9 +167,7 @@ def _analyse_joint(spec: Spec, index: int, part: _Synthesised) -> JointDesign:
     j = spec.joints[index]
     model, obs, syn = part.model, part.observer, part.synthesis
     t3 = time.perf_counter()
-    reg = Regulariser(*j.force_regulariser)
-    law = control_law(model, syn.K, j.mode, reg)
-    obs_m = stacked(obs, model.A, model.b)
+    law, obs_m = part.law, part.observer_matrices
     loops = loop_models(model, obs_m, law)
     fastest = max(j.design.max_natural_frequency, *(abs(p) for p in obs.poles))
     rng = (ANALYSIS_LOW_FACTOR * j.design.decay_rate, ANALYSIS_HIGH_FACTOR * fastest)
@@ -157,6 +189,8 @@ def _analyse_joint(spec: Spec, index: int, part: _Synthesised) -> JointDesign:
         analysis_range=rng,
         bode=bode,
         timings={**part.timings, "analysis": t4 - t3},
+        sampled=part.sampled,
+        force_bandwidth=part.force_bandwidth,
     )
 
 

@@ -23,10 +23,10 @@ from typing import Any
 
 from seadesign.design.controller import discretise
 from seadesign.design.pipeline import Design, JointDesign, design, design_joint
-from seadesign.design.sampled import SampledCertificate, certify, force_bandwidth
+from seadesign.design.sampled import SampledCertificate, certify
 from seadesign.errors import DesignError
 from seadesign.spec.implementation import Implementation, Tolerance
-from seadesign.spec.spec import Mode, Spec, validate_spec
+from seadesign.spec.spec import Spec, validate_spec
 
 #: What ``robust_design`` does with a joint whose sampled loop does not hold.
 POLICIES = ("refuse", "adjust", "fragile")
@@ -46,17 +46,6 @@ def sampled_certificate(jd: JointDesign, sample_time: float) -> SampledCertifica
     j = jd.spec
     dj = discretise(jd, sample_time, j.torque_limit)
     return certify(dj, j.nominal, j.implementation, jd.loops.closed_poles)
-
-
-def with_running_figures(jd: JointDesign, sample_time: float) -> JointDesign:
-    """The joint with its sampled-loop certificate and, for force joints, the force tracking
-    bandwidth of that loop."""
-    cert = sampled_certificate(jd, sample_time)
-    bw = math.nan
-    if jd.spec.mode is Mode.FORCE:
-        dj = discretise(jd, sample_time, jd.spec.torque_limit)
-        bw = force_bandwidth(dj, jd.spec.nominal, jd.spec.implementation)[0]
-    return dataclasses.replace(jd, sampled=cert, force_bandwidth=bw)
 
 
 def _round_down(x: float) -> float:
@@ -97,10 +86,9 @@ def _attempt(spec: Spec, index: int, s: float) -> tuple[JointDesign, dict[str, f
         jd = design_joint(sp, index)
     except DesignError:
         return None
-    cert = sampled_certificate(jd, sp.sample_time)
-    if not cert.holds:
+    if jd.sampled is None or not jd.sampled.holds:
         return None
-    return with_running_figures(jd, sp.sample_time), changed
+    return jd, changed
 
 
 def largest_scale(spec: Spec, index: int) -> tuple[float, JointDesign, dict[str, float]] | None:
@@ -211,9 +199,9 @@ def _certified(
     spec: Spec, i: int, designed: JointDesign, policy: str
 ) -> tuple[JointDesign, float | None]:
     """One joint under the policy: (its design, the scale applied or None)."""
-    jd = with_running_figures(designed, spec.sample_time)
-    cert = jd.sampled
-    assert cert is not None
+    jd = designed
+    cert = jd.sampled if jd.sampled is not None else sampled_certificate(jd, spec.sample_time)
+    jd = dataclasses.replace(jd, sampled=cert)
     if cert.holds:
         return jd, None
     if policy == "fragile":

@@ -475,3 +475,10 @@ def force_bandwidth(
     hz = np.geomspace(BANDWIDTH_LOW_HZ, 0.5 / T, BANDWIDTH_POINTS)
     resp = frequency_response(loop, act.torque, "force", hz, T)
     return tracking_bandwidth(hz, resp), hz, resp
+
+
+def continuous_poles(A: Array, b: Array, Ac: Array, Bc: Array, Cq: Array, Dx: Array) -> Array:
+    """Poles of the continuous nominal loop: plant ``x' = A x + b u`` closed with the controller
+    ``q' = Ac q + Bc x``, ``u = Cq q + Dx x`` (``law.continuous_controller``)."""
+    Acl = np.block([[A + np.outer(b, Dx[0]), np.outer(b, Cq[0])], [Bc, Ac]])
+    return np.asarray(np.linalg.eigvals(Acl), dtype=np.complex128)
