@@ -181,7 +181,7 @@ def _analyse_joint(spec: Spec, index: int, part: _Synthesised) -> JointDesign:
         observer_matrices=obs_m,
         estimation_bounds=part.bounds,
         error_map=part.error_map,
-        warnings=_robustness_warnings(mg, spec.sample_time),
+        warnings=_robustness_warnings(mg, spec.sample_time) + _torque_warnings(j, model, syn),
         synthesis=syn,
         law=law,
         loops=loops,
@@ -233,6 +233,23 @@ def _robustness_warnings(mg: Margins, sample_time: float) -> tuple[str, ...]:
     if mg.phase_margin_deg < WARN_PHASE_MARGIN:
         out.append(f"phase margin {mg.phase_margin_deg:.3g} deg is below {WARN_PHASE_MARGIN:g}")
     return tuple(out)
+
+
+#: Velocity error (rad/s) the missing-torque-limit warning quotes the commanded torque for.
+WARN_VELOCITY_ERROR = 0.1
+
+
+def _torque_warnings(j: JointSpec, model: JointModel, syn: Synthesis) -> tuple[str, ...]:
+    """Without a torque limit nothing bounds what a large initial error commands."""
+    if math.isfinite(j.torque_limit):
+        return ()
+    u = abs(float(syn.K[1])) * abs(model.flat_output_gain) * WARN_VELOCITY_ERROR
+    return (
+        "no torque_limit: nothing bounds the torque a large initial error commands (a reference "
+        f"starting with {WARN_VELOCITY_ERROR:g} rad/s of link velocity the link does not have "
+        f"asks for {u:.3g} N m of feedback torque at once); set torque_limit to the drive's "
+        "limit so that the controller saturates and the certificate covers it",
+    )
 
 
 _SPEC: list[Spec] = []
