@@ -272,7 +272,14 @@ def simulate(
             for a, js in zip(arms, groups, strict=True)
         ]
     )
+    # A ring of the last torques: row (head - i) % depth holds u_{k-i}.
     history = np.tile(held, (int(act.whole.max()) + 2, 1)) if not act.immediate else None
+    depth = 0 if history is None else history.shape[0]
+    head = 0
+    # Per segment, the torque each joint sees: its u_{k-m-1} (on_old) or u_{k-m}; a segment in
+    # which every joint sees the same lag reads one row of the ring.
+    lags = [np.where(on_old, act.whole + 1, act.whole) for _, on_old in act.segments]
+    uniform = [int(lag[0]) if lag.size and np.all(lag == lag[0]) else None for lag in lags]
     joint_index = np.arange(n)
     sensors = Sensors(SensorModel.of([j.implementation for j in spec.joints]), n, T, N)
     y = sensors.reset(state[perm])
@@ -319,13 +326,15 @@ def simulate(
         if history is None:
             state = _advance(state, u, arms, groups, bounds, w_arg, single)
         else:
-            history = np.roll(history, 1, axis=0)
-            history[0] = u
-            new, old = history[act.whole, joint_index], history[act.whole + 1, joint_index]
-            for (_, on_old), seg in zip(act.segments, seg_arms, strict=True):
-                state = _advance(
-                    state, np.where(on_old, old, new), seg, groups, bounds, w_arg, single
+            head = (head + 1) % depth
+            history[head] = u
+            for lag, same, seg in zip(lags, uniform, seg_arms, strict=True):
+                applied = (
+                    history[(head - same) % depth]
+                    if same is not None
+                    else history[(head - lag) % depth, joint_index]
                 )
+                state = _advance(state, applied, seg, groups, bounds, w_arg, single)
         x_true = state[perm]
         y = sensors.measure(x_true)
         if progress is not None and k % every == 0:
