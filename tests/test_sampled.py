@@ -215,3 +215,27 @@ def test_torque_limit_certificate_against_the_worst_initial_error(
     # The link-angle figure: an angle-only error of that size lies on the level set.
     ea = np.array([tc.max_angle_error * slow_joint.model.flat_output_gain, 0, 0, 0])
     assert ea @ syn.P @ ea == pytest.approx(tc.level, rel=1e-9)
+
+
+def test_a_sine_starting_at_rest_saturates_briefly_and_recovers(slow_joint: JointDesign) -> None:
+    """The issue's start-up case on a 150 N m drive: a sine reference from zero phase (a link
+    velocity the link at rest does not have) clips at the limit for a few samples, never
+    beyond it, and the loop (one sample of delay, differenced velocities) then tracks."""
+    from seadesign.sim import bench
+
+    T, limit = 0.0005, 150.0
+    # 23-bit encoders, as the bench scenarios: with the default 16 bits the differenced velocity's
+    # quantisation alone (~0.2 rad/s) asks for ~100 N m of torque noise on this joint.
+    impl = dataclasses.replace(slow_joint.spec.implementation, encoder_bits=23)
+    ctrl = ProposedController([discretise(slow_joint, T, limit)])
+    t = np.arange(4000) * T
+    R = np.zeros((t.size, 5))
+    w = 2 * math.pi * 1.0
+    for d in range(5):
+        R[:, d] = 0.05 * w**d * np.sin(w * t + d * math.pi / 2)
+    run = bench.run(ctrl, Actuator.free(slow_joint.spec.nominal), impl, T, T, R, np.eye(4)[2])
+    assert np.max(np.abs(run.u)) == pytest.approx(limit)  # it does clip, at the limit
+    clipped = np.flatnonzero(np.abs(run.u) >= limit)
+    assert clipped.size < 100 and clipped[-1] < 200  # a few samples at the start
+    e = R[:, 0] - run.output
+    assert np.max(np.abs(e[t > 1.0])) < 1e-3 * 0.05 * 20  # then tracks to ~1e-3 rad

@@ -109,7 +109,8 @@ def check_running(
             ("DIVERGED; " if not finite else "")
             + f"{where}: step {bench.STEP_AMPLITUDE:g} rad then a sine from zero phase; error "
             f"left after the certified settling {worst:.3g} rad (limit {limit:.3g}), rms "
-            f"{float(np.sqrt(np.nanmean(e**2))):.3g} rad, peak torque {peak:.4g} N m"
+            f"{float(np.sqrt(np.nanmean(e**2))):.3g} rad, peak torque {peak:.4g} N m, rms torque "
+            f"{float(np.sqrt(np.nanmean(run.u**2))):.3g} N m"
             + (f" (limit {j.torque_limit:g})" if math.isfinite(j.torque_limit) else ""),
         )
     act = Actuator.locked(p)
