@@ -738,3 +738,17 @@ def test_adjust_and_allow_fragile_exclude_each_other(tmp_path: Path) -> None:
     result = invoke("synth", _fast_bench(tmp_path), "--adjust", "--allow-fragile")
     assert result.exit_code == 2
     assert "exclude each other" in result.stderr
+
+
+def test_check_states_the_implementation_assumptions() -> None:
+    result = invoke("check", SPECS / "bench_sea.yaml")
+    assert result.exit_code == 0, result.stderr
+    line = next(x for x in result.stdout.splitlines() if x.startswith("implementation"))
+    for phrase in (
+        "differenced velocities filtered at 2000 rad/s",
+        "delay up to 0.5 ms",
+        "16-bit encoders",
+        "stiffness +-10%",
+        "sampled decay >= 15 1/s",
+    ):
+        assert phrase in line, line

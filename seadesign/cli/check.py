@@ -19,6 +19,7 @@ def check(
     """Validate SPEC (format, physics, numerical conditioning) and print a summary."""
     with guarded():
         from seadesign.design.model import models_of
+        from seadesign.spec.implementation import describe_implementation
         from seadesign.spec.spec import load_spec
 
         s = load_spec(spec)
@@ -71,6 +72,13 @@ def check(
         "units: rad/s; w_locked = sqrt(k/J) (link held), w_free = sqrt(k (1/J + 1/m)); "
         "d3 = bound on the disturbances' third derivative [N m/s^3]"
     )
+    seen: set[str] = set()
+    for j in s.joints:
+        text = describe_implementation(j.implementation)
+        if text not in seen:
+            who = [k.name for k in s.joints if describe_implementation(k.implementation) == text]
+            print(f"implementation ({', '.join(who)}): {text}")
+            seen.add(text)
     for j in s.joints:
         if j.design.decay_rate >= j.design.max_natural_frequency:
             print(

@@ -25,7 +25,7 @@ from seadesign.design.controller import discretise
 from seadesign.design.pipeline import Design, JointDesign, design, design_joint
 from seadesign.design.sampled import SampledCertificate, certify
 from seadesign.errors import DesignError
-from seadesign.spec.implementation import Implementation, Tolerance
+from seadesign.spec.implementation import Implementation, Tolerance, describe_implementation
 from seadesign.spec.spec import Spec, validate_spec
 
 #: What ``robust_design`` does with a joint whose sampled loop does not hold.
@@ -133,24 +133,11 @@ def _relaxations(jd: JointDesign, sample_time: float) -> list[str]:
     return out
 
 
-def describe_assumptions(impl: Implementation) -> str:
-    vel = (
-        f"differenced velocities filtered at {impl.velocity_filter:.4g} rad/s"
-        if impl.velocity == "difference"
-        else "measured velocities"
-    )
-    t = impl.tolerance
-    return (
-        f"{vel}, delay up to {impl.max_delay * 1e3:.4g} ms, stiffness +-{t.stiffness:.0%}, "
-        f"motor inertia +-{t.motor_inertia:.0%}, link inertia +-{t.link_inertia:.0%}"
-    )
-
-
 def diagnosis(spec: Spec, index: int, jd: JointDesign, cert: SampledCertificate) -> str:
     """What breaks the joint's sampled loop and what would hold (for the refusal)."""
     impl = jd.spec.implementation
     relax = _relaxations(jd, spec.sample_time)
-    text = f"assumed {describe_assumptions(impl)}; " + (
+    text = f"assumed {describe_implementation(impl)}; " + (
         "it would hold with " + " or ".join(relax) + "; "
         if relax
         else "no single assumption relaxed makes it hold; "
@@ -223,7 +210,7 @@ def _certified(
     s, adjusted, changed = best
     note = (
         "adjusted for the loop that runs ("
-        + describe_assumptions(adjusted.spec.implementation)
+        + describe_implementation(adjusted.spec.implementation)
         + "): "
         + ", ".join(f"{k} -> {v:g} rad/s" for k, v in changed.items())
         + f" (scaled by {s:.3g}; the spec's values gave {cert.summary()})"

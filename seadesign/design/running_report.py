@@ -6,9 +6,9 @@ from __future__ import annotations
 import math
 
 from seadesign.design.pipeline import JointDesign
-from seadesign.design.robust import describe_assumptions
 from seadesign.design.sampled import DELAY_MARGIN_SAMPLES
 from seadesign.design.saturation import torque_limit_certificate
+from seadesign.spec.implementation import describe_implementation
 
 
 def running_section(jd: JointDesign) -> list[str]:
@@ -30,9 +30,8 @@ def running_section(jd: JointDesign) -> list[str]:
     lines = [
         "### The loop that runs (sampled, delayed, estimated velocities)",
         "",
-        f"Assumed: {describe_assumptions(jd.spec.implementation)}, "
-        f"{jd.spec.implementation.encoder_bits}-bit encoders. The exact discrete loop (plant "
-        "discretised with the torque held and switching after the delay, the exported "
+        f"Assumed: {describe_implementation(jd.spec.implementation)}. The exact discrete loop "
+        "(plant discretised with the torque held and switching after the delay, the exported "
         f"controller, the velocity estimator) **{status}**:",
         "",
         "| quantity | value |",

@@ -184,3 +184,18 @@ def check_implementation(
                 "only used with velocity: difference (a measured velocity is not filtered)",
             )
         )
+
+
+def describe_implementation(impl: Implementation) -> str:
+    """One line of what a joint's assumptions are (for messages and reports)."""
+    vel = (
+        f"differenced velocities filtered at {impl.velocity_filter:.4g} rad/s"
+        if impl.velocity == "difference"
+        else "measured velocities"
+    )
+    t = impl.tolerance
+    return (
+        f"{vel}, delay up to {impl.max_delay * 1e3:.4g} ms, {impl.encoder_bits}-bit encoders, "
+        f"stiffness +-{t.stiffness:.0%}, motor inertia +-{t.motor_inertia:.0%}, link inertia "
+        f"+-{t.link_inertia:.0%}, sampled decay >= {impl.min_decay_rate:g} 1/s"
+    )
