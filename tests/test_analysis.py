@@ -77,3 +77,58 @@ def test_position_feedback_bandwidth_is_that_of_the_error_polynomial(bench_desig
     T = np.abs(coeffs[-1] / np.polyval(coeffs, 1j * w))
     bw = w[np.argmax(1 / math.sqrt(2) > T)]
     assert jd.margins.bandwidth == _approx(bw)
+
+
+def _bits(x: Any) -> bytes:
+    a = np.asarray(x)
+    return bytes(str(a.dtype), "ascii") + bytes(str(a.shape), "ascii") + a.tobytes()
+
+
+def _same_as_python_control(ssd: Any, w: np.ndarray) -> None:
+    """The numpy analysis gives python-control's bits: margins' crossings and responses."""
+    import control
+
+    from seadesign.design.analysis import _crossings, _response
+
+    gm, pm, _, wpc, wgc, _ = control.stability_margins(ssd.system(), returnall=True)
+    for got, ref in zip(_crossings(ssd), (gm, pm, wpc, wgc), strict=True):
+        assert _bits(got) == _bits(np.atleast_1d(ref))
+    ref_w = np.asarray(control.frequency_response(ssd.system(), w).complex).reshape(-1)
+    assert _bits(_response(ssd, w)) == _bits(ref_w)
+
+
+def test_numpy_analysis_is_python_control_bit_for_bit(bench_design: Any, mixed_design: Any) -> None:
+    import control
+
+    from seadesign.design.analysis import StateSpaceData, _negated_series, frequency_grid
+    from seadesign.design.law import continuous_controller
+
+    for jd in (*bench_design.joints, *mixed_design.joints):
+        obs, law, m = jd.observer_matrices, jd.law, jd.model
+        cc = continuous_controller(law, obs.Az, obs.Bzx, obs.Bzu, obs.Lx)
+        P = control.ss(m.A, m.b[:, None], np.eye(4), np.zeros((4, 1)))
+        L = -control.series(P, control.ss(cc.Ac, cc.Bc, cc.Cq, cc.Dx))
+        got = _negated_series(
+            StateSpaceData(m.A, m.b[:, None], np.eye(4), np.zeros((4, 1))),
+            StateSpaceData(cc.Ac, cc.Bc, cc.Cq, cc.Dx),
+        )
+        for a, b in zip((got.A, got.B, got.C, got.D), (L.A, L.B, L.C, L.D), strict=True):
+            assert _bits(a) == _bits(b)
+        assert _bits(jd.loops.loop.A) == _bits(L.A)
+        w = frequency_grid(*jd.analysis_range)
+        _same_as_python_control(jd.loops.loop, w)
+        _same_as_python_control(jd.loops.closed, w)
+
+
+def test_numpy_analysis_matches_python_control_on_other_systems() -> None:
+    """Random SISO loops (with feedthrough, unstable ones too), as the baselines analyse."""
+    from seadesign.design.analysis import StateSpaceData
+
+    rng = np.random.default_rng(7)
+    w = np.geomspace(1e-2, 1e3, 300)
+    for n in (2, 3, 5, 8, 11):
+        for shift in (-0.5, 0.5, 2.0):
+            A = rng.normal(size=(n, n)) - shift * np.eye(n)
+            B, C, D = rng.normal(size=(n, 1)), rng.normal(size=(1, n)), rng.normal(size=(1, 1))
+            _same_as_python_control(StateSpaceData(A, 10 * B, C, D), w)
+            _same_as_python_control(StateSpaceData(A, B, C, np.zeros((1, 1))), w)

@@ -1,4 +1,4 @@
-"""Frequency-domain analysis of the continuous nominal closed loop with python-control.
+"""Frequency-domain analysis of the continuous nominal closed loop.
 
 The loop is the nominal plant of Eq. (7), the two-channel DOb (``observer.stacked``), the force
 reference generator where present, and the law of ``law.py``. Two views:
@@ -13,8 +13,10 @@ reference generator where present, and the law of ``law.py``. Two views:
   forward the nominal transfer is exactly 1 (the error system is not excited), so that is the
   number a user would otherwise misread.
 
-python-control (with scipy.signal and matplotlib behind it, ~0.4 s) is imported when it is first
-needed, so that a caller can overlap that import with other work (``preload``).
+The numbers are python-control's (``series``, ``stability_margins``, ``frequency_response``,
+without slycot), computed with numpy alone by the same operations in the same order, so that they
+are the same bits (tests/test_analysis.py compares them) without importing python-control, which
+brings scipy.signal and matplotlib.pyplot (~0.4 s) to the command's critical path.
 """
 
 from __future__ import annotations
@@ -58,11 +60,6 @@ class StateSpaceData:
         return control.ss(self.A, self.B, self.C, self.D)
 
 
-def preload() -> None:
-    """Import python-control now (the analysis functions would on their first call)."""
-    import control  # noqa: F401
-
-
 @dataclass(frozen=True)
 class LoopModels:
     """The continuous systems the analysis is done on."""
@@ -95,17 +92,15 @@ class Margins:
 
 def loop_models(model: JointModel, obs: StackedObserver, law: ControlLaw) -> LoopModels:
     """Build the loop transfer at the plant input and the closed loop (nominal, continuous)."""
-    import control
-
     A, b = model.A, model.b
     ng = law.n_generator
     # Controller states q = [z, g]; u_c = Cq q + Dx x (r = 0 for the loop).
     cc = continuous_controller(law, obs.Az, obs.Bzx, obs.Bzu, obs.Lx)
     Ac, Bc, Cq, Dx = cc.Ac, cc.Bc, cc.Cq, cc.Dx
-    C = control.ss(Ac, Bc, Cq, Dx)
-    P = control.ss(A, b[:, None], np.eye(4), np.zeros((4, 1)))
-    L = -control.series(P, C)
-    loop = StateSpaceData(np.asarray(L.A), np.asarray(L.B), np.asarray(L.C), np.asarray(L.D))
+    loop = _negated_series(
+        StateSpaceData(*_ss(A, b[:, None], np.eye(4), np.zeros((4, 1)))),
+        StateSpaceData(*_ss(Ac, Bc, Cq, Dx)),
+    )
     # Closed loop, states [x, q]; input r0 only; output qm or tau_s.
     Br = (
         np.concatenate([b * law.Fr[0], obs.Bzu * law.Fr[0], law.Bgr[:, 0]])
@@ -160,11 +155,101 @@ def frequency_grid(low: float, high: float) -> Array:
     return np.geomspace(low, high, BODE_POINTS)
 
 
-def _response(sys: control.StateSpace, w: Array) -> Array:
+def _ss(*mats: Array) -> tuple[Array, ...]:
+    """The matrices as ``control.ss`` stores them (float copies)."""
+    out = tuple(np.array(m, dtype=float) for m in mats)
+    assert all(m.ndim == 2 for m in out)
+    return out
+
+
+def _negated_series(p: StateSpaceData, c: StateSpaceData) -> StateSpaceData:
+    """``-control.series(p, c)``, i.e. ``-(c * p)`` as python-control's ``StateSpace`` builds it."""
+    A = np.concatenate(
+        (
+            np.concatenate((p.A, np.zeros((p.A.shape[0], c.A.shape[1]))), axis=1),
+            np.concatenate((c.B @ p.C, c.A), axis=1),
+        ),
+        axis=0,
+    )
+    B = np.concatenate((p.B, c.B @ p.D), axis=0)
+    C = np.concatenate((c.D @ p.C, c.C), axis=1)
+    D = c.D @ p.D
+    return StateSpaceData(*_ss(A, B, -C, -D))
+
+
+def _response(sys: StateSpaceData, w: Array) -> Array:
+    """``control.frequency_response(sys, w)`` of a SISO system: ``C (jw I - A)^-1 B + D``.
+
+    python-control without slycot solves one linear system per frequency with numpy; the same
+    LAPACK solve runs here on the stack of them (numpy's solve is a gufunc: one call per matrix).
+    """
+    A, B, C, D = _ss(sys.A, sys.B, sys.C, sys.D)
+    n = A.shape[0]
+    s = 1j * np.sort(np.array(w, ndmin=1))
+    if n < 2 or B.shape[1] != 1 or C.shape[0] != 1:  # python-control's special cases
+        return _control_response(sys, w)
+    x = np.linalg.solve(s[:, None, None] * np.eye(n) - A, B)
+    return np.asarray((C @ x + D)[:, 0, 0], dtype=complex)
+
+
+def _control_response(sys: StateSpaceData, w: Array) -> Array:
     import control
 
-    resp = control.frequency_response(sys, w)
+    resp = control.frequency_response(sys.system(), w)
     return np.asarray(resp.complex, dtype=complex).reshape(-1)
+
+
+def _transfer_function(sys: StateSpaceData) -> tuple[Array, Array]:
+    """num, den of a SISO system as python-control converts it (``scipy.signal.ss2tf``, then
+    leading zeros dropped)."""
+    A, B, C, D = _ss(sys.A, sys.B, sys.C, sys.D)
+    den = np.poly(A)
+    num = np.empty((1, A.shape[0] + 1))
+    num[0] = np.poly(A - np.dot(B[:, 0:1], np.atleast_2d(C[0, :]))) + (D[0, 0:1] - 1) * den
+    return _trim(num[0]), _trim(np.asarray(den, dtype=float))
+
+
+def _trim(p: Array) -> Array:
+    nz = [k for k in range(p.size) if p[k]]
+    return p[nz[0] :] if nz else np.zeros(1)
+
+
+def _crossings(sys: StateSpaceData) -> tuple[Array, Array, Array, Array]:
+    """gm, pm, wpc, wgc of ``control.stability_margins(sys, returnall=True)`` (polynomial
+    method of a continuous system), by the same numpy operations."""
+    num, den = _transfer_function(sys)
+    num_iw = (1j) ** np.arange(len(num) - 1, -1, -1) * num
+    den_iw = (1j) ** np.arange(len(den) - 1, -1, -1) * den
+    # phase crossings: Im(L(jw)) = 0
+    test_w: Array = np.polysub(
+        np.polymul(num_iw.imag, den_iw.real), np.polymul(num_iw.real, den_iw.imag)
+    )
+    w_180 = np.roots(test_w)
+    w_180 = np.real(w_180[np.isreal(w_180)])
+    w_180 = w_180[w_180 >= 0.0]
+    # gain crossings: |num|^2 - |den|^2 = 0
+    sqr = [np.real(np.polymul(p, p.conj())) for p in (num_iw, den_iw)]
+    wc = np.roots(np.polysub(sqr[0], sqr[1]))
+    wc = np.real(wc[np.isreal(wc)])
+    wc = wc[wc > 0.0]
+    with np.errstate(all="ignore"):  # a pole on the axis gives inf or nan, as in python-control
+        r180 = _tf_at(num, den, 1j * w_180)
+        rc = _tf_at(num, den, 1j * wc)
+        w_180, r180 = w_180[r180 <= 0.0], r180[r180 <= 0.0]
+    idx = np.argsort(w_180)
+    w_180, r180 = w_180[idx], r180[idx]
+    idx = np.argsort(wc)
+    wc, rc = wc[idx], rc[idx]
+    with np.errstate(all="ignore"):
+        gm = 1.0 / np.abs(r180)
+    pm = np.remainder(np.angle(rc, deg=True), 360.0) - 180.0
+    return gm, pm, w_180, wc
+
+
+def _tf_at(num: Array, den: Array, x: Array) -> Array:
+    z = np.atleast_1d(x).astype(complex, copy=False)
+    out: Array = np.polyval(num, z) / np.polyval(den, z)
+    return out
 
 
 @dataclass(frozen=True)
@@ -183,10 +268,8 @@ def margins(models: LoopModels, mode: Mode, low: float, high: float) -> Margins:
 
 def analyse(models: LoopModels, mode: Mode, low: float, high: float) -> tuple[Margins, BodeData]:
     """``margins`` and the frequency responses they were computed from (what the plots show)."""
-    import control
-
-    loop, closed = models.loop.system(), models.closed.system()
-    gm, pm, _, wpc, wgc, _ = control.stability_margins(loop, returnall=True)
+    loop, closed = models.loop, models.closed
+    gm, pm, wpc, wgc = _crossings(loop)
     gm, pm = np.atleast_1d(gm).astype(float), np.atleast_1d(pm).astype(float)
     wpc, wgc = np.atleast_1d(wpc).astype(float), np.atleast_1d(wgc).astype(float)
     up = [(g, w) for g, w in zip(gm, wpc, strict=True) if g > 1.0]
@@ -237,6 +320,6 @@ def bode_data(models: LoopModels, low: float, high: float) -> dict[str, Array]:
     w = frequency_grid(low, high)
     return {
         "w": w,
-        "L": _response(models.loop.system(), w),
-        "T": _response(models.closed.system(), w),
+        "L": _response(models.loop, w),
+        "T": _response(models.closed, w),
     }

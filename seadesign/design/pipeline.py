@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.design.analysis import BodeData, LoopModels, Margins, analyse, loop_models, preload
+from seadesign.design.analysis import BodeData, LoopModels, Margins, analyse, loop_models
 from seadesign.design.controller import discretise_parts
 from seadesign.design.law import (
     ControlLaw,
@@ -118,7 +118,7 @@ class _Synthesised:
 
 
 def _synthesise_joint(spec: Spec, index: int) -> _Synthesised:
-    """Model, observer and the LMI synthesis of joint ``index`` (no python-control)."""
+    """Model, observer and the LMI synthesis of joint ``index``."""
     j = spec.joints[index]
     path = f"joints[{index}]"
     t0 = time.perf_counter()
@@ -263,8 +263,8 @@ def design(spec: Spec, workers: int | None = None) -> Design:
     """Design every joint of the spec, in order.
 
     Joints are independent, so with several cores their LMIs are solved in forked worker
-    processes (``workers``: how many; default one per core, at most one per joint), while this
-    process imports python-control and then analyses each joint as its synthesis arrives.
+    processes (``workers``: how many; default one per core, at most one per joint), and this
+    process analyses each joint as its synthesis arrives.
     Results are the same bytes whichever process computed them; the first failing joint's error
     is raised.
     """
@@ -285,7 +285,6 @@ def design(spec: Spec, workers: int | None = None) -> Design:
                 warnings.simplefilter("ignore")
                 with mp.get_context("fork").Pool(k) as pool:
                     parts = pool.imap(_synthesise_index, range(n))
-                    preload()  # overlaps with the workers' LMIs
                     joints = tuple(_analyse_joint(spec, i, p) for i, p in enumerate(parts))
         finally:
             _SPEC.clear()
