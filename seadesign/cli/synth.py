@@ -33,6 +33,23 @@ def _without_collector() -> Iterator[None]:
             gc.enable()
 
 
+@contextmanager
+def _figure_workers(report: bool) -> Iterator[Any]:
+    """The report's figure processes, forked now so that they import matplotlib while this
+    process imports cvxpy and solves (``report.FigureWorkers``); stopped on the way out."""
+    if not report:
+        yield None
+        return
+    from seadesign.design.report import FigureWorkers
+
+    figures = FigureWorkers.start()
+    try:
+        yield figures
+    finally:
+        if figures is not None:
+            figures.close()
+
+
 def synth(
     spec: Annotated[
         Path, typer.Argument(help="Spec file (YAML).", metavar="SPEC", show_default=False)
@@ -65,7 +82,7 @@ def synth(
     if adjust and allow_fragile:
         err("error: --adjust and --allow-fragile exclude each other")
         raise typer.Exit(code=2)
-    with guarded(), _without_collector():
+    with guarded(), _without_collector(), _figure_workers(report) as figures:
         from seadesign.spec.spec import load_spec
 
         s = load_spec(spec)
@@ -86,7 +103,7 @@ def synth(
         if report:
             from seadesign.design.report import report_files
 
-            files.update(report_files(d))
+            files.update(report_files(d, figures=figures))
         files["design.json"] = dumps(document(d)).encode()
         t4 = time.perf_counter()
         write_files(out, files)

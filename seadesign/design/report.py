@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import contextlib
 import io
 import math
-from typing import Any
+from types import SimpleNamespace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from seadesign.design.document import assumptions
-from seadesign.design.pipeline import Design, JointDesign
-from seadesign.design.running_report import running_section
+if TYPE_CHECKING:  # the design modules import cvxpy: figure workers forked early must not
+    from multiprocessing.connection import Connection
+
+    from seadesign.design.pipeline import Design, JointDesign
 
 #: Fixed PNG metadata so that the images depend only on the design.
 PNG_METADATA: dict[str, Any] = {"Software": None}
@@ -146,6 +149,9 @@ def _matrix(M: Any) -> list[str]:
 
 
 def joint_section(jd: JointDesign) -> list[str]:
+    from seadesign.design.document import assumptions
+    from seadesign.design.running_report import running_section
+
     j, m, syn, obs, mg = jd.spec, jd.model, jd.synthesis, jd.observer, jd.margins
     n = j.nominal
     cert = syn.certificate
@@ -254,36 +260,161 @@ def markdown(d: Design) -> str:
 
 
 _RENDER: list[JointDesign] = []
+#: Figures in the order they are handed to workers: the Bode plots (~0.17 s each) first.
+KINDS = ("bode", "poles")
 
 
 def _render(task: tuple[int, str]) -> tuple[str, bytes]:
-    jd = _RENDER[task[0]]
-    if task[1] == "poles":
+    return _draw(_RENDER[task[0]], task[1])
+
+
+def _draw(jd: Any, kind: str) -> tuple[str, bytes]:
+    if kind == "poles":
         return f"{jd.spec.name}_poles.png", pole_map(jd)
     return f"{jd.spec.name}_bode.png", bode_plot(jd)
 
 
-def report_files(d: Design, workers: int | None = None) -> dict[str, bytes]:
+def figure_view(jd: JointDesign) -> SimpleNamespace:
+    """What ``pole_map`` and ``bode_plot`` read of a joint, as plain data: it pickles without the
+    design modules (which import cvxpy), for figure workers forked before them."""
+    r, mg = jd.spec.design, jd.margins
+    return SimpleNamespace(
+        spec=SimpleNamespace(
+            name=jd.spec.name,
+            design=SimpleNamespace(
+                decay_rate=r.decay_rate,
+                min_damping=r.min_damping,
+                max_natural_frequency=r.max_natural_frequency,
+            ),
+        ),
+        synthesis=SimpleNamespace(closed_loop_poles=jd.synthesis.closed_loop_poles),
+        observer=SimpleNamespace(poles=jd.observer.poles),
+        loops=SimpleNamespace(closed_poles=jd.loops.closed_poles),
+        bode=SimpleNamespace(w=jd.bode.w, L=jd.bode.L, T=jd.bode.T),
+        margins=SimpleNamespace(
+            gain_crossover=mg.gain_crossover,
+            phase_margin_deg=mg.phase_margin_deg,
+            bandwidth=mg.bandwidth,
+            bandwidth_output=mg.bandwidth_output,
+        ),
+    )
+
+
+def _warm_up() -> None:
+    """Import pyplot and draw a throwaway figure (fonts, text layout, the PNG writer), so that
+    the first real figure of a worker costs what the others do. Leaves no state that changes
+    later figures' bytes (their PNGs are compared in the tests)."""
+    from matplotlib.ticker import FuncFormatter
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(2.0, 1.5))
+    ax.semilogx([1.0, 10.0], [0.0, 1.0], ".", label="x")
+    ax.xaxis.set_major_formatter(FuncFormatter(_decade))
+    ax.set_title("warm-up", fontsize=8)
+    ax.legend(fontsize=8)
+    _png(fig)
+
+
+def _figure_worker(conn: Connection) -> None:
+    _warm_up()
+    while (task := conn.recv()) is not None:
+        conn.send(_draw(*task))
+    conn.close()
+
+
+class FigureWorkers:
+    """Figure processes forked at the start of ``synth``, before its heavy imports: each imports
+    matplotlib and warms up (~0.4 s of CPU) on the core the parent's single-threaded imports leave
+    free, then draws the figures it is sent (plain data, ``figure_view``)."""
+
+    def __init__(self, n: int) -> None:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("fork")
+        self.conns: list[Connection] = []
+        self.procs: list[Any] = []
+        for _ in range(n):
+            mine, theirs = ctx.Pipe()
+            proc = ctx.Process(target=_figure_worker, args=(theirs,), daemon=True)
+            proc.start()
+            theirs.close()
+            self.conns.append(mine)
+            self.procs.append(proc)
+
+    @classmethod
+    def start(cls, tasks: int = 6) -> FigureWorkers | None:
+        """Workers for about ``tasks`` figures (one per core, at most one per figure), or None
+        where figures are better drawn in this process (one core, no fork)."""
+        import multiprocessing as mp
+        import os
+
+        n = min(os.cpu_count() or 1, tasks)
+        if n < 2 or "fork" not in mp.get_all_start_methods():
+            return None
+        return cls(n)
+
+    def render(self, jobs: list[tuple[SimpleNamespace, str]]) -> list[tuple[str, bytes]]:
+        """Draw every (view, kind), handing the next one to whichever worker is free; results
+        in the order of ``jobs``."""
+        from multiprocessing.connection import wait
+
+        out: list[tuple[str, bytes] | None] = [None] * len(jobs)
+        busy: dict[Connection, int] = {}
+        todo = list(enumerate(jobs))
+        for conn in self.conns:
+            if todo:
+                busy[conn] = todo[0][0]
+                conn.send(todo.pop(0)[1])
+        while busy:
+            ready: list[Any] = wait(list(busy))
+            for conn in ready:
+                out[busy.pop(conn)] = conn.recv()
+                if todo:
+                    busy[conn] = todo[0][0]
+                    conn.send(todo.pop(0)[1])
+        return [r for r in out if r is not None]
+
+    def close(self) -> None:
+        for conn, proc in zip(self.conns, self.procs, strict=True):
+            with contextlib.suppress(OSError):  # a worker that died already
+                conn.send(None)
+            conn.close()
+            proc.join(timeout=1.0)
+            if proc.is_alive():
+                proc.terminate()
+                proc.join()
+
+
+def report_files(
+    d: Design, workers: int | None = None, figures: FigureWorkers | None = None
+) -> dict[str, bytes]:
     """``report.md`` and its PNGs, ready to be written.
 
-    Figures are independent, so with several cores they are rendered in forked worker processes
-    (matplotlib draws on one core; a figure costs ~0.1-0.2 s). The bytes do not depend on where a
-    figure was drawn.
+    Figures are independent, so with several cores they are rendered in other processes
+    (matplotlib draws on one core; a figure costs ~0.1-0.2 s): ``figures`` (started early by
+    the caller) or else a pool forked here. The bytes do not depend on where a figure was drawn.
     """
     import multiprocessing as mp
     import os
 
-    tasks = [(i, kind) for i in range(len(d.joints)) for kind in ("poles", "bode")]
-    n = workers if workers is not None else min(os.cpu_count() or 1, len(tasks))
-    _RENDER[:] = list(d.joints)
-    try:
-        if n > 1 and "fork" in mp.get_all_start_methods():
-            with mp.get_context("fork").Pool(n) as pool:
-                rendered = pool.map(_render, tasks)
-        else:
-            rendered = [_render(t) for t in tasks]
-    finally:
-        _RENDER.clear()
-    files = dict(rendered)
+    tasks = [(i, kind) for kind in KINDS for i in range(len(d.joints))]
+    if figures is not None:
+        views = [figure_view(jd) for jd in d.joints]
+        rendered = figures.render([(views[i], kind) for i, kind in tasks])
+    else:
+        n = workers if workers is not None else min(os.cpu_count() or 1, len(tasks))
+        _RENDER[:] = list(d.joints)
+        try:
+            if n > 1 and "fork" in mp.get_all_start_methods():
+                with mp.get_context("fork").Pool(n) as pool:
+                    rendered = pool.map(_render, tasks)
+            else:
+                rendered = [_render(t) for t in tasks]
+        finally:
+            _RENDER.clear()
+    drawn = dict(rendered)
+    files = {
+        n: drawn[n] for jd in d.joints for n in (f"{jd.spec.name}_{k}.png" for k in KINDS[::-1])
+    }
     files["report.md"] = markdown(d).encode()
     return files
