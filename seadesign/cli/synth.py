@@ -33,6 +33,19 @@ def _without_collector() -> Iterator[None]:
             gc.enable()
 
 
+def _single_threaded_blas() -> None:
+    """One OpenBLAS thread per process, unless the user set it: the command's matrices are small
+    and its processes already fill the cores (LMI and figure workers), so a
+    second BLAS thread only spins against them; the sampled certificate of planar3 took 0.5-5 s
+    with two threads and 0.08 s with one (same bytes). Read when numpy loads, so only effective
+    before that (not when the command runs in a process that has numpy already)."""
+    import os
+    import sys
+
+    if "numpy" not in sys.modules:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
 @contextmanager
 def _figure_workers(report: bool) -> Iterator[Any]:
     """The report's figure processes, forked now so that they import matplotlib while this
@@ -79,6 +92,7 @@ def synth(
     certificates, certified ultimate bounds and margins; write design.json and report.md.
     """
     t0 = time.perf_counter()
+    _single_threaded_blas()
     if adjust and allow_fragile:
         err("error: --adjust and --allow-fragile exclude each other")
         raise typer.Exit(code=2)
