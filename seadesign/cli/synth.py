@@ -58,9 +58,12 @@ def _figure_workers(report: bool) -> Iterator[Any]:
     figures = FigureWorkers.start()
     try:
         yield figures
-    finally:
+    except BaseException:
         if figures is not None:
-            figures.close()
+            figures.close(wait=False)
+        raise
+    if figures is not None:
+        figures.close()
 
 
 def synth(
@@ -105,13 +108,18 @@ def synth(
         check_destination(out)  # refuse a bad destination before the work, not after
         t1 = time.perf_counter()
         from seadesign.design.document import document, dumps
+        from seadesign.design.pipeline import design
         from seadesign.design.robust import robust_design
         from seadesign.outputs import write_files
 
         t2 = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            d = robust_design(s, "adjust" if adjust else "fragile" if allow_fragile else "refuse")
+            policy = "adjust" if adjust else "fragile" if allow_fragile else "refuse"
+            if figures is None:
+                d = robust_design(s, policy)
+            else:  # draw each joint's figures while the others are designed and certified
+                d = robust_design(s, policy, lambda sp: design(sp, on_joint=figures.submit))
         t3 = time.perf_counter()
         files: dict[str, bytes] = {}
         if report:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -259,8 +260,18 @@ def _synthesise_index(i: int) -> _Synthesised:
     return _synthesise_joint(_SPEC[0], i)
 
 
-def design(spec: Spec, workers: int | None = None) -> Design:
-    """Design every joint of the spec, in order.
+def _done(jd: JointDesign, on_joint: Callable[[JointDesign], None] | None) -> JointDesign:
+    if on_joint is not None:
+        on_joint(jd)
+    return jd
+
+
+def design(
+    spec: Spec,
+    workers: int | None = None,
+    on_joint: Callable[[JointDesign], None] | None = None,
+) -> Design:
+    """Design every joint of the spec, in order (``on_joint`` is called with each as it is done).
 
     Joints are independent, so with several cores their LMIs are solved in forked worker
     processes (``workers``: how many; default one per core, at most one per joint), and this
@@ -285,11 +296,13 @@ def design(spec: Spec, workers: int | None = None) -> Design:
                 warnings.simplefilter("ignore")
                 with mp.get_context("fork").Pool(k) as pool:
                     parts = pool.imap(_synthesise_index, range(n))
-                    joints = tuple(_analyse_joint(spec, i, p) for i, p in enumerate(parts))
+                    joints = tuple(
+                        _done(_analyse_joint(spec, i, p), on_joint) for i, p in enumerate(parts)
+                    )
         finally:
             _SPEC.clear()
     else:
-        joints = tuple(design_joint(spec, i) for i in range(n))
+        joints = tuple(_done(design_joint(spec, i), on_joint) for i in range(n))
     return Design(
         spec=spec, joints=joints, timings={"symbolic": t_sym, "total": time.perf_counter() - t0}
     )

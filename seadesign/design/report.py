@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import io
 import math
 from types import SimpleNamespace
@@ -11,8 +10,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:  # the design modules import cvxpy: figure workers forked early must not
-    from multiprocessing.connection import Connection
-
     from seadesign.design.pipeline import Design, JointDesign
 
 #: Fixed PNG metadata so that the images depend only on the design.
@@ -315,31 +312,37 @@ def _warm_up() -> None:
     _png(fig)
 
 
-def _figure_worker(conn: Connection) -> None:
+def _figure_worker(tasks: Any, results: Any) -> None:
+    results.cancel_join_thread()  # exit at once; the parent takes only the results it needs
     _warm_up()
-    while (task := conn.recv()) is not None:
-        conn.send(_draw(*task))
-    conn.close()
+    while (task := tasks.get()) is not None:
+        key, view, kind = task
+        results.put((key, _draw(view, kind)))
 
 
 class FigureWorkers:
     """Figure processes forked at the start of ``synth``, before its heavy imports: each imports
     matplotlib and warms up (~0.4 s of CPU) on the core the parent's single-threaded imports leave
-    free, then draws the figures it is sent (plain data, ``figure_view``)."""
+    free, then draws the figures put on a shared queue (plain data, ``figure_view``), whichever
+    worker is free first. ``submit`` may be called as soon as a joint is designed (the LMIs of
+    the others still running); ``render`` takes what was submitted for the same data and draws
+    the rest (a joint adjusted afterwards has other data)."""
 
     def __init__(self, n: int) -> None:
         import multiprocessing as mp
 
         ctx = mp.get_context("fork")
-        self.conns: list[Connection] = []
-        self.procs: list[Any] = []
-        for _ in range(n):
-            mine, theirs = ctx.Pipe()
-            proc = ctx.Process(target=_figure_worker, args=(theirs,), daemon=True)
+        self.tasks: Any = ctx.Queue()
+        self.results: Any = ctx.Queue()
+        self.tasks.cancel_join_thread()
+        self.submitted: set[bytes] = set()
+        self.done: dict[bytes, tuple[str, bytes]] = {}
+        self.procs = [
+            ctx.Process(target=_figure_worker, args=(self.tasks, self.results), daemon=True)
+            for _ in range(n)
+        ]
+        for proc in self.procs:
             proc.start()
-            theirs.close()
-            self.conns.append(mine)
-            self.procs.append(proc)
 
     @classmethod
     def start(cls, tasks: int = 6) -> FigureWorkers | None:
@@ -353,36 +356,45 @@ class FigureWorkers:
             return None
         return cls(n)
 
+    def submit(self, jd: JointDesign) -> None:
+        """Start drawing a designed joint's figures (Bode first)."""
+        view = figure_view(jd)
+        for kind in KINDS:
+            key = _key(view, kind)
+            if key not in self.submitted:
+                self.submitted.add(key)
+                self.tasks.put((key, view, kind))
+
     def render(self, jobs: list[tuple[SimpleNamespace, str]]) -> list[tuple[str, bytes]]:
-        """Draw every (view, kind), handing the next one to whichever worker is free; results
-        in the order of ``jobs``."""
-        from multiprocessing.connection import wait
+        """Every (view, kind) drawn, in the order of ``jobs``."""
+        keys = [_key(view, kind) for view, kind in jobs]
+        for key, (view, kind) in zip(keys, jobs, strict=True):
+            if key not in self.submitted:
+                self.submitted.add(key)
+                self.tasks.put((key, view, kind))
+        while any(k not in self.done for k in keys):
+            key, drawn = self.results.get()
+            self.done[key] = drawn
+        return [self.done[k] for k in keys]
 
-        out: list[tuple[str, bytes] | None] = [None] * len(jobs)
-        busy: dict[Connection, int] = {}
-        todo = list(enumerate(jobs))
-        for conn in self.conns:
-            if todo:
-                busy[conn] = todo[0][0]
-                conn.send(todo.pop(0)[1])
-        while busy:
-            ready: list[Any] = wait(list(busy))
-            for conn in ready:
-                out[busy.pop(conn)] = conn.recv()
-                if todo:
-                    busy[conn] = todo[0][0]
-                    conn.send(todo.pop(0)[1])
-        return [r for r in out if r is not None]
-
-    def close(self) -> None:
-        for conn, proc in zip(self.conns, self.procs, strict=True):
-            with contextlib.suppress(OSError):  # a worker that died already
-                conn.send(None)
-            conn.close()
-            proc.join(timeout=1.0)
+    def close(self, wait: bool = True) -> None:
+        """Stop the workers: when idle (``wait``), else at once (the command failed)."""
+        if wait:
+            for _ in self.procs:
+                self.tasks.put(None)
+        for proc in self.procs:
+            if wait:
+                proc.join(timeout=1.0)
             if proc.is_alive():
                 proc.terminate()
                 proc.join()
+
+
+def _key(view: SimpleNamespace, kind: str) -> bytes:
+    """Identical bytes for identical figure data (so a figure drawn early may be reused)."""
+    import pickle
+
+    return pickle.dumps((kind, view), protocol=5)
 
 
 def report_files(
