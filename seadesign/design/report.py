@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import math
+import os
 from types import SimpleNamespace
 from typing import TYPE_CHECKING, Any
 
@@ -257,6 +258,9 @@ def markdown(d: Design) -> str:
 
 
 _RENDER: list[JointDesign] = []
+#: Figure workers yield the cores to the command's critical path (its imports, the LMI workers);
+#: what they draw is only waited for at the end.
+FIGURE_NICENESS = 10
 #: Figures in the order they are handed to workers: the Bode plots (~0.17 s each) first.
 KINDS = ("bode", "poles")
 
@@ -314,6 +318,7 @@ def _warm_up() -> None:
 
 def _figure_worker(tasks: Any, results: Any) -> None:
     results.cancel_join_thread()  # exit at once; the parent takes only the results it needs
+    os.nice(FIGURE_NICENESS)
     _warm_up()
     while (task := tasks.get()) is not None:
         key, view, kind = task
