@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import os
+
+# One OpenBLAS thread, as the commands run (seadesign.cli.common.single_threaded_blas): the
+# matrices are small and the design and figure workers fill the cores. Read when numpy loads.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import copy
 import warnings
 from pathlib import Path

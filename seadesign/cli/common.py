@@ -39,3 +39,16 @@ def table(headers: list[str], rows: list[list[str]]) -> str:
     out = [line(headers), line(["-" * w for w in widths])]
     out += [line(r) for r in rows]
     return "\n".join(out)
+
+
+def single_threaded_blas() -> None:
+    """One OpenBLAS thread per process, unless the user set it: the commands' matrices are small
+    and their processes already fill the cores (LMI, figure and simulation workers), so a
+    second BLAS thread only spins against them; the sampled certificate of planar3 took 0.5-5 s
+    with two threads and 0.08 s with one (same bytes). Read when numpy loads, so only effective
+    before that (not when the command runs in a process that has numpy already)."""
+    import os
+    import sys
+
+    if "numpy" not in sys.modules:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")

@@ -10,7 +10,7 @@ from typing import Annotated
 
 import typer
 
-from seadesign.cli.common import err, guarded, table
+from seadesign.cli.common import err, guarded, single_threaded_blas, table
 
 
 def _progress(label: str, fraction: float) -> None:
@@ -51,6 +51,7 @@ def simulate(
 ) -> None:
     """Simulate SPEC's scenarios on its actual plant (robot, payloads, friction, hysteresis,
     contact, sensors) with the proposed controller (and the baselines), print the metrics."""
+    single_threaded_blas()
     with guarded():
         from seadesign.errors import Problem, SpecError
         from seadesign.spec.spec import load_spec

@@ -13,7 +13,7 @@ from typing import Annotated, Any
 
 import typer
 
-from seadesign.cli.common import err, guarded, table
+from seadesign.cli.common import err, guarded, single_threaded_blas, table
 
 
 @contextmanager
@@ -31,19 +31,6 @@ def _without_collector() -> Iterator[None]:
     finally:
         if enabled:
             gc.enable()
-
-
-def _single_threaded_blas() -> None:
-    """One OpenBLAS thread per process, unless the user set it: the command's matrices are small
-    and its processes already fill the cores (LMI and figure workers), so a
-    second BLAS thread only spins against them; the sampled certificate of planar3 took 0.5-5 s
-    with two threads and 0.08 s with one (same bytes). Read when numpy loads, so only effective
-    before that (not when the command runs in a process that has numpy already)."""
-    import os
-    import sys
-
-    if "numpy" not in sys.modules:
-        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
 @contextmanager
@@ -95,7 +82,7 @@ def synth(
     certificates, certified ultimate bounds and margins; write design.json and report.md.
     """
     t0 = time.perf_counter()
-    _single_threaded_blas()
+    single_threaded_blas()
     if adjust and allow_fragile:
         err("error: --adjust and --allow-fragile exclude each other")
         raise typer.Exit(code=2)

@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from seadesign.cli.common import err, guarded, table
+from seadesign.cli.common import err, guarded, single_threaded_blas, table
 
 
 def verify(
@@ -30,6 +30,7 @@ def verify(
 ) -> None:
     """Verify a design end to end: re-checked certificates and law, generated C compiled strictly
     and under sanitizers, back-to-back and closed-loop SIL against the Python reference."""
+    single_threaded_blas()
     with guarded():
         from seadesign.embedded.codegen.load import load_design
         from seadesign.outputs import write_files
