@@ -19,7 +19,14 @@ import scipy.linalg
 from seadesign.design.controller import ProposedController, discretise
 from seadesign.design.pipeline import JointDesign, design_joint
 from seadesign.design.robust import robust_design, sampled_certificate
-from seadesign.design.sampled import Actuator, ControllerMap, certify, sampled_loop
+from seadesign.design.sampled import (
+    Actuator,
+    ControllerMap,
+    certify,
+    sampled_loop,
+    slow_targets,
+    spectral_radius,
+)
 from seadesign.design.saturation import torque_limit_certificate, worst_direction
 from seadesign.errors import DesignError
 from seadesign.spec.implementation import Implementation
@@ -159,6 +166,13 @@ def test_quarter_sample_of_delay_breaks_the_fast_design(fast_joint: JointDesign)
     X25 = _simulate(fast_joint, base, T / 4, 1500, x0)[0]
     assert np.max(np.abs(X0[-100:])) < 1e-3 * np.max(np.abs(X0))
     assert np.max(np.abs(X25[-100:])) > 100 * np.max(np.abs(X25[:100]))
+    # Eigenvalues vs the simulated growth: the envelope grows by the spectral radius per sample.
+    slow = slow_targets(poles, base.min_decay_rate, T)
+    A25 = sampled_loop(Actuator.free(fast_joint.spec.nominal), T, T / 4, ControllerMap.of(dj), base)
+    rho = spectral_radius(A25.A, slow)
+    env = [np.max(np.abs(X25[k : k + 100, 0])) for k in (900, 1300)]
+    measured = (env[1] / env[0]) ** (1 / 400)
+    assert measured == pytest.approx(rho, rel=2e-3), (measured, rho)
     # The nominal delay margin lies between the two.
     assert 0.0 < at0.delay_margin < T / 4
 
