@@ -345,7 +345,9 @@ def test_synth_bench_exit_and_table(bench_run: tuple[Result, Path]) -> None:
     result, out = bench_run
     assert result.exit_code == 0, result.stderr
     assert_no_traceback(result)
-    row = re.search(r"^joint1\s+position\s.*\bok\s+ok [-0-9.e+]+, [0-9.e+]+$", result.stdout, re.M)
+    row = re.search(
+        r"^joint1\s+position\s.*\bok\s+ok [-0-9.e+]+, [0-9.e+]+\s+[-0-9.e+]+$", result.stdout, re.M
+    )
     assert row, result.stdout
     assert "rad" in row.group(0)
     assert f"wrote {out / 'design.json'} and {out / 'report.md'}" in result.stdout
@@ -718,7 +720,9 @@ def test_synth_adjust_writes_the_largest_region_that_holds(tmp_path: Path) -> No
     joint = doc["joints"][0]
     w = doc["spec"]["joints"][0]["design"]["max_natural_frequency"]
     assert w < 400.0 and joint["sampled_loop"]["holds"] and joint["sampled_loop"]["adjustment"]
-    assert re.search(r"^joint1\s.*\bok\s+ok [-0-9.e+]+, [0-9.e+]+$", result.stdout, re.M)
+    assert re.search(
+        r"^joint1\s.*\bok\s+ok [-0-9.e+]+, [0-9.e+]+\s+[-0-9.e+]+$", result.stdout, re.M
+    )
 
 
 def test_fragile_design_is_written_on_request_and_verify_fails_it(tmp_path: Path) -> None:

@@ -253,3 +253,36 @@ def test_a_sine_starting_at_rest_saturates_briefly_and_recovers(slow_joint: Join
     assert clipped.size < 100 and clipped[-1] < 200  # a few samples at the start
     e = R[:, 0] - run.output
     assert np.max(np.abs(e[t > 1.0])) < 1e-3 * 0.05 * 20  # then tracks to ~1e-3 rad
+
+
+def test_torque_noise_prediction_matches_a_noisy_simulation(slow_joint: JointDesign) -> None:
+    """The stationary torque variance the sampled loop predicts for white angle noise equals
+    the one a long simulation with that noise shows (32-bit encoders: the quantum is
+    negligible; 20000 samples: the rms estimate is good to ~1 %)."""
+    from seadesign.design.loop_figures import torque_noise
+    from seadesign.sim import bench
+
+    T = 0.0005
+    impl = dataclasses.replace(
+        slow_joint.spec.implementation,
+        encoder_bits=32,
+        motor_angle_noise=2e-6,
+        link_angle_noise=1e-6,
+        seed=11,
+    )
+    dj = discretise(slow_joint, T, math.inf)
+    predicted = torque_noise(dj, slow_joint.spec.nominal, impl)
+    R = np.zeros((20000, 5))
+    run = bench.run(
+        ProposedController([dj]),
+        Actuator.free(slow_joint.spec.nominal),
+        impl,
+        impl.max_delay,
+        T,
+        R,
+        np.eye(4)[2],
+    )
+    measured = float(np.sqrt(np.mean(run.u[2000:] ** 2)))
+    assert measured == pytest.approx(predicted, rel=0.05), (measured, predicted)
+    # The default 16-bit quantum on this joint: tens of N m (docs/engineering-notes.md).
+    assert torque_noise(dj, slow_joint.spec.nominal, slow_joint.spec.implementation) > 50.0

@@ -131,6 +131,7 @@ def synth(
                 f"{mg.bandwidth:.4g}",
                 "ok" if syn.certificate.passed else "FAILED",
                 _sampled_cell(jd.sampled),
+                "-" if math.isnan(jd.torque_noise) else f"{jd.torque_noise:.3g}",
             ]
         )
     print(
@@ -146,6 +147,7 @@ def synth(
                 "BW rad/s",
                 "certificate",
                 "sampled loop (decay 1/s, delay margin ms)",
+                "noise N m rms",
             ],
             rows,
         )

@@ -251,6 +251,7 @@ def sampled_document(jd: JointDesign) -> dict[str, Any] | None:
         "nominal_zero_delay_radius": _num(c.nominal_zero_delay_radius),
         "delay_margin": _num(c.delay_margin),
         "force_tracking_bandwidth_hz": _num(jd.force_bandwidth),
+        "torque_noise_rms": _num(jd.torque_noise),
     }
 
 

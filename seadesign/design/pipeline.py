@@ -25,14 +25,10 @@ from seadesign.design.law import (
     error_input_map,
     output_row,
 )
+from seadesign.design.loop_figures import force_bandwidth, torque_noise
 from seadesign.design.model import JointModel, model_of, models_of, symbolic_model
 from seadesign.design.observer import ObserverDesign, StackedObserver, design_observer, stacked
-from seadesign.design.sampled import (
-    SampledCertificate,
-    certify,
-    continuous_poles,
-    force_bandwidth,
-)
+from seadesign.design.sampled import SampledCertificate, certify, continuous_poles
 from seadesign.design.synthesis import Synthesis, synthesise
 from seadesign.errors import DesignError, Problem, SpecError
 from seadesign.spec.spec import JointSpec, Mode, Spec
@@ -85,6 +81,9 @@ class JointDesign:
     #: Force joints: spring-torque tracking bandwidth of the sampled loop against a rigid
     #: environment (Hz, ``seadesign.design.sampled.force_bandwidth``); nan otherwise.
     force_bandwidth: float = math.nan
+    #: Position joints: RMS torque the angle measurements' errors command in the sampled loop
+    #: (N m, ``seadesign.design.loop_figures.torque_noise``); nan otherwise.
+    torque_noise: float = math.nan
 
     @property
     def output_name(self) -> str:
@@ -115,6 +114,7 @@ class _Synthesised:
     observer_matrices: StackedObserver
     sampled: SampledCertificate
     force_bandwidth: float
+    torque_noise: float
     timings: dict[str, float]
 
 
@@ -143,24 +143,25 @@ def _synthesise_joint(spec: Spec, index: int) -> _Synthesised:
     t3 = time.perf_counter()
     law = control_law(model, syn.K, j.mode, reg)
     obs_m = stacked(obs, model.A, model.b)
-    sampled, bandwidth = _running_figures(spec, index, model, obs_m, law)
+    sampled, bandwidth, noise = _running_figures(spec, index, model, obs_m, law)
     t4 = time.perf_counter()
     timings = {"model": t1 - t0, "observer": t2 - t1, "lmi": t3 - t2, "sampled": t4 - t3}
-    return _Synthesised(model, obs, bounds, D, syn, law, obs_m, sampled, bandwidth, timings)
+    return _Synthesised(model, obs, bounds, D, syn, law, obs_m, sampled, bandwidth, noise, timings)
 
 
 def _running_figures(
     spec: Spec, index: int, model: JointModel, obs_m: StackedObserver, law: ControlLaw
-) -> tuple[SampledCertificate, float]:
+) -> tuple[SampledCertificate, float, float]:
     """The loop that runs (``seadesign.design.sampled``): the sampled-loop certificate under the
-    joint's implementation assumptions and, for force joints, the force tracking bandwidth."""
+    joint's implementation assumptions, for force joints the force tracking bandwidth, for
+    position joints the torque the measurement errors command (``loop_figures``)."""
     j = spec.joints[index]
     dj = discretise_parts(j.name, j.mode, model, obs_m, law, spec.sample_time, j.torque_limit)
     cc = continuous_controller(law, obs_m.Az, obs_m.Bzx, obs_m.Bzu, obs_m.Lx)
     poles = continuous_poles(model.A, model.b, cc.Ac, cc.Bc, cc.Cq, cc.Dx)
     cert = certify(dj, j.nominal, j.implementation, tuple(complex(p) for p in poles))
     bw = force_bandwidth(dj, j.nominal, j.implementation)[0] if j.mode is Mode.FORCE else math.nan
-    return cert, bw
+    return cert, bw, torque_noise(dj, j.nominal, j.implementation)
 
 
 def _analyse_joint(spec: Spec, index: int, part: _Synthesised) -> JointDesign:
@@ -182,7 +183,9 @@ def _analyse_joint(spec: Spec, index: int, part: _Synthesised) -> JointDesign:
         observer_matrices=obs_m,
         estimation_bounds=part.bounds,
         error_map=part.error_map,
-        warnings=_robustness_warnings(mg, spec.sample_time) + _torque_warnings(j, model, syn),
+        warnings=_robustness_warnings(mg, spec.sample_time)
+        + _torque_warnings(j, model, syn)
+        + _noise_warnings(j, part.torque_noise),
         synthesis=syn,
         law=law,
         loops=loops,
@@ -192,6 +195,7 @@ def _analyse_joint(spec: Spec, index: int, part: _Synthesised) -> JointDesign:
         timings={**part.timings, "analysis": t4 - t3},
         sampled=part.sampled,
         force_bandwidth=part.force_bandwidth,
+        torque_noise=part.torque_noise,
     )
 
 
@@ -250,6 +254,25 @@ def _torque_warnings(j: JointSpec, model: JointModel, syn: Synthesis) -> tuple[s
         f"starting with {WARN_VELOCITY_ERROR:g} rad/s of link velocity the link does not have "
         f"asks for {u:.3g} N m of feedback torque at once); set torque_limit to the drive's "
         "limit so that the controller saturates and the certificate covers it",
+    )
+
+
+#: The measurement errors' torque is reported as a problem when this many standard deviations
+#: of it reach the torque limit (the drive would then saturate on noise alone).
+NOISE_SIGMAS = 3.0
+
+
+def _noise_warnings(j: JointSpec, noise: float) -> tuple[str, ...]:
+    if not (math.isfinite(noise) and math.isfinite(j.torque_limit)):
+        return ()
+    if NOISE_SIGMAS * noise <= j.torque_limit:
+        return ()
+    impl = j.implementation
+    return (
+        f"the angle measurements' errors ({impl.encoder_bits}-bit encoders, noise "
+        f"{impl.motor_angle_noise:g}/{impl.link_angle_noise:g} rad) command {noise:.3g} N m rms "
+        f"of torque: {NOISE_SIGMAS:g} sigma exceeds the {j.torque_limit:g} N m limit; more "
+        "encoder bits, less angle noise or a slower region lower it",
     )
 
 

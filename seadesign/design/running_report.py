@@ -49,6 +49,11 @@ def running_section(jd: JointDesign) -> list[str]:
             f"| force tracking bandwidth (+-3 dB, rigid environment, delay "
             f"{c.max_delay * 1e3:.3g} ms) | {jd.force_bandwidth:.4g} Hz |"
         )
+    if not math.isnan(jd.torque_noise):
+        lines.append(
+            f"| torque the encoder quantum and angle noise command (rms, nominal, delay "
+            f"{c.max_delay * 1e3:.3g} ms) | {jd.torque_noise:.3g} N m |"
+        )
     lines.append("")
     if jd.adjustment:
         lines += [f"Note: {jd.adjustment}.", ""]

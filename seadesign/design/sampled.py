@@ -158,14 +158,18 @@ class ControllerMap:
 
 @dataclass(frozen=True)
 class SampledLoop:
-    """``s_{k+1} = A s_k + B r_k`` over the loop's state ``[x, u_{k-1}, ..., u_{k-m-1},
-    (q_prev, v_prev), S]``; ``u_k = U s_k + Ur r_k`` the torque computed at sample k."""
+    """``s_{k+1} = A s_k + B r_k + Bn n_k`` over the loop's state ``[x, u_{k-1}, ...,
+    u_{k-m-1}, (q_prev, v_prev), S]``; ``u_k = U s_k + Ur r_k + Un n_k`` the torque computed at
+    sample k; ``n_k = [n_J, n_m]`` the errors of the two angle measurements (quantisation and
+    noise), which also enter the differenced velocities."""
 
     A: Array
     B: Array
     U: Array
     Ur: Array
     plant_states: int
+    Bn: Array
+    Un: Array
 
     def output(self, row: Array) -> Array:
         """A row of the plant state (e.g. ``Actuator.torque``) as a row of the loop state."""
@@ -198,31 +202,40 @@ def sampled_loop(
     # Measurement y_k = Y @ s_k, [qJ, qJ', qm, qm'] with the velocities as estimated at k.
     Y = np.zeros((4, N))
     Y[[0, 2]] = angles
+    Yn = np.zeros((4, 2))  # the measurement errors' share of y_k
+    Yn[0, 0] = Yn[2, 1] = 1.0
     if differenced:
         a = math.exp(-impl.velocity_filter * T)
         for c in range(2):  # v_k = a v_{k-1} + (1 - a) (q_k - q_{k-1}) / T
             Y[2 * c + 1] = a * eye[iE + 2 + c] + (1.0 - a) / T * (angles[c] - eye[iE + c])
+            Yn[2 * c + 1, c] = (1.0 - a) / T
     else:
         Y[[1, 3], :n] = act.rates
-    U = ctrl.Cc @ eye[iS:] + ctrl.Dc @ Y  # u_k = U s_k + Ec r_k
+    U = ctrl.Cc @ eye[iS:] + ctrl.Dc @ Y  # u_k = U s_k + Ec r_k + Un n_k
+    Un = ctrl.Dc @ Yn
     nr = ctrl.Ec.shape[1]
     old = eye[iW + m]  # u_{k-m-1}
     A = np.zeros((N, N))
     B = np.zeros((N, nr))
+    Bn = np.zeros((N, 2))
     if m == 0:  # u_{k-m} = u_k
         A[:n] = Phi @ eye[:n] + np.outer(G_old, old) + np.outer(G_new, U[0])
         B[:n] = np.outer(G_new, ctrl.Ec[0])
+        Bn[:n] = np.outer(G_new, Un[0])
     else:
         A[:n] = Phi @ eye[:n] + np.outer(G_old, old) + np.outer(G_new, eye[iW + m - 1])
-    A[iW], B[iW] = U[0], ctrl.Ec[0]
+    A[iW], B[iW], Bn[iW] = U[0], ctrl.Ec[0], Un[0]
     for i in range(1, nd):
         A[iW + i] = eye[iW + i - 1]
-    if differenced:
+    if differenced:  # the estimator keeps the measured angles and its own estimates
         A[iE], A[iE + 1] = angles[0], angles[1]
         A[iE + 2], A[iE + 3] = Y[1], Y[3]
+        Bn[iE : iE + 2] = np.eye(2)
+        Bn[iE + 2], Bn[iE + 3] = Yn[1], Yn[3]
     A[iS:] = ctrl.Ac @ eye[iS:] + ctrl.Bc @ Y
     B[iS:] = ctrl.Rc
-    return SampledLoop(A, B, U, ctrl.Ec, n)
+    Bn[iS:] = ctrl.Bc @ Yn
+    return SampledLoop(A, B, U, ctrl.Ec, n, Bn, Un)
 
 
 def closed_loop(
@@ -413,68 +426,6 @@ def certify(
         min_decay_rate=impl.min_decay_rate,
         sample_time=T,
     )
-
-
-#: Frequency grid of the tracking bandwidth (Hz, log-spaced up to Nyquist) and its points.
-BANDWIDTH_LOW_HZ = 0.1
-BANDWIDTH_POINTS = 400
-#: The tracking bandwidth: the first frequency where the gain leaves +-3 dB.
-BANDWIDTH_DB = 3.0
-
-
-def reference_phasor(w: float, mode: str) -> NDArray[np.complex128]:
-    """``r`` for a unit sinusoid ``e^{j w t}`` of the tracked quantity: its derivatives as the
-    reference vector carries them (position: four; force: two, the rest zero)."""
-    n = 5 if mode == "position" else 3
-    out = np.zeros(5, dtype=np.complex128)
-    out[:n] = (1j * w) ** np.arange(n)
-    return out
-
-
-def frequency_response(
-    loop: SampledLoop, row: Array, mode: str, hz: Array, T: float
-) -> NDArray[np.complex128]:
-    """``Y / R`` at the frequencies ``hz`` of the tracked quantity (``row``: its loop-state
-    row), from ``C (zI - A)^-1 B r(w)``, ``z = e^{j w T}``."""
-    c = loop.output(row)
-    N = loop.A.shape[0]
-    out = np.empty(hz.size, dtype=np.complex128)
-    for i, f in enumerate(hz):
-        w = 2.0 * math.pi * float(f)
-        z = np.exp(1j * w * T)
-        rhs = loop.B @ reference_phasor(w, mode)
-        out[i] = c @ np.linalg.solve(z * np.eye(N) - loop.A, rhs)
-    return out
-
-
-def tracking_bandwidth(hz: Array, response: NDArray[np.complex128]) -> float:
-    """First frequency (Hz, log-interpolated) where ``|response|`` leaves +-BANDWIDTH_DB dB;
-    inf if it never does on the grid, 0 if it is outside already at the first point."""
-    db = 20.0 * np.log10(np.maximum(np.abs(response), 1e-300))
-    out = np.abs(db) > BANDWIDTH_DB
-    if not out.any():
-        return math.inf
-    i = int(np.argmax(out))
-    if i == 0:
-        return 0.0
-    edge = BANDWIDTH_DB if db[i] > 0 else -BANDWIDTH_DB
-    f0, f1 = math.log(hz[i - 1]), math.log(hz[i])
-    frac = (edge - db[i - 1]) / (db[i] - db[i - 1])
-    return float(math.exp(f0 + frac * (f1 - f0)))
-
-
-def force_bandwidth(
-    joint: DiscreteJoint, nominal: NominalParameters, impl: Implementation
-) -> tuple[float, Array, NDArray[np.complex128]]:
-    """Force tracking bandwidth (Hz) of the sampled loop with the link against a rigid
-    environment, nominal actuator, the assumed velocity estimate and the longest delay; with
-    the frequency grid and the response."""
-    T = joint.sample_time
-    act = Actuator.locked(nominal)
-    loop = sampled_loop(act, T, impl.max_delay, ControllerMap.of(joint), impl)
-    hz = np.geomspace(BANDWIDTH_LOW_HZ, 0.5 / T, BANDWIDTH_POINTS)
-    resp = frequency_response(loop, act.torque, "force", hz, T)
-    return tracking_bandwidth(hz, resp), hz, resp
 
 
 def continuous_poles(A: Array, b: Array, Ac: Array, Bc: Array, Cq: Array, Dx: Array) -> Array:

@@ -66,13 +66,9 @@ def check_running(
     """The compiled (float32) controller of joint ``i`` on its bench, under the assumptions."""
     import numpy as np
 
-    from seadesign.design.sampled import (
-        Actuator,
-        ControllerMap,
-        frequency_response,
-        sampled_loop,
-        tracking_bandwidth,
-    )
+    from seadesign.design.loop_figures import frequency_response, torque_noise, tracking_bandwidth
+    from seadesign.design.pipeline import NOISE_SIGMAS
+    from seadesign.design.sampled import Actuator, ControllerMap, sampled_loop
     from seadesign.embedded.sil import CompiledController
     from seadesign.sim import bench
 
@@ -100,7 +96,9 @@ def check_running(
             window = (t >= min(a, b - T)) & (t <= b)
             worst = max(worst, float(np.max(np.abs(e[window]))) if finite else math.inf)
         peak = float(np.nanmax(np.abs(run.u))) if finite else math.inf
-        ok = finite and worst <= limit
+        noise = torque_noise(joint, j.nominal, impl)
+        noisy = math.isfinite(j.torque_limit) and NOISE_SIGMAS * noise > j.torque_limit
+        ok = finite and worst <= limit and not noisy
         return Check(
             f"running[{j.name}]",
             ok,
@@ -110,7 +108,14 @@ def check_running(
             + f"{where}: step {bench.STEP_AMPLITUDE:g} rad then a sine from zero phase; error "
             f"left after the certified settling {worst:.3g} rad (limit {limit:.3g}), rms "
             f"{float(np.sqrt(np.nanmean(e**2))):.3g} rad, peak torque {peak:.4g} N m, rms torque "
-            f"{float(np.sqrt(np.nanmean(run.u**2))):.3g} N m"
+            f"{float(np.sqrt(np.nanmean(run.u**2))):.3g} N m; measurement errors alone "
+            f"{noise:.3g} N m rms"
+            + (
+                f" ({NOISE_SIGMAS:g} sigma over the {j.torque_limit:g} N m limit: the drive "
+                "saturates on noise)"
+                if noisy
+                else ""
+            )
             + (f" (limit {j.torque_limit:g})" if math.isfinite(j.torque_limit) else ""),
         )
     act = Actuator.locked(p)
