@@ -34,7 +34,8 @@ def typecheck(session: nox.Session) -> None:
 @nox.session
 def verify(session: nox.Session) -> None:
     """``seadesign verify`` on every bundled spec (fails while planar3's design is unstable on
-    the coupled arm: see docs/engineering-notes.md; planar3_stiff passes)."""
+    the coupled arm and its shoulder's angle noise saturates the drive: see README and
+    docs/engineering-notes.md; the bench specs and planar3_stiff pass)."""
     from pathlib import Path
 
     failed = []
