@@ -156,9 +156,8 @@ def test_quarter_sample_of_delay_breaks_the_fast_design(fast_joint: JointDesign)
     T = 0.0005
     base = fast_joint.spec.implementation
     dj = discretise(fast_joint, T, math.inf)
-    poles = fast_joint.loops.closed_poles
-    at0 = certify(dj, fast_joint.spec.nominal, dataclasses.replace(base, max_delay=0.0), poles)
-    at25 = certify(dj, fast_joint.spec.nominal, dataclasses.replace(base, max_delay=T / 4), poles)
+    at0 = certify(dj, fast_joint.spec.nominal, dataclasses.replace(base, max_delay=0.0))
+    at25 = certify(dj, fast_joint.spec.nominal, dataclasses.replace(base, max_delay=T / 4))
     assert at0.holds and not at25.holds
     assert at25.worst_radius > 1.0  # unstable, not just short of margin
     x0 = np.array([1e-4, 0, 0, 0.0])
@@ -167,7 +166,7 @@ def test_quarter_sample_of_delay_breaks_the_fast_design(fast_joint: JointDesign)
     assert np.max(np.abs(X0[-100:])) < 1e-3 * np.max(np.abs(X0))
     assert np.max(np.abs(X25[-100:])) > 100 * np.max(np.abs(X25[:100]))
     # Eigenvalues vs the simulated growth: the envelope grows by the spectral radius per sample.
-    slow = slow_targets(poles, base.min_decay_rate, T)
+    slow = slow_targets(dj, base.min_decay_rate, fast_joint.spec.nominal)
     A25 = sampled_loop(Actuator.free(fast_joint.spec.nominal), T, T / 4, ControllerMap.of(dj), base)
     rho = spectral_radius(A25.A, slow)
     env = [np.max(np.abs(X25[k : k + 100, 0])) for k in (900, 1300)]
@@ -286,3 +285,46 @@ def test_torque_noise_prediction_matches_a_noisy_simulation(slow_joint: JointDes
     assert measured == pytest.approx(predicted, rel=0.05), (measured, predicted)
     # The default 16-bit quantum on this joint: tens of N m (docs/engineering-notes.md).
     assert torque_noise(dj, slow_joint.spec.nominal, slow_joint.spec.implementation) > 50.0
+
+
+def test_a_slow_observer_is_not_exempt_from_the_decay_requirement(
+    bench_data: dict[str, Any],
+) -> None:
+    """Only a force joint's reference modes are exempt: a position joint whose observer is
+    slower than min_decay_rate fails, with the diagnosis saying why."""
+    jd = _joint(bench_data, 200.0, 10.0)
+    cert = sampled_certificate(jd, 0.0005)
+    assert not cert.holds and cert.worst_decay_rate < jd.spec.implementation.min_decay_rate
+    d = copy.deepcopy(bench_data)
+    d["joints"][0]["observer"] = {"bandwidth": 10.0}
+    with pytest.raises(DesignError) as info:
+        robust_design(validate_spec(d, "slow.yaml"), "refuse")
+    assert "a pole of the design" in str(info.value)
+
+
+def test_every_failing_joint_is_reported_at_once() -> None:
+    from seadesign.spec.spec import load_spec
+
+    from .conftest import SPECS
+
+    data = load_spec(SPECS / "bench_force.yaml").data
+    for j in data["joints"]:
+        j["design"]["max_natural_frequency"] = 450.0
+        j["observer"] = {"bandwidth": 350.0}
+    with pytest.raises(DesignError) as info:
+        robust_design(validate_spec(data, "fast.yaml"), "refuse")
+    text = str(info.value)
+    assert "2 joints do not hold" in text
+    assert "joint torque_axis:" in text and "joint position_axis:" in text
+
+
+def test_a_torque_limit_the_certificate_does_not_cover_is_refused(
+    bench_data: dict[str, Any],
+) -> None:
+    d = copy.deepcopy(bench_data)
+    d["joints"][0]["torque_limit"] = 0.01
+    spec = validate_spec(d, "tiny_limit.yaml")
+    with pytest.raises(DesignError) as info:
+        robust_design(spec, "refuse")
+    assert "does not cover the torque limit" in str(info.value)
+    assert robust_design(spec, "fragile").joints[0].fragile

@@ -11,7 +11,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from seadesign.design.controller import DiscreteJoint
-from seadesign.design.sampled import Actuator, ControllerMap, SampledLoop, sampled_loop
+from seadesign.design.sampled import (
+    Actuator,
+    ControllerMap,
+    SampledLoop,
+    sampled_loop,
+    slow_targets,
+    spectral_radius,
+)
 from seadesign.spec.implementation import Implementation
 from seadesign.spec.spec import NominalParameters
 
@@ -74,11 +81,15 @@ def force_bandwidth(
     joint: DiscreteJoint, nominal: NominalParameters, impl: Implementation
 ) -> tuple[float, Array, NDArray[np.complex128]]:
     """Force tracking bandwidth (Hz) of the sampled loop with the link against a rigid
-    environment, nominal actuator, the assumed velocity estimate and the longest delay; with
+    environment, nominal actuator, the assumed velocity estimate and the longest delay (nan if
+    that loop is unstable); with
     the frequency grid and the response."""
     T = joint.sample_time
     act = Actuator.locked(nominal)
     loop = sampled_loop(act, T, impl.max_delay, ControllerMap.of(joint), impl)
+    if spectral_radius(loop.A, slow_targets(joint, impl.min_decay_rate, nominal, free=False)) >= 1:
+        hz0 = np.zeros(0)
+        return math.nan, hz0, np.zeros(0, dtype=np.complex128)  # unstable: no bandwidth
     hz = np.geomspace(BANDWIDTH_LOW_HZ, 0.5 / T, BANDWIDTH_POINTS)
     resp = frequency_response(loop, act.torque, "force", hz, T)
     return tracking_bandwidth(hz, resp), hz, resp

@@ -20,7 +20,6 @@ from seadesign.design.controller import discretise_parts
 from seadesign.design.law import (
     ControlLaw,
     Regulariser,
-    continuous_controller,
     control_law,
     error_input_map,
     output_row,
@@ -28,7 +27,7 @@ from seadesign.design.law import (
 from seadesign.design.loop_figures import force_bandwidth, torque_noise
 from seadesign.design.model import JointModel, model_of, models_of, symbolic_model
 from seadesign.design.observer import ObserverDesign, StackedObserver, design_observer, stacked
-from seadesign.design.sampled import SampledCertificate, certify, continuous_poles
+from seadesign.design.sampled import SampledCertificate, certify
 from seadesign.design.synthesis import Synthesis, synthesise
 from seadesign.errors import DesignError, Problem, SpecError
 from seadesign.spec.spec import JointSpec, Mode, Spec
@@ -157,9 +156,7 @@ def _running_figures(
     position joints the torque the measurement errors command (``loop_figures``)."""
     j = spec.joints[index]
     dj = discretise_parts(j.name, j.mode, model, obs_m, law, spec.sample_time, j.torque_limit)
-    cc = continuous_controller(law, obs_m.Az, obs_m.Bzx, obs_m.Bzu, obs_m.Lx)
-    poles = continuous_poles(model.A, model.b, cc.Ac, cc.Bc, cc.Cq, cc.Dx)
-    cert = certify(dj, j.nominal, j.implementation, tuple(complex(p) for p in poles))
+    cert = certify(dj, j.nominal, j.implementation)
     bw = force_bandwidth(dj, j.nominal, j.implementation)[0] if j.mode is Mode.FORCE else math.nan
     return cert, bw, torque_noise(dj, j.nominal, j.implementation)
 

@@ -24,6 +24,7 @@ from typing import Any
 from seadesign.design.controller import discretise
 from seadesign.design.pipeline import Design, JointDesign, design, design_joint
 from seadesign.design.sampled import SampledCertificate, certify
+from seadesign.design.saturation import torque_limit_certificate
 from seadesign.errors import DesignError
 from seadesign.spec.implementation import Implementation, Tolerance, describe_implementation
 from seadesign.spec.spec import Spec, validate_spec
@@ -45,7 +46,7 @@ def sampled_certificate(jd: JointDesign, sample_time: float) -> SampledCertifica
     """The sampled-loop certificate of a designed joint under its implementation assumptions."""
     j = jd.spec
     dj = discretise(jd, sample_time, j.torque_limit)
-    return certify(dj, j.nominal, j.implementation, jd.loops.closed_poles)
+    return certify(dj, j.nominal, j.implementation)
 
 
 def _round_down(x: float) -> float:
@@ -128,7 +129,7 @@ def _relaxations(jd: JointDesign, sample_time: float) -> list[str]:
     dj = discretise(jd, sample_time, jd.spec.torque_limit)
     out = []
     for what, impl in trials.items():
-        if certify(dj, jd.spec.nominal, impl, jd.loops.closed_poles).holds:
+        if certify(dj, jd.spec.nominal, impl).holds:
             out.append(what)
     return out
 
@@ -142,6 +143,13 @@ def diagnosis(spec: Spec, index: int, jd: JointDesign, cert: SampledCertificate)
         if relax
         else "no single assumption relaxed makes it hold; "
     )
+    if cert.nominal_zero_delay_radius > cert.limit:
+        decay = -math.log(cert.nominal_zero_delay_radius) / cert.sample_time
+        return text + (
+            f"even without delay on the nominal actuator the loop decays at only {decay:.3g} 1/s "
+            f"(min_decay_rate {cert.min_decay_rate:g}): a pole of the design (the observer's or "
+            "the region's) is slower than that; make it faster or lower min_decay_rate"
+        )
     best = largest_scale(spec, index)
     if best is None:
         text += (
@@ -174,12 +182,47 @@ def robust_design(
     d = design_fn(spec)
     joints = []
     final = spec
+    errors: list[DesignError] = []
     for i, designed in enumerate(d.joints):
-        jd, s = _certified(spec, i, designed, policy)
+        try:
+            jd, s = _certified(spec, i, designed, policy)
+            jd = _torque_covered(jd, policy)
+        except DesignError as err:  # every joint's problem at once
+            errors.append(err)
+            continue
         if s is not None:
             final, _ = scaled_spec(final, i, s)
         joints.append(jd)
+    if len(errors) == 1:
+        raise errors[0]
+    if errors:
+        raise DesignError(
+            ", ".join(e.joint for e in errors),
+            f"{len(errors)} joints do not hold",
+            "\n  ".join(f"joint {e.joint}: {e.message}; {e.diagnosis}" for e in errors),
+        )
     return dataclasses.replace(d, spec=final, joints=tuple(joints))
+
+
+def _torque_covered(jd: JointDesign, policy: str) -> JointDesign:
+    """With a torque limit, the ultimate-bound ellipsoid must lie where the feedback torque is
+    within it (``saturation``): refused unless the design may be written fragile."""
+    syn = jd.synthesis
+    tc = torque_limit_certificate(
+        syn.K, syn.P, syn.X, jd.model.flat_output_gain, syn.output, jd.spec.torque_limit
+    )
+    if tc.covers:
+        return jd
+    if policy == "fragile":
+        return dataclasses.replace(jd, fragile=True)
+    raise DesignError(
+        jd.spec.name,
+        f"the certificate does not cover the torque limit: inside the ultimate-bound ellipsoid "
+        f"the feedback torque reaches {tc.invariant_set_torque:.4g} N m, above the "
+        f"{jd.spec.torque_limit:g} N m limit",
+        f"raise torque_limit above {tc.invariant_set_torque:.4g} N m, or lower the "
+        "disturbance bounds or the design region (both shrink the ellipsoid)",
+    )
 
 
 def _certified(

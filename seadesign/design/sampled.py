@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import product
 from typing import Any
@@ -58,9 +57,10 @@ DELAY_GRID = 17
 #: Golden-section iterations of the refinement (bracket shrinks by 0.618 each: 1e-4 of a grid
 #: step after 20).
 REFINE_ITERATIONS = 20
-#: A design-slow mode (``slow_targets``) counts as stable up to |z| = 1 + this (the free
-#: joint's position is an eigenvalue at exactly 1, computed to ~1e-12).
-MARGINAL_TOL = 1e-6
+#: A loop eigenvalue this close to a reference mode of the generator (``slow_targets``) is that
+#: mode (they come out of the loop matrix to ~1e-12; the tolerance corners do not move them:
+#: the generator is part of the controller).
+EXEMPT_TOL = 1e-6
 #: The discrete delay margin is searched up to this many samples (beyond, "more than").
 DELAY_MARGIN_SAMPLES = 8.0
 #: Bisection steps for the delay margin (relative resolution 2^-30 of the search range).
@@ -247,24 +247,38 @@ def closed_loop(
     return sampled_loop(act, T, delay, ctrl, impl).A
 
 
-def slow_targets(design_poles: Sequence[complex], min_decay_rate: float, T: float) -> Array:
-    """Where the modes the continuous design itself leaves slower than ``min_decay_rate`` sit in
-    the sampled loop (``exp(p T)``): force joints' free link (position at 0, velocity at
-    ``-b_m / m_n``) and their reference generator. The sampled loop must keep them stable; the
-    decay requirement is on every other mode."""
-    slow = [p for p in design_poles if p.real > -min_decay_rate]
-    return np.exp(np.array(slow, dtype=np.complex128) * T)
+def slow_targets(
+    joint: DiscreteJoint,
+    min_decay_rate: float,
+    p: NominalParameters | None = None,
+    free: bool = True,
+) -> Array:
+    """The reference modes slower than ``min_decay_rate`` of a force joint (position joints
+    have none): its generator's (the eigenvalues of ``Phi_g``: the free link it models and its
+    anchor) and, with the link free, the actual link's own (position at 1, velocity at
+    ``exp(-b_m / m T)`` for the parameters ``p``: a force loop holds the spring torque, not the
+    link's motion). They are reference states, not feedback: only modes that sit on one of
+    them (``EXEMPT_TOL``) are exempt from the decay requirement."""
+    if joint.n_generator == 0:
+        return np.zeros(0, dtype=np.complex128)
+    z = list(np.linalg.eigvals(joint.Phi_g))
+    if free and p is not None:
+        z += [1.0, math.exp(-p.link_damping / p.link_inertia * joint.sample_time)]
+    arr = np.array(z, dtype=np.complex128)
+    return np.asarray(arr[np.abs(arr) > math.exp(-min_decay_rate * joint.sample_time)])
 
 
 def spectral_radius(Acl: Array, slow: Array) -> float:
-    """Largest |eigenvalue| apart from those matched (nearest first) to the ``slow`` targets,
-    which must lie within the unit circle or on it (else inf: such a mode diverges)."""
+    """Largest |eigenvalue| apart from those that are the ``slow`` reference modes (an
+    eigenvalue within ``EXEMPT_TOL`` of one, nearest first; a reference mode that the loop
+    does not have exempts nothing)."""
     lam = list(np.linalg.eigvals(Acl))
     for z in slow:
+        if not lam:
+            break
         i = int(np.argmin([abs(x - z) for x in lam]))
-        if abs(lam[i]) > 1.0 + MARGINAL_TOL:
-            return math.inf
-        lam.pop(i)
+        if abs(lam[i] - z) <= EXEMPT_TOL:
+            lam.pop(i)
     return float(max(abs(x) for x in lam)) if lam else 0.0
 
 
@@ -300,6 +314,7 @@ class SampledCertificate:
     max_delay: float
     min_decay_rate: float
     sample_time: float
+    worst_environment: str = "free"  # "free" link, or "rigid" environment (force joints)
 
     @property
     def holds(self) -> bool:
@@ -322,7 +337,9 @@ class SampledCertificate:
             f"worst spectral radius {self.worst_radius:.6g} (decay {self.worst_decay_rate:.4g} "
             f"1/s) vs {self.limit:.6g} (min_decay_rate {self.min_decay_rate:g} 1/s) at delay "
             f"{self.worst_delay * 1e3:.4g} ms, k {p.stiffness:.6g}, J {p.motor_inertia:.6g}, "
-            f"m {p.link_inertia:.6g}; discrete delay margin "
+            f"m {p.link_inertia:.6g}"
+            + (", link against a rigid environment" if self.worst_environment == "rigid" else "")
+            + "; discrete delay margin "
             + (
                 f"{self.delay_margin * 1e3:.4g} ms"
                 if math.isfinite(self.delay_margin)
@@ -331,10 +348,19 @@ class SampledCertificate:
         )
 
 
+def _actuator(p: NominalParameters, kind: str) -> Actuator:
+    return Actuator.free(p) if kind == "free" else Actuator.locked(p)
+
+
 def _rho_of(
-    p: NominalParameters, T: float, ctrl: ControllerMap, impl: Implementation, slow: Array
+    p: NominalParameters,
+    kind: str,
+    T: float,
+    ctrl: ControllerMap,
+    impl: Implementation,
+    slow: Array,
 ) -> Any:
-    act = Actuator.free(p)
+    act = _actuator(p, kind)
 
     def rho(d: float) -> float:
         return spectral_radius(sampled_loop(act, T, d, ctrl, impl).A, slow)
@@ -360,12 +386,17 @@ def _refine(rho: Any, lo: float, hi: float) -> tuple[float, float]:
 
 
 def delay_margin(
-    p: NominalParameters, T: float, ctrl: ControllerMap, impl: Implementation, slow: Array
+    p: NominalParameters,
+    kind: str,
+    T: float,
+    ctrl: ControllerMap,
+    impl: Implementation,
+    slow: Array,
 ) -> float:
     """Largest delay for which the loop (parameters ``p``) is stable, scanning from 0 in
     quarter samples up to ``DELAY_MARGIN_SAMPLES`` and bisecting the first crossing (inf if it
-    never crosses; 0 if unstable without delay)."""
-    act = Actuator.free(p)
+    never crosses; 0 if unstable without delay); ``kind`` free or rigid (environment)."""
+    act = _actuator(p, kind)
 
     def stable(d: float) -> bool:
         return spectral_radius(sampled_loop(act, T, d, ctrl, impl).A, slow) < 1.0
@@ -386,50 +417,46 @@ def delay_margin(
 
 
 def certify(
-    joint: DiscreteJoint,
-    nominal: NominalParameters,
-    impl: Implementation,
-    design_poles: Sequence[complex],
+    joint: DiscreteJoint, nominal: NominalParameters, impl: Implementation
 ) -> SampledCertificate:
-    """The sampled-loop certificate of one joint (module docstring); ``design_poles`` are the
-    poles of the continuous nominal loop (plant, DOb, law) the joint was designed with."""
+    """The sampled-loop certificate of one joint (module docstring): the free joint, and for a
+    force joint also the link against a rigid environment (the loop its force figures use)."""
     T = joint.sample_time
     ctrl = ControllerMap.of(joint)
-    slow = slow_targets(design_poles, impl.min_decay_rate, T)
+
+    def slow(p: NominalParameters, kind: str) -> Array:
+        return slow_targets(joint, impl.min_decay_rate, p, kind == "free")
+
+    kinds = ("free", "rigid") if joint.mode.value == "force" else ("free",)
     # Every corner on the delay grid, then the golden-section refinement around the worst grid
     # point (measured: equal to a 401-point grid on every bundled joint).
     grid = np.linspace(0.0, impl.max_delay, DELAY_GRID) if impl.max_delay > 0 else np.zeros(1)
-    worst = (-math.inf, 0.0, nominal, 0)
-    for p in vertices(nominal, impl):
-        rho = _rho_of(p, T, ctrl, impl, slow)
-        vals = [rho(float(d)) for d in grid]
-        i = int(np.argmax(vals))
-        if vals[i] > worst[0] or not math.isfinite(vals[i]):
-            worst = (vals[i], float(grid[i]), p, i)
-            if not math.isfinite(vals[i]):
-                break
-    if math.isfinite(worst[0]) and grid.size > 1:
+    worst: tuple[float, float, NominalParameters, int, str] = (-math.inf, 0.0, nominal, 0, "free")
+    for kind in kinds:
+        for p in vertices(nominal, impl):
+            rho = _rho_of(p, kind, T, ctrl, impl, slow(p, kind))
+            vals = [rho(float(d)) for d in grid]
+            i = int(np.argmax(vals))
+            if vals[i] > worst[0]:
+                worst = (vals[i], float(grid[i]), p, i, kind)
+    if grid.size > 1:
         i = worst[3]
         lo, hi = float(grid[max(i - 1, 0)]), float(grid[min(i + 1, grid.size - 1)])
-        r, d = _refine(_rho_of(worst[2], T, ctrl, impl, slow), lo, hi)
+        r, d = _refine(_rho_of(worst[2], worst[4], T, ctrl, impl, slow(worst[2], worst[4])), lo, hi)
         if r > worst[0]:
-            worst = (r, d, worst[2], i)
-    r0 = spectral_radius(sampled_loop(Actuator.free(nominal), T, 0.0, ctrl, impl).A, slow)
+            worst = (r, d, worst[2], i, worst[4])
+    free0 = sampled_loop(Actuator.free(nominal), T, 0.0, ctrl, impl).A
+    r0 = spectral_radius(free0, slow(nominal, "free"))
+    margin = min(delay_margin(nominal, k, T, ctrl, impl, slow(nominal, k)) for k in kinds)
     return SampledCertificate(
         worst_radius=worst[0],
         limit=math.exp(-impl.min_decay_rate * T),
         worst_delay=worst[1],
         worst_parameters=worst[2],
         nominal_zero_delay_radius=r0,
-        delay_margin=delay_margin(nominal, T, ctrl, impl, slow),
+        delay_margin=margin,
+        worst_environment=worst[4],
         max_delay=impl.max_delay,
         min_decay_rate=impl.min_decay_rate,
         sample_time=T,
     )
-
-
-def continuous_poles(A: Array, b: Array, Ac: Array, Bc: Array, Cq: Array, Dx: Array) -> Array:
-    """Poles of the continuous nominal loop: plant ``x' = A x + b u`` closed with the controller
-    ``q' = Ac q + Bc x``, ``u = Cq q + Dx x`` (``law.continuous_controller``)."""
-    Acl = np.block([[A + np.outer(b, Dx[0]), np.outer(b, Cq[0])], [Bc, Ac]])
-    return np.asarray(np.linalg.eigvals(Acl), dtype=np.complex128)

@@ -196,6 +196,6 @@ def describe_implementation(impl: Implementation) -> str:
     t = impl.tolerance
     return (
         f"{vel}, delay up to {impl.max_delay * 1e3:.4g} ms, {impl.encoder_bits}-bit encoders, "
-        f"stiffness +-{t.stiffness:.0%}, motor inertia +-{t.motor_inertia:.0%}, link inertia "
-        f"+-{t.link_inertia:.0%}, sampled decay >= {impl.min_decay_rate:g} 1/s"
+        f"stiffness +-{t.stiffness * 100:g}%, motor inertia +-{t.motor_inertia * 100:g}%, link "
+        f"inertia +-{t.link_inertia * 100:g}%, sampled decay >= {impl.min_decay_rate:g} 1/s"
     )

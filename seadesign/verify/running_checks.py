@@ -10,9 +10,11 @@
   corner of the tolerance box with the worst delay, the assumptions' encoders and velocity
   estimation (``seadesign.sim.bench``), on a default reference (position: a step, then a sine
   starting with a velocity the link does not have; force: stepped sines against a fixed
-  environment); its figures are held to the certificate: no divergence, the error after each
-  step settled to ``SETTLED_FRACTION`` within the time the certified decay rate allows, and the
-  torque within the limit.
+  environment); its figures are held to the certificate: no divergence; position: the error at
+  the end of each phase (after the time the certified decay rate allows) within
+  ``SETTLED_FRACTION``, and the torque the measurement errors command (``loop_figures``)
+  within a third of the torque limit; force: the measured gain within
+  ``RESPONSE_AGREEMENT_DB`` of the sampled loop's prediction.
 """
 
 from __future__ import annotations
@@ -26,15 +28,10 @@ from seadesign.spec.spec import Spec
 from seadesign.verify.check import Check
 
 
-def _design_poles(doc: dict[str, Any], i: int) -> list[complex]:
-    poles = doc["joints"][i]["margins"]["analysis_closed_loop_poles"]
-    return [complex(float(a), float(b)) for a, b in poles]
-
-
 def check_sampled(doc: dict[str, Any], i: int, spec: Spec, joint: DiscreteJoint) -> Check:
     """The sampled-loop certificate recomputed from the exported matrices."""
     j = spec.joints[i]
-    cert = certify(joint, j.nominal, j.implementation, _design_poles(doc, i))
+    cert = certify(joint, j.nominal, j.implementation)
     stored = (doc["joints"][i].get("sampled_loop") or {}).get("fragile", False)
     detail = cert.summary()
     if stored:
@@ -74,7 +71,7 @@ def check_running(
 
     j = spec.joints[i]
     impl = j.implementation
-    cert = certify(joint, j.nominal, impl, _design_poles(doc, i))
+    cert = certify(joint, j.nominal, impl)
     p, delay = cert.worst_parameters, cert.worst_delay
     T = joint.sample_time
     ctrl = CompiledController(name, [joint], "float32")
