@@ -27,7 +27,7 @@ from seadesign.design.sampled import SampledCertificate, certify
 from seadesign.design.saturation import torque_limit_certificate
 from seadesign.errors import DesignError
 from seadesign.spec.implementation import Implementation, Tolerance, describe_implementation
-from seadesign.spec.spec import Spec, validate_spec
+from seadesign.spec.spec import Spec, round_down, validate_spec
 
 #: What ``robust_design`` does with a joint whose sampled loop does not hold.
 POLICIES = ("refuse", "adjust", "fragile")
@@ -49,30 +49,30 @@ def sampled_certificate(jd: JointDesign, sample_time: float) -> SampledCertifica
     return certify(dj, j.nominal, j.implementation)
 
 
-def _round_down(x: float) -> float:
-    scale = 10.0 ** (math.floor(math.log10(x)) - ADJUST_DIGITS + 1)
-    return math.floor(x / scale * (1 + 1e-12)) * scale
-
-
 def scaled_spec(spec: Spec, index: int, s: float) -> tuple[Spec, dict[str, float]]:
     """``spec`` with joint ``index``'s ``max_natural_frequency`` and observer poles scaled by
     ``s`` (rounded down to ``ADJUST_DIGITS`` digits); returns the spec and the new values."""
     data: dict[str, Any] = copy.deepcopy(spec.data)
     j = data["joints"][index]
-    w = _round_down(s * j["design"]["max_natural_frequency"])
+    w = round_down(s * j["design"]["max_natural_frequency"], ADJUST_DIGITS)
     j["design"]["max_natural_frequency"] = w
     obs = j["observer"]
     changed = {"design.max_natural_frequency": w}
     if "bandwidth" in obs:
-        obs["bandwidth"] = _round_down(s * obs["bandwidth"])
+        obs["bandwidth"] = round_down(s * obs["bandwidth"], ADJUST_DIGITS)
         changed["observer.bandwidth"] = obs["bandwidth"]
     else:
         poles: list[Any] = []
         for p in obs["poles"]:
             if isinstance(p, dict):
-                poles.append({"re": -_round_down(-s * p["re"]), "im": _round_down(s * p["im"])})
+                poles.append(
+                    {
+                        "re": -round_down(-s * p["re"], ADJUST_DIGITS),
+                        "im": round_down(s * p["im"], ADJUST_DIGITS),
+                    }
+                )
             else:
-                poles.append(-_round_down(-s * p))
+                poles.append(-round_down(-s * p, ADJUST_DIGITS))
         obs["poles"] = poles
         changed["observer.fastest_pole"] = max(
             abs(complex(p["re"], p["im"])) if isinstance(p, dict) else abs(float(p)) for p in poles

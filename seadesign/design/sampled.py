@@ -140,6 +140,18 @@ def delayed_hold(A: Array, b: Array, T: float, delta: float) -> tuple[Array, Arr
     return E_T[:n, :n], E_new[:n, n], E_T[:n, n] - E_new[:n, n]
 
 
+def split_delay(delay: float, T: float) -> tuple[int, float]:
+    """``delay = m T + delta`` with ``0 < delta <= T`` (``delta = 0`` only for no delay): over
+    a period the motor sees ``u_{k-m-1}`` for ``delta`` and ``u_{k-m}`` for ``T - delta``."""
+    if delay < 0.0:
+        raise ValueError(f"delay must be >= 0, got {delay}")
+    m = math.floor(delay / T)
+    delta = delay - m * T
+    if m > 0 and delta <= 1e-12 * T:  # a whole number of samples: delta = T of m - 1
+        m, delta = m - 1, T
+    return m, delta
+
+
 @dataclass(frozen=True)
 class ControllerMap:
     """The controller as a linear system (``ProposedController.linear_map``)."""
@@ -182,12 +194,7 @@ def sampled_loop(
     act: Actuator, T: float, delay: float, ctrl: ControllerMap, impl: Implementation
 ) -> SampledLoop:
     """The exact discrete closed loop of the module docstring."""
-    if delay < 0.0:
-        raise ValueError(f"delay must be >= 0, got {delay}")
-    m = math.floor(delay / T)
-    delta = delay - m * T
-    if m > 0 and delta <= 1e-12 * T:  # a whole number of samples: delta = T of m - 1
-        m, delta = m - 1, T
+    m, delta = split_delay(delay, T)
     Phi, G_new, G_old = delayed_hold(act.A, act.b, T, delta)
     n = act.A.shape[0]
     nd = m + 1

@@ -18,10 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.design.sampled import Actuator, delayed_hold
+from seadesign.design.sampled import Actuator, delayed_hold, split_delay
 from seadesign.results import Controller
 from seadesign.sim.sensors import SensorModel, Sensors
 from seadesign.spec.implementation import Implementation
+from seadesign.spec.references import sample
+from seadesign.spec.scenarios import Reference
 
 Array = NDArray[np.float64]
 
@@ -53,34 +55,10 @@ class BenchRun:
     output: Array  # controlled output: link angle (rad) or spring torque (N m)
 
 
-def _smooth_step(t: Array, t0: float, duration: float, amplitude: float) -> Array:
-    """C4-smooth step (9th-order polynomial) and its first four derivatives, (N, 5)."""
-    s = np.clip((t - t0) / duration, 0.0, 1.0)
-    inside = ((t - t0) > 0) & ((t - t0) < duration)
-    c = np.array([126.0, -420.0, 540.0, -315.0, 70.0])  # s^5 .. s^9
-    powers = np.arange(5, 10)
-    out = np.zeros((t.size, 5))
-    out[:, 0] = amplitude * np.sum(c[:, None] * s[None, :] ** powers[:, None], axis=0)
-    for d in range(1, 5):
-        coef = c.copy()
-        pw = powers.copy().astype(float)
-        for _ in range(d):
-            coef = coef * pw
-            pw = pw - 1
-        val = np.sum(coef[:, None] * np.where(s > 0, s, 0.0)[None, :] ** pw[:, None], axis=0)
-        out[:, d] = np.where(inside, amplitude * val / duration**d, 0.0)
-    return out
-
-
-def _sine(t: Array, t0: float, amplitude: float, hz: float) -> Array:
-    w = 2.0 * math.pi * hz
-    a = w * (t - t0)
-    out = np.zeros((t.size, 5))
-    on = t >= t0
-    terms = (np.sin(a), w * np.cos(a), -(w**2) * np.sin(a), -(w**3) * np.cos(a), w**4 * np.sin(a))
-    for d, v in enumerate(terms):
-        out[:, d] = np.where(on, amplitude * v, 0.0)
-    return out
+def _sine_from(t: Array, t0: float, amplitude: float, hz: float) -> Array:
+    """A sine of zero phase at ``t0`` and its derivatives (``references.sample``), zero before."""
+    ref = Reference(type="sine", amplitude=amplitude, frequency=hz)
+    return np.where((t >= t0)[:, None], sample(ref, t - t0, 0.0), 0.0)
 
 
 def phase_length(impl: Implementation) -> float:
@@ -92,8 +70,10 @@ def position_references(T: float, impl: Implementation) -> tuple[Array, Array, l
     L = phase_length(impl)
     N = math.floor(2 * L / T + 1e-9) + 1
     t = np.arange(N, dtype=np.float64) * T
-    R = _smooth_step(t, 0.0, STEP_TRANSITION, STEP_AMPLITUDE)
-    R += _sine(t, L, STEP_AMPLITUDE, SINE_FREQUENCY)
+    step = Reference(
+        type="step", start=0.0, steps=((0.0, STEP_AMPLITUDE),), transition=STEP_TRANSITION
+    )
+    R = sample(step, t, 0.0) + _sine_from(t, L, STEP_AMPLITUDE, SINE_FREQUENCY)
     return t, R, [L, 2 * L]
 
 
@@ -119,7 +99,7 @@ def force_references(
     R = np.zeros((N, 5))
     for f, a, b in segs:
         on = (t >= a) & (t < b)
-        R[on, :3] = _sine(t[on], a, amp, f)[:, :3]
+        R[on, :3] = _sine_from(t[on], a, amp, f)[:, :3]
     return t, R, segs, amp
 
 
@@ -136,10 +116,7 @@ def run(
     torque computed at sample k reaches the motor ``delay`` later and is then held."""
     N = R.shape[0]
     n = act.A.shape[0]
-    m = math.floor(delay / T)
-    delta = delay - m * T
-    if m > 0 and delta <= 1e-12 * T:
-        m, delta = m - 1, T
+    m, delta = split_delay(delay, T)
     Phi, G_new, G_old = delayed_hold(act.A, act.b, T, delta)
     sensors = Sensors(SensorModel.of([impl]), 1, T, N)
     x = np.zeros(n)

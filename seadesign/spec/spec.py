@@ -427,7 +427,7 @@ def _check_joint(
         )
 
 
-def _round_down(x: float, digits: int = 3) -> float:
+def round_down(x: float, digits: int = 3) -> float:
     """``x`` rounded towards zero to ``digits`` significant digits (a limit safe to follow)."""
     if x <= 0:
         return x
@@ -445,8 +445,8 @@ def _check_rate(
                 path,
                 f"sample_time {sample_time:g} s cannot support {what} {omega:g} rad/s: need "
                 f"|pole| * sample_time <= {MAX_POLE_SAMPLE_PRODUCT:g} "
-                f"(sample_time <= {_round_down(MAX_POLE_SAMPLE_PRODUCT / omega):g} s, or a slower "
-                f"pole <= {_round_down(MAX_POLE_SAMPLE_PRODUCT / sample_time):g} rad/s), got "
+                f"(sample_time <= {round_down(MAX_POLE_SAMPLE_PRODUCT / omega):g} s, or a slower "
+                f"pole <= {round_down(MAX_POLE_SAMPLE_PRODUCT / sample_time):g} rad/s), got "
                 f"{product:.6g}",
             )
         )

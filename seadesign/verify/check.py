@@ -35,6 +35,7 @@ class Session:
         self.designs = Designs(spec)
         self._setup: dict[str, tuple[Any, Any]] = {}
         self._python: dict[str, Any] = {}
+        self._sampled: dict[int, Any] = {}
         self.c_metrics: dict[str, dict[str, Any]] = {}
 
     def setup(self, sc: Any) -> tuple[Any, Any]:
@@ -45,6 +46,15 @@ class Session:
             d = self.designs.for_scenario(sc)
             self._setup[sc.name] = (d, build_plant(d.spec, sc))
         return self._setup[sc.name]
+
+    def sampled(self, i: int, joint: Any) -> Any:
+        """The sampled-loop certificate of joint ``i`` from its exported matrices (once)."""
+        from seadesign.design.sampled import certify
+
+        if i not in self._sampled:
+            j = self.spec.joints[i]
+            self._sampled[i] = certify(joint, j.nominal, j.implementation)
+        return self._sampled[i]
 
     def python_run(self, sc: Any) -> Any:
         """The Python reference controller's closed loop of a scenario."""

@@ -72,7 +72,7 @@ def verify(
     joints = discrete_joints(doc)
     for i, joint in enumerate(joints):
         checks.append(
-            timed(f"sampled[{i}]", lambda i=i, joint=joint: check_sampled(doc, i, spec, joint))
+            timed(f"sampled[{i}]", lambda i=i, joint=joint: check_sampled(doc, i, session, joint))
         )
     tmp = tempfile.TemporaryDirectory(prefix="seadesign-verify-")
     root = out if out is not None else Path(tmp.name)
@@ -122,7 +122,7 @@ def verify(
             checks.append(
                 timed(
                     f"running[{i}]",
-                    lambda i=i, joint=joint: check_running(doc, i, spec, joint, name),
+                    lambda i=i, joint=joint: check_running(i, session, joint, name),
                 )
             )
         for sc in spec.scenarios:

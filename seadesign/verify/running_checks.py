@@ -23,15 +23,13 @@ import math
 from typing import Any
 
 from seadesign.design.controller import DiscreteJoint
-from seadesign.design.sampled import certify
-from seadesign.spec.spec import Spec
-from seadesign.verify.check import Check
+from seadesign.verify.check import Check, Session
 
 
-def check_sampled(doc: dict[str, Any], i: int, spec: Spec, joint: DiscreteJoint) -> Check:
+def check_sampled(doc: dict[str, Any], i: int, session: Session, joint: DiscreteJoint) -> Check:
     """The sampled-loop certificate recomputed from the exported matrices."""
-    j = spec.joints[i]
-    cert = certify(joint, j.nominal, j.implementation)
+    j = session.spec.joints[i]
+    cert = session.sampled(i, joint)
     stored = (doc["joints"][i].get("sampled_loop") or {}).get("fragile", False)
     detail = cert.summary()
     if stored:
@@ -57,9 +55,7 @@ QUANTUM_COUNTS = 4.0
 RESPONSE_AGREEMENT_DB = 1.0
 
 
-def check_running(
-    doc: dict[str, Any], i: int, spec: Spec, joint: DiscreteJoint, name: str
-) -> Check:
+def check_running(i: int, session: Session, joint: DiscreteJoint, name: str) -> Check:
     """The compiled (float32) controller of joint ``i`` on its bench, under the assumptions."""
     import numpy as np
 
@@ -69,9 +65,9 @@ def check_running(
     from seadesign.embedded.sil import CompiledController
     from seadesign.sim import bench
 
-    j = spec.joints[i]
+    j = session.spec.joints[i]
     impl = j.implementation
-    cert = certify(joint, j.nominal, impl)
+    cert = session.sampled(i, joint)
     p, delay = cert.worst_parameters, cert.worst_delay
     T = joint.sample_time
     ctrl = CompiledController(name, [joint], "float32")
