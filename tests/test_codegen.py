@@ -319,3 +319,45 @@ def test_per_joint_flags_name_the_joint_that_saturated() -> None:
         assert list(c.flags) == list(prog.flags) == [FLAG_SATURATED, 0, 0]
         assert c.returned == FLAG_SATURATED
     assert c._joint_flags(c._state, 3) == 0 and c._joint_flags(c._state, -1) == 0
+
+
+def test_observer_channels_share_a_loop_only_in_a_kernel_of_one_joint(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """bench_sea's kernel (one joint) computes both observer channels in one loop, reading the
+    Phi block they share once (float32); planar3 forced into the loop layout (one kernel for three
+    joints, whose float64 Phi blocks differ in the last bits between channels) keeps two
+    loops. Both equal the interpreted program bit for bit."""
+    from seadesign.design.controller import discretise
+    from seadesign.design.pipeline import design
+    from seadesign.embedded.codegen import emit
+    from seadesign.embedded.codegen.program import ProgramController
+    from seadesign.embedded.sil import CompiledController
+    from seadesign.spec.spec import load_spec
+
+    # Paired: 8 coefficients of the matched row and the mismatched row's own 4 per iteration.
+    paired = "q[2] * z5 + q[8] * wp"
+    rng = np.random.default_rng(7)
+    for name, forced, expect_pair in (("bench_sea", False, True), ("planar3", True, False)):
+        spec = load_spec(SPECS / f"{name}.yaml")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            d = design(spec, workers=1)
+        joints = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
+        if forced:
+            monkeypatch.setattr(emit, "uses_loops", lambda prog, users: True)
+        n = len(joints)
+        for prec in ("float32", "float64"):
+            _, c = emit.render(spec.name, joints, prec, "x", "x")
+            assert c.count("/* Kernel ") == 1 and "(position, loops)" in c
+            if prec == "float32":  # float64's Phi blocks may differ in the last bits
+                assert (paired in c) == expect_pair
+            compiled = CompiledController(spec.name, joints, prec, c)
+            prog = ProgramController(joints, prec)
+            y = rng.normal(scale=0.01, size=4 * n)
+            for ctrl in (compiled, prog):
+                ctrl.reset(y)
+            for _ in range(200):
+                y = y + rng.normal(scale=1e-3, size=4 * n)
+                r = rng.normal(scale=0.01, size=5 * n)
+                assert np.array_equal(compiled.step(y, r), prog.step(y, r))

@@ -69,3 +69,27 @@ def test_bound_holds_at_the_spec_disturbance_bounds(bench_dict: dict[str, Any]) 
     jd = _joint(bench_dict, "position", (1000.0, 1000.0), (0.0, 0.0))
     ok, worst, bound = bound_holds(jd)
     assert ok and 0 < worst <= bound
+
+
+def test_cancelled_gains_are_exact_zeros_and_others_are_kept() -> None:
+    """``law._cancelled``: a sum whose terms cancel to round-off becomes an exact zero (no term
+    in the exported C); a small gain that is meant to be there, a zero and a large one stay."""
+    from seadesign.design.law import CANCELLATION_RTOL, _cancelled
+
+    terms = np.array([[1e-6, -1e-6 + 4e-22, 0.0], [2.78, 0.0, 0.0], [1e-9, 0.0, 0.0]])
+    total, magnitude = terms.sum(axis=1), np.abs(terms).sum(axis=1)
+    total = np.append(total, [0.0, 1e-10])
+    magnitude = np.append(magnitude, [0.0, 1.0])
+    out = _cancelled(total, magnitude)
+    assert out[0] == 0.0 and abs(total[0]) <= CANCELLATION_RTOL * magnitude[0]
+    assert out[1] == 2.78 and out[2] == 1e-9 and out[3] == 0.0 and out[4] == 1e-10
+
+
+def test_force_joint_feedforward_has_no_round_off_gain(bench_dict: dict[str, Any]) -> None:
+    """A force joint's gain on the mismatched estimate's rate cancels exactly (analytically
+    zero; 4e-22 of round-off before): the law holds 0.0 there, and the error system still
+    matches a simulation (``test_error_system_matches_simulation_and_bound_holds``)."""
+    jd = _joint(bench_dict, "force", (1000.0, 1000.0), (0.0, 0.0))
+    fd = jd.law.Fd
+    assert fd[4] == 0.0, fd
+    assert np.count_nonzero(fd) >= 2

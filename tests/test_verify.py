@@ -210,9 +210,29 @@ FLASH_PER_JOINT = 1024
 INSTRUCTIONS_PER_JOINT = 400
 
 
-def test_single_joint_controller_fits_the_flash_budget_on_cortex_m4(tmp_path: Path) -> None:
-    """bench_sea: one joint, so its kernel is printed as loops over its table (straight-line
-    code no other joint shares: ~1.4 KiB); it must fit 1 KiB of flash, stay within 400
+def _single_joint_spec(kind: str, tmp_path: Path) -> Path:
+    """A bundled single-joint spec, or a spec of bench_force's force joint alone."""
+    if kind != "force_alone":
+        return SPECS / f"{kind}.yaml"
+    import yaml
+
+    data = yaml.safe_load((SPECS / "bench_force.yaml").read_text())
+    data["name"], data["joints"] = "force_alone", data["joints"][:1]
+    path = tmp_path / "force_alone.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("kind", "mode"),
+    [("bench_sea", "position"), ("bench_scenarios", "position"), ("force_alone", "force")],
+)
+def test_single_joint_controller_fits_the_flash_budget_on_cortex_m4(
+    kind: str, mode: str, tmp_path: Path
+) -> None:
+    """One joint, so its kernel is printed as loops over its table (straight-line code no other
+    joint shares: 1.1-1.3 KiB): a position joint, one with a torque limit (the clip), and a force
+    joint (the generator, the most terms) must each fit 1 KiB of flash, stay within 400
     instructions per step and equal the interpreted program bit for bit on the M4."""
     from seadesign.embedded.pil.run import available, run_pil
 
@@ -222,10 +242,11 @@ def test_single_joint_controller_fits_the_flash_budget_on_cortex_m4(tmp_path: Pa
     from seadesign.embedded.codegen.program import ProgramController
 
     assert FLASH_BUDGET_PER_JOINT == FLASH_PER_JOINT
+    spec_path = _single_joint_spec(kind, tmp_path)
     res = CliRunner().invoke(
-        app, ["synth", str(SPECS / "bench_sea.yaml"), "-o", str(tmp_path / "d"), "--no-report"]
+        app, ["synth", str(spec_path), "-o", str(tmp_path / "d"), "--no-report"]
     )
-    assert res.exit_code == 0
+    assert res.exit_code == 0, res.output
     doc = json.loads((tmp_path / "d" / "design.json").read_text())
     spec = _spec(doc)
     joints = discrete_joints(doc)
@@ -233,7 +254,7 @@ def test_single_joint_controller_fits_the_flash_budget_on_cortex_m4(tmp_path: Pa
     Y, R = trajectory(spec, 1)
     Y, R = Y[:300], R[:300]
     h, c = render(spec.name, joints, "float32", "x", "x")
-    assert "(position, loops)" in c
+    assert f"({mode}, loops)" in c
     pil = run_pil(spec.name, h, c, Y, R, tmp_path / "pil")
     prog = ProgramController(joints, "float32")
     prog.reset(Y[0])

@@ -150,6 +150,21 @@ def _flat_reference(model: JointModel, mode: Mode, reg: Regulariser) -> tuple[Ar
     return Pr, Pg, Pd
 
 
+#: A gain that sums terms of opposite sign to less than this fraction of the terms' magnitude
+#: is round-off of an exact cancellation (a force joint's ``Fd`` for the mismatched estimate's
+#: rate: 4e-22 from terms of order 1e-6, about 4e-16 of them) and is set to zero. float64 sums
+#: of a handful of products are accurate to a few 1e-16 of their magnitude; a gain that is
+#: meant to be there is many orders above 1e-12 of its terms. An exact zero prints no term in
+#: the exported C (a multiply, an add and a coefficient fewer).
+CANCELLATION_RTOL = 1e-12
+
+
+def _cancelled(total: Array, magnitude: Array) -> Array:
+    """``total`` with the entries that are round-off of a cancellation (``CANCELLATION_RTOL``
+    of ``magnitude``, the sum of the terms' absolute values) set to exactly zero."""
+    return np.where(np.abs(total) <= CANCELLATION_RTOL * magnitude, 0.0, total)
+
+
 def control_law(
     model: JointModel, K: Array, mode: Mode, reg: Regulariser = Regulariser()
 ) -> ControlLaw:
@@ -166,9 +181,11 @@ def control_law(
     k_ref = K - model.a_c
     ff = Gd[2][1] + Gd[1][2] + Gd[0][3]
     Fx = -K @ model.T
-    Fr = Pr[4] + k_ref @ Xr
-    Fg = Pg[4] + k_ref @ Xg
-    Fd = Pd[4] + ff + k_ref @ Xd
+    Fr = _cancelled(Pr[4] + k_ref @ Xr, np.abs(Pr[4]) + np.abs(k_ref) @ np.abs(Xr))
+    Fg = _cancelled(Pg[4] + k_ref @ Xg, np.abs(Pg[4]) + np.abs(k_ref) @ np.abs(Xg))
+    Fd = _cancelled(
+        Pd[4] + ff + k_ref @ Xd, np.abs(Pd[4]) + np.abs(ff) + np.abs(k_ref) @ np.abs(Xd)
+    )
     if mode is Mode.FORCE:  # g' = [phi1, phi2, 0]
         zero = np.zeros((1, N_GENERATOR))
         Ag = np.vstack([Pg[1:3], zero])

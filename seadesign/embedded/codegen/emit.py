@@ -43,9 +43,9 @@ from seadesign.embedded.codegen.kernels import (
     observer_function,
     observer_key,
     program_rows,
-    term_kind,
 )
 from seadesign.embedded.codegen.program import JointProgram, joint_program
+from seadesign.embedded.codegen.runs import term_kind
 
 #: The flags the exported code must compile under without a warning (and what SIL builds use):
 #: C99, all warnings as errors, no multiply-add contraction (results match the interpreted
@@ -56,16 +56,17 @@ STRICT_CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", 
 #: Flash per joint the exported controller is laid out for (README: 1 KiB per joint on the
 #: Cortex-M4F, float32).
 FLASH_BUDGET_PER_JOINT = 1024
-#: Size model of a straight-line kernel on the Cortex-M4F (GCC -O2, Thumb-2), fitted to the
-#: PIL builds (bench_sea: 1396 B, one joint; planar3: 767 B/joint, three joints): a table term
-#: costs 12 B of code (coefficient load, multiply, add: three 32-bit FP instructions) and its
-#: 4 B table word, a +-1 term 8 B of code; the rest of the step and reset kernels (finiteness
-#: check, state copies, prologues, the first-step branch) about 200 B; a kernel that several
-#: joints share is not inlined, and each joint's call and pointer-relative code cost ~100 B.
-STRAIGHT_BYTES_PER_TERM = 12
-STRAIGHT_BYTES_PER_UNIT_TERM = 8
+#: Size model of a straight-line kernel on the Cortex-M4F (GCC -Os, Thumb-2, the PIL build),
+#: fitted to the PIL builds (one joint: bench_sea 1148 B, a force joint alone 1300 B; planar3:
+#: 681 B/joint, three joints): a table term costs 9 B of code (coefficient load and a
+#: multiply-accumulate) and its 4 B table word, a +-1 term 4 B of code; the rest of the step
+#: and reset kernels (finiteness check, state copies, prologues, the first-step branch) about
+#: 200 B; a kernel that several joints share is not inlined, and each joint's call and
+#: pointer-relative code cost ~110 B.
+STRAIGHT_BYTES_PER_TERM = 9
+STRAIGHT_BYTES_PER_UNIT_TERM = 4
 KERNEL_BYTES = 200
-SHARED_CALL_BYTES = 100
+SHARED_CALL_BYTES = 110
 TABLE_BYTES_PER_COEFFICIENT = 4
 
 

@@ -16,6 +16,18 @@ from typing import Any
 import numpy as np
 
 from seadesign.embedded.codegen.program import DEFLECTION, JointProgram, Terms, uses
+from seadesign.embedded.codegen.runs import (
+    GATHER_LOOP_MIN,
+    INDEXED,
+    SEGMENT_MIN,
+    _operand,
+    gathers,
+    k_index,
+    paired,
+    runs,
+    segments,
+    term_kind,
+)
 
 
 @dataclass(frozen=True)
@@ -41,32 +53,6 @@ class Target:
         if "." not in text and "e" not in text and "inf" not in text:
             text += ".0"
         return text
-
-
-def _operand(name: str) -> str:
-    """C expression of a program operand inside a kernel (``j`` the joint's state, ``y``, ``r``
-    its slices of the inputs). The new observer and generator states ``zn``, ``gn`` are
-    written over the stored ones (``kernel``)."""
-    arrays = (("zn", "j->z"), ("gn", "j->g"), ("xp", "j->xp"), ("rp", "j->rp"), ("dp", "j->dp"))
-    for prefix, c in arrays:
-        if name.startswith(prefix):
-            return f"{c}[{name[len(prefix) :]}]"
-    if name == "up":
-        return "j->up"
-    if name in DEFLECTION:
-        return name
-    head, k = name[0], name[1:]
-    return {"z": f"j->z[{k}]", "g": f"j->g[{k}]", "d": f"d[{k}]", "y": f"y[{k}]", "r": f"r[{k}]"}[
-        head
-    ]
-
-
-def term_kind(c: Any) -> str:
-    """How a coefficient is printed: multiplying by +-1 is exact in IEEE arithmetic, so those
-    print as the operand (or its negation) - no load, no multiply - and the interpreted program,
-    which computes ``c * a``, gets the same bits. Every other coefficient is read from the
-    joint's table."""
-    return "+" if float(c) == 1.0 else ("-" if float(c) == -1.0 else "c")
 
 
 @dataclass(frozen=True)
@@ -146,23 +132,91 @@ class _Reader:
 
     def stage(self, out: str, rows: Sequence[Terms], indent: str) -> list[str]:
         """``out[i] = <sum of row i>`` for every row, a loop over each run of rows that
-        ``_runs`` groups (one row's code, the table read through ``q``)."""
+        ``runs`` groups (one row's code, the table read through ``q``); in a kernel of one
+        joint (``literals``), two runs that ``paired`` matches share one loop, the second's
+        coefficients equal to the first's read once (the observer's two channels: one Phi
+        block; PIL -Os: -52 B and -13 instructions for bench_sea)."""
         lines: list[str] = []
-        runs = _runs(rows, self.operand) if self.loops else [(i, 1, []) for i in range(len(rows))]
-        for start, count, ops in runs:
+        groups = runs(rows, self.operand) if self.loops else [(i, 1, []) for i in range(len(rows))]
+        n = 0
+        while n < len(groups):
+            start, count, ops = groups[n]
             if count == 1:
                 lines.append(f"{indent}{out}[{start}] = {self.sum(rows[start])};")
+                n += 1
                 continue
-            m = sum(1 for c, _ in rows[start] if term_kind(c) == "c")
-            first = self.read(
-                [c for row in rows[start : start + count] for c, _ in row if term_kind(c) == "c"]
-            )
+            second = groups[n + 1] if n + 1 < len(groups) else None
+            # Only in a kernel of one joint: whether two runs pair depends on the coefficients'
+            # values (the channels' Phi blocks are equal in float32, not always in float64),
+            # and joints that share a kernel or an observer function must read alike.
+            pair = self.literals and second is not None
+            shared = paired(rows, groups[n], second, out) if pair and second else None
+            a = [i for i, (c, _) in enumerate(rows[start]) if term_kind(c) == "c"]
+            if shared is None or second is None:
+                block = [
+                    [c for c, _ in rows[start + k] if term_kind(c) == "c"] for k in range(count)
+                ]
+            else:
+                own = [t for t in range(len(rows[second[0]])) if t not in shared]
+                own = [t for t in own if term_kind(rows[second[0]][t][0]) == "c"]
+                block = [
+                    [rows[start + k][t][0] for t in a] + [rows[second[0] + k][t][0] for t in own]
+                    for k in range(count)
+                ]
+            first = self.read([c for b in block for c in b])
             lines.append(f"{indent}for (k = 0; k < {count}; ++k) {{")
-            lines.append(f"{indent}    const {self.t.ctype} *q = c + {first} + {m} * k;")
+            lines.append(
+                f"{indent}    const {self.t.ctype} *q = c + {first} + {len(block[0])} * k;"
+            )
             body = self.sum(rows[start], ops, lambda i: f"q[{i}]")
-            idx = f"{start} + k" if start else "k"
-            lines.append(f"{indent}    {out}[{idx}] = {body};")
+            lines.append(f"{indent}    {out}[{k_index(start)}] = {body};")
+            if shared is not None and second is not None:
+                b_table = [t for t, (c, _) in enumerate(rows[second[0]]) if term_kind(c) == "c"]
+                index = {t: (a.index(t) if t in shared else len(a) + own.index(t)) for t in b_table}
+                reads = [f"q[{index[t]}]" for t in b_table]
+                body = self.sum(rows[second[0]], second[2], reads.__getitem__)
+                lines.append(f"{indent}    {out}[{k_index(second[0])}] = {body};")
+                n += 1
             lines.append(f"{indent}}}")
+            n += 1
+        return lines
+
+    def gathered(self, out: str, terms: Terms, indent: str) -> list[str]:
+        """``out = <sum>`` as one loop over a local copy of its operands (``op``) and the
+        coefficients in the table: ``out = c0 op0``, then ``out = out + ck opk`` left to right,
+        the order of the expression. A +-1 term reads +-1 from the table: the product is then
+        exact, so the sum has the same bits as ``out + a`` or ``out - a``. The copies of runs of
+        one array are loops. Smaller than a literal per term where one joint has the kernel
+        (about 4 B a term instead of 16, for about 5 instructions a term more)."""
+        ops = [self.operand(a) for _, a in terms]
+        lines = [f"{indent}{self.t.ctype} op[{len(terms)}];"]
+        n = 0
+        while n < len(terms):
+            m = INDEXED.fullmatch(terms[n][1])
+            end = n + 1
+            while m and m[1] not in ("w", "wp") and end < len(terms):
+                e = INDEXED.fullmatch(terms[end][1])
+                if not (e and e[1] == m[1] and int(e[2]) == int(m[2]) + end - n):
+                    break
+                end += 1
+            if end - n >= GATHER_LOOP_MIN:
+                base = ops[n][: ops[n].rindex("[")]
+                src = f"{base}[{k_index(int(m[2]))}]" if m else ""
+                lines.append(
+                    f"{indent}for (k = 0; k < {end - n}; ++k) {{ op[{k_index(n)}] = {src}; }}"
+                )
+            else:
+                lines += [f"{indent}op[{i}] = {ops[i]};" for i in range(n, end)]
+            n = end
+        first = self.read(
+            [
+                c if term_kind(c) == "c" else type(c)(1.0 if term_kind(c) == "+" else -1.0)
+                for c, _ in terms
+            ]
+        )
+        lines.append(f"{indent}{out} = c[{first}] * op[0];")
+        body = f"{out} = {out} + c[{first} + k] * op[k];"
+        lines.append(f"{indent}for (k = 1; k < {len(terms)}; ++k) {{ {body} }}")
         return lines
 
     def statements(self, out: str, terms: Terms, indent: str) -> list[str]:
@@ -171,7 +225,7 @@ class _Reader:
         right (``out = out + c * a``, the order of the expression)."""
         if not self.loops or not terms:
             return [f"{indent}{out} = {self.sum(terms)};"]
-        loops = {start: length for start, length in _segments(terms)}
+        loops = {start: length for start, length in segments(terms)}
         if 0 in loops:  # the sum starts with its first product, not with 0 + it
             loops[1] = loops.pop(0) - 1
             if loops[1] < SEGMENT_MIN:
@@ -194,88 +248,6 @@ class _Reader:
             )
             n += length
         return lines
-
-
-_INDEXED = re.compile(r"([a-z]+)(\d+)")
-
-#: Shortest loop a loop layout prints: a loop over ``SEGMENT_MIN`` or more terms of one sum
-#: (consecutive elements of one array), over a run of rows with at least ``RUN_MIN_TERMS`` table
-#: terms each. Straight-line code costs 12 B per term (coefficient load, multiply, add: three
-#: 32-bit FP instructions), a loop about 20 B more once and 3 instructions per term more, and
-#: GCC -O2 unrolls shorter loops completely anyway (three iterations of a small body, measured)
-#: - then it also folds the coefficients into literal pools, storing them twice.
-SEGMENT_MIN = 4
-RUN_MIN_TERMS = 2
-
-
-def _segments(terms: Terms) -> list[tuple[int, int]]:
-    """``(start, length)`` of the runs ``statements`` loops over: table terms whose operands are
-    ``a{i}, a{i+1}, ...`` of one array, at least ``SEGMENT_MIN`` long."""
-    out: list[tuple[int, int]] = []
-    n = 0
-    while n < len(terms):
-        m = _INDEXED.fullmatch(terms[n][1])
-        end = n + 1
-        if m and term_kind(terms[n][0]) == "c" and m[1] not in ("w", "wp"):
-            while end < len(terms):
-                e = _INDEXED.fullmatch(terms[end][1])
-                if not (e and e[1] == m[1] and int(e[2]) == int(m[2]) + end - n):
-                    break
-                if term_kind(terms[end][0]) != "c":
-                    break
-                end += 1
-        if end - n >= SEGMENT_MIN:
-            out.append((n, end - n))
-        n = end
-    return out
-
-
-def _runs(rows: Sequence[Terms], operand: Any = _operand) -> list[tuple[int, int, list[str]]]:
-    """Consecutive rows that one loop body can compute: the same length and coefficient kinds,
-    and at each term either the same operand in every row or an array operand whose index steps
-    by one per row (``d[k] = zn[k] + c * y1``). ``(start, count, operand texts with k)``."""
-    out: list[tuple[int, int, list[str]]] = []
-    i = 0
-    while i < len(rows):
-        n = i + 1
-        ops: list[str] = []
-        while n < len(rows):
-            o = _loop_operands(rows[i : n + 1], operand)
-            if o is None:
-                break
-            ops, n = o, n + 1
-        if sum(1 for c, _ in rows[i] if term_kind(c) == "c") < RUN_MIN_TERMS:
-            out += [(k, 1, []) for k in range(i, n)]
-        else:
-            out.append((i, n - i, ops))
-        i = n
-    return out
-
-
-def _loop_operands(rows: Sequence[Terms], operand: Any = _operand) -> list[str] | None:
-    first = rows[0]
-    if any(len(r) != len(first) for r in rows):
-        return None
-    ops = []
-    for t, (c0, a0) in enumerate(first):
-        if any(term_kind(r[t][0]) != term_kind(c0) for r in rows):
-            return None
-        names = [r[t][1] for r in rows]
-        if all(a == a0 for a in names):
-            ops.append(operand(a0))
-            continue
-        if operand(a0) == a0:  # a local: no array to index
-            return None
-        m = [_INDEXED.fullmatch(a) for a in names]
-        if not all(m) or len({x[1] for x in m if x}) != 1:
-            return None
-        idx = [int(x[2]) for x in m if x]
-        if idx != list(range(idx[0], idx[0] + len(idx))):
-            return None
-        text = _operand(a0)
-        base = text[: text.rindex("[")]
-        ops.append(f"{base}[{idx[0]} + k]" if idx[0] else f"{base}[k]")
-    return ops
 
 
 def _deflections(rows: Sequence[Terms], indent: str, t: Target) -> list[str]:
@@ -403,7 +375,10 @@ def kernel(
         step.append("    }")
         R.scalars = set()
     step.append(f"    {{ {t.ctype} raw;")
-    step += R.statements("raw", prog.raw, "      ")  # Eqs. (15)-(16)
+    if loops and literals and gathers(prog.raw):  # Eqs. (15)-(16)
+        step += R.gathered("raw", prog.raw, "      ")
+    else:
+        step += R.statements("raw", prog.raw, "      ")
     if prog.limit is not None:
         lim = "@LIMIT@"  # the table entry after all the sums' (reset's come later)
         step.append(f"      {t.ctype} v = raw > {lim} ? {lim} : (raw < -{lim} ? -{lim} : raw);")

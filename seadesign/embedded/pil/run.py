@@ -1,11 +1,16 @@
 """Build the exported controller for an emulated Cortex-M4F and run it under QEMU.
 
-Cross-compiled with ``-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -O2
+Cross-compiled with ``-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -Os
 -ffp-contract=off`` (without the last flag GCC fuses multiply-adds on the M4 and the results
-stop matching an x86 float32 build), linked with newlib's semihosting (rdimon) and a minimal
-start-up, and run on QEMU's ``mps2-an386`` board. The harness reads the measurement and
-reference sequence from a host file through semihosting, steps the controller, and writes the
-torques and flags back; the caller compares them with the host float32 build bit for bit.
+stop matching an x86 float32 build; the VFPv4 ``vmla`` GCC still emits rounds the product
+before the add, the bits of a multiply and an add), linked with newlib's semihosting (rdimon)
+and a minimal start-up, and run on QEMU's ``mps2-an386`` board. ``-Os``, the usual firmware
+build, is smaller and executes fewer instructions than ``-O2`` for every bundled spec (PIL,
+per joint: bench_sea 852 B / 256 instructions against 968 B / 303; planar3 681 / 232 against
+767 / 284): the kernels are loops over tables, which ``-O2`` unrolls and peels. The harness
+reads the measurement and reference sequence from a host file through semihosting, steps the
+controller, and writes the torques and flags back; the caller compares them with the host
+float32 build bit for bit.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ CROSS_FLAGS = (
     "-mthumb",
     "-mfpu=fpv4-sp-d16",
     "-mfloat-abi=hard",
-    "-O2",
+    "-Os",
     "-std=c99",
     "-ffp-contract=off",
 )
