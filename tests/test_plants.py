@@ -144,6 +144,11 @@ def _chain_of(n: int) -> tuple[tuple[Link, ...], tuple[Actuator, ...]]:
     return links, tuple(dataclasses.replace(ACTUATORS3[0], link_damping=0.02) for _ in range(n))
 
 
+#: Central differences of g with step 1e-6 rad: truncation ~1e-12, round-off ~1e-16 / 1e-6
+#: relative, so agreement to 1e-7 of the largest entry.
+FD_RTOL = 1e-7
+
+
 @pytest.mark.parametrize("n", [3, 5])
 def test_mass_matrix_is_spd_and_matches_the_lagrangian_derivation(n: int) -> None:
     links, actuators = _chain_of(n)
@@ -167,6 +172,25 @@ def test_mass_matrix_is_spd_and_matches_the_lagrangian_derivation(n: int) -> Non
         x = np.concatenate([q, np.zeros(n), q, v, np.zeros(n)])
         am = free.derivative(x, np.zeros(n), w)[3 * n : 4 * n]
         assert _rel(M @ am, -h_ref.reshape(n)) <= ROUNDOFF_RTOL
+        # Coriolis and centrifugal torques: h - g of the Lagrangian derivation, quadratic in v.
+        c = arm.coriolis(q, v, w)
+        assert _rel(c, h_ref.reshape(n) - arm.gravity_torque(q, w)) <= ROUNDOFF_RTOL
+        np.testing.assert_allclose(arm.coriolis(q, 2.0 * v, w), 4.0 * c, rtol=1e-12, atol=1e-12)
+        g = arm.gravity_torque(q, w)
+        assert np.max(np.abs(arm.coriolis(q, np.zeros(n), w))) <= ROUNDOFF_RTOL * max(
+            1.0, float(np.max(np.abs(g)))
+        )
+        # Gravity stiffness: symmetric (g = dV/dq) and the derivative of g (central differences).
+        G = arm.gravity_stiffness(q, w)
+        assert _rel(G, G.T) <= ROUNDOFF_RTOL
+        h = 1e-6
+        fd = np.column_stack(
+            [
+                (arm.gravity_torque(q + h * e, w) - arm.gravity_torque(q - h * e, w)) / (2 * h)
+                for e in np.eye(n)
+            ]
+        )
+        assert _rel(G, fd) <= FD_RTOL
 
 
 def test_two_link_matches_closed_form() -> None:

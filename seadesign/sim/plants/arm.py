@@ -224,6 +224,22 @@ class Arm:
         """``g(qm) = dV/dqm`` (n), payload included."""
         return self._flat(self._sym.gravity(_vector(qm, self.n_joints, "qm"), self._w(payload)))
 
+    def coriolis(
+        self, qm: ArrayLike, vm: ArrayLike, payload: ArrayLike | None = None
+    ) -> Array:
+        """``C(qm, qm') qm'`` (n): Coriolis and centrifugal torques at link velocities ``vm``
+        (``M qm'' + C qm' + g = tau``), payload included."""
+        n = self.n_joints
+        return self._flat(
+            self._sym.coriolis(_vector(qm, n, "qm"), _vector(vm, n, "vm"), self._w(payload))
+        )
+
+    def gravity_stiffness(self, qm: ArrayLike, payload: ArrayLike | None = None) -> Array:
+        """``dg/dqm`` (n, n), payload included: what gravity adds to the link side's stiffness
+        when the arm is linearised at ``qm`` (``M dq'' + dg/dq dq = k (dqJ - dq)``)."""
+        G = self._sym.gravity_stiffness(_vector(qm, self.n_joints, "qm"), self._w(payload))
+        return np.array(G, dtype=np.float64)
+
     def points(self, qm: ArrayLike) -> Array:
         """Base, joints and tip in the plane, (n + 1, 2)."""
         return np.array(self._sym.kinematics(_vector(qm, self.n_joints, "qm"))[0])

@@ -56,7 +56,11 @@ class ArmSymbolic:
     * ``static_load(q, w) -> g(q) - J_tip^T F(q, 0)``: the spring torque that holds the arm at
       rest at ``q`` (contact included);
     * ``linearisation(q) -> A`` (5n, 5n): d x'/d x of the contact-free ODE at its static
-      equilibrium at ``q`` (no payload, zero velocities, spring deflection holding gravity).
+      equilibrium at ``q`` (no payload, zero velocities, spring deflection holding gravity);
+    * ``coriolis(q, v, w) -> C(q, v) v`` (n): the Coriolis and centrifugal torques, ``h - g``
+      of ``_chain`` at velocity ``v``;
+    * ``gravity_stiffness(q, w) -> dg/dq`` (n, n): symmetric, the stiffness gravity adds to the
+      linearised link side (``M dq'' + G dq = ...``; negative definite directions destabilise).
     """
 
     n: int
@@ -68,6 +72,8 @@ class ArmSymbolic:
     kinematics: ca.Function
     static_load: ca.Function
     linearisation: ca.Function
+    coriolis: ca.Function
+    gravity_stiffness: ca.Function
 
 
 def friction_torque(f: Friction, v: ca.SX) -> ca.SX:
@@ -392,8 +398,23 @@ def build_arm(p: ArmParameters) -> ArmSymbolic:
     rest = ca.vertcat(q + g0 / k, zeros, q, zeros, zeros)
     A = ca.substitute(ca.jacobian(free, x), ca.vertcat(x, u), ca.vertcat(rest, g0))
     linearisation = ca.Function("arm_linearisation", [q], [A], ["q"], ["A"])
+    v = ca.SX.sym("v", n)
+    _, bias = _chain(p, _pose(p, q, v), w, no_force)
+    coriolis = ca.Function("arm_c", [q, v, w], [bias - g], ["q", "v", "w"], ["c"])
+    G = ca.jacobian(g, q)
+    gravity_stiffness = ca.Function("arm_G", [q, w], [G], ["q", "w"], ["G"])
     return ArmSymbolic(
-        n, P, ode, outputs, mass_matrix, gravity, kinematics, static_load, linearisation
+        n,
+        P,
+        ode,
+        outputs,
+        mass_matrix,
+        gravity,
+        kinematics,
+        static_load,
+        linearisation,
+        coriolis,
+        gravity_stiffness,
     )
 
 
