@@ -92,8 +92,11 @@ implementation:
   link_angle_noise: 2.0e-6
   velocity: difference
   velocity_filter: 2000.0
-  seed: 1
-scenarios:
+  max_delay: 0.00025     # half a sample: with a whole sample of actuation delay the stretched
+  seed: 1                # arm's light link-side mode (1318 rad/s open loop) goes unstable on the
+scenarios:               # coupled arm (coupled check: +3.7 +/- 1345j 1/s; a kicked nonlinear
+                         # loop held at q = 0 grows to the torque limits), though every joint
+                         # alone holds it: stiff springs need a fast drive
   - name: regulation     # the paper's Fig. 3: steps at every joint, payloads added at 3 s
     duration: 10.0
     settle: 1.0

@@ -240,9 +240,7 @@ def test_coupled_arm_check_flags_the_planar3_design_unstable() -> None:
         warnings.simplefilter("ignore")
         run = run_scenarios(s, [s.scenarios[0]], ("proposed",))[0]
     assert run.coupling is not None and not run.coupling.stable
-    assert run.coupling.check.worst.real > 0
-    # The light direction of the arm is outside what a joint alone tolerates.
-    assert run.coupling.ratio_range[0] < run.coupling.tolerance[0]
+    assert run.coupling.worst.worst.real > 0 and run.coupling.least_damped.damping < 0
     assert max(m["saturation_time"] for m in run.metrics["joints"].values()) > 1.0
 
 

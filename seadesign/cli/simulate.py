@@ -131,9 +131,9 @@ def simulate(
             if r.coupling is not None and not r.coupling.stable:
                 err(
                     f"warning: {r.scenario.name}: the decentralised proposed design is unstable "
-                    f"on the coupled arm ({r.coupling.summary()}): each joint is designed for "
-                    "its own nominal link inertia, and the arm's inertia coupling breaks that "
-                    "assumption"
+                    f"on the coupled arm as it runs ({r.coupling.summary()}): each joint is "
+                    "designed for its own nominal link inertia, and the arm's inertia coupling "
+                    "breaks that assumption (seadesign verify says more)"
                 )
             err(
                 f"{r.scenario.name}/{r.result.controller}: {r.result.t[-1]:.3g} s simulated in "

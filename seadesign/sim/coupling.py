@@ -1,4 +1,10 @@
-"""Stability of the decentralised controllers on the coupled arm, linearised at a posture.
+"""Stability of the controllers on the coupled arm, linearised at a posture.
+
+``sampled_scan`` is the check that gates: the loop that runs (``arm_loop``: sampling, the
+actuation delay over ``[0, max_delay]``, the velocity estimators, gravity's stiffness, the
+payloads) at every posture a scenario visits, for any controller given as its linear map. The
+continuous ``coupled_check`` below is the paper's law alone and serves the diagnosis (the link
+inertia a joint tolerates, ``link_inertia_tolerance``).
 
 Each joint's controller is designed for the nominal single-joint model of Eq. (7); on an arm
 the links are coupled through the inertia matrix M(q) (relative joint angles make the distal
@@ -15,7 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from types import SimpleNamespace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -45,6 +51,8 @@ class CouplingCheck:
     stable: bool
     zero_modes: int = 0  # further eigenvalues at 0 (force joints: directions the free arm's
     # linearisation leaves undetermined without the contact), marginal, not counted
+    damping: float = math.nan  # the smallest damping ratio of the loop's modes (sampled check)
+    delay: float = 0.0  # the actuation delay of this loop (s; sampled check)
 
     @property
     def worst(self) -> complex:
@@ -288,3 +296,103 @@ def scan(d: Design, arm: Arm, postures: list[Posture]) -> CouplingScan:
         if unstable_alone
         else (max(t[0] for t in tol), min(t[1] for t in tol)),
     )
+
+
+#: Delays ``sampled_scan`` closes the loop with, as fractions of the largest ``max_delay`` of
+#: the joints (the ends, where the single-joint certificates find the worst case, and the middle).
+DELAY_FRACTIONS = (0.0, 0.5, 1.0)
+
+
+def proposed_linear_map(joints: list[Any]) -> Any:
+    """The paper's law of every joint as one ``arm_loop.LinearController``: the matrix the
+    exported step multiplies (``ProposedController.linear_map``), references at zero."""
+    from seadesign.design.controller import ProposedController
+    from seadesign.sim.arm_loop import LinearController
+
+    Ac, Bc, _, Cc, Dc, _ = ProposedController(joints).linear_map()
+    return LinearController(Ac, Bc, Cc, Dc)
+
+
+def marginal_modes(spec: Spec) -> int:
+    """Reference modes of force joints at z = 1 (the generator's anchor and, without a
+    regulariser spring, its link angle), which no check counts."""
+    return sum(
+        0 if j.mode is Mode.POSITION else (1 if j.force_regulariser[0] > 0 else 2)
+        for j in spec.joints
+    )
+
+
+def sampled_check(spec: Spec, controller: Any, arm: Arm, p: Posture, delay: float) -> CouplingCheck:
+    """The loop that runs at posture ``p`` with actuation ``delay`` (``arm_loop``)."""
+    from seadesign.sim.arm_loop import closed_loop, linearised_arm, modes
+
+    w = p.payload if arm.n_payloads else None
+    A, B = linearised_arm(
+        arm.params.actuators, arm.mass_matrix(p.q, w), arm.gravity_stiffness(p.q, w)
+    )
+    filters = [
+        j.implementation.velocity_filter if j.implementation.velocity == "difference" else None
+        for j in spec.joints
+    ]
+    Acl = closed_loop(A, B, spec.sample_time, delay, controller, filters)
+    found, _ = modes(Acl, spec.sample_time, marginal_modes(spec))
+    slow = [m for m in found if math.isfinite(m.s.real)]
+    return CouplingCheck(
+        posture=tuple(float(x) for x in p.q),
+        eigenvalues=tuple(m.s for m in slow[:4]),
+        stable=bool(max(abs(m.z) for m in found) < 1.0 - STABLE_RADIUS_MARGIN) if found else True,
+        damping=min((m.damping for m in found), default=1.0),
+        delay=delay,
+    )
+
+
+#: A loop is stable when its spectral radius is below 1 by at least this (round-off of the
+#: eigenvalue solver on ~60-state loops: ~1e-12; a real decay rate of 2e-9 / T is not stability
+#: anyone can use).
+STABLE_RADIUS_MARGIN = 1e-9
+
+
+@dataclass(frozen=True)
+class SampledScan:
+    """``sampled_check`` over a scenario's postures and the delays ``DELAY_FRACTIONS``."""
+
+    worst: CouplingCheck  # the slowest-decaying loop
+    least_damped: CouplingCheck  # the loop with the smallest damping ratio
+    time: float  # when the scenario reaches the worst posture
+    n_loops: int
+
+    @property
+    def stable(self) -> bool:
+        return self.worst.stable
+
+    def summary(self) -> str:
+        z, d = self.worst.worst, self.least_damped
+        return (
+            f"sampled loop (delay {1e3 * self.worst.delay:.3g} ms, gravity stiffness, "
+            f"{self.n_loops} postures x delays): slowest mode {z.real:.4g}{z.imag:+.4g}j 1/s at "
+            f"t = {self.time:.3g} s; least damping {d.damping:.3g}"
+        )
+
+
+def sampled_scan(spec: Spec, controller: Any, arm: Arm, postures: list[Posture]) -> SampledScan:
+    """``sampled_check`` at every posture and delay; the slowest and the least damped loop.
+    ``controller``: an ``arm_loop.LinearController``, or a function of the posture giving one
+    (a controller whose linearisation depends on where the arm is)."""
+    max_delay = max(j.implementation.max_delay for j in spec.joints)
+    worst: CouplingCheck | None = None
+    least: CouplingCheck | None = None
+    worst_t, count = 0.0, 0
+    for p in postures:
+        ctrl = controller(p) if callable(controller) else controller
+        for f in DELAY_FRACTIONS if max_delay > 0 else (0.0,):
+            chk = sampled_check(spec, ctrl, arm, p, f * max_delay)
+            count += 1
+            if worst is None or (chk.worst.real, not chk.stable) > (
+                worst.worst.real,
+                not worst.stable,
+            ):
+                worst, worst_t = chk, p.time
+            if least is None or chk.damping < least.damping:
+                least = chk
+    assert worst is not None and least is not None, "no postures"
+    return SampledScan(worst=worst, least_damped=least, time=worst_t, n_loops=count)

@@ -63,8 +63,8 @@ def markdown(spec: Spec, runs: list[Run]) -> str:
         if chk is not None:
             verdict = "stable" if chk.stable else "UNSTABLE"
             lines += [
-                "Linearised coupled arm along the scenario's postures with the proposed "
-                f"(decentralised) controllers: **{verdict}**; {chk.summary()}.",
+                "The proposed (decentralised) controllers on the coupled arm as they run "
+                f"(linearised along the scenario's postures): **{verdict}**; {chk.summary()}.",
                 "",
             ]
         lines += [

@@ -28,7 +28,7 @@ class Run:
     scenario: Scenario
     result: SimulationResult
     metrics: dict[str, Any]
-    coupling: Any = None  # coupling.CouplingScan of the proposed design (arm scenarios)
+    coupling: Any = None  # coupling.SampledScan of the proposed design (arm scenarios)
 
 
 class Designs:
@@ -75,9 +75,12 @@ def run_scenarios(
         plant = build_plant(d.spec, sc)
         check = None
         if len(plant.arms) == 1 and len(d.joints) > 1:
-            from seadesign.sim.coupling import scan, scenario_postures
+            from seadesign.sim.coupling import proposed_linear_map, sampled_scan, scenario_postures
 
-            check = scan(d, plant.arms[0], scenario_postures(d.spec, sc))
+            joints = [discretise(jd, d.spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
+            check = sampled_scan(
+                d.spec, proposed_linear_map(joints), plant.arms[0], scenario_postures(d.spec, sc)
+            )
         for name in controllers:
             ctrl = make_controller(name, d)
             label = f"{sc.name}/{name}"
@@ -115,12 +118,13 @@ def metrics_document(runs: list[Run]) -> dict[str, Any]:
             c = r.coupling
             sc["coupled_linear_check"] = {
                 "stable": c.stable,
-                "postures": c.n_postures,
+                "loops": c.n_loops,
                 "worst_time": c.time,
-                "worst_posture": list(c.check.posture),
-                "rightmost_eigenvalues": [[z.real, z.imag] for z in c.check.eigenvalues],
-                "inertia_ratio_range": list(c.ratio_range),
-                "single_joint_tolerance": list(c.tolerance),
+                "worst_posture": list(c.worst.posture),
+                "worst_delay": c.worst.delay,
+                "slowest_modes": [[z.real, z.imag] for z in c.worst.eigenvalues],
+                "least_damping": c.least_damped.damping,
+                "least_damped_posture": list(c.least_damped.posture),
             }
         sc["controllers"][r.result.controller] = {
             "joints": r.metrics["joints"],

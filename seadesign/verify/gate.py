@@ -15,11 +15,13 @@ Checks (each with a measured value and the limit it is held to):
 6. ``back_to_back[precision]``: the C controller against the interpreted program it was
    printed from, bit for bit at every step (float32 and float64), and the program against the
    matrix reference (float64, to round-off).
-7. ``coupled[scenario]`` (arms): the decentralised design closed around the arm's inertia
-   matrix, payloads included, must be stable at postures sampled along the scenario
-   (``coupling.scenario_postures``: 41 times plus both sides of every payload attachment;
-   ``coupling.scan``); the detail compares the spread of ``eig(m_n^-1 M)`` with the link
-   inertia ratio each joint tolerates alone, which says which way to move the nominal inertias.
+7. ``coupled[scenario]`` (arms): the controllers as they run on the coupled arm - sampled,
+   with the actuation delay at 0, half and all of ``max_delay``, the velocity estimators,
+   gravity's stiffness and the payloads (``arm_loop``) - must be stable at postures sampled
+   along the scenario (``coupling.scenario_postures``: 41 times plus both sides of every
+   payload attachment; ``coupling.sampled_scan``); the detail gives the slowest and the least
+   damped mode, and for a failure the continuous check's comparison of the spread of
+   ``eig(m_n^-1 M)`` with the link inertia ratio each joint tolerates alone.
 8. ``closed_loop[scenario]``: the C controller in the loop with the plant (SIL) against the
    Python closed loop, per scenario of the spec.
 9. ``requirements[scenario]``: the compiled controller's closed-loop metrics against the

@@ -16,18 +16,22 @@ CLOSED_LOOP_RTOL = 1e-2
 
 
 def check_coupled(session: Session, sc: Any) -> Check:
-    """The decentralised design closed around the arm's inertia matrix along the scenario."""
-    from seadesign.sim.coupling import scan, scenario_postures
+    """The controllers of every joint on the coupled arm, as they run (``sampled_scan``:
+    sampled, delayed, velocity estimators, gravity's stiffness, payloads) at every posture of
+    the scenario. A failing detail adds why for the paper's law: the spread of ``eig(m_n^-1
+    M)`` against the link inertia the joints tolerate alone (continuous ``scan``)."""
+    from seadesign.design.controller import discretise
+    from seadesign.sim.coupling import proposed_linear_map, sampled_scan, scan, scenario_postures
 
     d, plant = session.setup(sc)
-    res = scan(d, plant.arms[0], scenario_postures(session.spec, sc))
-    return Check(
-        f"coupled[{sc.name}]",
-        res.stable,
-        res.check.worst.real,
-        0.0,
-        f"linearised arm loop: {res.summary()}",
-    )
+    spec = d.spec
+    postures = scenario_postures(spec, sc)
+    joints = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
+    res = sampled_scan(spec, proposed_linear_map(joints), plant.arms[0], postures)
+    detail = res.summary()
+    if not res.stable:
+        detail += f"; continuous, without delay: {scan(d, plant.arms[0], postures).summary()}"
+    return Check(f"coupled[{sc.name}]", res.stable, res.worst.worst.real, 0.0, detail)
 
 
 def check_closed_loop(session: Session, sc: Any) -> Check:

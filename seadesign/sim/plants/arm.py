@@ -224,9 +224,7 @@ class Arm:
         """``g(qm) = dV/dqm`` (n), payload included."""
         return self._flat(self._sym.gravity(_vector(qm, self.n_joints, "qm"), self._w(payload)))
 
-    def coriolis(
-        self, qm: ArrayLike, vm: ArrayLike, payload: ArrayLike | None = None
-    ) -> Array:
+    def coriolis(self, qm: ArrayLike, vm: ArrayLike, payload: ArrayLike | None = None) -> Array:
         """``C(qm, qm') qm'`` (n): Coriolis and centrifugal torques at link velocities ``vm``
         (``M qm'' + C qm' + g = tau``), payload included."""
         n = self.n_joints

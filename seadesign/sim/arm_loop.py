@@ -1,0 +1,178 @@
+"""The loop that runs on the coupled arm: the exact discrete closed loop of all joints, any
+linear controller, at a frozen posture, with gravity's stiffness, sampling, actuation delay and
+the velocity estimators.
+
+The arm linearised at rest at link angles ``q0`` (payload masses attached), the springs holding
+gravity, state per joint ``x_i = [qJ, qJ', qm, qm']`` (joint-major, the layout of ``y``):
+
+    J qJ'' = u - bJ qJ' - k (qJ - qm),
+    M(q0) qm'' = k (qJ - qm) - bm qm' - G(q0) qm,       G = dg/dq (``Arm.gravity_stiffness``),
+
+(Coriolis terms are quadratic in the velocities and vanish at rest; friction and hysteresis are
+left out: they dissipate). Gravity's stiffness matters: with it left out, a slow instability of
+the link side under a heavy payload does not show (arm-coupling note: +2.3 +/- 2.0j 1/s with
+it, stable without, matching the divergence seen in simulation).
+
+Per sample ``T`` the torque computed at ``t_k`` reaches the motors at ``t_k + d``, ``d = m T +
+delta`` (``design.sampled.split_delay``), so ``x_{k+1} = Phi x_k + G_old u_{k-m-1} + G_new
+u_{k-m}`` (the fractional-delay hold of ``design.sampled``, here with one input per joint); the
+measured velocities are the plant's or each joint's differenced, filtered estimate
+``v_k = a v_{k-1} + (1 - a) (q_k - q_{k-1}) / T``; the controller is a discrete linear map
+``s_{k+1} = Ac s_k + Bc y_k``, ``u_k = Cc s_k + Dc y_k`` (``LinearController``: for the paper's
+law the matrix its exported step multiplies; for any other controller its linearisation at the
+posture). Quantisation and noise enter a linear loop as bounded inputs and do not change its
+modes; saturation is not modelled.
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from numpy.typing import NDArray
+
+from seadesign.design.sampled import split_delay
+from seadesign.sim.plants.parameters import Actuator
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class LinearController:
+    """``s_{k+1} = A s_k + B y_k``, ``u_k = C s_k + D y_k``: ``y`` the 4n measurements
+    (joint-major ``[qJ, qJ', qm, qm']``), ``u`` the n motor torques, deviations from the
+    operating point."""
+
+    A: Array
+    B: Array
+    C: Array
+    D: Array
+
+    def __post_init__(self) -> None:
+        ns, ny = self.B.shape
+        nu = self.C.shape[0]
+        if self.A.shape != (ns, ns) or self.C.shape != (nu, ns) or self.D.shape != (nu, ny):
+            raise ValueError(
+                f"inconsistent controller shapes A {self.A.shape}, B {self.B.shape}, "
+                f"C {self.C.shape}, D {self.D.shape}"
+            )
+        if ny != 4 * nu:
+            raise ValueError(f"{nu} torques need {4 * nu} measurements, B has {ny} columns")
+
+
+def linearised_arm(actuators: Sequence[Actuator], M: Array, G: Array) -> tuple[Array, Array]:
+    """``(A, B)`` of the arm linearised at rest (module docstring), joint-major state."""
+    n = len(actuators)
+    J = np.array([a.motor_inertia for a in actuators])
+    bJ = np.array([a.motor_damping for a in actuators])
+    k = np.array([a.stiffness for a in actuators])
+    bm = np.array([a.link_damping for a in actuators])
+    Mi = np.linalg.inv(M)
+    A = np.zeros((4 * n, 4 * n))
+    B = np.zeros((4 * n, n))
+    qJ, vJ, qm, vm = (4 * np.arange(n) + c for c in range(4))
+    A[qJ, vJ] = 1.0
+    A[vJ, qJ] = -k / J
+    A[vJ, vJ] = -bJ / J
+    A[vJ, qm] = k / J
+    B[vJ, np.arange(n)] = 1.0 / J
+    A[qm, vm] = 1.0
+    # M qm'' = k (qJ - qm) - bm qm' - G qm
+    A[np.ix_(vm, qJ)] = Mi * k[None, :]
+    A[np.ix_(vm, qm)] = -Mi * k[None, :] - Mi @ G
+    A[np.ix_(vm, vm)] = -Mi * bm[None, :]
+    return A, B
+
+
+def _hold(A: Array, B: Array, T: float, delta: float) -> tuple[Array, Array, Array]:
+    """``(Phi, G_new, G_old)`` of one period, the torques switching at ``delta``."""
+    n, m = B.shape
+    aug = np.zeros((n + m, n + m))
+    aug[:n, :n], aug[:n, n:] = A, B
+    E_T = scipy.linalg.expm(aug * T)
+    E_new = scipy.linalg.expm(aug * (T - delta)) if delta > 0.0 else E_T
+    return E_T[:n, :n], E_new[:n, n:], E_T[:n, n:] - E_new[:n, n:]
+
+
+def closed_loop(
+    A: Array,
+    B: Array,
+    T: float,
+    delay: float,
+    ctrl: LinearController,
+    velocity_filter: Sequence[float | None],
+) -> Array:
+    """The closed-loop matrix over ``[x, u_{k-1}, ..., u_{k-m-1}, (q_prev, v_prev), s]``;
+    ``velocity_filter[i]`` the filter of joint i's differenced velocities (rad/s), None for a
+    measured velocity."""
+    nx, n = B.shape
+    m, delta = split_delay(delay, T)
+    Phi, G_new, G_old = _hold(A, B, T, delta)
+    nd = m + 1
+    diff = [i for i, f in enumerate(velocity_filter) if f is not None]
+    ne = 4 * len(diff)  # per differenced joint: both previous angles and both estimates
+    ns = ctrl.A.shape[0]
+    N = nx + n * nd + ne + ns
+    iW, iE, iS = nx, nx + n * nd, nx + n * nd + ne
+    eye = np.eye(N)
+    # y_k = Y s_k: the angles from the plant, the velocities measured or estimated.
+    Y = eye[:nx].copy()
+    keep: dict[int, int] = {}  # estimator state -> the row of y it stores
+    for slot, i in enumerate(diff):
+        f = velocity_filter[i]
+        assert f is not None
+        a = math.exp(-f * T)
+        for c in range(2):  # c = 0 motor, 1 link
+            angle, rate = 4 * i + 2 * c, 4 * i + 2 * c + 1
+            prev_q, prev_v = iE + 4 * slot + c, iE + 4 * slot + 2 + c
+            Y[rate] = a * eye[prev_v] + (1.0 - a) / T * (eye[angle] - eye[prev_q])
+            keep[prev_q], keep[prev_v] = angle, rate
+    U = ctrl.C @ eye[iS:] + ctrl.D @ Y  # u_k
+    Acl = np.zeros((N, N))
+    old = eye[iW + n * m : iW + n * (m + 1)]  # u_{k-m-1}
+    new = U if m == 0 else eye[iW + n * (m - 1) : iW + n * m]  # u_{k-m}
+    Acl[:nx] = Phi @ eye[:nx] + G_old @ old + G_new @ new
+    Acl[iW : iW + n] = U
+    for j in range(1, nd):
+        Acl[iW + n * j : iW + n * (j + 1)] = eye[iW + n * (j - 1) : iW + n * j]
+    for target, source in keep.items():  # the estimators keep this sample's values
+        Acl[target] = Y[source]
+    Acl[iS:] = ctrl.A @ eye[iS:] + ctrl.B @ Y
+    return Acl
+
+
+@dataclass(frozen=True)
+class Mode:
+    """A closed-loop eigenvalue ``z`` and its continuous equivalent ``s = ln(z) / T``."""
+
+    z: complex
+    s: complex
+
+    @property
+    def damping(self) -> float:
+        """``-Re(s) / |s|`` (1 for a real stable mode; a mode at z = 0 counts as 1)."""
+        return 1.0 if self.s == 0 or not math.isfinite(abs(self.s)) else -self.s.real / abs(self.s)
+
+
+#: A reference mode of a force joint's generator sits at z = 1 exactly (within round-off of the
+#: eigenvalue solver; ``design.sampled.EXEMPT_TOL`` for one joint).
+EXEMPT_TOL = 1e-6
+
+
+def modes(Acl: Array, T: float, exempt: int = 0) -> tuple[list[Mode], int]:
+    """The loop's eigenvalues as ``Mode``s, slowest decay first, and how many were exempt: up to
+    ``exempt`` eigenvalues within ``EXEMPT_TOL`` of z = 1 (reference modes, marginal by
+    construction) are left out; one further from 1 is kept and judged."""
+    z = np.linalg.eigvals(Acl)
+    order = np.argsort(np.abs(z - 1.0))
+    out_idx = [i for i in order[:exempt] if abs(z[i] - 1.0) <= EXEMPT_TOL]
+    kept = np.delete(z, out_idx)
+    out = [
+        Mode(complex(v), cmath.log(complex(v)) / T if v != 0 else complex(-math.inf, 0.0))
+        for v in kept
+    ]
+    return sorted(out, key=lambda md: -md.s.real), len(out_idx)
