@@ -37,6 +37,15 @@ class Controller(Protocol):
         tau_mm', tau_mm'']`` per joint (N m, N m/s, N m/s^2), or None if it has none."""
 
 
+def internals(controller: object) -> dict[str, Array] | None:
+    """A controller's internal signals after its last step, if it has any to show: an optional
+    ``internals()`` method returning ``{name: per-joint values (n,)}`` with the same names at
+    every step (an outer loop's torque references, set points, estimates of the load). The
+    simulation records them (``SimulationResult.internals``) and the rerun trace logs them."""
+    fn = getattr(controller, "internals", None)
+    return None if fn is None else dict(fn())
+
+
 @dataclass(frozen=True)
 class SimulationResult:
     """Everything a closed-loop run recorded, sampled at the controller's instants ``t``.
@@ -68,6 +77,7 @@ class SimulationResult:
     plant_steps_per_sample: int = 1
     info: dict[str, float] = field(default_factory=dict)
     r: Array | None = None  # (N, 5n) the full reference given to the controller
+    internals: dict[str, Array] = field(default_factory=dict)  # name -> (N, n), see internals()
 
     @property
     def error(self) -> Array:

@@ -127,6 +127,11 @@ def test_rrd_trace_reads_back(scen_data: dict[str, Any], tmp_path: Path) -> None
     np.testing.assert_allclose(ref, run.result.reference[:, 0])
     np.testing.assert_allclose(series["/joints/joint1/motor_torque"], run.result.motor_torque[:, 0])
     assert "/joints/joint1/disturbance/mismatched_estimate" in series
+    # The controller's internals: the torque it asked for before the clip.
+    asked = run.result.internals["commanded_torque"][:, 0]
+    np.testing.assert_allclose(series["/joints/joint1/internals/commanded_torque"], asked)
+    peak = float(np.max(np.abs(run.result.motor_torque[:, 0])))
+    assert np.all(np.abs(run.result.motor_torque[:, 0]) <= np.abs(asked) + 1e-9 * peak)
 
 
 @pytest.mark.parametrize(

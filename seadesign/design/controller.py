@@ -300,6 +300,7 @@ class ProposedController:
         self._umin = -self._umax
         self._first = True
         self.flags = np.zeros(n, dtype=np.int32)
+        self._raw = np.zeros(n)  # the law's torque before the clip, last step
 
     @property
     def state(self) -> Array:
@@ -353,6 +354,7 @@ class ProposedController:
         self._first = False
         nzg = self._nzg
         raw = out[nzg:]
+        self._raw = raw
         u: Array = np.minimum(np.maximum(raw, self._umin), self._umax)
         self.flags = (u != raw).astype(np.int32) * FLAG_SATURATED
         S = self._S
@@ -387,6 +389,11 @@ class ProposedController:
         u = np.where(bad, up, u)
         self.flags = np.where(bad, FLAG_NONFINITE, self.flags).astype(np.int32)
         return u
+
+    def internals(self) -> dict[str, Array]:
+        """``commanded_torque``: the law's torque before the clip (N m) at the last step
+        (``results.internals``): how far a saturated joint asks beyond its limit."""
+        return {"commanded_torque": self._raw.copy()}
 
     def estimates(self) -> Array:
         """Disturbance estimates in torque units (N m, N m/s, N m/s^2) per joint:

@@ -13,6 +13,7 @@ m_n qm'' - b_mn qm'``, with the true accelerations differentiated from the logge
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 import time
@@ -23,7 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.results import Controller, SimulationResult
+from seadesign.results import Controller, SimulationResult, internals
 from seadesign.sim.plants import (
     Actuator,
     Arm,
@@ -301,6 +302,7 @@ def simulate(
     U = np.empty((N, n))
     flags = np.zeros((N, n), dtype=np.int32)
     E = np.empty((N, 6 * n)) if controller.estimates() is not None else None
+    shown: dict[str, Array] = {}  # the controller's internals, named, (N, n)
     events: dict[int, list[int]] = {}
     for idx, k in enumerate(np.searchsorted(t, attach_at - 1e-12)):
         events.setdefault(int(k), []).append(idx)
@@ -323,6 +325,10 @@ def simulate(
             flags[k] = controller.flags  # type: ignore[attr-defined]
         if E is not None:
             E[k] = controller.estimates()
+        inside = internals(controller)
+        if inside:
+            for name, value in inside.items():
+                shown.setdefault(name, np.full((N, n), np.nan))[k] = value
         if history is None:
             state = _advance(state, u, arms, groups, bounds, w_arg, single)
         else:
@@ -342,7 +348,8 @@ def simulate(
     wall = time.perf_counter() - t_start
     if progress is not None:
         progress(1.0)
-    return _result(spec, sc, controller, plant, modes, t, R, X, Y, U, flags, E, wall)
+    res = _result(spec, sc, controller, plant, modes, t, R, X, Y, U, flags, E, wall)
+    return dataclasses.replace(res, internals=shown) if shown else res
 
 
 def _advance(

@@ -8,6 +8,8 @@ float-seconds column is truncated to ns and lands 1 ns early for ~1 % of samples
 * ``joints/J/disturbance/{matched, matched_estimate, mismatched, mismatched_estimate}`` (N m)
 * ``joints/J/disturbance_rate/{matched, mismatched}_estimate_d1`` and ``..._d2`` (the DOb's
   derivative estimates, N m/s and N m/s^2)
+* ``joints/J/internals/NAME``: the controller's internal signals, if it shows any
+  (``results.internals``: an outer loop's torque reference, a set point, a load estimate)
 * ``arm`` (``LineStrips2D``, the links in the plane), ``tip_force`` (``Arrows2D``), ``ball``.
 
 Time series are sent in bulk with ``send_columns`` (per-sample logging is ~350x slower); the arm
@@ -70,6 +72,8 @@ def write_rrd(result: SimulationResult, path: Path) -> None:
                     est[:, 3 + k],
                     f"mismatched {suffix}",
                 )
+        for name, values in result.internals.items():
+            series(f"{base}/internals/{name}", values[:, i], name)
     dt = float(result.t[1] - result.t[0]) if result.t.size > 1 else 1.0
     every = max(1, round(1.0 / (ARM_RATE * dt)))
     for k in range(0, result.t.size, every):
