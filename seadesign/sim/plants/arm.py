@@ -62,6 +62,10 @@ RK4_SAFE_STEP = 0.5
 #: seen by the link-side modes depends on the configuration (smallest when the arm is folded).
 SUGGEST_SAMPLES = 32
 
+#: Tangent directions sampled by ``fastest_mode`` for the contact friction's slope (the tangent
+#: depends on where the tip touches the ball, which the linearisation at rest does not know).
+FRICTION_DIRECTIONS = 16
+
 #: Seed of those samples (the suggestion is a deterministic function of the parameters).
 SUGGEST_SEED = 20240607
 
@@ -257,6 +261,12 @@ class Arm:
         With a ball, its stiffness and damping are added in the worst direction at every
         sample, whether or not the tip touches there: ``K J_tip^T J_tip`` and ``D J_tip^T
         J_tip`` bound ``K J_tip^T n n^T J_tip`` (and the same for D) for every normal n.
+
+        With contact friction, the slope of its tanh at zero slip is a damping ``D_t = mu F_n
+        / v_eps`` on the slip velocity ``v_s = c^T qm'``, ``c = J_tip^T t - r 1`` (tangent t,
+        tip radius r), with ``F_n`` the ball's ``normal_force_bound`` (default ``K (R + r)``).
+        It is added for FRICTION_DIRECTIONS tangents evenly spread over the circle (on top of
+        the ball's worst-direction terms) and the largest |lambda| of them is taken.
         """
         sym = build_arm(params)
         n = params.n_joints
@@ -273,6 +283,16 @@ class Arm:
                 rows, cols_q, cols_v = slice(3 * n, 4 * n), slice(2 * n, 3 * n), slice(3 * n, 4 * n)
                 A[rows, cols_q] -= params.ball.stiffness * G
                 A[rows, cols_v] -= params.ball.damping * G
+                b = params.ball
+                if b.has_friction:
+                    normal = b.normal_force_bound or b.stiffness * (b.radius + params.tip_radius)
+                    slope = b.friction * normal / b.slip_velocity
+                    for k in range(FRICTION_DIRECTIONS):
+                        angle = 2.0 * math.pi * k / FRICTION_DIRECTIONS
+                        c = Jt.T @ np.array([math.cos(angle), math.sin(angle)]) - params.tip_radius
+                        Af = A.copy()
+                        Af[rows, cols_v] -= slope * np.linalg.solve(M, np.outer(c, c))
+                        fastest = max(fastest, float(np.abs(np.linalg.eigvals(Af)).max()))
             fastest = max(fastest, float(np.abs(np.linalg.eigvals(A)).max()))
         return fastest
 

@@ -91,14 +91,36 @@ class Hysteresis:
 
 @dataclass(frozen=True)
 class Ball:
-    """A fixed ball (disc in the plane) at ``(x, y)`` with ``radius`` (m) and a Kelvin-Voigt
-    contact law of normal ``stiffness`` K (N/m) and ``damping`` D (N s/m)."""
+    """A fixed ball (disc in the plane) at ``(x, y)`` with ``radius`` (m), a Kelvin-Voigt
+    contact law of normal ``stiffness`` K (N/m) and ``damping`` D (N s/m), and regularised
+    Coulomb friction of coefficient ``friction`` mu and ``slip_velocity`` v_eps (m/s):
+
+        F_t = -mu F_n tanh(v_s / v_eps)
+
+    along the tangent, with ``F_n`` the normal force and ``v_s`` the slip velocity of the tip's
+    material point at the contact (see ``symbolic._contact_force``). This is the regularised
+    friction of compliant point contact in Drake (``MultibodyPlant``'s continuous model: a
+    Stribeck curve of stiction tolerance v_s) and of Hunt-Crossley / Kelvin-Voigt contact
+    models generally; like the joints' ``Friction`` it replaces sticking by a steep viscous
+    region of slope ``mu F_n / v_eps`` (the tip creeps at ``|v_s| < v_eps`` under a tangential
+    load below ``mu F_n``), which is a stiff damping mode for the fixed-step integrator.
+    ``normal_force_bound`` (N) is the normal force ``Arm.fastest_mode`` assumes for that slope
+    (it limits nothing in the simulation; 0 = ``K (R + r)``, the spring force at full
+    penetration). ``friction`` 0 = frictionless (the default).
+    """
 
     x: float
     y: float
     radius: float
     stiffness: float
     damping: float
+    friction: float = 0.0
+    slip_velocity: float = 0.0
+    normal_force_bound: float = 0.0
+
+    @property
+    def has_friction(self) -> bool:
+        return self.friction != 0.0
 
 
 class PayloadSlot(NamedTuple):
@@ -222,6 +244,11 @@ def _check(p: ArmParameters) -> list[Problem]:
         _finite("ball.radius", b.radius, 0.0, False, out)
         _finite("ball.stiffness", b.stiffness, 0.0, False, out)
         _finite("ball.damping", b.damping, 0.0, False, out)
+        _finite("ball.friction", b.friction, 0.0, False, out)
+        _finite("ball.slip_velocity", b.slip_velocity, 0.0, False, out)
+        _finite("ball.normal_force_bound", b.normal_force_bound, 0.0, False, out)
+        if b.has_friction and not b.slip_velocity > 0.0:
+            out.append(Problem("ball.slip_velocity", "must be > 0 with friction"))
     for i, s in enumerate(p.payload_slots):
         if not 0 <= s.link < n:
             out.append(Problem(f"payload_slots[{i}].link", f"must be in [0, {n}), got {s.link}"))

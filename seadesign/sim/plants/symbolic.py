@@ -21,7 +21,20 @@ and solved by an unrolled Cholesky factorisation. Motor side, spring and gearbox
 
 Contact with the ball (centre c, radius R; tip radius r): ``d = tip - c``, ``n = d / |d|``,
 ``delta = R + r - |d|``, ``delta' = -n . tip'`` and, while ``delta > 0``,
-``F = max(0, K delta + D delta') n`` (pushes only; zero when not touching).
+``F_n = max(0, K delta + D delta')`` along ``n`` (pushes only; zero when not touching). With
+friction (coefficient mu, slip velocity v_eps), regularised Coulomb along the tangent
+``t = (-n_y, n_x)``:
+
+    F_t = -mu F_n tanh(v_s / v_eps),   v_s = t . tip' - r theta_n',   F = F_n n + F_t t,
+
+where ``v_s`` is the velocity of the tip's material point at the contact (``tip - r n``, on the
+last link, which turns at the absolute rate ``theta_n'``); ``F_t`` acts there, so besides
+``J_tip^T F`` it loads the last link with the moment ``-r F_t`` about the tip's centre (every
+joint sees it: ``J_omega = [1, ..., 1]``). Its power ``F_t v_s`` is never positive. Kelvin-Voigt
+normal force plus regularised Coulomb friction is the compliant point contact of Drake's
+continuous ``MultibodyPlant`` (Stribeck friction with a stiction tolerance) and of MuJoCo-style
+soft contact models; a tanh regularisation keeps the right-hand side smooth for fixed-step
+RK4 (no event detection, no stick/slip switching), at the price of creep below ``v_eps``.
 
 State ``x = [qJ, qJ', qm, qm', tau_h]`` (n each), input ``u`` (n motor torques), payload masses
 ``w`` (one per slot). Parameters are numbers baked into the expressions, so absent effects (zero
@@ -157,8 +170,17 @@ def _pose(p: ArmParameters, q: ca.SX, v: ca.SX) -> _Pose:
     return _Pose(e, rates, points, vel)
 
 
-def _chain(p: ArmParameters, pose: _Pose, w: ca.SX, tip_force: Vec) -> tuple[ca.SX, ca.SX]:
+def _chain(
+    p: ArmParameters,
+    pose: _Pose,
+    w: ca.SX,
+    tip_force: Vec,
+    tip_moment: ca.SX | None = None,
+) -> tuple[ca.SX, ca.SX]:
     """``(M, h)`` with ``M q'' + h = tau``: Lagrange's equations of the chain by O(n) recursions.
+
+    ``tip_moment`` (optional) is a moment on the last link (absolute, about any point): it
+    enters every joint's ``h_i`` as ``-tip_moment``.
 
     For point masses ``m_b`` at ``p_b`` and link rotations ``theta_i`` (a scalar in the plane,
     so there is no gyroscopic term), Lagrange's equations with the T and V of the module docstring
@@ -205,6 +227,8 @@ def _chain(p: ArmParameters, pose: _Pose, w: ca.SX, tip_force: Vec) -> tuple[ca.
     Q: list[ca.SX] = [zero] * n
     R: list[Vec] = [(zero, zero)] * n
     h_next, Q_next, R_next = zero, zero, (zero, zero)
+    if tip_moment is not None:
+        h_next = -tip_moment
     S: ca.SX | float = 0.0
     for i in reversed(range(n)):
         link, ei = p.links[i], e[i]
@@ -273,12 +297,15 @@ def lagrange_reference(p: ArmParameters) -> ca.Function:
     return ca.Function("arm_lagrange", [q, v, w], [M, h, V], ["q", "v", "w"], ["M", "h", "V"])
 
 
-def _contact_force(p: ArmParameters, tip: Vec, tip_velocity: Vec) -> Vec:
-    """Force of the ball on the tip: Kelvin-Voigt along the outward normal, pushing only."""
+def _contact_force(p: ArmParameters, pose: _Pose) -> tuple[Vec, ca.SX | None]:
+    """Force of the ball on the tip (Kelvin-Voigt along the outward normal, pushing only, plus
+    regularised Coulomb friction along the tangent) and the friction's moment on the last link
+    about the tip's centre (None without friction or without a tip radius)."""
     zero = ca.SX(0.0)
     if p.ball is None:
-        return (zero, zero)
+        return (zero, zero), None
     b = p.ball
+    tip, tip_velocity = pose.points[-1], pose.tip_velocity
     dx, dy = tip[0] - b.x, tip[1] - b.y
     dist = ca.fmax(ca.sqrt(dx**2 + dy**2), NORMAL_MIN_DISTANCE)
     nx, ny = dx / dist, dy / dist
@@ -287,7 +314,15 @@ def _contact_force(p: ArmParameters, tip: Vec, tip_velocity: Vec) -> Vec:
     magnitude = ca.if_else(
         delta > 0, ca.fmax(0.0, b.stiffness * delta + b.damping * delta_rate), 0.0
     )
-    return (magnitude * nx, magnitude * ny)
+    if not b.has_friction:
+        return (magnitude * nx, magnitude * ny), None
+    slip = -ny * tip_velocity[0] + nx * tip_velocity[1]  # t . tip', t = (-n_y, n_x)
+    if p.tip_radius:
+        slip = slip - p.tip_radius * pose.rates[-1]
+    tangential = -b.friction * magnitude * ca.tanh(slip * (1.0 / b.slip_velocity))
+    force = (magnitude * nx - tangential * ny, magnitude * ny + tangential * nx)
+    moment = -p.tip_radius * tangential if p.tip_radius else None
+    return force, moment
 
 
 def _split(x: ca.SX, n: int) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
@@ -310,8 +345,8 @@ def _dynamics(p: ArmParameters, x: ca.SX, u: ca.SX, w: ca.SX, contact: bool) -> 
     qJ, vJ, qm, vm, th = _split(x, n)
     pose = _pose(p, qm, vm)
     zero = ca.SX(0.0)
-    force = _contact_force(p, pose.points[-1], pose.tip_velocity) if contact else (zero, zero)
-    M, h = _chain(p, pose, w, force)
+    force, moment = _contact_force(p, pose) if contact else ((zero, zero), None)
+    M, h = _chain(p, pose, w, force, moment)
     tau_s = [a.stiffness * (qJ[i] - qm[i]) for i, a in enumerate(p.actuators)]
     aJ, rhs, th_rate = [], [], []
     for i, a in enumerate(p.actuators):
@@ -378,8 +413,8 @@ def build_arm(p: ArmParameters) -> ArmSymbolic:
     pose = _pose(p, q, zeros)
     no_force = (ca.SX(0.0), ca.SX(0.0))
     M, g = _chain(p, pose, w, no_force)
-    rest_force = _contact_force(p, pose.points[-1], no_force)
-    _, load = _chain(p, pose, w, rest_force)
+    rest_force, rest_moment = _contact_force(p, pose)  # at rest: no friction (v_s = 0)
+    _, load = _chain(p, pose, w, rest_force, rest_moment)
     tip = ca.vertcat(*pose.points[-1])
     mass_matrix = ca.Function("arm_M", [q, w], [M], ["q", "w"], ["M"])
     gravity = ca.Function("arm_g", [q, w], [g], ["q", "w"], ["g"])
