@@ -78,6 +78,8 @@ class SimulationResult:
     info: dict[str, float] = field(default_factory=dict)
     r: Array | None = None  # (N, 5n) the full reference given to the controller
     internals: dict[str, Array] = field(default_factory=dict)  # name -> (N, n), see internals()
+    contact_normal_force: Array | None = None  # (N,) contact force along the ball's normal, N
+    contact_force_reference: Array | None = None  # (N,) the scenario's contact_force, N
 
     @property
     def error(self) -> Array:

@@ -7,6 +7,10 @@ error leaves the band ``SETTLING_BAND`` times the reference's range, or the
 reference value after the last move, in its direction, relative to that move; only for
 references that end on a constant target, else null), peak and RMS motor torque, and the
 time spent in saturation.
+
+Force scenarios with a ``contact_force`` reference also get ``contact_force`` metrics: RMS and
+maximum absolute error (N) of the normal contact force (the force along the ball's outward
+normal at the tip, friction excluded) against that reference after the settling window.
 """
 
 from __future__ import annotations
@@ -61,5 +65,27 @@ def joint_metrics(res: SimulationResult, i: int) -> dict[str, Any]:
     }
 
 
+def contact_metrics(res: SimulationResult) -> dict[str, Any] | None:
+    """Normal contact force against the scenario's ``contact_force`` reference after the
+    settling window (N): ``contact_force_rms_error``, ``contact_force_max_error``, and the mean
+    normal force there; None without a contact-force reference."""
+    if res.contact_force_reference is None or res.contact_normal_force is None:
+        return None
+    after = res.t >= res.settle_time
+    e = res.contact_normal_force[after] - res.contact_force_reference[after]
+    return {
+        "unit": "N",
+        "contact_force_rms_error": float(np.sqrt(np.mean(e**2))),
+        "contact_force_max_error": float(np.max(np.abs(e))),
+        "mean_normal_force": float(np.mean(res.contact_normal_force[after])),
+    }
+
+
 def metrics(res: SimulationResult) -> dict[str, Any]:
-    return {"joints": {name: joint_metrics(res, i) for i, name in enumerate(res.joint_names)}}
+    out: dict[str, Any] = {
+        "joints": {name: joint_metrics(res, i) for i, name in enumerate(res.joint_names)}
+    }
+    contact = contact_metrics(res)
+    if contact is not None:
+        out["contact_force"] = contact
+    return out

@@ -128,6 +128,11 @@ def metrics_document(runs: list[Run]) -> dict[str, Any]:
             }
         sc["controllers"][r.result.controller] = {
             "joints": r.metrics["joints"],
+            **(
+                {"contact_force": r.metrics["contact_force"]}
+                if "contact_force" in r.metrics
+                else {}
+            ),
             "wall_time": r.result.wall_time,
             "real_time_factor": r.result.info["real_time_factor"],
             "plant_steps_per_sample": r.result.plant_steps_per_sample,

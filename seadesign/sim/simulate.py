@@ -149,11 +149,17 @@ def _friction(f: dict[str, Any] | None) -> Friction:
 
 def build_plant(spec: Spec, sc: Scenario) -> Plant:
     slots = tuple(PayloadSlot(p.link, p.position) for p in sc.payloads)
-    ball = (
-        Ball(sc.ball.x, sc.ball.y, sc.ball.radius, sc.ball.stiffness, sc.ball.damping)
-        if sc.ball
-        else None
-    )
+    ball = None
+    if sc.ball is not None:
+        b = sc.ball
+        ball = Ball(b.x, b.y, b.radius, b.stiffness, b.damping)
+        if b.friction:
+            ball = replace(
+                ball,
+                friction=b.friction,
+                slip_velocity=b.slip_velocity,
+                normal_force_bound=_normal_force_bound(sc),
+            )
     params = actual_parameters(spec, ball, slots)
     arms = tuple(Arm(p, spec.sample_time, sc.substeps) for p in params)
     joints = (
@@ -163,6 +169,22 @@ def build_plant(spec: Spec, sc: Scenario) -> Plant:
     )
     k = np.concatenate([[a.stiffness for a in p.actuators] for p in params])
     return Plant(arms=arms, joint_of_arm=joints, stiffness=k, slots=slots)
+
+
+#: The substep suggestion assumes this multiple of the largest contact-force reference as the
+#: normal force in the friction's slope ``mu F_n / v_eps`` (transients overshoot the target).
+FRICTION_FORCE_MARGIN = 2.0
+
+
+def _normal_force_bound(sc: Scenario) -> float:
+    """Normal force for the friction's stiffness in ``Arm.suggest_substeps``: FRICTION_FORCE_MARGIN
+    times the largest contact-force reference (absolute values; a relative reference counts
+    from 0), or 0 (the plant's conservative ``K (R + r)``) without one."""
+    if sc.contact_force is None:
+        return 0.0
+    t = np.linspace(0.0, sc.duration, 2001)
+    peak = float(np.max(np.abs(sample(sc.contact_force, t, 0.0)[:, 0])))
+    return FRICTION_FORCE_MARGIN * peak
 
 
 def scenario_modes(spec: Spec, sc: Scenario) -> tuple[Mode, ...]:
@@ -407,8 +429,13 @@ def _result(
     measured = np.where(force, kn * (Y[:, 0::4] - Y[:, 2::4]), Y[:, 2::4])
     points, contact = _geometry(plant, qm, X, U, n)
     ball = None
+    normal = None
+    normal_ref = None
     if sc.ball is not None:
         ball = (sc.ball.x, sc.ball.y, sc.ball.radius)
+        normal = normal_force(points[:, -1], contact, ball)
+        if sc.contact_force is not None:
+            normal_ref = sample(sc.contact_force, t, float(normal[0]))[:, 0]
     return SimulationResult(
         scenario=sc.name,
         controller=controller.name,
@@ -427,6 +454,8 @@ def _result(
         points=points,
         contact_force=contact,
         ball=ball,
+        contact_normal_force=normal,
+        contact_force_reference=normal_ref,
         settle_time=sc.settle,
         wall_time=wall,
         plant_steps_per_sample=plant.arms[0].substeps,
@@ -458,6 +487,14 @@ def _geometry(plant: Plant, qm: Array, X: Array, U: Array, n: int) -> tuple[Arra
         points[:, j + 1, 0] = j * 2 * BENCH_LINK_LENGTH + BENCH_LINK_LENGTH * np.cos(qm[:, j])
         points[:, j + 1, 1] = BENCH_LINK_LENGTH * np.sin(qm[:, j])
     return points, np.zeros((N, 2))
+
+
+def normal_force(tip: Array, force: Array, ball: tuple[float, float, float]) -> Array:
+    """The contact force's component along the ball's outward normal at the tip, ``F . n`` with
+    ``n = (tip - c) / |tip - c|`` (N, per sample; ``tip`` (N, 2), ``force`` (N, 2))."""
+    d = tip - np.array(ball[:2])
+    dist = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)
+    return np.asarray(np.sum(force * d, axis=1) / dist, dtype=np.float64)
 
 
 def _unpermute(row: Array, n: int) -> Array:

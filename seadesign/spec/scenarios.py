@@ -16,6 +16,15 @@ References (one per joint, per scenario):
 
 With ``relative: true`` every value (start, step targets, offset, constant) is an offset from
 where the robot is at t = 0.
+
+Contact (``ball``): Kelvin-Voigt normal force and, with ``ball.friction``, regularised Coulomb
+friction ``F_t = -mu F_n tanh(v_s / slip_velocity)`` at the tip (``seadesign.sim.plants``).
+Without ``friction`` the ball is frictionless (the default, as before friction existed).
+``contact_force`` is the intended normal contact force (N, along the ball's outward normal at
+the tip), a reference of the same types as the joints'; it is not given to the controller
+(which tracks the joints' references) but measured against: the simulation reports
+``contact_force_rms_error`` and ``contact_force_max_error`` after ``settle``. Its ``relative``
+values are offsets from the normal force at t = 0 (0 unless the tip starts pressed in).
 """
 
 from __future__ import annotations
@@ -104,33 +113,57 @@ ACTUAL_FORMAT = Record(
     defaults={"seed": 0},
 )
 
-_REFERENCE = Record(
-    description="Reference of one joint: step | sine | constant.",
-    fields={
-        "type": Choice(("step", "sine", "constant"), ""),
-        "relative": Boolean("values are offsets from where the robot is at t = 0"),
-        "start": Number("rad or N m", "value before the first step"),
-        "steps": Seq(
-            Record(
-                fields={
-                    "time": Number("s", "", ge=0.0),
-                    "value": Number("rad or N m", ""),
-                },
-                required=("time", "value"),
+
+def _reference_format(unit: str, description: str) -> Record:
+    return Record(
+        description=description,
+        fields={
+            "type": Choice(("step", "sine", "constant"), ""),
+            "relative": Boolean("values are offsets from where the robot is at t = 0"),
+            "start": Number(unit, "value before the first step"),
+            "steps": Seq(
+                Record(
+                    fields={
+                        "time": Number("s", "", ge=0.0),
+                        "value": Number(unit, ""),
+                    },
+                    required=("time", "value"),
+                ),
+                "targets, in time order",
+                min_items=1,
             ),
-            "targets, in time order",
-            min_items=1,
-        ),
-        "transition": Number("s", "duration of each smooth transition", gt=0.0),
-        "amplitude": Number("rad or N m", ""),
-        "frequency": Number("Hz", "", gt=0.0),
-        "offset": Number("rad or N m", ""),
-        "phase": Number("rad", ""),
-        "value": Number("rad or N m", ""),
-    },
-    required=("type",),
-)
+            "transition": Number("s", "duration of each smooth transition", gt=0.0),
+            "amplitude": Number(unit, ""),
+            "frequency": Number("Hz", "", gt=0.0),
+            "offset": Number(unit, ""),
+            "phase": Number("rad", ""),
+            "value": Number(unit, ""),
+        },
+        required=("type",),
+    )
+
+
+_REFERENCE = _reference_format("rad or N m", "Reference of one joint: step | sine | constant.")
 DEFAULT_TRANSITION = 0.2
+
+#: Default slip velocity of the contact friction's tanh (m/s); see docs/engineering-notes.md
+#: (contact friction) for the measurements behind it.
+DEFAULT_SLIP_VELOCITY = 0.01
+
+_CONTACT_FRICTION = Record(
+    description=(
+        "Regularised Coulomb friction at the contact: F_t = -mu F_n tanh(v_s / v_eps), v_s the "
+        "tip's slip velocity along the tangent; absent = frictionless."
+    ),
+    fields={
+        "coefficient": Number("", "mu (Coulomb friction coefficient)", ge=0.0, le=10.0),
+        "slip_velocity": Number(
+            "m/s", "v_eps: below it the tip creeps instead of sticking", gt=0.0, le=10.0
+        ),
+    },
+    required=("coefficient",),
+    defaults={"slip_velocity": DEFAULT_SLIP_VELOCITY},
+)
 
 _REQUIRED_BY_TYPE = {"step": ("steps",), "sine": ("amplitude", "frequency"), "constant": ()}
 _ALLOWED_BY_TYPE = {
@@ -167,8 +200,14 @@ SCENARIO_FORMAT = Record(
                 "radius": Number("m", "", gt=0.0),
                 "stiffness": Number("N/m", "", gt=0.0),
                 "damping": Number("N s/m", "", ge=0.0),
+                "friction": _CONTACT_FRICTION,
             },
             required=("center", "radius", "stiffness", "damping"),
+        ),
+        "contact_force": _reference_format(
+            "N",
+            "Intended normal contact force at the ball (along its outward normal at the tip): "
+            "step | sine | constant, as a joint reference; measured, not controlled.",
         ),
         "substeps": Number(
             "", "plant RK4 steps per sample (default: chosen)", ge=1, le=1000, integer=True
@@ -196,6 +235,7 @@ SCENARIO_FORMAT = Record(
         "mode": None,
         "initial": None,
         "ball": None,
+        "contact_force": None,
         "substeps": None,
     },
 )
@@ -230,6 +270,8 @@ class Ball:
     radius: float
     stiffness: float
     damping: float
+    friction: float = 0.0  # Coulomb coefficient mu (0 = frictionless)
+    slip_velocity: float = DEFAULT_SLIP_VELOCITY  # m/s, of the friction's tanh
 
 
 @dataclass(frozen=True)
@@ -244,6 +286,7 @@ class Scenario:
     ball: Ball | None
     substeps: int | None
     requirements: tuple[dict[str, Any], ...] = ()
+    contact_force: Reference | None = None  # intended normal contact force, N
 
 
 def check_simulation(data: dict[str, Any], n_joints: int, problems: list[Problem]) -> None:
@@ -325,40 +368,65 @@ def _check_scenario(
             )
         )
     for i, ref in enumerate(sc["references"]):
-        rp = join(join(path, "references"), i)
-        kind = ref["type"]
-        for key in _REQUIRED_BY_TYPE[kind]:
-            if key not in ref:
-                problems.append(Problem(join(rp, key), f"required for type {kind}"))
-        for key in sorted(set(ref) - _ALLOWED_BY_TYPE[kind]):
-            problems.append(Problem(join(rp, key), f"not a field of type {kind}"))
-        if kind == "step" and "steps" in ref:
-            times = [s["time"] for s in ref["steps"]]
-            tr = ref.get("transition", DEFAULT_TRANSITION)
-            for k in range(1, len(times)):
-                if times[k] < times[k - 1] + tr:
-                    problems.append(
-                        Problem(
-                            join(join(join(rp, "steps"), k), "time"),
-                            "steps must be in time order and at least one transition apart "
-                            f"(previous at {times[k - 1]:g} s, transition {tr:g} s)",
-                        )
-                    )
-            if times and times[-1] + tr > sc["duration"]:
+        _check_reference(join(join(path, "references"), i), ref, sc, sample_time, problems)
+    if sc.get("contact_force") is not None:
+        _check_reference(
+            join(path, "contact_force"), sc["contact_force"], sc, sample_time, problems
+        )
+        if sc.get("ball") is None:
+            problems.append(
+                Problem(join(path, "contact_force"), "a contact force reference needs a ball")
+            )
+    _check_rest(path, sc, n, has_robot, problems, joint_names)
+
+
+def _check_reference(
+    rp: str, ref: dict[str, Any], sc: dict[str, Any], sample_time: float, problems: list[Problem]
+) -> None:
+    """Rules of one reference (a joint's or the contact force's) at path ``rp``."""
+    kind = ref["type"]
+    for key in _REQUIRED_BY_TYPE[kind]:
+        if key not in ref:
+            problems.append(Problem(join(rp, key), f"required for type {kind}"))
+    for key in sorted(set(ref) - _ALLOWED_BY_TYPE[kind]):
+        problems.append(Problem(join(rp, key), f"not a field of type {kind}"))
+    if kind == "step" and "steps" in ref:
+        times = [s["time"] for s in ref["steps"]]
+        tr = ref.get("transition", DEFAULT_TRANSITION)
+        for k in range(1, len(times)):
+            if times[k] < times[k - 1] + tr:
                 problems.append(
                     Problem(
-                        join(join(join(rp, "steps"), len(times) - 1), "time"),
-                        "the last transition must end within the duration",
+                        join(join(join(rp, "steps"), k), "time"),
+                        "steps must be in time order and at least one transition apart "
+                        f"(previous at {times[k - 1]:g} s, transition {tr:g} s)",
                     )
                 )
-        if kind == "sine" and "frequency" in ref and ref["frequency"] * sample_time > 0.05:
+        if times and times[-1] + tr > sc["duration"]:
             problems.append(
                 Problem(
-                    join(rp, "frequency"),
-                    "must be at most 1/20 of the sample "
-                    f"rate ({0.05 / sample_time:g} Hz), got {ref['frequency']:g}",
+                    join(join(join(rp, "steps"), len(times) - 1), "time"),
+                    "the last transition must end within the duration",
                 )
             )
+    if kind == "sine" and "frequency" in ref and ref["frequency"] * sample_time > 0.05:
+        problems.append(
+            Problem(
+                join(rp, "frequency"),
+                "must be at most 1/20 of the sample "
+                f"rate ({0.05 / sample_time:g} Hz), got {ref['frequency']:g}",
+            )
+        )
+
+
+def _check_rest(
+    path: str,
+    sc: dict[str, Any],
+    n: int,
+    has_robot: bool,
+    problems: list[Problem],
+    joint_names: tuple[str, ...],
+) -> None:
     for i, pl in enumerate(sc["payloads"]):
         pp = join(join(path, "payloads"), i)
         if not has_robot:
@@ -382,23 +450,25 @@ def _check_scenario(
         problems.append(Problem(join(path, "ball"), "contact needs a robot section"))
 
 
-def scenario(sc: dict[str, Any]) -> Scenario:
-    refs = tuple(
-        Reference(
-            type=r["type"],
-            start=r.get("start"),
-            steps=tuple((s["time"], s["value"]) for s in r.get("steps", [])),
-            transition=r.get("transition", DEFAULT_TRANSITION),
-            amplitude=r.get("amplitude", 0.0),
-            frequency=r.get("frequency", 0.0),
-            offset=r.get("offset", 0.0),
-            phase=r.get("phase", 0.0),
-            value=r.get("value"),
-            relative=r.get("relative", False),
-        )
-        for r in sc["references"]
+def _reference(r: dict[str, Any]) -> Reference:
+    return Reference(
+        type=r["type"],
+        start=r.get("start"),
+        steps=tuple((s["time"], s["value"]) for s in r.get("steps", [])),
+        transition=r.get("transition", DEFAULT_TRANSITION),
+        amplitude=r.get("amplitude", 0.0),
+        frequency=r.get("frequency", 0.0),
+        offset=r.get("offset", 0.0),
+        phase=r.get("phase", 0.0),
+        value=r.get("value"),
+        relative=r.get("relative", False),
     )
+
+
+def scenario(sc: dict[str, Any]) -> Scenario:
+    refs = tuple(_reference(r) for r in sc["references"])
     ball = sc.get("ball")
+    friction = (ball or {}).get("friction") or {}
     return Scenario(
         name=sc["name"],
         duration=sc["duration"],
@@ -408,10 +478,19 @@ def scenario(sc: dict[str, Any]) -> Scenario:
         references=refs,
         payloads=tuple(Payload(**p) for p in sc["payloads"]),
         ball=Ball(
-            ball["center"][0], ball["center"][1], ball["radius"], ball["stiffness"], ball["damping"]
+            ball["center"][0],
+            ball["center"][1],
+            ball["radius"],
+            ball["stiffness"],
+            ball["damping"],
+            friction.get("coefficient", 0.0),
+            friction.get("slip_velocity", DEFAULT_SLIP_VELOCITY),
         )
         if ball is not None
         else None,
         substeps=sc.get("substeps"),
         requirements=tuple(dict(r) for r in sc.get("requirements") or []),
+        contact_force=_reference(sc["contact_force"])
+        if sc.get("contact_force") is not None
+        else None,
     )
