@@ -473,3 +473,87 @@ def test_building_a_new_parameter_set_works() -> None:
     )
     arm = Arm(params, dt=0.5e-3, substeps=4)
     assert np.all(np.isfinite(arm.step(arm.rest_state(np.zeros(3)), np.zeros(3))))
+
+
+# ----------------------------------------------------------------------------------------------
+# 4b. Contact friction
+
+#: A tip sliding at 500 v_eps feels tanh(500) = 1 - 1e-434 of mu F_n: the friction is Coulomb's
+#: to round-off; with constant normal force RK4 integrates the constant deceleration exactly, so
+#: the speed after 0.2 s matches v0 - mu F_n t / m to round-off of O(1) values (1e-9 is wide).
+SLIDE_RTOL = 1e-9
+
+
+def _ring_arm(mu: float, tip_radius: float = 0.0) -> tuple[Arm, float, float, float]:
+    """One link, a point mass m at its tip (length l), no gravity, a near-zero spring; the ball is
+    centred on the joint, so the tip slides along the ball's surface at a constant penetration
+    delta (radial normal, tangential motion): normal force K delta, friction mu K delta."""
+    length, mass, K, delta = 0.5, 2.0, 1e4, 1e-3
+    ball = Ball(0.0, 0.0, length + delta - tip_radius, K, 0.0, mu, 1e-3, 2 * K * delta)
+    params = ArmParameters(
+        (Link(length=length, mass=mass, com=length, inertia=0.0),),
+        (Actuator(motor_inertia=1.0, motor_damping=0.0, stiffness=1e-9, link_damping=0.0),),
+        gravity=0.0,
+        tip_radius=tip_radius,
+        ball=ball,
+    )
+    return Arm(params, dt=1e-3), length, mass, K * delta
+
+
+def test_friction_decelerates_a_sliding_tip_by_mu_times_normal_force() -> None:
+    mu, v0 = 0.5, 1.0
+    arm, length, mass, normal = _ring_arm(mu)
+    x = np.array([0.0, 0.0, 0.0, v0 / length, 0.0])  # [qJ, qJ', qm, qm', tau_h]
+    out = arm.outputs(x, np.zeros(1))
+    t_dir = np.array([0.0, 1.0])  # tip at (l, 0) moving along +y
+    expected_force = normal * np.array([1.0, 0.0]) - mu * normal * t_dir
+    np.testing.assert_allclose(out.contact_force, expected_force)
+    for _ in range(200):  # 0.2 s
+        x = arm.step(x, np.zeros(1))
+    speed = x[3] * length
+    expected = v0 - mu * normal / mass * 0.2
+    assert abs(speed - expected) <= SLIDE_RTOL * v0, (speed, expected)
+    # It comes to rest (at 0.4 s) and stays there: friction only dissipates (what is left is
+    # the near-zero spring's pull, ~1e-13 m/s).
+    for _ in range(600):
+        x = arm.step(x, np.zeros(1))
+    assert abs(x[3] * length) < 1e-9
+
+
+def test_friction_acts_at_the_contact_point_of_a_round_tip() -> None:
+    # With tip radius r, the contact point (at l - r from the joint here) slips at (l - r) w and
+    # the friction's moment r F_t about the tip's centre loads the link: (l - r) mu F_n in all.
+    mu, r, w = 0.8, 0.02, 3.0
+    arm, length, mass, normal = _ring_arm(mu, tip_radius=r)
+    x = np.array([0.0, 0.0, 0.0, w, 0.0])
+    acc = arm.derivative(x, np.zeros(1))[3]
+    expected = -(length - r) * mu * normal / (mass * length**2)
+    assert abs(acc - expected) <= ROUNDOFF_RTOL * 1e3 * abs(expected)
+
+
+def test_zero_friction_is_the_frictionless_plant_bit_for_bit() -> None:
+    q = np.array([0.3, -0.6, 0.8])
+    arm, _ = _ball_arm(q, 2e-3, direction=-2.0)
+    b = arm.params.ball
+    assert b is not None
+    unused = dataclasses.replace(b, friction=0.0, slip_velocity=0.01, normal_force_bound=30.0)
+    other = Arm(dataclasses.replace(arm.params, ball=unused), dt=1e-3, substeps=1)
+    rng = np.random.default_rng(SEED)
+    x = y = arm.rest_state(q)
+    for _ in range(300):
+        u = arm.holding_torque(q) + rng.normal(0.0, 5.0, 3)
+        x, y = arm.step(x, u), other.step(y, u)
+    np.testing.assert_array_equal(x, y)
+    assert Arm.fastest_mode(other.params) == Arm.fastest_mode(arm.params)
+
+
+def test_friction_slope_raises_the_suggested_substeps() -> None:
+    q = np.array([0.3, -0.6, 0.8])
+    arm, _ = _ball_arm(q, 2e-3, direction=-2.0)
+    b = arm.params.ball
+    assert b is not None
+    base = Arm.suggest_substeps(arm.params, 5e-4)
+    steep = dataclasses.replace(b, friction=1.0, slip_velocity=1e-3, normal_force_bound=40.0)
+    assert Arm.suggest_substeps(dataclasses.replace(arm.params, ball=steep), 5e-4) > base
+    with pytest.raises(SpecError, match=r"ball\.slip_velocity"):
+        ArmParameters(LINKS3, ACTUATORS3, ball=dataclasses.replace(b, friction=0.5))

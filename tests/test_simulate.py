@@ -183,6 +183,73 @@ def test_rrd_trace_reads_back(scen_data: dict[str, Any], tmp_path: Path) -> None
             "one link per joint",
             id="link-count",
         ),
+        pytest.param(
+            lambda d: d["scenarios"][3]["ball"].update(friction={"coefficient": -0.2}),
+            "scenarios[3].ball.friction.coefficient",
+            "must be >= 0",
+            id="friction-negative",
+        ),
+        pytest.param(
+            lambda d: d["scenarios"][3]["ball"].update(
+                friction={"coefficient": 0.5, "slip_velocity": 0.0}
+            ),
+            "scenarios[3].ball.friction.slip_velocity",
+            "must be > 0 m/s",
+            id="slip-velocity-zero",
+        ),
+        pytest.param(
+            lambda d: d["scenarios"][3]["ball"].update(friction={"slip_velocity": 0.01}),
+            "scenarios[3].ball.friction.coefficient",
+            "missing required field",
+            id="friction-without-coefficient",
+        ),
+        pytest.param(
+            lambda d: d["scenarios"][3]["ball"].update(friction={"coefficient": 0.5, "mu": 1}),
+            "scenarios[3].ball.friction.mu",
+            "unknown key",
+            id="friction-unknown-key",
+        ),
+        pytest.param(
+            lambda d: d["scenarios"][3]["ball"].update(friction=0.5),
+            "scenarios[3].ball.friction",
+            "expected a mapping",
+            id="friction-not-a-mapping",
+        ),
+        pytest.param(
+            lambda d: d["scenarios"][0].update(contact_force={"type": "constant", "value": 5.0}),
+            "scenarios[0].contact_force",
+            "needs a ball",
+            id="contact-force-without-ball",
+        ),
+        pytest.param(
+            lambda d: d["scenarios"][3].update(contact_force={"type": "ramp"}),
+            "scenarios[3].contact_force.type",
+            "expected one of step | sine | constant",
+            id="contact-force-type",
+        ),
+        pytest.param(
+            lambda d: d["scenarios"][3].update(contact_force={"type": "step"}),
+            "scenarios[3].contact_force.steps",
+            "required for type step",
+            id="contact-force-steps-missing",
+        ),
+        pytest.param(
+            lambda d: d["scenarios"][3].update(contact_force={"type": "constant", "value": "ten"}),
+            "scenarios[3].contact_force.value",
+            "expected a number (in N)",
+            id="contact-force-value",
+        ),
+        pytest.param(
+            lambda d: d["scenarios"][3].update(
+                contact_force={
+                    "type": "step",
+                    "steps": [{"time": 0.5, "value": 10.0}, {"time": 0.6, "value": 20.0}],
+                }
+            ),
+            "scenarios[3].contact_force.steps[1].time",
+            "time order",
+            id="contact-force-steps-overlap",
+        ),
     ],
 )
 def test_bad_scenarios_are_refused(
@@ -305,3 +372,81 @@ def test_scenario_simulation_applies_the_delay(
     )
     scale = float(np.max(np.abs(ref.x[:, 2])))
     assert np.max(np.abs(res.x[:, 2] - ref.x[:, 2])) <= 1e-6 * scale
+
+
+def _hand_result(normal: np.ndarray, reference: np.ndarray, settle: float) -> Any:
+    """A SimulationResult of one force joint with the given normal contact force (N) and its
+    reference, at 1 ms samples; the tip on the +x side of a ball at the origin."""
+    from seadesign.results import SimulationResult
+
+    N = normal.size
+    t = np.arange(N) * 1e-3
+    zeros = np.zeros((N, 1))
+    points = np.zeros((N, 2, 2))
+    points[:, 1] = [0.06, 0.0]
+    force = np.stack([normal, 3.0 * np.ones(N)], axis=1)  # tangential 3 N: not counted
+    return SimulationResult(
+        scenario="s",
+        controller="proposed",
+        joint_names=("j",),
+        modes=("force",),
+        t=t,
+        reference=zeros,
+        controlled=zeros,
+        measured_controlled=zeros,
+        motor_torque=zeros,
+        saturated=np.zeros((N, 1), dtype=bool),
+        y=np.zeros((N, 4)),
+        x=np.zeros((N, 4)),
+        disturbance=np.zeros((N, 2)),
+        estimate=None,
+        points=points,
+        contact_force=force,
+        ball=(0.0, 0.0, 0.05),
+        settle_time=settle,
+        contact_normal_force=normal,
+        contact_force_reference=reference,
+    )
+
+
+def test_contact_force_metrics_against_a_hand_computation() -> None:
+    from seadesign.sim.metrics import metrics
+    from seadesign.sim.simulate import normal_force
+
+    # Samples 0..9 at 1 ms, settle 5 ms: samples 5..9 count. Errors there: 1, -2, 0, 0.5, 1.5.
+    ref = np.full(10, 10.0)
+    normal = ref + np.array([50.0, 50.0, 50.0, 50.0, 50.0, 1.0, -2.0, 0.0, 0.5, 1.5])
+    res = _hand_result(normal, ref, settle=0.005)
+    # The normal component of the logged force vector (tangential 3 N dropped).
+    np.testing.assert_allclose(normal_force(res.points[:, -1], res.contact_force, res.ball), normal)
+    m = metrics(res)["contact_force"]
+    assert m["unit"] == "N"
+    assert m["contact_force_rms_error"] == pytest.approx(math.sqrt((1 + 4 + 0 + 0.25 + 2.25) / 5))
+    assert m["contact_force_max_error"] == pytest.approx(2.0)
+    assert m["mean_normal_force"] == pytest.approx(10.0 + 1.0 / 5)
+    no_ref = _hand_result(normal, ref, 0.005)
+    object.__setattr__(no_ref, "contact_force_reference", None)
+    assert "contact_force" not in metrics(no_ref)
+
+
+def test_contact_force_reference_in_a_force_scenario(scen_data: dict[str, Any]) -> None:
+    # The one-link bench arm pressing down on the stiff ball: 0.4 m lever, so the joint's 4 and
+    # 8 N m steps are 10 and 20 N (the same transitions); with friction it is the same problem
+    # (the tip cannot slide on a one-link arm pressing along the normal).
+    data = copy.deepcopy(scen_data)
+    sc = data["scenarios"][3]
+    sc["contact_force"] = {
+        "type": "step",
+        "relative": True,
+        "steps": [{"time": 0.5, "value": 10.0}, {"time": 2.5, "value": 20.0}],
+        "transition": 0.3,
+    }
+    sc["ball"]["friction"] = {"coefficient": 0.5}
+    run = _runs(data, ["force_stiff"], ("proposed",))[0]
+    res = run.result
+    assert res.contact_force_reference is not None and res.contact_normal_force is not None
+    assert res.contact_force_reference[-1] == pytest.approx(res.contact_normal_force[0] + 20.0)
+    m = run.metrics["contact_force"]
+    # Measured 0.44 N rms, 0.63 N max: the 5 % stiffness uncertainty of the torque measurement
+    # alone allows ~1 N at 20 N.
+    assert m["contact_force_rms_error"] < 1.0 and m["contact_force_max_error"] < 1.5, m

@@ -109,6 +109,19 @@ def simulate(
                         f"{m['saturation_time']:.3g}",
                     ]
                 )
+            cm = r.metrics.get("contact_force")
+            if cm is not None:  # the normal contact force against its reference
+                rows.append(
+                    [
+                        r.scenario.name,
+                        r.result.controller,
+                        "contact",
+                        "N",
+                        f"{cm['contact_force_rms_error']:.3g}",
+                        f"{cm['contact_force_max_error']:.3g}",
+                        *["-"] * 5,
+                    ]
+                )
         print(
             table(
                 [

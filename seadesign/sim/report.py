@@ -1,5 +1,7 @@
 """The simulation report: per scenario a figure (reference and controlled quantity per joint for
-every controller, and the errors), the metrics table and the baseline ratios."""
+every controller, and the errors), the metrics table and the baseline ratios. Scenarios with a
+contact-force reference get a second figure (normal contact force against it, and its error)
+and a contact-force table."""
 
 from __future__ import annotations
 
@@ -38,6 +40,39 @@ def scenario_figure(runs: list[Run]) -> bytes:
     fig.suptitle(f"{first.scenario}: {kind}", fontsize=9)
     fig.subplots_adjust(left=0.09, right=0.98, bottom=0.08, top=0.93, wspace=0.25, hspace=0.25)
     return _png(fig)
+
+
+def contact_figure(runs: list[Run]) -> bytes:
+    """Normal contact force (N) against the scenario's reference, and its error (all
+    controllers); only for runs with a contact-force reference."""
+    plt = _pyplot()
+    first = runs[0].result
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11.0, 3.0), squeeze=True, sharex=True)
+    if first.contact_force_reference is not None:
+        a.plot(
+            first.t, first.contact_force_reference, color="k", lw=1.0, ls="--", label="reference"
+        )
+    for r in runs:
+        res = r.result
+        if res.contact_normal_force is None or res.contact_force_reference is None:
+            continue
+        c = COLORS.get(res.controller)
+        a.plot(res.t, res.contact_normal_force, color=c, lw=0.9, label=res.controller)
+        b.plot(res.t, res.contact_normal_force - res.contact_force_reference, color=c, lw=0.9)
+    a.set_ylabel("normal contact force [N]")
+    b.set_ylabel("error [N]")
+    for ax in (a, b):
+        ax.grid(True, alpha=0.3)
+        ax.set_xlabel("t [s]")
+        ax.axvline(first.settle_time, color="0.6", lw=0.7, ls=":")
+    a.legend(fontsize=7, loc="best")
+    fig.suptitle(f"{first.scenario}: contact force", fontsize=9)
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.16, top=0.88, wspace=0.25)
+    return _png(fig)
+
+
+def _has_contact_reference(runs: list[Run]) -> bool:
+    return any(r.result.contact_force_reference is not None for r in runs)
 
 
 def _fmt(x: Any) -> str:
@@ -82,6 +117,25 @@ def markdown(spec: Spec, runs: list[Run]) -> str:
                     f"{_fmt(m['overshoot_percent'])} | {_fmt(m['peak_torque'])} | "
                     f"{_fmt(m['rms_torque'])} | {_fmt(m['saturation_time'])} |"
                 )
+        if _has_contact_reference(group):
+            lines += [
+                "",
+                f"![{name} contact force]({name}_contact.png)",
+                "",
+                "Normal contact force (along the ball's outward normal at the tip) against the "
+                "scenario's contact-force reference, after the settling window:",
+                "",
+                "| controller | rms error N | max error N | mean normal force N |",
+                "|---|---|---|---|",
+            ]
+            for r in group:
+                cm = r.metrics.get("contact_force")
+                if cm is not None:
+                    lines.append(
+                        f"| {r.result.controller} | {_fmt(cm['contact_force_rms_error'])} | "
+                        f"{_fmt(cm['contact_force_max_error'])} | "
+                        f"{_fmt(cm['mean_normal_force'])} |"
+                    )
         proposed = next((r for r in group if r.result.controller == "proposed"), None)
         others = [r for r in group if r.result.controller != "proposed"]
         if proposed is not None and others:
@@ -109,6 +163,9 @@ def report_files(spec: Spec, runs: list[Run]) -> dict[str, bytes]:
     files: dict[str, bytes] = {}
     names = list(dict.fromkeys(r.scenario.name for r in runs))
     for name in names:
-        files[f"{name}.png"] = scenario_figure([r for r in runs if r.scenario.name == name])
+        group = [r for r in runs if r.scenario.name == name]
+        files[f"{name}.png"] = scenario_figure(group)
+        if _has_contact_reference(group):
+            files[f"{name}_contact.png"] = contact_figure(group)
     files["report.md"] = markdown(spec, runs).encode()
     return files
