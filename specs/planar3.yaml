@@ -26,9 +26,9 @@ joints:
       matched: 2000.0
       mismatched: 8000.0
     torque_limit: 150.0
-    force_regulariser:   # force scenarios: a frictionless point contact leaves the redundant
-      stiffness: 200.0   # arm free directions; the virtual spring holds them (at 5 N m/rad the
-      damping: 20.0      # arm slid off the ball within 2 s; at 50 only the stiff ball held)
+    force_regulariser:   # none: the ball's friction (mu 0.5) holds the tip; with it a virtual
+      stiffness: 0.0     # spring only adds error (200 N m/rad: 1.8 / 10.5 N rms on the soft /
+      damping: 0.0       # stiff ball, against 0.31 / 0.25 N without; engineering notes)
   - name: elbow
     mode: position
     nominal:
@@ -47,9 +47,9 @@ joints:
       matched: 1500.0
       mismatched: 4000.0
     torque_limit: 80.0
-    force_regulariser:   # force scenarios: a frictionless point contact leaves the redundant
-      stiffness: 200.0   # arm free directions; the virtual spring holds them (at 5 N m/rad the
-      damping: 20.0      # arm slid off the ball within 2 s; at 50 only the stiff ball held)
+    force_regulariser:   # none: the ball's friction (mu 0.5) holds the tip; with it a virtual
+      stiffness: 0.0     # spring only adds error (200 N m/rad: 1.8 / 10.5 N rms on the soft /
+      damping: 0.0       # stiff ball, against 0.31 / 0.25 N without; engineering notes)
   - name: wrist
     mode: position
     nominal:
@@ -68,9 +68,9 @@ joints:
       matched: 1000.0
       mismatched: 1500.0
     torque_limit: 40.0
-    force_regulariser:   # force scenarios: a frictionless point contact leaves the redundant
-      stiffness: 200.0   # arm free directions; the virtual spring holds them (at 5 N m/rad the
-      damping: 20.0      # arm slid off the ball within 2 s; at 50 only the stiff ball held)
+    force_regulariser:   # none: the ball's friction (mu 0.5) holds the tip; with it a virtual
+      stiffness: 0.0     # spring only adds error (200 N m/rad: 1.8 / 10.5 N rms on the soft /
+      damping: 0.0       # stiff ball, against 0.31 / 0.25 N without; engineering notes)
 robot:
   gravity: 9.81
   tip_radius: 0.01
@@ -137,7 +137,10 @@ scenarios:
       - {type: step, relative: true, steps: [{time: 0.5, value: 3.774}, {time: 4.0, value: 7.548}, {time: 7.0, value: 3.774}], transition: 0.5}
       - {type: step, relative: true, steps: [{time: 0.5, value: 5.438}, {time: 4.0, value: 10.877}, {time: 7.0, value: 5.438}], transition: 0.5}
       - {type: step, relative: true, steps: [{time: 0.5, value: 3.0}, {time: 4.0, value: 6.0}, {time: 7.0, value: 3.0}], transition: 0.5}
-    ball: {center: [0.58010, 0.33720], radius: 0.05, stiffness: 2000.0, damping: 20.0}
+    contact_force:       # the normal force those torques ask for, N (measured, not controlled)
+      {type: step, relative: true, steps: [{time: 0.5, value: 10.0}, {time: 4.0, value: 20.0}, {time: 7.0, value: 10.0}], transition: 0.5}
+    ball: {center: [0.58010, 0.33720], radius: 0.05, stiffness: 2000.0, damping: 20.0,
+           friction: {coefficient: 0.5, slip_velocity: 0.01}}
   - name: force_stiff    # the paper's Fig. 6: force regulation against a stiff ball
     duration: 10.0
     settle: 1.5
@@ -147,4 +150,7 @@ scenarios:
       - {type: step, relative: true, steps: [{time: 0.5, value: 3.774}, {time: 4.0, value: 7.548}, {time: 7.0, value: 3.774}], transition: 0.5}
       - {type: step, relative: true, steps: [{time: 0.5, value: 5.438}, {time: 4.0, value: 10.877}, {time: 7.0, value: 5.438}], transition: 0.5}
       - {type: step, relative: true, steps: [{time: 0.5, value: 3.0}, {time: 4.0, value: 6.0}, {time: 7.0, value: 3.0}], transition: 0.5}
-    ball: {center: [0.58010, 0.33720], radius: 0.05, stiffness: 50000.0, damping: 200.0}
+    contact_force:       # the normal force those torques ask for, N (measured, not controlled)
+      {type: step, relative: true, steps: [{time: 0.5, value: 10.0}, {time: 4.0, value: 20.0}, {time: 7.0, value: 10.0}], transition: 0.5}
+    ball: {center: [0.58010, 0.33720], radius: 0.05, stiffness: 50000.0, damping: 200.0,
+           friction: {coefficient: 0.5, slip_velocity: 0.01}}

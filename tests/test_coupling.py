@@ -130,16 +130,30 @@ def test_tolerance_is_the_piece_around_one(planar3: Any) -> None:
     assert not single_joint_stable(d, 2, 0.01) and single_joint_stable(d, 2, 0.002)
 
 
-def test_force_joints_report_zero_modes_apart(planar3: Any) -> None:
+@pytest.mark.parametrize("regulariser", [(200.0, 20.0), (0.0, 0.0)], ids=["spring", "none"])
+def test_force_joints_report_zero_modes_apart(
+    planar3: Any, regulariser: tuple[float, float]
+) -> None:
     """Force control on the free arm (no contact in the linearisation) leaves zero eigenvalues;
-    they are counted apart and the rightmost reported eigenvalue is a real decay."""
+    they are counted apart and the rightmost reported eigenvalue is a real decay. With a
+    regulariser spring each force joint has one marginal mode (its anchor) and the arm two more
+    zero modes; without one (the bundled spec, whose ball friction holds the tip) each force
+    joint has two marginal modes and nothing else is left at zero."""
     from seadesign.sim.runs import Designs
+    from seadesign.spec.spec import validate_spec
 
-    spec = planar3[0]
+    data = planar3[0].data
+    for j in data["joints"]:
+        j["force_regulariser"] = {"stiffness": regulariser[0], "damping": regulariser[1]}
+    spec = validate_spec(data, "planar3")
     sc = next(s for s in spec.scenarios if s.mode == "force")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         d = Designs(spec).for_scenario(sc)
     _, _, _, plant = planar3
     chk = coupled_check(d, plant.arms[0], np.array(sc.initial))
-    assert chk.stable and chk.zero_modes == 2 and chk.worst.real < -1.0, chk
+    if regulariser[0] > 0:
+        assert chk.stable and chk.zero_modes == 2 and chk.worst.real < -1.0, chk
+    else:  # measured: rightmost -0.034 (the generators' slow link drift), real
+        assert chk.stable and chk.zero_modes == 0, chk
+        assert chk.worst.imag == 0.0 and chk.worst.real < -0.01, chk
