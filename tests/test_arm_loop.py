@@ -148,3 +148,69 @@ def _advance(arm: Any, x: np.ndarray, u: np.ndarray, w: np.ndarray, length: floa
     if key not in cache:
         cache[key] = Arm(arm.params, length, max(1, round(arm.substeps * key)))
     return cache[key].step(x, u, w)
+
+
+#: The contact linearisation leaves out ``dJ^T/dq F`` (order F_n l against K l^2: 20 N over
+#: 2000 N/m x 0.5 m ~ 2 % for planar3's soft ball) and is compared to differences of the plant.
+CONTACT_RTOL = 0.05
+
+
+def test_contact_linearisation_matches_the_plant() -> None:
+    """``arm_loop.contact_stiffness`` against central differences of the plant's own contact
+    torque ``J^T F`` (``Arm.holding_torque`` = g - J^T F at rest; ``ArmOutputs.contact_force``
+    in motion) with the tip pressed 20 N into planar3's soft ball (friction on)."""
+    import dataclasses
+
+    from seadesign.sim.arm_loop import contact_stiffness
+    from seadesign.sim.plants import Arm
+    from seadesign.sim.simulate import build_plant
+    from seadesign.spec.spec import load_spec
+
+    spec = load_spec(SPECS / "planar3.yaml")
+    sc = next(s for s in spec.scenarios if s.name == "force_soft")
+    base = build_plant(spec, sc).arms[0]
+    params = dataclasses.replace(base.params, tip_radius=0.0)
+    ball = params.ball
+    assert ball is not None and ball.has_friction
+    arm = Arm(params, spec.sample_time, base.substeps)
+    w = np.zeros(arm.n_payloads)
+    # A posture with the tip 20 N deep: move the arm along the tip's normal by Newton steps.
+    q = np.array(sc.initial, dtype=float)
+    centre = np.array([ball.x, ball.y])
+    target = 20.0 / ball.stiffness
+    for _ in range(20):
+        d = arm.points(q)[-1] - centre
+        depth = ball.radius - np.hypot(*d)
+        J = arm.tip_jacobian(q)
+        nvec = d / np.hypot(*d)
+        q = q + np.linalg.pinv((nvec @ J)[None, :]) @ np.array([depth - target])
+    n = len(q)
+    J = arm.tip_jacobian(q)
+    Fn = ball.stiffness * (ball.radius - np.hypot(*(arm.points(q)[-1] - centre)))
+    assert Fn == pytest.approx(20.0, rel=1e-6)
+    slope = ball.friction * Fn / ball.slip_velocity
+    Kc, Dc = contact_stiffness(
+        J, arm.points(q)[-1], centre, ball.stiffness, ball.damping, Fn, slope, 0.0
+    )
+    h = 1e-7
+
+    def contact_torque(qq: np.ndarray) -> np.ndarray:
+        return arm.gravity_torque(qq, w) - arm.holding_torque(qq, w)  # J^T F at rest
+
+    fd_K = -np.column_stack(
+        [(contact_torque(q + h * e) - contact_torque(q - h * e)) / (2 * h) for e in np.eye(n)]
+    )
+    assert np.max(np.abs(Kc - fd_K)) <= CONTACT_RTOL * np.max(np.abs(fd_K))
+
+    def contact_velocity_torque(v: np.ndarray) -> np.ndarray:
+        x = arm.rest_state(q, w)
+        x[3 * n : 4 * n] = v
+        return J.T @ arm.outputs(x, np.zeros(n), w).contact_force
+
+    fd_D = -np.column_stack(
+        [
+            (contact_velocity_torque(h * e) - contact_velocity_torque(-h * e)) / (2 * h)
+            for e in np.eye(n)
+        ]
+    )
+    assert np.max(np.abs(Dc - fd_D)) <= 1e-6 * np.max(np.abs(fd_D))

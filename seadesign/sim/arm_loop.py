@@ -8,8 +8,10 @@ gravity, state per joint ``x_i = [qJ, qJ', qm, qm']`` (joint-major, the layout o
     J qJ'' = u - bJ qJ' - k (qJ - qm),
     M(q0) qm'' = k (qJ - qm) - bm qm' - G(q0) qm,       G = dg/dq (``Arm.gravity_stiffness``),
 
-(Coriolis terms are quadratic in the velocities and vanish at rest; friction and hysteresis are
-left out: they dissipate). Gravity's stiffness matters: with it left out, a slow instability of
+(Coriolis terms are quadratic in the velocities and vanish at rest; the joints' friction and
+hysteresis are left out: they dissipate, and linearised at rest their steep regions would read
+as strong viscous damping that a moving joint does not have). A tip pressed on a ball adds the
+contact's stiffness and damping to ``G`` and the link damping (``contact_stiffness``). Gravity's stiffness matters: with it left out, a slow instability of
 the link side under a heavy payload does not show (arm-coupling note: +2.3 +/- 2.0j 1/s with
 it, stable without, matching the divergence seen in simulation).
 
@@ -64,8 +66,12 @@ class LinearController:
             raise ValueError(f"{nu} torques need {4 * nu} measurements, B has {ny} columns")
 
 
-def linearised_arm(actuators: Sequence[Actuator], M: Array, G: Array) -> tuple[Array, Array]:
-    """``(A, B)`` of the arm linearised at rest (module docstring), joint-major state."""
+def linearised_arm(
+    actuators: Sequence[Actuator], M: Array, G: Array, D: Array | None = None
+) -> tuple[Array, Array]:
+    """``(A, B)`` of the arm linearised at rest (module docstring), joint-major state; ``G``
+    the link side's stiffness besides the springs (gravity's, a contact's), ``D`` its damping
+    besides the links' own (a contact's)."""
     n = len(actuators)
     J = np.array([a.motor_inertia for a in actuators])
     bJ = np.array([a.motor_damping for a in actuators])
@@ -84,8 +90,43 @@ def linearised_arm(actuators: Sequence[Actuator], M: Array, G: Array) -> tuple[A
     # M qm'' = k (qJ - qm) - bm qm' - G qm
     A[np.ix_(vm, qJ)] = Mi * k[None, :]
     A[np.ix_(vm, qm)] = -Mi * k[None, :] - Mi @ G
-    A[np.ix_(vm, vm)] = -Mi * bm[None, :]
+    A[np.ix_(vm, vm)] = -Mi * bm[None, :] - (0.0 if D is None else Mi @ D)
     return A, B
+
+
+def contact_stiffness(
+    J: Array,
+    tip: Array,
+    centre: Array,
+    stiffness: float,
+    damping: float,
+    normal_force: float,
+    friction_slope: float,
+    tip_radius: float,
+) -> tuple[Array, Array]:
+    """``(Kc, Dc)``: the stiffness and damping a pressed point contact adds to the link side,
+    ``tau_c ~ -Kc dq - Dc dq'`` about a posture where the tip (Jacobian ``J``, 2 x n) pushes
+    on a ball at ``centre`` with ``normal_force`` (``symbolic._contact_force`` linearised):
+
+    * the normal spring and damper along the outward normal ``n``: ``K J^T n n^T J``;
+    * the normal's rotation as the tip moves along the surface at distance ``rho``: the force
+      ``F_n n`` turns with it, ``-F_n J^T (I - n n^T) J / rho`` (a negative stiffness);
+    * the friction's steep region (the tip sticks while its slip is below v_eps), slope
+      ``friction_slope = mu F_n / v_eps`` along the slip ``s = t^T J dq' - r dq_n'``.
+
+    The variation of ``J`` itself times the force (``dJ^T/dq F``) is left out: it is of the
+    order of ``F_n`` times the link length, against ``K`` times its square (planar3:
+    20 N m against 5e4-1e6 N m)."""
+    d = tip - centre
+    rho = float(np.hypot(*d))
+    nvec = d / rho
+    t = np.array([-nvec[1], nvec[0]])
+    Jn, Jt = nvec @ J, t @ J
+    Kc = stiffness * np.outer(Jn, Jn) - normal_force / rho * np.outer(Jt, Jt)
+    slip = Jt.copy()
+    slip[-1] -= tip_radius
+    Dc = damping * np.outer(Jn, Jn) + friction_slope * np.outer(slip, slip)
+    return Kc, Dc
 
 
 def _hold(A: Array, B: Array, T: float, delta: float) -> tuple[Array, Array, Array]:

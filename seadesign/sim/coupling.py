@@ -139,6 +139,7 @@ class Posture:
     time: float
     q: Array  # link angles
     payload: Array  # payload masses attached at this time (kg)
+    normal_force: float | None = None  # the tip presses on the ball with this (N); None: free
 
 
 @dataclass(frozen=True)
@@ -191,8 +192,19 @@ def scenario_postures(spec: Spec, sc: Scenario, samples: int = POSTURE_SAMPLES) 
     for i, (ref, mode) in enumerate(zip(sc.references, scenario_modes(spec, sc), strict=True)):
         if mode is Mode.POSITION:
             Q[:, i] = sample(ref, times, float(q0[i]))[:, 0]
+    # A force scenario presses the tip on its ball with the intended contact force (or holds
+    # it touching, with no force given): its postures are in contact.
+    pressed: list[float | None] = [None] * times.size
+    if sc.ball is not None and all(m is Mode.FORCE for m in scenario_modes(spec, sc)):
+        f = (
+            sample(sc.contact_force, times, 0.0)[:, 0]
+            if sc.contact_force is not None
+            else np.zeros(times.size)
+        )
+        pressed = [max(float(v), 0.0) for v in f]
     return [
-        Posture(float(t), Q[k], np.where(attach <= t, masses, 0.0)) for k, t in enumerate(times)
+        Posture(float(t), Q[k], np.where(attach <= t, masses, 0.0), pressed[k])
+        for k, t in enumerate(times)
     ]
 
 
@@ -324,12 +336,24 @@ def marginal_modes(spec: Spec) -> int:
 
 def sampled_check(spec: Spec, controller: Any, arm: Arm, p: Posture, delay: float) -> CouplingCheck:
     """The loop that runs at posture ``p`` with actuation ``delay`` (``arm_loop``)."""
-    from seadesign.sim.arm_loop import closed_loop, linearised_arm, modes
+    from seadesign.sim.arm_loop import closed_loop, contact_stiffness, linearised_arm, modes
 
     w = p.payload if arm.n_payloads else None
-    A, B = linearised_arm(
-        arm.params.actuators, arm.mass_matrix(p.q, w), arm.gravity_stiffness(p.q, w)
-    )
+    G, D = arm.gravity_stiffness(p.q, w), None
+    ball = arm.params.ball
+    if p.normal_force is not None and ball is not None:
+        Kc, D = contact_stiffness(
+            arm.tip_jacobian(p.q),
+            arm.points(p.q)[-1],
+            np.array([ball.x, ball.y]),
+            ball.stiffness,
+            ball.damping,
+            p.normal_force,
+            ball.friction * p.normal_force / ball.slip_velocity if ball.has_friction else 0.0,
+            arm.params.tip_radius,
+        )
+        G = G + Kc
+    A, B = linearised_arm(arm.params.actuators, arm.mass_matrix(p.q, w), G, D)
     filters = [
         j.implementation.velocity_filter if j.implementation.velocity == "difference" else None
         for j in spec.joints

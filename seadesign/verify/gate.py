@@ -17,7 +17,9 @@ Checks (each with a measured value and the limit it is held to):
    matrix reference (float64, to round-off).
 7. ``coupled[scenario]`` (arms): the controllers as they run on the coupled arm - sampled,
    with the actuation delay at 0, half and all of ``max_delay``, the velocity estimators,
-   gravity's stiffness and the payloads (``arm_loop``) - must be stable at postures sampled
+   gravity's stiffness, the payloads and, in a force scenario, the pressed contact (normal
+   spring and damper, the normal's rotation, the friction's sticking slope at the intended
+   contact force; ``arm_loop.contact_stiffness``) - must be stable at postures sampled
    along the scenario (``coupling.scenario_postures``: 41 times plus both sides of every
    payload attachment; ``coupling.sampled_scan``); the detail gives the slowest and the least
    damped mode, and for a failure the continuous check's comparison of the spread of
