@@ -11,9 +11,10 @@ gravity, state per joint ``x_i = [qJ, qJ', qm, qm']`` (joint-major, the layout o
 (Coriolis terms are quadratic in the velocities and vanish at rest; the joints' friction and
 hysteresis are left out: they dissipate, and linearised at rest their steep regions would read
 as strong viscous damping that a moving joint does not have). A tip pressed on a ball adds the
-contact's stiffness and damping to ``G`` and the link damping (``contact_stiffness``). Gravity's stiffness matters: with it left out, a slow instability of
-the link side under a heavy payload does not show (arm-coupling note: +2.3 +/- 2.0j 1/s with
-it, stable without, matching the divergence seen in simulation).
+contact's stiffness and damping to ``G`` and the link damping (``contact_stiffness``).
+Gravity's stiffness matters: with it left out, a slow instability of the link side under a
+heavy payload does not show (arm-coupling note: +2.3 +/- 2.0j 1/s with it, stable without,
+matching the divergence seen in simulation).
 
 Per sample ``T`` the torque computed at ``t_k`` reaches the motors at ``t_k + d``, ``d = m T +
 delta`` (``design.sampled.split_delay``), so ``x_{k+1} = Phi x_k + G_old u_{k-m-1} + G_new

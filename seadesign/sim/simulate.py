@@ -323,7 +323,9 @@ def simulate(
         inside = internals(controller)
         if inside:
             for name, value in inside.items():
-                shown.setdefault(name, np.full((N, n), np.nan))[k] = value
+                if name not in shown:
+                    shown[name] = np.full((N, n), np.nan)
+                shown[name][k] = value
         if history is None:
             state = _advance(state, u, arms, groups, bounds, w_arg, single)
         else:

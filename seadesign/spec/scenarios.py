@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from seadesign.errors import Problem
+from seadesign.spec.arm_control import ARM_CONTROL_FORMAT
 from seadesign.spec.schema import Boolean, Choice, Identifier, Number, Record, Seq, join
 
 UNCERTAIN_KEYS = (
@@ -61,6 +62,7 @@ ROBOT_FORMAT = Record(
         "gravity": Number("m/s^2", "along -y", ge=0.0),
         "tip_radius": Number("m", "radius of the tip, for contact", ge=0.0),
         "links": Seq(_LINK, "one per joint, in joint order", min_items=1),
+        "control": ARM_CONTROL_FORMAT,
     },
     required=("links",),
     defaults={"gravity": 9.81, "tip_radius": 0.0},

@@ -43,6 +43,7 @@ friction, no hysteresis, no ball) cost no operations in the simulation's hot pat
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -467,3 +468,31 @@ def rk4_step(sym: ArmSymbolic, dt: float, substeps: int) -> ca.Function:
         k4 = sym.ode(x + h * k3, u, w)
         x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return ca.Function("arm_step", [x0, u, w], [x], ["x", "u", "w"], ["x_next"])
+
+
+def inverse_dynamics_jets(p: ArmParameters) -> ca.Function:
+    """``(r, w) -> (tau, tau', tau'', g(q_r), dg/dw(q_r))`` of the link side along a reference
+    jet: ``r`` holds, per joint, ``[q, q', q'', q''', q'''']`` (joint-major, 5n), ``tau = M(q)
+    q'' + C(q, q') q' + g(q)`` (``_chain``, no contact) and its first two time derivatives, exact
+    (the jet as a Taylor polynomial in ``s``, differentiated at ``s = 0``), with payload masses
+    ``w``. What an arm-level controller's feedforward needs (``seadesign.sim.arm_control``)."""
+    n, P = p.n_joints, p.n_payloads
+    r, w, s = ca.SX.sym("r", 5 * n), ca.SX.sym("w", P), ca.SX.sym("s")
+    jet = ca.reshape(r, 5, n).T  # n x 5
+    q = sum((jet[:, i] * s**i / math.factorial(i) for i in range(5)), ca.SX.zeros(n))
+    v = ca.jacobian(q, s)
+    a = ca.jacobian(v, s)
+    no_force = (ca.SX(0.0), ca.SX(0.0))
+    M, h = _chain(p, _pose(p, q, v), w, no_force)
+    tau = M @ a + h
+    d1 = ca.jacobian(tau, s)
+    d2 = ca.jacobian(d1, s)
+    _, g = _chain(p, _pose(p, q, ca.SX.zeros(n)), w, no_force)
+    outs = [ca.substitute(e, s, 0.0) for e in (tau, d1, d2, g, ca.jacobian(g, w))]
+    return ca.Function(
+        "arm_inverse_dynamics_jets",
+        [r, w],
+        outs,
+        ["r", "w"],
+        ["tau", "tau_d1", "tau_d2", "g", "dg_dw"],
+    )

@@ -1,0 +1,284 @@
+"""Arm-level position control through the motors (``robot.control.mode: collocated``).
+
+Per joint (vectors over the joints; ``k``, ``J``, ``bJ`` the nominal spring and motor; the
+nominal arm is the spec's links with the nominal actuators and one lumped tip mass ``m``):
+
+    tau_d  = M0(q_d; m) q_d'' + C0(q_d, q_d'; m) q_d' + g0(q_d; m)     inverse dynamics along the
+                                                                      reference (its jet r)
+    tau_L  = tau_d + tau_I                                            what the springs must carry
+    th_d   = q_d + tau_L / k,  th_d' = q_d' + tau_d' / k,  th_d'' = q_d'' + tau_d'' / k
+    u0     = tau_L + Kp (th_d - th) + Kd (th_d' - th') + J / (1 + Kt) th_d'' + bJ th_d'
+    u      = (1 + Kt) u0 - Kt k (th - q) + J dhat_m,   clipped to the torque limit
+    tau_I' = Ki (q_d - q)                          (held while the joint saturates)
+    m'     = gamma phi^T rho_f / phi^T phi,  phi = dg0/dm (q),
+    rho    = k (th - q) - (tau_d - g0(q_d) + g0(q)),  rho_f = rho low-passed at w_f
+
+* A PD on the motor angle about ``th_d`` is the collocated law of Tomei (IEEE TAC 36(10), 1991),
+  stable for every link inertia when the springs dominate gravity's stiffness; ``th_d`` carries
+  the feedforward through the spring, so that at the reference the springs hold ``tau_d``.
+* ``Kt`` is the torque feedback of Albu-Schaeffer, Ott and Hirzinger (IJRR 26(1), 2007): the
+  motor's apparent inertia becomes ``J / (1 + Kt)``.
+* ``dhat_m`` is the paper's matched-channel disturbance estimate (its second-order DOb, Eqs.
+  10-11, FOH-discretised as the exported law does), fed with the torque that reached the motor
+  over the last period (``max_delay`` rounded to whole samples): it cancels what the motor side
+  meets besides its nominal model (friction, hysteresis, inertia error). The mismatched channel
+  is not used: compensating the link side through a spring is what destabilised the
+  decentralised law on the arm (engineering notes).
+* ``tau_I`` removes the static error the payloads' gravity leaves; ``m`` estimates a tip
+  payload from the residual of the springs' torque against the model (inertial terms along the
+  reference, gravity at the measured posture), its residual filtered below the coupled modes.
+
+Gains: ``Kp = kappa k``, ``Kd = 2 zeta sqrt((Kp + k) J / (1 + Kt))`` (a critically damped motor
+against spring and PD when the link is held), ``Ki = rate k Kp / (k + Kp)`` (the springs and PD
+in series, per second), all from ``robot.control``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED, foh_discretise
+from seadesign.design.model import models_of
+from seadesign.design.observer import design_observer, stacked
+from seadesign.sim.plants import Actuator, ArmParameters, Link, PayloadSlot
+from seadesign.spec.arm_control import ArmControl
+from seadesign.spec.spec import Spec
+
+Array = NDArray[np.float64]
+
+
+def nominal_arm(spec: Spec) -> ArmParameters:
+    """The controller's model of the arm: the spec's links with the nominal actuators, no
+    friction, one payload slot at the tip (the lumped payload estimate)."""
+    robot = spec.data["robot"]
+    links = tuple(Link(lk["length"], lk["mass"], lk["com"], lk["inertia"]) for lk in robot["links"])
+    acts = tuple(
+        Actuator(
+            j.nominal.motor_inertia,
+            j.nominal.motor_damping,
+            j.nominal.stiffness,
+            j.nominal.link_damping,
+        )
+        for j in spec.joints
+    )
+    return ArmParameters(
+        links=links,
+        actuators=acts,
+        gravity=robot["gravity"],
+        tip_radius=robot["tip_radius"],
+        payload_slots=(PayloadSlot(len(links) - 1, links[-1].length),),
+    )
+
+
+@dataclass(frozen=True)
+class CollocatedGains:
+    Kp: Array
+    Kd: Array
+    Ki: Array
+    Kt: float
+    payload_gain: float
+    payload_filter: float
+    observer: bool
+
+    @classmethod
+    def of(cls, spec: Spec, c: ArmControl) -> CollocatedGains:
+        k = np.array([j.nominal.stiffness for j in spec.joints])
+        J = np.array([j.nominal.motor_inertia for j in spec.joints])
+        Kp = c.motor_stiffness * k
+        Kd = 2.0 * c.damping * np.sqrt((Kp + k) * J / (1.0 + c.torque_feedback))
+        Ki = c.integral_rate * k * Kp / (k + Kp)
+        return cls(
+            Kp, Kd, Ki, c.torque_feedback, c.payload_gain, c.payload_filter, c.disturbance_observer
+        )
+
+
+def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], Array]:
+    """The law of the module docstring as one CasADi Function ``(s, y, r, first) -> (u, s_next,
+    raw, shown)`` and the layout of its state ``s``: ``tI`` the link integral, ``z`` the matched
+    observers (3 per joint), ``u`` the last ``lag + 1`` torques (newest first), ``yp`` the last
+    measurement, ``m`` the tip-payload estimate, ``rf`` the filtered residual. ``first`` (1 on
+    the first step after a reset) keeps the observers where the reset put them. ``shown``:
+    ``[th_d, tau_L, dhat_m, tau_I, m]`` per joint (``CollocatedController.internals``). One
+    symbolic definition serves the simulation (compiled), the exact linearisation of the coupled
+    check and the exported C. Third: ``z0``, the observers' reset ``z = z0 y`` (``Lx`` per
+    joint: no disturbance estimated)."""
+    from seadesign.sim.plants.symbolic import inverse_dynamics_jets
+
+    n, T = len(spec.joints), spec.sample_time
+    g = CollocatedGains.of(spec, ArmControl.of(spec.data))
+    k = ca.DM([j.nominal.stiffness for j in spec.joints])
+    J = ca.DM([j.nominal.motor_inertia for j in spec.joints])
+    bJ = ca.DM([j.nominal.motor_damping for j in spec.joints])
+    umax = ca.DM([j.torque_limit if math.isfinite(j.torque_limit) else 1e300 for j in spec.joints])
+    lag = max(round(j.implementation.max_delay / T) for j in spec.joints)
+    sizes = {"tI": n, "z": 3 * n, "u": n * (lag + 1), "yp": 4 * n, "m": 1, "rf": n}
+    sl: dict[str, slice] = {}
+    o = 0
+    for key, size in sizes.items():
+        sl[key] = slice(o, o + size)
+        o += size
+    s, y, r, first = (
+        ca.SX.sym("s", o),
+        ca.SX.sym("y", 4 * n),
+        ca.SX.sym("r", 5 * n),
+        ca.SX.sym("first"),
+    )
+    model = inverse_dynamics_jets(nominal_arm(spec))
+    th, dth, q = y[0::4], y[1::4], y[2::4]
+    m = s[sl["m"]][0]
+    tau, d1, d2, g_d, _ = model(r, m)
+    tau_s = k * (th - q)
+    z_next = s[sl["z"]]
+    z0 = np.zeros((3 * n, 4 * n))
+    dm = ca.SX.zeros(n)
+    if g.observer:
+        parts, yp = [], s[sl["yp"]]
+        applied = s[sl["u"]][lag * n : (lag + 1) * n]  # the torque that reached the motor
+        for i, (j, md) in enumerate(zip(spec.joints, models_of(spec), strict=True)):
+            om = stacked(design_observer(j.observer.poles), md.A, md.b)
+            z0[3 * i : 3 * i + 3, 4 * i : 4 * i + 4] = om.Lx[:3]
+            Phi, G0, G1, Gu = foh_discretise(om.Az[:3, :3], om.Bzx[:3], T, om.Bzu[:3, None])
+            zi = s[sl["z"]][3 * i : 3 * i + 3]
+            yi, ypi = y[4 * i : 4 * i + 4], yp[4 * i : 4 * i + 4]
+            upd = ca.DM(Phi) @ zi + ca.DM(G0) @ ypi + ca.DM(G1) @ yi + ca.DM(Gu[:, 0]) * applied[i]
+            zi = ca.if_else(first > 0.5, zi, upd)
+            parts.append(zi)
+            dm[i] = (zi - ca.DM(om.Lx[:3]) @ yi)[0] * float(J[i])
+        z_next = ca.vertcat(*parts)
+    m_next, rf_next = s[sl["m"]], s[sl["rf"]]
+    if g.payload_gain > 0.0:
+        jet_q = ca.SX.zeros(5 * n)
+        jet_q[0::5] = q
+        _, _, _, g_q, phi = model(jet_q, m)
+        rho = tau_s - (tau - g_d + g_q)
+        a_f = math.exp(-g.payload_filter * T)
+        rf_next = a_f * s[sl["rf"]] + (1.0 - a_f) * rho
+        m_next = m + T * g.payload_gain * ca.dot(phi, rf_next) / ca.fmax(ca.dot(phi, phi), 1e-12)
+    tI = s[sl["tI"]]
+    tau_L = tau + tI
+    qd, dqd, ddqd = r[0::5], r[1::5], r[2::5]
+    thd, dthd, ddthd = qd + tau_L / k, dqd + d1 / k, ddqd + d2 / k
+    u0 = tau_L + ca.DM(g.Kp) * (thd - th) + ca.DM(g.Kd) * (dthd - dth)
+    u0 = u0 + J / (1.0 + g.Kt) * ddthd + bJ * dthd
+    raw = (1.0 + g.Kt) * u0 - g.Kt * tau_s + dm
+    u = ca.fmin(ca.fmax(raw, -umax), umax)
+    tI_next = ca.if_else(ca.fabs(raw) > umax, tI, tI + T * ca.DM(g.Ki) * (qd - q))
+    hist = s[sl["u"]]
+    hist_next = ca.vertcat(u, hist[: lag * n]) if lag else u
+    s_next = ca.vertcat(tI_next, z_next, hist_next, y, m_next, rf_next)
+    shown = ca.vertcat(thd, tau_L, dm, tI, ca.repmat(m, n, 1))
+    f = ca.Function(
+        "collocated_step",
+        [s, y, r, first],
+        [u, s_next, raw, shown],
+        ["s", "y", "r", "first"],
+        ["u", "s_next", "raw", "shown"],
+    )
+    return f, sl, z0
+
+
+class CollocatedController:
+    """The law of the module docstring as a ``results.Controller``, stepping the (compiled)
+    ``collocated_law``. Its whole state is one vector (``state``), so that the coupled check can
+    linearise it exactly where the arm is (``linear_map``)."""
+
+    name = "arm"
+
+    def __init__(self, spec: Spec) -> None:
+        from seadesign.sim.plants.compiled import compiled
+
+        n = self.n_joints = len(spec.joints)
+        self.sample_time = spec.sample_time
+        self.gains = CollocatedGains.of(spec, ArmControl.of(spec.data))
+        self._law, self._slices, self._z0 = collocated_law(spec)
+        self._step_fn = compiled(self._law)
+        self._k = np.array([j.nominal.stiffness for j in spec.joints])
+        ns = self._law.size1_in(0)
+        self.state = np.zeros(ns)
+        self._lag = (self._slices["u"].stop - self._slices["u"].start) // n - 1
+        self._s_in, self._y_in, self._r_in = np.zeros(ns), np.zeros(4 * n), np.zeros(5 * n)
+        self._first_in = np.zeros(1)
+        self._u, self._s_out = np.zeros(n), np.zeros(ns)
+        self._raw, self._shown = np.zeros(n), np.zeros(5 * n)
+        # Raw pointers into the arrays above, which live as long as self (as ``Arm`` does).
+        buffer: Any
+        buffer, self._eval = self._step_fn.buffer()
+        for i, a in enumerate((self._s_in, self._y_in, self._r_in, self._first_in)):
+            buffer.set_arg(i, a.data)
+        for i, a in enumerate((self._u, self._s_out, self._raw, self._shown)):
+            buffer.set_res(i, a.data)
+        self._buffer = buffer
+        self.flags = np.zeros(n, dtype=np.int32)
+        self._first = True
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        raise TypeError("CollocatedController holds CasADi buffers; build one per process")
+
+    # -- Controller protocol -------------------------------------------------------------------
+
+    def reset(self, y: Array) -> None:
+        y = np.asarray(y, dtype=np.float64)
+        s = np.zeros_like(self.state)
+        sl = self._slices
+        held = self._k * (y[0::4] - y[2::4])  # the springs' torque: the static load
+        s[sl["u"]] = np.tile(held, self._lag + 1)
+        s[sl["yp"]] = y
+        s[sl["z"]] = self._z0 @ y  # the observers start with no disturbance estimated
+        self.state, self._first = s, True
+        self.flags = np.zeros(self.n_joints, dtype=np.int32)
+
+    def step(self, y: Array, r: Array) -> Array:
+        self._y_in[:] = y
+        self._r_in[:] = r
+        n = self.n_joints
+        if not (np.isfinite(self._y_in).all() and np.isfinite(self._r_in).all()):
+            self.flags = np.full(n, FLAG_NONFINITE, dtype=np.int32)
+            return np.asarray(self.state[self._slices["u"]][:n].copy())
+        self._s_in[:] = self.state
+        self._first_in[0] = 1.0 if self._first else 0.0
+        self._eval()
+        self.state = self._s_out.copy()
+        self._first = False
+        self.flags = (self._u != self._raw).astype(np.int32) * FLAG_SATURATED
+        return self._u.copy()
+
+    def estimates(self) -> None:
+        """The law uses the matched channel only; ``internals`` shows it."""
+        return None
+
+    def internals(self) -> dict[str, Array]:
+        """The motor set point ``th_d`` (rad), the springs' torque it asks for ``tau_L`` (N m),
+        the matched estimate (N m), the link integral (N m), the tip-payload estimate (kg)."""
+        n, v = self.n_joints, self._shown
+        names = ("motor_setpoint", "spring_torque_reference", "matched_estimate")
+        out = {name: v[i * n : (i + 1) * n].copy() for i, name in enumerate(names)}
+        out["link_integral"] = v[3 * n : 4 * n].copy()
+        out["payload_estimate"] = v[4 * n : 5 * n].copy()
+        return out
+
+    # -- linearisation -------------------------------------------------------------------------
+
+    def linear_map(self, s0: Array, y0: Array, r0: Array) -> tuple[Array, Array, Array, Array]:
+        """``(A, B, C, D)`` of ``s_{k+1} = A s_k + B y_k``, ``u_k = C s_k + D y_k`` about
+        ``(s0, y0, r0)`` (away from the clip): the law's exact Jacobians (CasADi), for
+        ``arm_loop.LinearController``."""
+        s, y = ca.SX.sym("s", s0.size), ca.SX.sym("y", y0.size)
+        _, s_next, raw, _ = self._law(s, y, ca.DM(r0), 0.0)
+        jac = ca.Function(
+            "jac",
+            [s, y],
+            [
+                ca.jacobian(s_next, s),
+                ca.jacobian(s_next, y),
+                ca.jacobian(raw, s),
+                ca.jacobian(raw, y),
+            ],
+        )
+        A, B, C, D = (np.array(M, dtype=np.float64) for M in jac(s0, y0))
+        return A, B, C, D

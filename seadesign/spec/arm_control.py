@@ -1,0 +1,76 @@
+"""The spec's arm-level design mode (``robot.control``): how the joints of an arm are controlled
+together.
+
+``decentralised`` (the default, and what a spec without ``robot.control`` gets) is the paper's
+law per joint, each designed for its own nominal link inertia (Eqs. 15-18). ``collocated``
+controls the arm through the motors (``seadesign.sim.arm_control``): a PD on each motor angle
+about a set point that carries the nominal arm's inverse dynamics through the spring (Tomei,
+IEEE TAC 36(10), 1991: PD plus gravity compensation on the motor side is stable for any link
+inertia when the springs dominate gravity's stiffness; Albu-Schaeffer, Ott and Hirzinger, IJRR
+26(1), 2007: torque feedback scales the motor inertia), the paper's matched-channel DOb
+cancelling the motor-side disturbance, a slow link integral and an online estimate of a lumped
+tip payload. The engineering notes give the evidence for this structure over a cascade through
+the paper's force law.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from seadesign.spec.schema import Boolean, Choice, Number, Record
+
+MODES = ("decentralised", "collocated")
+
+ARM_CONTROL_FORMAT = Record(
+    description="How the arm's joints are controlled together (default: decentralised).",
+    fields={
+        "mode": Choice(MODES, "decentralised: the paper's law per joint; collocated: arm-level"),
+        "motor_stiffness": Number(
+            "", "motor PD stiffness Kp as a multiple of the spring's k", gt=0.0
+        ),
+        "damping": Number("", "zeta of Kd = 2 zeta sqrt((Kp + k) J / (1 + Kt))", gt=0.0),
+        "torque_feedback": Number("", "Kt: apparent motor inertia J / (1 + Kt)", ge=0.0),
+        "integral_rate": Number("1/s", "link integral Ki = rate k Kp / (k + Kp); 0 = none", ge=0.0),
+        "disturbance_observer": Boolean("cancel the motor side's disturbance (matched DOb)"),
+        "payload_gain": Number("1/s", "gain of the tip-payload estimate; 0 = none", ge=0.0),
+        "payload_filter": Number("rad/s", "low-pass of the payload estimate's residual", gt=0.0),
+    },
+    required=("mode",),
+    defaults={
+        "motor_stiffness": 3.0,
+        "damping": 0.7,
+        "torque_feedback": 0.0,
+        "integral_rate": 1.0,
+        "disturbance_observer": True,
+        "payload_gain": 3.0,
+        "payload_filter": 5.0,
+    },
+)
+
+
+@dataclass(frozen=True)
+class ArmControl:
+    """``robot.control`` validated (defaults filled)."""
+
+    mode: str
+    motor_stiffness: float
+    damping: float
+    torque_feedback: float
+    integral_rate: float
+    disturbance_observer: bool
+    payload_gain: float
+    payload_filter: float
+
+    @classmethod
+    def of(cls, data: dict[str, Any]) -> ArmControl:
+        """From a validated spec's data (``Spec.data``): a spec without ``robot.control`` is
+        ``decentralised``."""
+        raw = dict((data.get("robot") or {}).get("control") or {"mode": "decentralised"})
+        for key, value in ARM_CONTROL_FORMAT.defaults.items():
+            raw.setdefault(key, value)
+        return cls(**raw)
+
+    @property
+    def collocated(self) -> bool:
+        return self.mode == "collocated"
