@@ -33,7 +33,12 @@ def simulate(
     ] = None,
     all_: Annotated[bool, typer.Option("--all", help="Run every scenario of the spec.")] = False,
     baselines: Annotated[
-        bool, typer.Option("--baselines", help="Also run the PID and conventional DOb baselines.")
+        bool,
+        typer.Option(
+            "--baselines",
+            help="Also run the PID and conventional DOb baselines (and, where an arm-level "
+            "design is the primary controller, the paper's law per joint).",
+        ),
     ] = False,
     rrd: Annotated[
         Path | None,
@@ -50,7 +55,8 @@ def simulate(
     ] = None,
 ) -> None:
     """Simulate SPEC's scenarios on its actual plant (robot, payloads, friction, hysteresis,
-    contact, sensors) with the proposed controller (and the baselines), print the metrics."""
+    contact, sensors) with the primary controller (the arm-level design of robot.control on
+    position scenarios, else the paper's law per joint) and the baselines, print the metrics."""
     single_threaded_blas()
     with guarded():
         from seadesign.errors import Problem, SpecError
@@ -85,12 +91,11 @@ def simulate(
                     s.source,
                 )
             chosen = [sc for sc in s.scenarios if sc.name in scenario]
-        from seadesign.sim.runs import CONTROLLERS, metrics_document, run_scenarios
+        from seadesign.sim.runs import metrics_document, run_scenarios
 
-        controllers = CONTROLLERS if baselines else ("proposed",)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            runs = run_scenarios(s, chosen, controllers, _progress)
+            runs = run_scenarios(s, chosen, None, _progress, baselines)
         rows = []
         for r in runs:
             for j, m in r.metrics["joints"].items():
@@ -143,10 +148,9 @@ def simulate(
         for r in runs:
             if r.coupling is not None and not r.coupling.stable:
                 err(
-                    f"warning: {r.scenario.name}: the decentralised proposed design is unstable "
-                    f"on the coupled arm as it runs ({r.coupling.summary()}): each joint is "
-                    "designed for its own nominal link inertia, and the arm's inertia coupling "
-                    "breaks that assumption (seadesign verify says more)"
+                    f"warning: {r.scenario.name}: the {r.result.controller} controller is "
+                    f"unstable on the coupled arm as it runs ({r.coupling.summary()}); "
+                    "seadesign verify says more"
                 )
             err(
                 f"{r.scenario.name}/{r.result.controller}: {r.result.t[-1]:.3g} s simulated in "

@@ -196,12 +196,12 @@ class CollocatedController:
         n = self.n_joints = len(spec.joints)
         self.sample_time = spec.sample_time
         self.gains = CollocatedGains.of(spec, ArmControl.of(spec.data))
-        self._law, self._slices, self._z0 = collocated_law(spec)
+        self._law, self.slices, self._z0 = collocated_law(spec)
         self._step_fn = compiled(self._law)
         self._k = np.array([j.nominal.stiffness for j in spec.joints])
         ns = self._law.size1_in(0)
         self.state = np.zeros(ns)
-        self._lag = (self._slices["u"].stop - self._slices["u"].start) // n - 1
+        self._lag = (self.slices["u"].stop - self.slices["u"].start) // n - 1
         self._s_in, self._y_in, self._r_in = np.zeros(ns), np.zeros(4 * n), np.zeros(5 * n)
         self._first_in = np.zeros(1)
         self._u, self._s_out = np.zeros(n), np.zeros(ns)
@@ -216,6 +216,7 @@ class CollocatedController:
         self._buffer = buffer
         self.flags = np.zeros(n, dtype=np.int32)
         self._first = True
+        self._jacobians: ca.Function | None = None
 
     def __reduce__(self) -> tuple[Any, ...]:
         raise TypeError("CollocatedController holds CasADi buffers; build one per process")
@@ -225,7 +226,7 @@ class CollocatedController:
     def reset(self, y: Array) -> None:
         y = np.asarray(y, dtype=np.float64)
         s = np.zeros_like(self.state)
-        sl = self._slices
+        sl = self.slices
         held = self._k * (y[0::4] - y[2::4])  # the springs' torque: the static load
         s[sl["u"]] = np.tile(held, self._lag + 1)
         s[sl["yp"]] = y
@@ -239,7 +240,7 @@ class CollocatedController:
         n = self.n_joints
         if not (np.isfinite(self._y_in).all() and np.isfinite(self._r_in).all()):
             self.flags = np.full(n, FLAG_NONFINITE, dtype=np.int32)
-            return np.asarray(self.state[self._slices["u"]][:n].copy())
+            return np.asarray(self.state[self.slices["u"]][:n].copy())
         self._s_in[:] = self.state
         self._first_in[0] = 1.0 if self._first else 0.0
         self._eval()
@@ -268,17 +269,13 @@ class CollocatedController:
         """``(A, B, C, D)`` of ``s_{k+1} = A s_k + B y_k``, ``u_k = C s_k + D y_k`` about
         ``(s0, y0, r0)`` (away from the clip): the law's exact Jacobians (CasADi), for
         ``arm_loop.LinearController``."""
-        s, y = ca.SX.sym("s", s0.size), ca.SX.sym("y", y0.size)
-        _, s_next, raw, _ = self._law(s, y, ca.DM(r0), 0.0)
-        jac = ca.Function(
-            "jac",
-            [s, y],
-            [
-                ca.jacobian(s_next, s),
-                ca.jacobian(s_next, y),
-                ca.jacobian(raw, s),
-                ca.jacobian(raw, y),
-            ],
-        )
-        A, B, C, D = (np.array(M, dtype=np.float64) for M in jac(s0, y0))
+        if self._jacobians is None:
+            s, y, r = (ca.SX.sym(name, self._law.size1_in(i)) for i, name in enumerate("syr"))
+            _, s_next, raw, _ = self._law(s, y, r, 0.0)
+            self._jacobians = ca.Function(
+                "collocated_jacobians",
+                [s, y, r],
+                [ca.jacobian(e, v) for e in (s_next, raw) for v in (s, y)],
+            )
+        A, B, C, D = (np.array(M, dtype=np.float64) for M in self._jacobians(s0, y0, r0))
         return A, B, C, D

@@ -325,6 +325,38 @@ def proposed_linear_map(joints: list[Any]) -> Any:
     return LinearController(Ac, Bc, Cc, Dc)
 
 
+def arm_linear_map(controller: Any, arm: Arm, p: Posture) -> Any:
+    """An arm-level controller (``arm_control.CollocatedController``) linearised at rest at
+    posture ``p``: measurement of the arm held there, reference jet at the posture, its state
+    as a reset there leaves it with the payload estimate at the attached payloads' total (the
+    law is affine in its states at rest; the payload enters through the model's gravity)."""
+    from seadesign.sim.arm_loop import LinearController
+
+    w = p.payload if arm.n_payloads else None
+    y0 = arm.measurement(arm.rest_state(p.q, w))
+    r0 = np.zeros(5 * len(p.q))
+    r0[0::5] = p.q
+    controller.reset(y0)
+    s0 = controller.state.copy()
+    s0[controller.slices["m"]] = float(np.sum(p.payload))
+    return LinearController(*controller.linear_map(s0, y0, r0))
+
+
+def linear_controller(spec: Spec, d: Design, name: str = "proposed") -> Any:
+    """What the coupled check closes around the arm for controller ``name``
+    (``runs.primary_controller``): the paper's law (``proposed``: one linear map for every
+    posture) or the arm-level law (``arm``: a function of the arm and the posture)."""
+    from seadesign.design.controller import discretise
+
+    if name == "arm":
+        from seadesign.sim.arm_control import CollocatedController
+
+        ctrl = CollocatedController(spec)
+        return lambda arm, p: arm_linear_map(ctrl, arm, p)
+    joints = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
+    return proposed_linear_map(joints)
+
+
 def marginal_modes(spec: Spec) -> int:
     """Reference modes of force joints at z = 1 (the generator's anchor and, without a
     regulariser spring, its link angle), which no check counts."""
@@ -400,14 +432,14 @@ class SampledScan:
 
 def sampled_scan(spec: Spec, controller: Any, arm: Arm, postures: list[Posture]) -> SampledScan:
     """``sampled_check`` at every posture and delay; the slowest and the least damped loop.
-    ``controller``: an ``arm_loop.LinearController``, or a function of the posture giving one
-    (a controller whose linearisation depends on where the arm is)."""
+    ``controller``: an ``arm_loop.LinearController``, or a function of the arm and the posture
+    giving one (a controller whose linearisation depends on where the arm is)."""
     max_delay = max(j.implementation.max_delay for j in spec.joints)
     worst: CouplingCheck | None = None
     least: CouplingCheck | None = None
     worst_t, count = 0.0, 0
     for p in postures:
-        ctrl = controller(p) if callable(controller) else controller
+        ctrl = controller(arm, p) if callable(controller) else controller
         for f in DELAY_FRACTIONS if max_delay > 0 else (0.0,):
             chk = sampled_check(spec, ctrl, arm, p, f * max_delay)
             count += 1

@@ -20,7 +20,26 @@ from seadesign.sim.simulate import build_plant, scenario_modes, simulate, spec_f
 from seadesign.spec.scenarios import Scenario
 from seadesign.spec.spec import Mode, Spec
 
-CONTROLLERS = ("proposed", "pid", "dob")
+CONTROLLERS = ("arm", "proposed", "pid", "dob")
+
+
+def primary_controller(spec: Spec, sc: Scenario) -> str:
+    """The controller a scenario is run and checked with: the arm-level law (``arm``) for a
+    position scenario of a spec whose ``robot.control`` is ``collocated``, else the paper's law
+    per joint (``proposed``; force scenarios always: the arm-level mode controls positions)."""
+    from seadesign.spec.arm_control import ArmControl
+
+    position = all(m is Mode.POSITION for m in scenario_modes(spec, sc))
+    return "arm" if position and ArmControl.of(spec.data).collocated else "proposed"
+
+
+def scenario_controllers(spec: Spec, sc: Scenario, baselines: bool) -> tuple[str, ...]:
+    """The primary controller, then (``baselines``) the paper's law where it is not the primary
+    and the PID and conventional-DOb baselines: all on the same plant."""
+    first = primary_controller(spec, sc)
+    if not baselines:
+        return (first,)
+    return (first, *(c for c in CONTROLLERS[1:] if c != first))
 
 
 @dataclass(frozen=True)
@@ -50,6 +69,10 @@ class Designs:
 def make_controller(name: str, d: Design) -> Controller:
     """A fresh controller of the given kind for a design (all joints)."""
     T = d.spec.sample_time
+    if name == "arm":
+        from seadesign.sim.arm_control import CollocatedController
+
+        return CollocatedController(d.spec)
     if name == "proposed":
         return ProposedController([discretise(jd, T, jd.spec.torque_limit) for jd in d.joints])
     from seadesign.sim.baselines import DobPdController, PidController
@@ -64,24 +87,27 @@ def make_controller(name: str, d: Design) -> Controller:
 def run_scenarios(
     spec: Spec,
     scenarios: Iterable[Scenario],
-    controllers: Iterable[str],
+    controllers: Iterable[str] | None = None,
     progress: Callable[[str, float], None] | None = None,
+    baselines: bool = False,
 ) -> list[Run]:
-    """Simulate every scenario with every controller (the plant is built once per scenario)."""
+    """Simulate every scenario with every controller (the plant is built once per scenario);
+    ``controllers`` None: each scenario's ``scenario_controllers``. The primary controller's
+    run carries the coupled check of the arm (``coupling.sampled_scan``)."""
     designs = Designs(spec)
     runs = []
     for sc in scenarios:
         d = designs.for_scenario(sc)
         plant = build_plant(d.spec, sc)
         check = None
+        primary = primary_controller(spec, sc)
         if len(plant.arms) == 1 and len(d.joints) > 1:
-            from seadesign.sim.coupling import proposed_linear_map, sampled_scan, scenario_postures
+            from seadesign.sim.coupling import linear_controller, sampled_scan, scenario_postures
 
-            joints = [discretise(jd, d.spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
-            check = sampled_scan(
-                d.spec, proposed_linear_map(joints), plant.arms[0], scenario_postures(d.spec, sc)
-            )
-        for name in controllers:
+            ctrl = linear_controller(d.spec, d, primary)
+            check = sampled_scan(d.spec, ctrl, plant.arms[0], scenario_postures(d.spec, sc))
+        names = scenario_controllers(spec, sc, baselines) if controllers is None else controllers
+        for name in names:
             ctrl = make_controller(name, d)
             label = f"{sc.name}/{name}"
 
@@ -90,7 +116,7 @@ def run_scenarios(
                     progress(label, f)
 
             res = simulate(d.spec, sc, ctrl, plant, report)
-            runs.append(Run(sc, res, metrics(res), check if name == "proposed" else None))
+            runs.append(Run(sc, res, metrics(res), check if name == primary else None))
     return runs
 
 

@@ -57,13 +57,15 @@ class Session:
         return self._sampled[i]
 
     def python_run(self, sc: Any) -> Any:
-        """The Python reference controller's closed loop of a scenario."""
-        from seadesign.sim.runs import make_controller
+        """The Python reference controller's closed loop of a scenario (its primary
+        controller: ``runs.primary_controller``)."""
+        from seadesign.sim.runs import make_controller, primary_controller
         from seadesign.sim.simulate import simulate
 
         if sc.name not in self._python:
             d, plant = self.setup(sc)
-            self._python[sc.name] = simulate(d.spec, sc, make_controller("proposed", d), plant)
+            ctrl = make_controller(primary_controller(self.spec, sc), d)
+            self._python[sc.name] = simulate(d.spec, sc, ctrl, plant)
         return self._python[sc.name]
 
 

@@ -20,16 +20,16 @@ def check_coupled(session: Session, sc: Any) -> Check:
     sampled, delayed, velocity estimators, gravity's stiffness, payloads) at every posture of
     the scenario. A failing detail adds why for the paper's law: the spread of ``eig(m_n^-1
     M)`` against the link inertia the joints tolerate alone (continuous ``scan``)."""
-    from seadesign.design.controller import discretise
-    from seadesign.sim.coupling import proposed_linear_map, sampled_scan, scan, scenario_postures
+    from seadesign.sim.coupling import linear_controller, sampled_scan, scan, scenario_postures
+    from seadesign.sim.runs import primary_controller
 
     d, plant = session.setup(sc)
     spec = d.spec
     postures = scenario_postures(spec, sc)
-    joints = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
-    res = sampled_scan(spec, proposed_linear_map(joints), plant.arms[0], postures)
-    detail = res.summary()
-    if not res.stable:
+    primary = primary_controller(session.spec, sc)
+    res = sampled_scan(spec, linear_controller(spec, d, primary), plant.arms[0], postures)
+    detail = f"{primary}: {res.summary()}"
+    if not res.stable and primary == "proposed":
         detail += f"; continuous, without delay: {scan(d, plant.arms[0], postures).summary()}"
     return Check(f"coupled[{sc.name}]", res.stable, res.worst.worst.real, 0.0, detail)
 
@@ -38,11 +38,23 @@ def check_closed_loop(session: Session, sc: Any) -> Check:
     from seadesign.design.controller import discretise
     from seadesign.embedded.sil import CompiledController
     from seadesign.sim.metrics import metrics
+    from seadesign.sim.runs import primary_controller
     from seadesign.sim.simulate import simulate
 
     spec = session.spec
     d, plant = session.setup(sc)
     py = metrics(session.python_run(sc))
+    if primary_controller(spec, sc) != "proposed":
+        # The arm-level law runs in Python (one CasADi definition, compiled); its exported C
+        # is not built yet: the requirements are judged on the Python loop, and this fails.
+        session.c_metrics[sc.name] = py
+        return Check(
+            f"closed_loop[{sc.name}]",
+            False,
+            None,
+            CLOSED_LOOP_RTOL,
+            "the arm-level law has no exported C yet: no SIL; requirements use its Python loop",
+        )
     cj = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
     cm = metrics(simulate(d.spec, sc, CompiledController(spec.name, cj, "float64"), plant))
     session.c_metrics[sc.name] = cm
