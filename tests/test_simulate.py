@@ -303,16 +303,28 @@ def test_simulate_cli(tmp_path: Path) -> None:
 
 
 def test_coupled_arm_check_flags_the_planar3_design_unstable() -> None:
-    """A recorded finding: the decentralised design is unstable on the coupled 3-link arm, and
-    the linear check says so before the (diverging, saturating) simulation shows it."""
+    """A recorded finding: the paper's decentralised law is unstable on the coupled 3-link arm,
+    and the linear check says so before the (diverging, saturating) simulation shows it."""
+    from seadesign.sim.coupling import linear_controller, sampled_scan, scenario_postures
+    from seadesign.sim.runs import Designs
+    from seadesign.sim.simulate import build_plant
     from seadesign.spec.spec import load_spec
 
     s = load_spec(SPECS / "planar3.yaml")
+    sc = s.scenarios[0]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        run = run_scenarios(s, [s.scenarios[0]], ("proposed",))[0]
-    assert run.coupling is not None and not run.coupling.stable
-    assert run.coupling.worst.worst.real > 0 and run.coupling.least_damped.damping < 0
+        run = run_scenarios(s, [sc], ("proposed",))[0]
+        d = Designs(s).for_scenario(sc)
+    plant = build_plant(d.spec, sc)
+    chk = sampled_scan(
+        d.spec,
+        linear_controller(d.spec, d, "proposed"),
+        plant.arms[0],
+        scenario_postures(d.spec, sc),
+    )
+    assert not chk.stable
+    assert chk.worst.worst.real > 0 and chk.least_damped.damping < 0
     assert max(m["saturation_time"] for m in run.metrics["joints"].values()) > 1.0
 
 

@@ -1,0 +1,156 @@
+"""The arm-level collocated law (``robot.control.mode: collocated``): spec, law, linearisation,
+the coupled check and the closed loop on the paper's arm, other plant draws included."""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+
+from seadesign.spec.arm_control import ArmControl
+from seadesign.spec.spec import SpecError, load_spec, validate_spec
+
+from .conftest import SPECS
+
+#: The position requirements of planar3 (spec): max link error after settling, rad; and the
+#: bound the issue sets for other draws of the actual plant and of the sensor noise.
+MAX_ERROR = 0.01
+OTHER_DRAWS_MAX_ERROR = 0.015
+
+
+def _planar3(**changes: Any) -> Any:
+    data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
+    for key, value in changes.items():
+        section, field = key.split("__")
+        data[section][field] = value
+    return validate_spec(data)
+
+
+def test_robot_control_is_validated_with_paths() -> None:
+    data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
+    data["robot"]["control"] = {"mode": "cascade", "damping": 0.0, "payload_gain": "fast"}
+    with pytest.raises(SpecError) as err:
+        validate_spec(data)
+    text = str(err.value)
+    assert "robot.control.mode: expected one of decentralised | collocated" in text
+    assert "robot.control.damping: must be > 0" in text
+    assert "robot.control.payload_gain" in text
+    data["robot"].pop("control")
+    assert ArmControl.of(validate_spec(data).data).mode == "decentralised"
+    assert ArmControl.of(load_spec(SPECS / "planar3.yaml").data).collocated
+
+
+def test_linear_map_is_the_jacobian_of_the_step() -> None:
+    """The exact Jacobians (CasADi) against central differences of the compiled step, at a
+    posture with the state a reset leaves plus a payload estimate."""
+    from seadesign.sim.arm_control import CollocatedController
+
+    spec = load_spec(SPECS / "planar3.yaml")
+    ctrl = CollocatedController(spec)
+    rng = np.random.default_rng(3)
+    y0 = rng.normal(scale=0.3, size=12)
+    r0 = np.zeros(15)
+    r0[0::5] = y0[2::4]
+    ctrl.reset(y0)
+    s0 = ctrl.state.copy()
+    s0[ctrl.slices["m"]] = 1.5
+    A, B, C, D = ctrl.linear_map(s0, y0, r0)
+    law = ctrl._law  # the symbolic step, unclipped output "raw"
+
+    def f(s: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        _, s1, raw, _ = law(s, y, r0, 0.0)
+        return np.asarray(s1).ravel(), np.asarray(raw).ravel()
+
+    for j in rng.choice(s0.size, 6, replace=False):
+        h = 1e-6 * max(1.0, abs(float(s0[j])))  # the observer states are ~1e6
+        e = np.zeros(s0.size)
+        e[j] = h
+        (sp, up), (sm, um) = f(s0 + e, y0), f(s0 - e, y0)
+        np.testing.assert_allclose(A[:, j], (sp - sm) / (2 * h), rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(C[:, j], (up - um) / (2 * h), rtol=1e-5, atol=1e-4)
+    h = 1e-6
+    for j in range(12):
+        e = np.zeros(12)
+        e[j] = h
+        (sp, up), (sm, um) = f(s0, y0 + e), f(s0, y0 - e)
+        np.testing.assert_allclose(B[:, j], (sp - sm) / (2 * h), rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(D[:, j], (up - um) / (2 * h), rtol=1e-5, atol=1e-2)
+
+
+def test_coupled_check_certifies_the_arm_law_where_the_papers_law_fails() -> None:
+    """planar3, regulation: the arm-level law closed around the arm at every posture, payloads,
+    gravity's stiffness and the delays: stable; its slowest mode the ~22 rad/s coupled mode."""
+    from seadesign.sim.coupling import linear_controller, sampled_scan, scenario_postures
+    from seadesign.sim.runs import Designs, primary_controller
+    from seadesign.sim.simulate import build_plant
+
+    spec = load_spec(SPECS / "planar3.yaml")
+    sc = spec.scenarios[0]
+    assert primary_controller(spec, sc) == "arm"
+    assert primary_controller(spec, spec.scenarios[2]) == "proposed"  # force: the paper's law
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        d = Designs(spec).for_scenario(sc)
+    arm = build_plant(d.spec, sc).arms[0]
+    res = sampled_scan(
+        d.spec, linear_controller(d.spec, d, "arm"), arm, scenario_postures(d.spec, sc)
+    )
+    assert res.stable and res.worst.worst.real < -0.5, res.summary()
+
+
+@pytest.mark.parametrize(("actual_seed", "sensor_seed"), [(7, 1), (3, 2), (11, 5)])
+def test_arm_law_meets_the_position_targets_on_other_draws(
+    actual_seed: int, sensor_seed: int
+) -> None:
+    """Both position scenarios with both payloads, on the bundled draw (the requirements) and on
+    two other draws of the actual plant and the sensor noise (the issue's 15 mrad)."""
+    from seadesign.sim.arm_control import CollocatedController
+    from seadesign.sim.metrics import metrics
+    from seadesign.sim.simulate import simulate
+
+    data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
+    data["actual"]["seed"], data["implementation"]["seed"] = actual_seed, sensor_seed
+    spec = validate_spec(data)
+    limit = MAX_ERROR if (actual_seed, sensor_seed) == (7, 1) else OTHER_DRAWS_MAX_ERROR
+    for sc in spec.scenarios[:2]:
+        res = simulate(spec, sc, CollocatedController(spec))
+        m = metrics(res)["joints"]
+        assert max(j["max_error"] for j in m.values()) <= limit, (sc.name, m)
+        assert m["shoulder"]["saturation_time"] == 0.0 and m["elbow"]["saturation_time"] == 0.0
+        assert m["wrist"]["saturation_time"] <= (0.1 if sc.name == "regulation" else 0.0) + 0.01
+        # The controller's internals are recorded: the payload estimate finds the tip payload.
+        est = res.internals["payload_estimate"][:, 0]
+        assert abs(est[0]) < 1e-9 and est[-1] > 1.0
+
+
+def test_simulate_runs_the_arm_law_and_the_papers_law_beside_it(tmp_path: Any) -> None:
+    from typer.testing import CliRunner
+
+    from seadesign.cli.main import app
+
+    out = tmp_path / "m.json"
+    res = CliRunner().invoke(
+        app,
+        [
+            "simulate",
+            str(SPECS / "planar3.yaml"),
+            "-s",
+            "tracking",
+            "--baselines",
+            "--json",
+            str(out),
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    import json
+
+    doc = json.loads(out.read_text())["scenarios"]["tracking"]
+    assert set(doc["controllers"]) == {"arm", "proposed", "pid", "dob"}
+    arm, paper = doc["controllers"]["arm"]["joints"], doc["controllers"]["proposed"]["joints"]
+    for j in arm:  # the paper's law diverges on this arm; the arm law holds millimetres
+        assert arm[j]["rms_error"] < 0.01
+        assert paper[j]["rms_error"] is None or paper[j]["rms_error"] > 10 * arm[j]["rms_error"]
+    assert doc["coupled_linear_check"]["stable"]
