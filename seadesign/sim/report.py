@@ -11,7 +11,10 @@ from seadesign.design.report import _png, _pyplot
 from seadesign.sim.runs import Run
 from seadesign.spec.spec import Spec
 
-COLORS = {"proposed": "tab:red", "pid": "tab:blue", "dob": "tab:green"}
+#: Where the error axis turns from linear to logarithmic, per joint mode (rad, N m).
+ERROR_LINEAR_RANGE = {"position": 1e-3, "force": 1e-2}
+
+COLORS = {"arm": "tab:purple", "proposed": "tab:red", "pid": "tab:blue", "dob": "tab:green"}
 
 
 def scenario_figure(runs: list[Run]) -> bytes:
@@ -31,6 +34,8 @@ def scenario_figure(runs: list[Run]) -> bytes:
             b.plot(res.t, res.error[:, i], color=c, lw=0.9, label=res.controller)
         a.set_ylabel(f"{name} [{unit}]")
         b.set_ylabel(f"error [{unit}]")
+        # Symmetric-log errors: millimetre-class and diverging loops readable on one axis.
+        b.set_yscale("symlog", linthresh=ERROR_LINEAR_RANGE[first.modes[i]])
         for ax in (a, b):
             ax.grid(True, alpha=0.3)
     axes[0][0].legend(fontsize=7, loc="best")
@@ -94,12 +99,14 @@ def markdown(spec: Spec, runs: list[Run]) -> str:
         by_scenario.setdefault(r.scenario.name, []).append(r)
     for name, group in by_scenario.items():
         lines += [f"## Scenario `{name}`", ""]
-        chk = next((r.coupling for r in group if r.coupling is not None), None)
-        if chk is not None:
+        for r in group:
+            chk = r.coupling
+            if chk is None:
+                continue
             verdict = "stable" if chk.stable else "UNSTABLE"
             lines += [
-                "The proposed (decentralised) controllers on the coupled arm as they run "
-                f"(linearised along the scenario's postures): **{verdict}**; {chk.summary()}.",
+                f"`{r.result.controller}` on the coupled arm as it runs (linearised along the "
+                f"scenario's postures): **{verdict}**; {chk.summary()}.",
                 "",
             ]
         lines += [

@@ -47,7 +47,7 @@ class Run:
     scenario: Scenario
     result: SimulationResult
     metrics: dict[str, Any]
-    coupling: Any = None  # coupling.SampledScan of the proposed design (arm scenarios)
+    coupling: Any = None  # coupling.SampledScan of this controller on the arm (arm scenarios)
 
 
 class Designs:
@@ -93,20 +93,24 @@ def run_scenarios(
 ) -> list[Run]:
     """Simulate every scenario with every controller (the plant is built once per scenario);
     ``controllers`` None: each scenario's ``scenario_controllers``. The primary controller's
-    run carries the coupled check of the arm (``coupling.sampled_scan``)."""
+    run, and the paper's law's where it runs beside an arm-level law, carry the coupled check
+    of the arm (``coupling.sampled_scan``)."""
     designs = Designs(spec)
     runs = []
     for sc in scenarios:
         d = designs.for_scenario(sc)
         plant = build_plant(d.spec, sc)
-        check = None
         primary = primary_controller(spec, sc)
+        names = scenario_controllers(spec, sc, baselines) if controllers is None else controllers
+        checks: dict[str, Any] = {}  # the coupled check of the primary and of the paper's law
         if len(plant.arms) == 1 and len(d.joints) > 1:
             from seadesign.sim.coupling import linear_controller, sampled_scan, scenario_postures
 
-            ctrl = linear_controller(d.spec, d, primary)
-            check = sampled_scan(d.spec, ctrl, plant.arms[0], scenario_postures(d.spec, sc))
-        names = scenario_controllers(spec, sc, baselines) if controllers is None else controllers
+            postures = scenario_postures(d.spec, sc)
+            for name in dict.fromkeys((primary, "proposed")):
+                if name == primary or name in names:
+                    ctrl = linear_controller(d.spec, d, name)
+                    checks[name] = sampled_scan(d.spec, ctrl, plant.arms[0], postures)
         for name in names:
             ctrl = make_controller(name, d)
             label = f"{sc.name}/{name}"
@@ -116,7 +120,7 @@ def run_scenarios(
                     progress(label, f)
 
             res = simulate(d.spec, sc, ctrl, plant, report)
-            runs.append(Run(sc, res, metrics(res), check if name == primary else None))
+            runs.append(Run(sc, res, metrics(res), checks.get(name)))
     return runs
 
 
@@ -140,9 +144,10 @@ def metrics_document(runs: list[Run]) -> dict[str, Any]:
             r.scenario.name,
             {"duration": r.scenario.duration, "settle": r.scenario.settle, "controllers": {}},
         )
+        coupled = None
         if r.coupling is not None:
             c = r.coupling
-            sc["coupled_linear_check"] = {
+            coupled = {
                 "stable": c.stable,
                 "loops": c.n_loops,
                 "worst_time": c.time,
@@ -152,6 +157,8 @@ def metrics_document(runs: list[Run]) -> dict[str, Any]:
                 "least_damping": c.least_damped.damping,
                 "least_damped_posture": list(c.least_damped.posture),
             }
+            # The scenario's own: its primary controller's (the first run that has one).
+            sc.setdefault("coupled_linear_check", {"controller": r.result.controller, **coupled})
         sc["controllers"][r.result.controller] = {
             "joints": r.metrics["joints"],
             **(
@@ -162,5 +169,6 @@ def metrics_document(runs: list[Run]) -> dict[str, Any]:
             "wall_time": r.result.wall_time,
             "real_time_factor": r.result.info["real_time_factor"],
             "plant_steps_per_sample": r.result.plant_steps_per_sample,
+            **({"coupled_linear_check": coupled} if coupled is not None else {}),
         }
     return dict(_finite(out))
