@@ -100,3 +100,61 @@ class CompiledController:
 
     def estimates(self) -> Any:
         return None
+
+
+class CompiledArmController:
+    """The exported arm-level law (``codegen.arm``: ``<name>_arm.c``) compiled for the host,
+    behind the ``Controller`` protocol (closed-loop SIL of ``robot.control.mode: collocated``)."""
+
+    def __init__(self, name: str, spec: Any, precision: str, source: str | None = None) -> None:
+        from seadesign.embedded.codegen.arm import render_arm
+
+        if shutil.which("gcc") is None:
+            raise CompileError("no C compiler (gcc) on this machine")
+        self.name = f"c_arm_{precision}"
+        self.n_joints = n = len(spec.joints)
+        self.sample_time = spec.sample_time
+        self._tmp = tempfile.TemporaryDirectory(prefix="seadesign-sil-arm-")
+        d = Path(self._tmp.name)
+        h, c = render_arm(name, spec, precision, "sil", "sil")
+        (d / f"{name}_arm.h").write_text(h)
+        (d / f"{name}_arm.c").write_text(c if source is None else source)
+        lib = d / f"lib{name}_arm_{precision}.so"
+        res = subprocess.run(
+            ["gcc", *HOST_CFLAGS, str(d / f"{name}_arm.c"), "-o", str(lib), "-lm"],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        if res.returncode != 0:
+            raise CompileError(f"generated arm code failed to compile:\n{res.stderr}")
+        self._lib = ctypes.CDLL(str(lib))
+        self._dt = np.float32 if precision == "float32" else np.float64
+        ct = ctypes.c_float if precision == "float32" else ctypes.c_double
+        self._reset = getattr(self._lib, f"{name}_arm_reset")
+        self._step = getattr(self._lib, f"{name}_arm_step")
+        self._joint_flags = getattr(self._lib, f"{name}_arm_joint_flags")
+        ns = int(h.split(f"#define {name.upper()}_ARM_NUM_STATES ")[1].split()[0])
+        self._state = ctypes.create_string_buffer(8 * ns + 4 * n + 64)
+        self._y = np.zeros(4 * n, dtype=self._dt)
+        self._r = np.zeros(5 * n, dtype=self._dt)
+        self._u = np.zeros(n, dtype=self._dt)
+        p = ctypes.POINTER(ct)
+        self._py, self._pr, self._pu = (a.ctypes.data_as(p) for a in (self._y, self._r, self._u))
+        self.flags = np.zeros(n, dtype=np.int32)
+        self.returned = 0
+
+    def reset(self, y: Array) -> None:
+        self._y[:] = y
+        self._reset(self._state, self._py)
+
+    def step(self, y: Array, r: Array) -> Array:
+        self._y[:] = y
+        self._r[:] = r
+        self.returned = int(self._step(self._state, self._py, self._pr, self._pu))
+        for i in range(self.n_joints):
+            self.flags[i] = self._joint_flags(self._state, i)
+        return np.array(self._u, dtype=np.float64)
+
+    def estimates(self) -> Any:
+        return None

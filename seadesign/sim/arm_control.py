@@ -98,7 +98,7 @@ class CollocatedGains:
         )
 
 
-def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], Array]:
+def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], ca.Function]:
     """The law of the module docstring as one CasADi Function ``(s, y, r, first) -> (u, s_next,
     raw, shown)`` and the layout of its state ``s``: ``tI`` the link integral, ``z`` the matched
     observers (3 per joint), ``u`` the last ``lag + 1`` torques (newest first), ``yp`` the last
@@ -106,8 +106,9 @@ def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], Array]:
     the first step after a reset) keeps the observers where the reset put them. ``shown``:
     ``[th_d, tau_L, dhat_m, tau_I, m]`` per joint (``CollocatedController.internals``). One
     symbolic definition serves the simulation (compiled), the exact linearisation of the coupled
-    check and the exported C. Third: ``z0``, the observers' reset ``z = z0 y`` (``Lx`` per
-    joint: no disturbance estimated)."""
+    check and the exported C. Third: the reset, a Function ``y -> s`` (the observers at
+    ``z = Lx y``, no disturbance estimated; the torque history at the springs' torque, the
+    static load; the rest zero), so that Python and C reset alike."""
     from seadesign.sim.plants.symbolic import inverse_dynamics_jets
 
     n, T = len(spec.joints), spec.sample_time
@@ -173,6 +174,15 @@ def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], Array]:
     hist_next = ca.vertcat(u, hist[: lag * n]) if lag else u
     s_next = ca.vertcat(tI_next, z_next, hist_next, y, m_next, rf_next)
     shown = ca.vertcat(thd, tau_L, dm, tI, ca.repmat(m, n, 1))
+    held = k * (y[0::4] - y[2::4])  # the springs' torque: the static load
+    s_reset = ca.vertcat(
+        ca.SX.zeros(n),
+        ca.DM(z0) @ y,
+        ca.repmat(held, lag + 1, 1),
+        y,
+        ca.SX.zeros(1 + n),
+    )
+    reset = ca.Function("collocated_reset", [y], [s_reset], ["y"], ["s"])
     f = ca.Function(
         "collocated_step",
         [s, y, r, first],
@@ -180,7 +190,7 @@ def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], Array]:
         ["s", "y", "r", "first"],
         ["u", "s_next", "raw", "shown"],
     )
-    return f, sl, z0
+    return f, sl, reset
 
 
 class CollocatedController:
@@ -196,9 +206,8 @@ class CollocatedController:
         n = self.n_joints = len(spec.joints)
         self.sample_time = spec.sample_time
         self.gains = CollocatedGains.of(spec, ArmControl.of(spec.data))
-        self._law, self.slices, self._z0 = collocated_law(spec)
+        self._law, self.slices, self._reset = collocated_law(spec)
         self._step_fn = compiled(self._law)
-        self._k = np.array([j.nominal.stiffness for j in spec.joints])
         ns = self._law.size1_in(0)
         self.state = np.zeros(ns)
         self._lag = (self.slices["u"].stop - self.slices["u"].start) // n - 1
@@ -225,13 +234,8 @@ class CollocatedController:
 
     def reset(self, y: Array) -> None:
         y = np.asarray(y, dtype=np.float64)
-        s = np.zeros_like(self.state)
-        sl = self.slices
-        held = self._k * (y[0::4] - y[2::4])  # the springs' torque: the static load
-        s[sl["u"]] = np.tile(held, self._lag + 1)
-        s[sl["yp"]] = y
-        s[sl["z"]] = self._z0 @ y  # the observers start with no disturbance estimated
-        self.state, self._first = s, True
+        self.state = np.asarray(self._reset(y), dtype=np.float64).ravel()
+        self._first = True
         self.flags = np.zeros(self.n_joints, dtype=np.int32)
 
     def step(self, y: Array, r: Array) -> Array:

@@ -122,6 +122,12 @@ def verify(
                     "see scripts/setup.sh)",
                 )
             )
+        from seadesign.spec.arm_control import ArmControl
+
+        if ArmControl.of(spec.data).collocated:  # the arm-level law's own C (arm_checks)
+            from seadesign.verify.arm_checks import arm_checks
+
+            checks += arm_checks(session, name, root, available(), require_pil)
         for i, joint in enumerate(joints):
             checks.append(
                 timed(

@@ -44,19 +44,14 @@ def check_closed_loop(session: Session, sc: Any) -> Check:
     spec = session.spec
     d, plant = session.setup(sc)
     py = metrics(session.python_run(sc))
-    if primary_controller(spec, sc) != "proposed":
-        # The arm-level law runs in Python (one CasADi definition, compiled); its exported C
-        # is not built yet: the requirements are judged on the Python loop, and this fails.
-        session.c_metrics[sc.name] = py
-        return Check(
-            f"closed_loop[{sc.name}]",
-            False,
-            None,
-            CLOSED_LOOP_RTOL,
-            "the arm-level law has no exported C yet: no SIL; requirements use its Python loop",
-        )
-    cj = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
-    cm = metrics(simulate(d.spec, sc, CompiledController(spec.name, cj, "float64"), plant))
+    if primary_controller(spec, sc) == "arm":  # the arm-level law's exported C (codegen.arm)
+        from seadesign.embedded.sil import CompiledArmController
+
+        compiled: Any = CompiledArmController(spec.name, spec, "float64")
+    else:
+        cj = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
+        compiled = CompiledController(spec.name, cj, "float64")
+    cm = metrics(simulate(d.spec, sc, compiled, plant))
     session.c_metrics[sc.name] = cm
     worst, where = 0.0, ""
     for j, m in py["joints"].items():

@@ -165,7 +165,8 @@ def run_pil(
     if plugin is not None:
         # The step function and the kernels it calls (static: local symbols of the object).
         # GCC may emit clones of a kernel (.isra.0, .constprop.0, .part.0): counted too.
-        counted = re.compile(rf"{re.escape(name)}(_k\d+|_obs\d+)?_step(\.\w+)*")
+        # The arm-level law's step calls its straight-line law, <name>_law (codegen.arm).
+        counted = re.compile(rf"{re.escape(name)}((_k\d+|_obs\d+)?_step|_law)(\.\w+)*")
         args = []
         for sym, (addr, length, kind) in symbols.items():
             if kind in "tT" and counted.fullmatch(sym):
@@ -262,7 +263,10 @@ def _stack_depth(name: str, su: Path) -> int:
     for entry in ("step", "reset"):
         kernel = re.compile(rf"{re.escape(name)}_k\d+_{entry}(\.\w+)*")
         callee = max([v for f, v in frames.items() if kernel.fullmatch(f)], default=0)
-        shared = re.compile(rf"{re.escape(name)}_obs\d+_{entry}(\.\w+)*")
+        shared = re.compile(
+            rf"{re.escape(name)}(_obs\d+_{entry}|_{'law' if entry == 'step' else 'initial'})"
+            r"(\.\w+)*"
+        )
         callee += max([v for f, v in frames.items() if shared.fullmatch(f)], default=0)
         depth = max(depth, frames.get(f"{name}_{entry}", 0) + callee)
     return depth

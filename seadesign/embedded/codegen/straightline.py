@@ -1,0 +1,166 @@
+"""A CasADi SX Function printed as one static C99 function of straight-line code.
+
+CasADi's own code generator emits a library interface (sparsity queries, work-size functions,
+``casadi_``-prefixed helpers, unused parameters) that does not compile under the exported C's
+``-std=c99 -Wall -Wextra -Werror -pedantic`` and exports symbols outside the controller's
+prefix. The algorithm of an SX Function is a list of instructions over a work vector
+(``Function.instruction_id/input/output/constant``); each becomes one C statement here, with
+the operation CasADi's virtual machine performs (``casadi/core/calculus.hpp``: ``sq(x) = x*x``,
+``twice(x) = x+x``, ``if_else_zero(c, x) = c ? x : 0``, comparisons give 1 or 0). In double
+precision, compiled without contraction (``-ffp-contract=off``), the C therefore computes the
+same IEEE operations as the Function evaluated in Python: bit for bit (libm's ``sin``/``cos``
+on the same host). In single precision every literal is a float and the math functions are
+the ``f`` variants.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import casadi as ca
+
+from seadesign.embedded.codegen.kernels import Target
+
+#: CasADi operation -> C expression over the instruction's operands ``a`` and ``b`` (``{f}`` is
+#: the precision's suffix of the math functions: "" or "f").
+_BINARY = {
+    ca.OP_ADD: "{a} + {b}",
+    ca.OP_SUB: "{a} - {b}",
+    ca.OP_MUL: "{a} * {b}",
+    ca.OP_DIV: "{a} / {b}",
+    ca.OP_FMIN: "fmin{f}({a}, {b})",
+    ca.OP_FMAX: "fmax{f}({a}, {b})",
+    ca.OP_LT: "({a} < {b}) ? {one} : {zero}",
+    ca.OP_LE: "({a} <= {b}) ? {one} : {zero}",
+    ca.OP_EQ: "({a} == {b}) ? {one} : {zero}",
+    ca.OP_NE: "({a} != {b}) ? {one} : {zero}",
+    ca.OP_AND: "({a} != {zero} && {b} != {zero}) ? {one} : {zero}",
+    ca.OP_OR: "({a} != {zero} || {b} != {zero}) ? {one} : {zero}",
+    ca.OP_IF_ELSE_ZERO: "({a} != {zero}) ? {b} : {zero}",
+    ca.OP_ATAN2: "atan2{f}({a}, {b})",
+}
+_UNARY = {
+    ca.OP_ASSIGN: "{a}",
+    ca.OP_NEG: "-{a}",
+    ca.OP_SQ: "{a} * {a}",
+    ca.OP_TWICE: "{a} + {a}",
+    ca.OP_INV: "{one} / {a}",
+    ca.OP_SIN: "{sin}({a})",
+    ca.OP_COS: "{cos}({a})",
+    ca.OP_TAN: "tan{f}({a})",
+    ca.OP_EXP: "exp{f}({a})",
+    ca.OP_LOG: "log{f}({a})",
+    ca.OP_SQRT: "sqrt{f}({a})",
+    ca.OP_FABS: "fabs{f}({a})",
+    ca.OP_TANH: "tanh{f}({a})",
+    ca.OP_NOT: "({a} == {zero}) ? {one} : {zero}",
+}
+
+
+class UnsupportedOperationError(ValueError):
+    """The Function uses an operation this printer does not know (a bug to fix here, not an
+    input error)."""
+
+
+def print_function(
+    f: ca.Function,
+    name: str,
+    t: Target,
+    inputs: list[str],
+    outputs: list[str],
+    trig: tuple[str, str] | None = None,
+) -> list[str]:
+    """``static void name(const real *<inputs>..., real *<outputs>...)``: the instructions of
+    ``f`` (an SX Function) over a local work array. ``inputs``/``outputs``: the C parameter
+    names of ``f``'s inputs and outputs, in order; ``trig``: the sine and cosine functions to
+    call (default libm's, ``sin``/``cos`` or ``sinf``/``cosf``)."""
+    if not f.is_a("SXFunction"):
+        raise UnsupportedOperationError(f"{f.name()}: only SX Functions print as C here")
+    real = t.ctype
+    sfx = "f" if t.precision == "float32" else ""
+    one, zero = t.lit(1.0), t.lit(0.0)
+    params = [f"const {real} *{a}" for a in inputs] + [f"{real} *{r}" for r in outputs]
+    lines = [f"static void {name}({', '.join(params)})", "{", f"    {real} w[{max(f.sz_w(), 1)}];"]
+    rows = []  # output nonzero -> dense index; structural zeros are written as zeros first
+    for i, out in enumerate(outputs):
+        sp = f.sparsity_out(i)
+        if not sp.is_column():
+            raise UnsupportedOperationError(f"{f.name()}: output {i} is not a column vector")
+        rows.append(sp.row())
+        if sp.nnz() < sp.numel():
+            lines.append(f"    {{ int i; for (i = 0; i < {sp.numel()}; ++i) {out}[i] = {zero}; }}")
+    for i in range(f.n_in()):
+        if not f.sparsity_in(i).is_dense():
+            raise UnsupportedOperationError(f"{f.name()}: input {i} is not dense")
+    sin, cos = trig if trig is not None else (f"sin{sfx}", f"cos{sfx}")
+    fmt: dict[str, Any] = {"f": sfx, "one": one, "zero": zero, "sin": sin, "cos": cos}
+    for k in range(f.n_instructions()):
+        op = f.instruction_id(k)
+        ins, outs = f.instruction_input(k), f.instruction_output(k)
+        if op == ca.OP_CONST:
+            lines.append(f"    w[{outs[0]}] = {t.lit(float(f.instruction_constant(k)))};")
+        elif op == ca.OP_INPUT:
+            lines.append(f"    w[{outs[0]}] = {inputs[ins[0]]}[{ins[1]}];")
+        elif op == ca.OP_OUTPUT:
+            lines.append(f"    {outputs[outs[0]]}[{rows[outs[0]][outs[1]]}] = w[{ins[0]}];")
+        elif op in _BINARY:
+            expr = _BINARY[op].format(a=f"w[{ins[0]}]", b=f"w[{ins[1]}]", **fmt)
+            lines.append(f"    w[{outs[0]}] = {expr};")
+        elif op in _UNARY:
+            expr = _UNARY[op].format(a=f"w[{ins[0]}]", **fmt)
+            lines.append(f"    w[{outs[0]}] = {expr};")
+        else:
+            raise UnsupportedOperationError(f"{f.name()}: CasADi operation {op} has no C form here")
+    lines.append("}")
+    return lines
+
+
+#: Single-precision sine and cosine from basic IEEE operations only, so that every target
+#: computes them to the same bits (libm's ``sinf``/``cosf`` differ between glibc and newlib in
+#: the last bit: the arm law's float32 torques then differed by up to 1.5e-3 N m between the
+#: host and the Cortex-M4F). The algorithm and coefficients of Cephes' ``sinf``/``cosf``
+#: (S. L. Moshier, *Methods and Programs for Mathematical Functions*, 1989): reduction by
+#: pi/4 in three parts (Cody-Waite), octant by truncation, minimax polynomials on [-pi/4,
+#: pi/4]; ~1e-7 absolute for |x| < 8192 (the arm's angles are a few rad).
+TRIG32 = """
+static float @P@_poly(float x, int j)
+{
+    float z = x * x;
+    if (j == 1 || j == 2) {
+        return ((2.443315711809948e-5f * z - 1.388731625493765e-3f) * z
+            + 4.166664568298827e-2f) * z * z - 0.5f * z + 1.0f;
+    }
+    return ((-1.9515295891e-4f * z + 8.3321608736e-3f) * z - 1.6666654611e-1f) * z * x + x;
+}
+
+/* x reduced to [-pi/4, pi/4]; *j its octant (0-3) after folding; returns the sign flip. */
+static float @P@_reduce(float x, int *j)
+{
+    float y = (float)(int)(x * 1.27323954473516f); /* 4 / pi */
+    int k = (int)y;
+    if (k & 1) { k += 1; y += 1.0f; }
+    *j = k & 7;
+    return ((x - y * 0.78515625f) - y * 2.4187564849853515625e-4f) - y * 3.77489497744594108e-8f;
+}
+
+static float @P@_sin(float x)
+{
+    float s = 1.0f, r;
+    int j;
+    if (x < 0.0f) { x = -x; s = -1.0f; }
+    r = @P@_reduce(x, &j);
+    if (j > 3) { s = -s; j -= 4; }
+    return s * @P@_poly(r, j);
+}
+
+static float @P@_cos(float x)
+{
+    float s = 1.0f, r;
+    int j;
+    if (x < 0.0f) { x = -x; }
+    r = @P@_reduce(x, &j);
+    if (j > 3) { s = -s; j -= 4; }
+    if (j > 1) { s = -s; }
+    return s * @P@_poly(r, (j == 1 || j == 2) ? 0 : 1);
+}
+"""

@@ -1,0 +1,154 @@
+"""Checks on the exported arm-level law (``robot.control.mode: collocated``;
+``codegen.arm``: ``<name>_arm.c``), the same guarantees as the per-joint C:
+
+* ``compile[arm/precision]``: strict flags, warnings as errors; ``symbols[arm]``: every exported
+  symbol prefixed ``<name>_arm_``; ``sanitizers[arm]``: ASan+UBSan clean, a NaN flagged;
+* ``back_to_back[arm/float64]``: the C against the CasADi law the simulation steps, bit for bit
+  over the first position scenario's measurements and references (the Python closed loop),
+  a NaN in the middle included (held torques, ``FLAG_NONFINITE``, same state after);
+* ``closed_loop[arm/float32]``: the float32 C in the loop against the float64 law's loop
+  (``ARM_FLOAT32_RTOL`` of the rms link error);
+* ``pil[arm/float32]``: the float32 C on the emulated Cortex-M4F equals the host's float32
+  build bit for bit (its sine and cosine are basic IEEE operations, ``straightline.TRIG32``);
+  flash, stack, state and instructions per step reported.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from seadesign.design.controller import FLAG_NONFINITE
+from seadesign.verify.check import Check, Session
+from seadesign.verify.code_checks import PIL_STEPS, check_compile, check_sanitizers, check_symbols
+
+#: The float32 C in closed loop against the float64 law: relative rms link error (measured
+#: 5e-6 on planar3's regulation). Compared in closed loop, not along a replayed trajectory:
+#: open loop, float32 rounding of the observers' states (of order 1e6) circulates through the
+#: observer's own torque input and accumulates (5 N m after 5 s on planar3, 0.32 of the peak
+#: torque) where in the loop the plant corrects it.
+ARM_FLOAT32_RTOL = 1e-3
+
+
+def _renamed(c: Check, name: str) -> Check:
+    return dataclasses.replace(c, name=name)
+
+
+def arm_checks(
+    session: Session, name: str, root: Path, pil: bool, require_pil: bool
+) -> list[Check]:
+    """Every check of the module docstring; the sources go to ``root / "arm" / precision``."""
+    from seadesign.embedded.codegen.arm import render_arm
+    from seadesign.sim.runs import primary_controller
+
+    spec = session.spec
+    arm = f"{name}_arm"
+    out: list[Check] = []
+    dirs = {}
+    for prec in ("float64", "float32"):
+        d = root / "arm" / prec
+        d.mkdir(parents=True, exist_ok=True)
+        h, c = render_arm(name, spec, prec, "verify", spec.sha256[:16])
+        (d / f"{arm}.h").write_text(h)
+        (d / f"{arm}.c").write_text(c)
+        dirs[prec] = d
+        out.append(_renamed(check_compile(d, arm, prec), f"compile[arm/{prec}]"))
+    out.append(_renamed(check_symbols(dirs["float32"], arm), "symbols[arm]"))
+    out.append(_renamed(check_sanitizers(dirs["float64"], arm), "sanitizers[arm]"))
+    sc = next((s for s in spec.scenarios if primary_controller(spec, s) == "arm"), None)
+    if sc is None:
+        return out
+    run = session.python_run(sc)
+    Y, R = run.y, run.r
+    out.append(_back_to_back(spec, name, Y, R))
+    out.append(_float32(session, sc, name))
+    if pil:
+        out.append(_pil(spec, name, Y[:PIL_STEPS], R[:PIL_STEPS], dirs["float32"], root))
+    else:
+        out.append(
+            Check("pil[arm/float32]", not require_pil, None, None, "SKIPPED: no Cortex-M toolchain")
+        )
+    return out
+
+
+def _replay(ctrl: Any, Y: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    ctrl.reset(Y[0])
+    U = np.empty((Y.shape[0], ctrl.n_joints))
+    F = np.empty((Y.shape[0], ctrl.n_joints), dtype=np.int32)
+    for k in range(Y.shape[0]):
+        U[k] = ctrl.step(Y[k], R[k])
+        F[k] = ctrl.flags
+    return U, F
+
+
+def _back_to_back(spec: Any, name: str, Y: np.ndarray, R: np.ndarray) -> Check:
+    from seadesign.embedded.sil import CompiledArmController
+    from seadesign.sim.arm_control import CollocatedController
+
+    Yn = Y.copy()
+    mid = Y.shape[0] // 2
+    Yn[mid, 1] = np.nan  # a non-finite measurement: held torques, flagged
+    Uc, Fc = _replay(CompiledArmController(name, spec, "float64"), Yn, R)
+    Up, Fp = _replay(CollocatedController(spec), Yn, R)
+    differ = int(np.count_nonzero(Uc != Up)) + int(np.count_nonzero(Fc != Fp))
+    held = bool(np.array_equal(Uc[mid], Uc[mid - 1]) and (Fc[mid] & FLAG_NONFINITE).all())
+    return Check(
+        "back_to_back[arm/float64]",
+        differ == 0 and held,
+        float(differ),
+        0.0,
+        f"{Y.shape[0]} steps (a NaN at {mid}): "
+        + ("C == the CasADi law bit for bit" if not differ else f"{differ} outputs/flags differ")
+        + ("" if held else "; the NaN was not held and flagged"),
+    )
+
+
+def _float32(session: Session, sc: Any, name: str) -> Check:
+    """The float32 C in the loop against the float64 law's loop (Python): relative rms link
+    error per joint."""
+    from seadesign.embedded.sil import CompiledArmController
+    from seadesign.sim.metrics import metrics
+    from seadesign.sim.simulate import simulate
+
+    spec = session.spec
+    d, plant = session.setup(sc)
+    py = metrics(session.python_run(sc))["joints"]
+    c = metrics(simulate(d.spec, sc, CompiledArmController(name, spec, "float32"), plant))["joints"]
+    worst, where = max(
+        (abs(c[j]["rms_error"] - m["rms_error"]) / m["rms_error"], j) for j, m in py.items()
+    )
+    return Check(
+        "closed_loop[arm/float32]",
+        worst <= ARM_FLOAT32_RTOL,
+        worst,
+        ARM_FLOAT32_RTOL,
+        f"{sc.name}: rms link error of the float32 C vs the float64 law in closed loop "
+        f"(worst joint {where})",
+    )
+
+
+def _pil(spec: Any, name: str, Y: np.ndarray, R: np.ndarray, d: Path, root: Path) -> Check:
+    from seadesign.embedded.pil.run import run_pil
+    from seadesign.embedded.sil import CompiledArmController
+
+    arm = f"{name}_arm"
+    res = run_pil(
+        arm, (d / f"{arm}.h").read_text(), (d / f"{arm}.c").read_text(), Y, R, root / "pil_arm"
+    )
+    host, _ = _replay(CompiledArmController(name, spec, "float32"), Y, R)
+    differ = int(np.count_nonzero(res.u != host.astype(np.float32)))
+    n = len(spec.joints)
+    ins = res.instructions_per_step
+    return Check(
+        "pil[arm/float32]",
+        differ == 0,
+        float(differ),
+        0.0,
+        f"{Y.shape[0]} steps on mps2-an386 == host float32 bit for bit; flash {res.text_bytes} B "
+        f"({res.text_bytes / n:.0f} B/joint), state {res.state_bytes} B, stack "
+        f"{res.stack_bytes} B, "
+        + (f"{ins:.0f} instructions per step ({ins / n:.0f} per joint)" if ins else "not counted"),
+    )
