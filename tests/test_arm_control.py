@@ -154,3 +154,53 @@ def test_simulate_runs_the_arm_law_and_the_papers_law_beside_it(tmp_path: Any) -
         assert arm[j]["rms_error"] < 0.01
         assert paper[j]["rms_error"] is None or paper[j]["rms_error"] > 10 * arm[j]["rms_error"]
     assert doc["coupled_linear_check"]["stable"]
+
+
+def test_arm_c_is_strict_reproducible_and_the_law_bit_for_bit(tmp_path: Any) -> None:
+    """``<name>_arm.c``: the same bytes twice, strict C99 in both precisions (SIL builds with
+    the strict flags), float64 equal to the CasADi law bit for bit along a closed loop, a NaN
+    held and flagged; float32 host equal to the Cortex-M4F (when the toolchain is there)."""
+    import shutil
+
+    from seadesign.design.controller import FLAG_NONFINITE
+    from seadesign.embedded.codegen.arm import render_arm
+    from seadesign.embedded.sil import CompiledArmController
+    from seadesign.sim.arm_control import CollocatedController
+    from seadesign.sim.simulate import simulate
+
+    if shutil.which("gcc") is None:
+        pytest.skip("no C compiler")
+    spec = load_spec(SPECS / "planar3.yaml")
+    assert render_arm("planar3", spec, "float32", "a", "b") == render_arm(
+        "planar3", spec, "float32", "a", "b"
+    )
+    run = simulate(spec, spec.scenarios[0], CollocatedController(spec))
+    Y, R = run.y[:3000].copy(), run.r[:3000]
+    Y[1500, 6] = np.nan
+    out = []
+    for ctrl in (CompiledArmController("planar3", spec, "float64"), CollocatedController(spec)):
+        ctrl.reset(Y[0])
+        U = np.array([ctrl.step(Y[k], R[k]) for k in range(Y.shape[0])])
+        out.append(U)
+        if isinstance(ctrl, CompiledArmController):
+            assert ctrl.returned == 0  # the last step: no flag
+    assert np.array_equal(out[0], out[1])
+    assert np.array_equal(out[0][1500], out[0][1499])  # held over the NaN
+
+    from seadesign.embedded.pil.run import available, run_pil
+
+    c32 = CompiledArmController("planar3", spec, "float32")
+    c32.reset(Y[0])
+    flags = []
+    for k in range(1400, 1600):
+        c32.step(Y[k], R[k])
+        flags.append(c32.returned)
+    assert flags[100] & FLAG_NONFINITE and not any(f & FLAG_NONFINITE for f in flags[101:])
+    if not available():
+        return
+    h, c = render_arm("planar3", spec, "float32", "a", "b")
+    pil = run_pil("planar3_arm", h, c, run.y[:600], R[:600], tmp_path / "pil")
+    c32.reset(run.y[0])
+    host = np.array([c32.step(run.y[k], R[k]) for k in range(600)]).astype(np.float32)
+    assert np.array_equal(pil.u.view(np.uint32), host.view(np.uint32))
+    assert pil.instructions_per_step is not None and pil.stack_bytes > 0
