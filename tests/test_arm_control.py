@@ -204,3 +204,25 @@ def test_arm_c_is_strict_reproducible_and_the_law_bit_for_bit(tmp_path: Any) -> 
     host = np.array([c32.step(run.y[k], R[k]) for k in range(600)]).astype(np.float32)
     assert np.array_equal(pil.u.view(np.uint32), host.view(np.uint32))
     assert pil.instructions_per_step is not None and pil.stack_bytes > 0
+
+
+def test_codegen_exports_the_arm_law_beside_the_joints(tmp_path: Any) -> None:
+    from typer.testing import CliRunner
+
+    from seadesign.cli.main import app
+
+    runner = CliRunner()
+    res = runner.invoke(
+        app, ["synth", str(SPECS / "planar3.yaml"), "-o", str(tmp_path / "d"), "--no-report"]
+    )
+    assert res.exit_code == 0, res.output
+    res = runner.invoke(
+        app, ["codegen", str(tmp_path / "d" / "design.json"), "-o", str(tmp_path / "fw")]
+    )
+    assert res.exit_code == 0, res.output
+    files = sorted(p.name for p in (tmp_path / "fw").iterdir())
+    assert files == ["planar3.c", "planar3.h", "planar3_arm.c", "planar3_arm.h"]
+    assert (
+        "int planar3_arm_step(planar3_arm_state *s"
+        in (tmp_path / "fw" / "planar3_arm.h").read_text()
+    )

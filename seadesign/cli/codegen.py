@@ -1,4 +1,5 @@
-"""``seadesign codegen DESIGN -o DIR``: export the controller as C99 (<name>.h, <name>.c)."""
+"""``seadesign codegen DESIGN -o DIR``: export the controller as C99 (<name>.h, <name>.c; and
+<name>_arm.h, <name>_arm.c, the arm-level law, for a spec whose robot.control is collocated)."""
 
 from __future__ import annotations
 
@@ -35,5 +36,15 @@ def codegen(
         joints = discrete_joints(doc, str(design))
         name = doc["spec"]["name"]
         h, c = render(name, joints, precision.value, sha[:16], doc["spec_sha256"][:16])
-        write_files(out, {f"{name}.h": h.encode(), f"{name}.c": c.encode()})
-    print(f"wrote {out / (name + '.h')} and {out / (name + '.c')} ({precision.value})")
+        files = {f"{name}.h": h.encode(), f"{name}.c": c.encode()}
+        from seadesign.spec.arm_control import ArmControl
+        from seadesign.spec.spec import validate_spec
+
+        spec = validate_spec(doc["spec"], str(design))
+        if ArmControl.of(spec.data).collocated:
+            from seadesign.embedded.codegen.arm import render_arm
+
+            ha, ca_ = render_arm(name, spec, precision.value, sha[:16], doc["spec_sha256"][:16])
+            files.update({f"{name}_arm.h": ha.encode(), f"{name}_arm.c": ca_.encode()})
+        write_files(out, files)
+    print(f"wrote {', '.join(str(out / f) for f in files)} ({precision.value})")
