@@ -113,7 +113,19 @@ def synth(
             from seadesign.design.report import report_files
 
             files.update(report_files(d, figures=figures))
-        files["design.json"] = dumps(document(d)).encode()
+        doc = document(d)
+        from seadesign.spec.arm_control import ArmControl
+
+        if ArmControl.of(d.spec.data).collocated:  # the arm-level design and its certificate
+            from seadesign.sim.arm_design import arm_document, arm_report
+            from seadesign.sim.runs import Designs
+
+            designs = Designs(d.spec)
+            designs.seed(d)
+            doc["arm_control"] = arm_document(d.spec, designs)
+            if "report.md" in files:
+                files["report.md"] += "\n".join(["", *arm_report(doc["arm_control"])]).encode()
+        files["design.json"] = dumps(doc).encode()
         t4 = time.perf_counter()
         write_files(out, files)
     rows = []

@@ -158,3 +158,67 @@ class CompiledArmController:
 
     def estimates(self) -> Any:
         return None
+
+
+class CompiledArmForceController(CompiledController):
+    """The contact-force law's C (``codegen.arm.render_arm_force``) around the per-joint C of
+    ``joints`` (designed in force mode), one host library, behind the ``Controller`` protocol."""
+
+    def __init__(
+        self,
+        name: str,
+        spec: Any,
+        joints: list[DiscreteJoint],
+        centre: tuple[float, float],
+        precision: str,
+    ) -> None:
+        from seadesign.embedded.codegen.arm import render_arm_force
+
+        if shutil.which("gcc") is None:
+            raise CompileError("no C compiler (gcc) on this machine")
+        self.name = f"c_arm_force_{precision}"
+        self.n_joints = n = len(joints)
+        self.sample_time = joints[0].sample_time
+        self._tmp = tempfile.TemporaryDirectory(prefix="seadesign-sil-force-")
+        d = Path(self._tmp.name)
+        h, c = render(name, joints, precision, "sil", "sil")
+        hf, cf = render_arm_force(name, spec, centre, precision, ("sil", "sil"))
+        for fname, text in ((f"{name}.h", h), (f"{name}.c", c), (f"{name}_arm_force.h", hf)):
+            (d / fname).write_text(text)
+        (d / f"{name}_arm_force.c").write_text(cf)
+        lib = d / f"lib{name}_arm_force_{precision}.so"
+        sources = [str(d / f"{name}.c"), str(d / f"{name}_arm_force.c")]
+        res = subprocess.run(
+            ["gcc", *HOST_CFLAGS, *sources, "-o", str(lib), "-lm"],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        if res.returncode != 0:
+            raise CompileError(f"generated force code failed to compile:\n{res.stderr}")
+        self._lib = ctypes.CDLL(str(lib))
+        self._dt = np.float32 if precision == "float32" else np.float64
+        self._ct = ctypes.c_float if precision == "float32" else ctypes.c_double
+        self._reset = getattr(self._lib, f"{name}_arm_force_reset")
+        self._step = getattr(self._lib, f"{name}_arm_force_step")
+        self._joint_flags = getattr(self._lib, f"{name}_joint_flags")  # of the inner state,
+        # which the force state starts with after its parameters: read through an offset
+        npar = int(hf.split(f"#define {name.upper()}_ARM_FORCE_NUM_PARAMETERS ")[1].split()[0])
+        self._state = ctypes.create_string_buffer(8 * npar + STATE_BYTES_PER_JOINT * n)
+        self._inner_offset = npar * ctypes.sizeof(self._ct)
+        self._y = np.zeros(4 * n, dtype=self._dt)
+        self._r = np.zeros(5 * n, dtype=self._dt)
+        self._u = np.zeros(n, dtype=self._dt)
+        pt = ctypes.POINTER(self._ct)
+        self._py, self._pr, self._pu = (a.ctypes.data_as(pt) for a in (self._y, self._r, self._u))
+        self.flags = np.zeros(n, dtype=np.int32)
+        self.returned = 0
+
+    def step(self, y: Array, r: Array) -> Array:
+        self._y[:] = y
+        self._r[:] = r
+        self.returned = int(self._step(self._state, self._py, self._pr, self._pu))
+        inner = ctypes.byref(self._state, self._inner_offset)
+        for i in range(self.n_joints):
+            self.flags[i] = self._joint_flags(inner, i)
+        return np.array(self._u, dtype=np.float64)

@@ -342,12 +342,24 @@ def arm_linear_map(controller: Any, arm: Arm, p: Posture) -> Any:
     return LinearController(*controller.linear_map(s0, y0, r0))
 
 
-def linear_controller(spec: Spec, d: Design, name: str = "proposed") -> Any:
+def linear_controller(
+    spec: Spec, d: Design, name: str = "proposed", sc: Scenario | None = None
+) -> Any:
     """What the coupled check closes around the arm for controller ``name``
     (``runs.primary_controller``): the paper's law (``proposed``: one linear map for every
     posture) or the arm-level law (``arm``: a function of the arm and the posture)."""
     from seadesign.design.controller import discretise
 
+    if (
+        name == "arm"
+        and sc is not None
+        and sc.ball is not None
+        and Mode.FORCE in {j.mode for j in spec.joints}
+    ):
+        from seadesign.sim.arm_force import ArmForceController, arm_force_linear_map
+
+        force = ArmForceController(spec, d, (sc.ball.x, sc.ball.y))
+        return lambda arm, p: arm_force_linear_map(force, arm, p)
     if name == "arm":
         from seadesign.sim.arm_control import CollocatedController
 

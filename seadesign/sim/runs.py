@@ -24,13 +24,17 @@ CONTROLLERS = ("arm", "proposed", "pid", "dob")
 
 
 def primary_controller(spec: Spec, sc: Scenario) -> str:
-    """The controller a scenario is run and checked with: the arm-level law (``arm``) for a
-    position scenario of a spec whose ``robot.control`` is ``collocated``, else the paper's law
-    per joint (``proposed``; force scenarios always: the arm-level mode controls positions)."""
+    """The controller a scenario is run and checked with: for a spec whose ``robot.control``
+    is ``collocated``, the arm-level law (``arm``: ``arm_control`` in a position scenario,
+    ``arm_force`` in a force scenario against a ball); else the paper's law per joint."""
     from seadesign.spec.arm_control import ArmControl
 
-    position = all(m is Mode.POSITION for m in scenario_modes(spec, sc))
-    return "arm" if position and ArmControl.of(spec.data).collocated else "proposed"
+    if not ArmControl.of(spec.data).collocated:
+        return "proposed"
+    modes = set(scenario_modes(spec, sc))
+    if modes == {Mode.POSITION} or (modes == {Mode.FORCE} and sc.ball is not None):
+        return "arm"
+    return "proposed"
 
 
 def scenario_controllers(spec: Spec, sc: Scenario, baselines: bool) -> tuple[str, ...]:
@@ -57,6 +61,10 @@ class Designs:
         self.spec = spec
         self._cache: dict[tuple[Mode, ...], Design] = {}
 
+    def seed(self, d: Design) -> None:
+        """Use ``d`` (already designed, for the spec's own modes) instead of designing again."""
+        self._cache[tuple(j.mode for j in self.spec.joints)] = d
+
     def for_modes(self, modes: tuple[Mode, ...]) -> Design:
         if modes not in self._cache:
             self._cache[modes] = design(spec_for_modes(self.spec, modes))
@@ -66,10 +74,15 @@ class Designs:
         return self.for_modes(scenario_modes(self.spec, sc))
 
 
-def make_controller(name: str, d: Design) -> Controller:
-    """A fresh controller of the given kind for a design (all joints)."""
+def make_controller(name: str, d: Design, sc: Scenario | None = None) -> Controller:
+    """A fresh controller of the given kind for a design (all joints); ``arm`` in a force
+    scenario needs the scenario (its ball)."""
     T = d.spec.sample_time
     if name == "arm":
+        if sc is not None and sc.ball is not None and Mode.FORCE in scenario_modes(d.spec, sc):
+            from seadesign.sim.arm_force import ArmForceController
+
+            return ArmForceController(d.spec, d, (sc.ball.x, sc.ball.y))
         from seadesign.sim.arm_control import CollocatedController
 
         return CollocatedController(d.spec)
@@ -109,10 +122,10 @@ def run_scenarios(
             postures = scenario_postures(d.spec, sc)
             for name in dict.fromkeys((primary, "proposed")):
                 if name == primary or name in names:
-                    ctrl = linear_controller(d.spec, d, name)
+                    ctrl = linear_controller(d.spec, d, name, sc)
                     checks[name] = sampled_scan(d.spec, ctrl, plant.arms[0], postures)
         for name in names:
-            ctrl = make_controller(name, d)
+            ctrl = make_controller(name, d, sc)
             label = f"{sc.name}/{name}"
 
             def report(f: float, label: str = label) -> None:

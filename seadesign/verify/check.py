@@ -64,7 +64,7 @@ class Session:
 
         if sc.name not in self._python:
             d, plant = self.setup(sc)
-            ctrl = make_controller(primary_controller(self.spec, sc), d)
+            ctrl = make_controller(primary_controller(self.spec, sc), d, sc)
             self._python[sc.name] = simulate(d.spec, sc, ctrl, plant)
         return self._python[sc.name]
 

@@ -27,7 +27,7 @@ def check_coupled(session: Session, sc: Any) -> Check:
     spec = d.spec
     postures = scenario_postures(spec, sc)
     primary = primary_controller(session.spec, sc)
-    res = sampled_scan(spec, linear_controller(spec, d, primary), plant.arms[0], postures)
+    res = sampled_scan(spec, linear_controller(spec, d, primary, sc), plant.arms[0], postures)
     detail = f"{primary}: {res.summary()}"
     if not res.stable and primary == "proposed":
         detail += f"; continuous, without delay: {scan(d, plant.arms[0], postures).summary()}"
@@ -44,10 +44,18 @@ def check_closed_loop(session: Session, sc: Any) -> Check:
     spec = session.spec
     d, plant = session.setup(sc)
     py = metrics(session.python_run(sc))
-    if primary_controller(spec, sc) == "arm":  # the arm-level law's exported C (codegen.arm)
+    arm = primary_controller(spec, sc) == "arm"
+    if arm and sc.ball is not None and session.spec.data.get("robot") is not None:
+        from seadesign.embedded.sil import CompiledArmForceController
+
+        cj = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
+        compiled: Any = CompiledArmForceController(
+            spec.name, d.spec, cj, (sc.ball.x, sc.ball.y), "float64"
+        )
+    elif arm:  # the arm-level law's exported C (codegen.arm)
         from seadesign.embedded.sil import CompiledArmController
 
-        compiled: Any = CompiledArmController(spec.name, spec, "float64")
+        compiled = CompiledArmController(spec.name, spec, "float64")
     else:
         cj = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
         compiled = CompiledController(spec.name, cj, "float64")

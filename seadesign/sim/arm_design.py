@@ -1,0 +1,91 @@
+"""The arm-level design as synth records it (``design.json``'s ``arm_control``): the gains of
+the collocated law and its coupled certificate on the nominal arm - the spec's links with the
+nominal actuators - at every posture of every position scenario, with the scenario's payloads,
+gravity's stiffness and the delays (``coupling.sampled_scan``). verify repeats the check on
+the actual plant of each scenario (``coupled[scenario]``)."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from seadesign.design.pipeline import Design
+from seadesign.spec.spec import Spec
+
+
+def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
+    """``None`` unless ``robot.control.mode`` is collocated. ``designs``: a ``runs.Designs``."""
+    from seadesign.sim.arm_control import CollocatedGains, nominal_arm
+    from seadesign.sim.coupling import linear_controller, sampled_scan, scenario_postures
+    from seadesign.sim.plants import Arm, PayloadSlot
+    from seadesign.sim.runs import primary_controller
+    from seadesign.spec.arm_control import ArmControl
+
+    control = ArmControl.of(spec.data)
+    if not control.collocated:
+        return None
+    g = CollocatedGains.of(spec, control)
+    checks = {}
+    for sc in spec.scenarios:
+        if primary_controller(spec, sc) != "arm":
+            continue
+        d: Design = designs.for_scenario(sc)
+        slots = tuple(PayloadSlot(p.link, p.position) for p in sc.payloads)
+        arm = Arm(dataclasses.replace(nominal_arm(spec), payload_slots=slots), spec.sample_time)
+        res = sampled_scan(
+            d.spec, linear_controller(d.spec, d, "arm"), arm, scenario_postures(d.spec, sc)
+        )
+        z = res.worst.worst
+        checks[sc.name] = {
+            "stable": res.stable,
+            "loops": res.n_loops,
+            "slowest_mode": [z.real, z.imag],
+            "slowest_time": res.time,
+            "least_damping": res.least_damped.damping,
+            "summary": res.summary(),
+        }
+    return {
+        "mode": control.mode,
+        "settings": dataclasses.asdict(control),
+        "gains": {
+            "Kp": g.Kp.tolist(),
+            "Kd": g.Kd.tolist(),
+            "Ki": g.Ki.tolist(),
+            "Kt": g.Kt,
+            "payload_gain": g.payload_gain,
+            "payload_filter": g.payload_filter,
+            "disturbance_observer": g.observer,
+        },
+        "units": {"Kp": "N m/rad", "Kd": "N m s/rad", "Ki": "N m/(rad s)"},
+        "coupled_nominal_arm": checks,
+    }
+
+
+def arm_report(doc: dict[str, Any]) -> list[str]:
+    """The report.md section of ``arm_document``'s result."""
+    g = doc["gains"]
+    lines = [
+        "## Arm-level design (`robot.control.mode: collocated`)",
+        "",
+        "Position scenarios run the collocated law (`seadesign/sim/arm_control.py`); force "
+        "scenarios the per-joint law above.",
+        "",
+        "| joint | Kp (N m/rad) | Kd (N m s/rad) | Ki (N m/(rad s)) |",
+        "|---|---|---|---|",
+    ]
+    for i, (kp, kd, ki) in enumerate(zip(g["Kp"], g["Kd"], g["Ki"], strict=True)):
+        lines.append(f"| {i} | {kp:.4g} | {kd:.4g} | {ki:.4g} |")
+    lines += [
+        "",
+        f"Torque feedback Kt {g['Kt']:g}, payload estimate gain {g['payload_gain']:g} 1/s "
+        f"(residual filter {g['payload_filter']:g} rad/s), matched DOb "
+        f"{'on' if g['disturbance_observer'] else 'off'}.",
+        "",
+        "Coupled certificate on the nominal arm:",
+        "",
+    ]
+    for name, c in doc["coupled_nominal_arm"].items():
+        verdict = "stable" if c["stable"] else "UNSTABLE"
+        lines.append(f"- `{name}`: **{verdict}**; {c['summary']}")
+    lines.append("")
+    return lines
