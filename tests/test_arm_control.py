@@ -90,7 +90,7 @@ def test_coupled_check_certifies_the_arm_law_where_the_papers_law_fails() -> Non
     spec = load_spec(SPECS / "planar3.yaml")
     sc = spec.scenarios[0]
     assert primary_controller(spec, sc) == "arm"
-    assert primary_controller(spec, spec.scenarios[2]) == "proposed"  # force: the paper's law
+    assert primary_controller(spec, spec.scenarios[2]) == "arm"  # force: arm_force
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         d = Designs(spec).for_scenario(sc)
@@ -226,3 +226,36 @@ def test_codegen_exports_the_arm_law_beside_the_joints(tmp_path: Any) -> None:
         "int planar3_arm_step(planar3_arm_state *s"
         in (tmp_path / "fw" / "planar3_arm.h").read_text()
     )
+
+
+@pytest.mark.parametrize("ball", ["force_soft", "force_stiff"])
+def test_arm_force_law_holds_the_contact_force_and_is_certified(ball: str) -> None:
+    """The contact-force law on both balls: the coupled check with the pressed contact stable
+    (where the per-joint force law is not), the contact force within 1 N of its reference
+    after settling, no saturation; its C in the loop agrees with the Python loop."""
+    from seadesign.design.controller import discretise
+    from seadesign.embedded.sil import CompiledArmForceController
+    from seadesign.sim.coupling import linear_controller, sampled_scan, scenario_postures
+    from seadesign.sim.metrics import metrics
+    from seadesign.sim.runs import Designs, make_controller
+    from seadesign.sim.simulate import build_plant, simulate
+
+    spec = load_spec(SPECS / "planar3.yaml")
+    sc = next(s for s in spec.scenarios if s.name == ball)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        d = Designs(spec).for_scenario(sc)
+    plant = build_plant(d.spec, sc)
+    postures = scenario_postures(d.spec, sc)
+    arm = sampled_scan(d.spec, linear_controller(d.spec, d, "arm", sc), plant.arms[0], postures)
+    paper = sampled_scan(d.spec, linear_controller(d.spec, d, "proposed"), plant.arms[0], postures)
+    assert arm.stable and arm.least_damped.damping > 0.1, arm.summary()
+    assert not paper.stable
+    py = metrics(simulate(d.spec, sc, make_controller("arm", d, sc), plant))
+    assert py["contact_force"]["contact_force_max_error"] <= 1.0, py["contact_force"]
+    assert all(j["saturation_time"] == 0.0 for j in py["joints"].values())
+    joints = [discretise(jd, d.spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
+    ctrl = CompiledArmForceController(spec.name, d.spec, joints, (sc.ball.x, sc.ball.y), "float64")
+    c = metrics(simulate(d.spec, sc, ctrl, plant))
+    for j, m in py["joints"].items():
+        assert abs(c["joints"][j]["rms_error"] - m["rms_error"]) <= 1e-2 * m["rms_error"]

@@ -13,6 +13,8 @@ from seadesign.spec.spec import Spec
 
 #: Where the error axis turns from linear to logarithmic, per joint mode (rad, N m).
 ERROR_LINEAR_RANGE = {"position": 1e-3, "force": 1e-2}
+#: The same for the contact force's error (N): a tenth of a newton shows, a bounce too.
+CONTACT_ERROR_LINEAR_RANGE = 0.1
 
 COLORS = {"arm": "tab:purple", "proposed": "tab:red", "pid": "tab:blue", "dob": "tab:green"}
 
@@ -66,6 +68,7 @@ def contact_figure(runs: list[Run]) -> bytes:
         b.plot(res.t, res.contact_normal_force - res.contact_force_reference, color=c, lw=0.9)
     a.set_ylabel("normal contact force [N]")
     b.set_ylabel("error [N]")
+    b.set_yscale("symlog", linthresh=CONTACT_ERROR_LINEAR_RANGE)
     for ax in (a, b):
         ax.grid(True, alpha=0.3)
         ax.set_xlabel("t [s]")
