@@ -2,7 +2,8 @@
 the collocated law and its coupled certificate on the nominal arm - the spec's links with the
 nominal actuators - at every posture of every position scenario, with the scenario's payloads,
 gravity's stiffness and the delays (``coupling.sampled_scan``). verify repeats the check on
-the actual plant of each scenario (``coupled[scenario]``)."""
+the actual plant of each scenario (``coupled[scenario]``), contact scenarios included (their
+force-mode designs cost another round of LMIs, which synth leaves to verify)."""
 
 from __future__ import annotations
 
@@ -19,7 +20,9 @@ def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
     from seadesign.sim.coupling import linear_controller, sampled_scan, scenario_postures
     from seadesign.sim.plants import Arm, PayloadSlot
     from seadesign.sim.runs import primary_controller
+    from seadesign.sim.simulate import scenario_modes
     from seadesign.spec.arm_control import ArmControl
+    from seadesign.spec.spec import Mode
 
     control = ArmControl.of(spec.data)
     if not control.collocated:
@@ -27,8 +30,9 @@ def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
     g = CollocatedGains.of(spec, control)
     checks = {}
     for sc in spec.scenarios:
-        if primary_controller(spec, sc) != "arm":
-            continue
+        position = all(m is Mode.POSITION for m in scenario_modes(spec, sc))
+        if primary_controller(spec, sc) != "arm" or not position:
+            continue  # contact scenarios: verify's coupled[...] (their force-mode designs)
         d: Design = designs.for_scenario(sc)
         slots = tuple(PayloadSlot(p.link, p.position) for p in sc.payloads)
         arm = Arm(dataclasses.replace(nominal_arm(spec), payload_slots=slots), spec.sample_time)
