@@ -259,3 +259,69 @@ def test_arm_force_law_holds_the_contact_force_and_is_certified(ball: str) -> No
     c = metrics(simulate(d.spec, sc, ctrl, plant))
     for j, m in py["joints"].items():
         assert abs(c["joints"][j]["rms_error"] - m["rms_error"]) <= 1e-2 * m["rms_error"]
+
+
+@pytest.mark.parametrize(
+    "off",
+    [{"integral_rate": 0.0}, {"payload_gain": 0.0}, {"disturbance_observer": False}],
+    ids=["no-integral", "no-payload-estimate", "no-observer"],
+)
+def test_switched_off_features_leave_no_false_marginal_mode(off: dict[str, Any]) -> None:
+    """A feature switched off leaves states that keep their value and touch nothing; the
+    coupled check drops them (``arm_loop.without_idle_states``) instead of failing on their
+    eigenvalue 1, and still judges everything else with no exemption."""
+    from seadesign.sim.coupling import linear_controller, sampled_check, scenario_postures
+    from seadesign.sim.runs import Designs
+    from seadesign.sim.simulate import build_plant
+
+    data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
+    data["robot"]["control"] = {"mode": "collocated", **off}
+    spec = validate_spec(data)
+    sc = spec.scenarios[0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        d = Designs(spec).for_scenario(sc)
+    arm = build_plant(d.spec, sc).arms[0]
+    ctrl = linear_controller(d.spec, d, "arm", sc)
+    p = scenario_postures(d.spec, sc)[10]
+    lin = ctrl(arm, p)
+    assert lin.marginal == 0
+    chk = sampled_check(d.spec, lin, arm, p, spec.sample_time)
+    assert chk.stable, chk
+
+
+def test_arm_c_compiles_for_joints_without_a_torque_limit(tmp_path: Any) -> None:
+    """No limit: the joint is not clipped (no infinite literal, which C99 does not have)."""
+    import shutil
+    import subprocess
+
+    from seadesign.embedded.codegen.arm import render_arm
+    from seadesign.embedded.codegen.emit import STRICT_CFLAGS
+
+    if shutil.which("gcc") is None:
+        pytest.skip("no C compiler")
+    data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
+    for j in data["joints"]:
+        j.pop("torque_limit")
+    for sc in data["scenarios"]:
+        sc.pop("requirements", None)
+    spec = validate_spec(data)
+    for prec in ("float32", "float64"):
+        h, c = render_arm("planar3", spec, prec, "a", "b")
+        assert "inf" not in c
+        (tmp_path / "planar3_arm.h").write_text(h)
+        (tmp_path / "planar3_arm.c").write_text(c)
+        r = subprocess.run(
+            [
+                "gcc",
+                *STRICT_CFLAGS,
+                "-c",
+                str(tmp_path / "planar3_arm.c"),
+                "-o",
+                str(tmp_path / "a.o"),
+            ],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        assert r.returncode == 0, r.stderr

@@ -189,7 +189,7 @@ def test_contact_linearisation_matches_the_plant() -> None:
     Fn = ball.stiffness * (ball.radius - np.hypot(*(arm.points(q)[-1] - centre)))
     assert Fn == pytest.approx(20.0, rel=1e-6)
     slope = ball.friction * Fn / ball.slip_velocity
-    Kc, Dc = contact_stiffness(
+    Kc, _ = contact_stiffness(
         J, arm.points(q)[-1], centre, ball.stiffness, ball.damping, Fn, slope, 0.0
     )
     h = 1e-7
@@ -202,15 +202,39 @@ def test_contact_linearisation_matches_the_plant() -> None:
     )
     assert np.max(np.abs(Kc - fd_K)) <= CONTACT_RTOL * np.max(np.abs(fd_K))
 
-    def contact_velocity_torque(v: np.ndarray) -> np.ndarray:
-        x = arm.rest_state(q, w)
-        x[3 * n : 4 * n] = v
-        return J.T @ arm.outputs(x, np.zeros(n), w).contact_force
-
-    fd_D = -np.column_stack(
-        [
-            (contact_velocity_torque(h * e) - contact_velocity_torque(-h * e)) / (2 * h)
-            for e in np.eye(n)
-        ]
+    # Damping with the tip's real radius: the friction's moment acts on every joint. The
+    # contact's share of the link side, M q'' with the ball minus without, differenced in q'.
+    rounded = Arm(
+        dataclasses.replace(params, tip_radius=base.params.tip_radius),
+        spec.sample_time,
+        base.substeps,
     )
-    assert np.max(np.abs(Dc - fd_D)) <= 1e-6 * np.max(np.abs(fd_D))
+    free = Arm(dataclasses.replace(rounded.params, ball=None), spec.sample_time, base.substeps)
+    r_tip = rounded.params.tip_radius
+    assert r_tip > 0.0
+    q_r = q + np.linalg.pinv((nvec @ J)[None, :]) @ np.array([-r_tip])  # same depth, bigger tip
+
+    def contact_share(v: np.ndarray) -> np.ndarray:
+        x = rounded.rest_state(q_r, w)
+        x[3 * n : 4 * n] = v
+        Mq = rounded.mass_matrix(q_r, w)
+        acc = rounded.derivative(x, np.zeros(n), w)[3 * n : 4 * n]
+        acc_free = free.derivative(x, np.zeros(n), w)[3 * n : 4 * n]
+        return Mq @ (acc - acc_free)
+
+    Jr = rounded.tip_jacobian(q_r)
+    Fr = ball.stiffness * (ball.radius + r_tip - np.hypot(*(rounded.points(q_r)[-1] - centre)))
+    _, Dr = contact_stiffness(
+        Jr,
+        rounded.points(q_r)[-1],
+        centre,
+        ball.stiffness,
+        ball.damping,
+        Fr,
+        ball.friction * Fr / ball.slip_velocity,
+        r_tip,
+    )
+    fd_D = -np.column_stack(
+        [(contact_share(h * e) - contact_share(-h * e)) / (2 * h) for e in np.eye(n)]
+    )
+    assert np.max(np.abs(Dr - fd_D)) <= 1e-6 * np.max(np.abs(fd_D)), (Dr, fd_D)

@@ -116,7 +116,7 @@ def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], ca.Functi
     k = ca.DM([j.nominal.stiffness for j in spec.joints])
     J = ca.DM([j.nominal.motor_inertia for j in spec.joints])
     bJ = ca.DM([j.nominal.motor_damping for j in spec.joints])
-    umax = ca.DM([j.torque_limit if math.isfinite(j.torque_limit) else 1e300 for j in spec.joints])
+    limits = [j.torque_limit for j in spec.joints]
     lag = max(round(j.implementation.max_delay / T) for j in spec.joints)
     sizes = {"tI": n, "z": 3 * n, "u": n * (lag + 1), "yp": 4 * n, "m": 1, "rf": n}
     sl: dict[str, slice] = {}
@@ -168,8 +168,18 @@ def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], ca.Functi
     u0 = tau_L + ca.DM(g.Kp) * (thd - th) + ca.DM(g.Kd) * (dthd - dth)
     u0 = u0 + J / (1.0 + g.Kt) * ddthd + bJ * dthd
     raw = (1.0 + g.Kt) * u0 - g.Kt * tau_s + dm
-    u = ca.fmin(ca.fmax(raw, -umax), umax)
-    tI_next = ca.if_else(ca.fabs(raw) > umax, tI, tI + T * ca.DM(g.Ki) * (qd - q))
+    # Clipped to each joint's limit (a joint without one is not clipped, and its integral is
+    # never held); the integral holds while its joint clips.
+    u = ca.vertcat(
+        *[
+            ca.fmin(ca.fmax(raw[i], -lim), lim) if math.isfinite(lim) else raw[i]
+            for i, lim in enumerate(limits)
+        ]
+    )
+    clipping = ca.vertcat(
+        *[ca.fabs(raw[i]) > lim if math.isfinite(lim) else 0 for i, lim in enumerate(limits)]
+    )
+    tI_next = ca.if_else(clipping, tI, tI + T * ca.DM(g.Ki) * (qd - q))
     hist = s[sl["u"]]
     hist_next = ca.vertcat(u, hist[: lag * n]) if lag else u
     s_next = ca.vertcat(tI_next, z_next, hist_next, y, m_next, rf_next)

@@ -169,7 +169,7 @@ class ArmForceController:
 def arm_force_linear_map(ctrl: ArmForceController, arm: Any, p: Any) -> Any:
     """``ctrl`` linearised at posture ``p`` (the arm at rest there, pressed with ``p``'s
     normal force: the references of a scenario asking for it, the springs holding gravity)."""
-    from seadesign.sim.arm_loop import LinearController
+    from seadesign.sim.arm_loop import LinearController, without_idle_states
 
     w = p.payload if arm.n_payloads else None
     y0 = arm.measurement(arm.rest_state(p.q, w))
@@ -178,4 +178,4 @@ def arm_force_linear_map(ctrl: ArmForceController, arm: Any, p: Any) -> Any:
     tau0, a0 = ctrl._p[n : 2 * n], ctrl._p[3 * n : 4 * n]
     r0 = np.zeros(5 * n)
     r0[0::5] = tau0 - a0 * (p.normal_force or 0.0)  # the references ask for that force
-    return LinearController(*ctrl.linear_map(y0, r0))
+    return without_idle_states(LinearController(*ctrl.linear_map(y0, r0)))

@@ -54,6 +54,9 @@ class LinearController:
     B: Array
     C: Array
     D: Array
+    #: Eigenvalues at z = 1 that are reference modes by construction; None: what the spec's
+    #: joints imply for the paper's law (``coupling.marginal_modes``).
+    marginal: int | None = None
 
     def __post_init__(self) -> None:
         ns, ny = self.B.shape
@@ -65,6 +68,23 @@ class LinearController:
             )
         if ny != 4 * nu:
             raise ValueError(f"{nu} torques need {4 * nu} measurements, B has {ny} columns")
+
+
+def without_idle_states(c: LinearController) -> LinearController:
+    """``c`` without the states nothing drives (``s_j+ = s_j``: no measurement and no other
+    state enters their update). A feature switched off leaves such states (a zero integral
+    rate: a constant link torque; no payload estimate: a constant payload): they are constants
+    of the loop, not modes - a deviation in them stays a constant offset - and their
+    eigenvalue 1 says nothing about stability. What remains is judged with no exemption
+    (``marginal = 0``)."""
+    n = c.A.shape[0]
+    idle = [
+        j
+        for j in range(n)
+        if c.A[j, j] == 1.0 and np.count_nonzero(c.A[j]) == 1 and not c.B[j].any()
+    ]
+    keep = np.setdiff1d(np.arange(n), idle)
+    return LinearController(c.A[np.ix_(keep, keep)], c.B[keep], c.C[:, keep], c.D, marginal=0)
 
 
 def linearised_arm(
@@ -113,7 +133,8 @@ def contact_stiffness(
     * the normal's rotation as the tip moves along the surface at distance ``rho``: the force
       ``F_n n`` turns with it, ``-F_n J^T (I - n n^T) J / rho`` (a negative stiffness);
     * the friction's steep region (the tip sticks while its slip is below v_eps), slope
-      ``friction_slope = mu F_n / v_eps`` along the slip ``s = t^T J dq' - r dq_n'``.
+      ``friction_slope = mu F_n / v_eps`` along the slip ``s = t^T J dq' - r sum(dq')`` (the
+      tip's rotation is the sum of the joint rates; its moment acts on every joint).
 
     The variation of ``J`` itself times the force (``dJ^T/dq F``) is left out: it is of the
     order of ``F_n`` times the link length, against ``K`` times its square (planar3:
@@ -124,8 +145,7 @@ def contact_stiffness(
     t = np.array([-nvec[1], nvec[0]])
     Jn, Jt = nvec @ J, t @ J
     Kc = stiffness * np.outer(Jn, Jn) - normal_force / rho * np.outer(Jt, Jt)
-    slip = Jt.copy()
-    slip[-1] -= tip_radius
+    slip = Jt - tip_radius  # the tip's own rotation: the sum of every joint's rate
     Dc = damping * np.outer(Jn, Jn) + friction_slope * np.outer(slip, slip)
     return Kc, Dc
 

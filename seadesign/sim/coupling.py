@@ -330,7 +330,7 @@ def arm_linear_map(controller: Any, arm: Arm, p: Posture) -> Any:
     posture ``p``: measurement of the arm held there, reference jet at the posture, its state
     as a reset there leaves it with the payload estimate at the attached payloads' total (the
     law is affine in its states at rest; the payload enters through the model's gravity)."""
-    from seadesign.sim.arm_loop import LinearController
+    from seadesign.sim.arm_loop import LinearController, without_idle_states
 
     w = p.payload if arm.n_payloads else None
     y0 = arm.measurement(arm.rest_state(p.q, w))
@@ -339,7 +339,7 @@ def arm_linear_map(controller: Any, arm: Arm, p: Posture) -> Any:
     controller.reset(y0)
     s0 = controller.state.copy()
     s0[controller.slices["m"]] = float(np.sum(p.payload))
-    return LinearController(*controller.linear_map(s0, y0, r0))
+    return without_idle_states(LinearController(*controller.linear_map(s0, y0, r0)))
 
 
 def linear_controller(
@@ -403,7 +403,8 @@ def sampled_check(spec: Spec, controller: Any, arm: Arm, p: Posture, delay: floa
         for j in spec.joints
     ]
     Acl = closed_loop(A, B, spec.sample_time, delay, controller, filters)
-    found, _ = modes(Acl, spec.sample_time, marginal_modes(spec))
+    exempt = marginal_modes(spec) if controller.marginal is None else controller.marginal
+    found, _ = modes(Acl, spec.sample_time, exempt)
     slow = [m for m in found if math.isfinite(m.s.real)]
     return CouplingCheck(
         posture=tuple(float(x) for x in p.q),

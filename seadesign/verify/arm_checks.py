@@ -58,7 +58,18 @@ def arm_checks(
         out.append(_renamed(check_compile(d, arm, prec), f"compile[arm/{prec}]"))
     out.append(_renamed(check_symbols(dirs["float32"], arm), "symbols[arm]"))
     out.append(_renamed(check_sanitizers(dirs["float64"], arm), "sanitizers[arm]"))
-    sc = next((s for s in spec.scenarios if primary_controller(spec, s) == "arm"), None)
+    from seadesign.sim.simulate import scenario_modes
+    from seadesign.spec.spec import Mode
+
+    sc = next(
+        (
+            s
+            for s in spec.scenarios
+            if primary_controller(spec, s) == "arm"
+            and set(scenario_modes(spec, s)) == {Mode.POSITION}
+        ),
+        None,
+    )
     if sc is None:
         return out
     run = session.python_run(sc)

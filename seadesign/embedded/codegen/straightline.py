@@ -15,6 +15,7 @@ the ``f`` variants.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import casadi as ca
@@ -98,7 +99,10 @@ def print_function(
         op = f.instruction_id(k)
         ins, outs = f.instruction_input(k), f.instruction_output(k)
         if op == ca.OP_CONST:
-            lines.append(f"    w[{outs[0]}] = {t.lit(float(f.instruction_constant(k)))};")
+            value = float(f.instruction_constant(k))
+            if not math.isfinite(value):  # C99 has no literal for it; nothing here needs one
+                raise UnsupportedOperationError(f"{f.name()}: non-finite constant {value}")
+            lines.append(f"    w[{outs[0]}] = {t.lit(value)};")
         elif op == ca.OP_INPUT:
             lines.append(f"    w[{outs[0]}] = {inputs[ins[0]]}[{ins[1]}];")
         elif op == ca.OP_OUTPUT:

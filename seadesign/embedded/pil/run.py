@@ -165,8 +165,12 @@ def run_pil(
     if plugin is not None:
         # The step function and the kernels it calls (static: local symbols of the object).
         # GCC may emit clones of a kernel (.isra.0, .constprop.0, .part.0): counted too.
-        # The arm-level law's step calls its straight-line law, <name>_law (codegen.arm).
-        counted = re.compile(rf"{re.escape(name)}((_k\d+|_obs\d+)?_step|_law)(\.\w+)*")
+        # The arm-level law's step calls its straight-line law (codegen.arm), its sine and
+        # cosine (codegen.straightline.TRIG32) and the C library's fmin/fmax.
+        counted = re.compile(
+            rf"({re.escape(name)}((_k\d+|_obs\d+)?_step|_law|_sin|_cos|_poly|_reduce)"
+            r"|fminf?|fmaxf?)(\.\w+)*"
+        )
         args = []
         for sym, (addr, length, kind) in symbols.items():
             if kind in "tT" and counted.fullmatch(sym):
@@ -268,6 +272,14 @@ def _stack_depth(name: str, su: Path) -> int:
             r"(\.\w+)*"
         )
         callee += max([v for f, v in frames.items() if shared.fullmatch(f)], default=0)
+        # The straight-line law calls its sine or cosine, which call their reduction and
+        # polynomial (codegen.straightline.TRIG32): the deepest chain below it.
+        trig = [
+            rf"{re.escape(name)}_(sin|cos)(\.\w+)*",
+            rf"{re.escape(name)}_(poly|reduce)(\.\w+)*",
+        ]
+        for pattern in trig:
+            callee += max([v for f, v in frames.items() if re.fullmatch(pattern, f)], default=0)
         depth = max(depth, frames.get(f"{name}_{entry}", 0) + callee)
     return depth
 
