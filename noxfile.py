@@ -33,9 +33,7 @@ def typecheck(session: nox.Session) -> None:
 
 @nox.session
 def verify(session: nox.Session) -> None:
-    """``seadesign verify`` on every bundled spec (fails while planar3's per-joint position law,
-    which its arm-level mode no longer runs, fails ``running[shoulder]`` on angle noise: see
-    README and docs/engineering-notes.md; the bench specs and planar3_stiff pass)."""
+    """``seadesign verify`` on every bundled spec (all pass)."""
     from pathlib import Path
 
     failed = []

@@ -21,8 +21,8 @@ joints:
     design:              # moderate region: delay margin ~1.6 ms leaves room for sampling and
       decay_rate: 15.0   # the differenced velocities (the bench spec's 400 rad/s does not)
       min_damping: 0.7
-      max_natural_frequency: 160.0
-    disturbance_bounds:
+      max_natural_frequency: 100.0   # at 160 the shoulder's angle noise commanded 112 N m rms
+    disturbance_bounds:              # (46 now) of its 150 N m
       matched: 2000.0
       mismatched: 8000.0
     torque_limit: 150.0

@@ -294,6 +294,24 @@ def test_verify_passes_on_the_stiff_arm(tmp_path: Path) -> None:
         assert checks[f"requirements[{sc}]"]["passed"]
 
 
+def test_verify_passes_on_the_papers_arm(tmp_path: Path) -> None:
+    """planar3 with its SEA springs, both payloads and both balls: every check, the arm-level
+    laws' coupled certificates and their exported C in the loop on all four scenarios included
+    (the compiled arm law, and the contact-force law around the force-mode joints' C)."""
+    out = tmp_path / "v.json"
+    res = CliRunner().invoke(app, ["verify", str(SPECS / "planar3.yaml"), "--json", str(out)])
+    assert res.exit_code == 0, res.stdout + res.stderr
+    checks = {c["name"]: c for c in json.loads(out.read_text())["checks"]}
+    for sc in ("regulation", "tracking", "force_soft", "force_stiff"):
+        assert checks[f"coupled[{sc}]"]["passed"] and checks[f"coupled[{sc}]"]["value"] < 0
+        assert checks[f"closed_loop[{sc}]"]["passed"]
+    for name in ("back_to_back[arm/float64]", "closed_loop[arm/float32]", "sanitizers[arm]"):
+        assert checks[name]["passed"]
+    assert (
+        checks["requirements[regulation]"]["passed"] and checks["requirements[tracking]"]["passed"]
+    )
+
+
 def test_stack_depth_adds_the_kernel_frame_to_the_entry_point(tmp_path: Path) -> None:
     from seadesign.embedded.pil.run import _stack_depth
 
