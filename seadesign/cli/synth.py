@@ -109,22 +109,29 @@ def synth(
                 d = robust_design(s, policy, lambda sp: design(sp, on_joint=figures.submit))
         t3 = time.perf_counter()
         files: dict[str, bytes] = {}
-        if report:
-            from seadesign.design.report import report_files
+        from concurrent.futures import ThreadPoolExecutor
 
-            files.update(report_files(d, figures=figures))
-        doc = document(d)
         from seadesign.spec.arm_control import ArmControl
 
-        if ArmControl.of(d.spec.data).collocated:  # the arm-level design and its certificate
+        arm = None  # the arm-level design and its certificate, while the figures are drawn
+        pool = ThreadPoolExecutor(max_workers=1)
+        if ArmControl.of(d.spec.data).collocated:
             from seadesign.sim.arm_design import arm_document, arm_report
             from seadesign.sim.runs import Designs
 
             designs = Designs(d.spec)
             designs.seed(d)
-            doc["arm_control"] = arm_document(d.spec, designs)
+            arm = pool.submit(arm_document, d.spec, designs)
+        if report:
+            from seadesign.design.report import report_files
+
+            files.update(report_files(d, figures=figures))
+        doc = document(d)
+        if arm is not None:
+            doc["arm_control"] = arm.result()
             if "report.md" in files:
                 files["report.md"] += "\n".join(["", *arm_report(doc["arm_control"])]).encode()
+        pool.shutdown()
         files["design.json"] = dumps(doc).encode()
         t4 = time.perf_counter()
         write_files(out, files)
