@@ -207,6 +207,8 @@ def test_arm_c_is_strict_reproducible_and_the_law_bit_for_bit(tmp_path: Any) -> 
 
 
 def test_codegen_exports_the_arm_law_beside_the_joints(tmp_path: Any) -> None:
+    """A collocated spec's firmware: the joints, the arm law, and for contact tasks the
+    force-mode joints (``<name>_force``) with the contact-force law around them."""
     from typer.testing import CliRunner
 
     from seadesign.cli.main import app
@@ -220,12 +222,36 @@ def test_codegen_exports_the_arm_law_beside_the_joints(tmp_path: Any) -> None:
         app, ["codegen", str(tmp_path / "d" / "design.json"), "-o", str(tmp_path / "fw")]
     )
     assert res.exit_code == 0, res.output
-    files = sorted(p.name for p in (tmp_path / "fw").iterdir())
-    assert files == ["planar3.c", "planar3.h", "planar3_arm.c", "planar3_arm.h"]
-    assert (
-        "int planar3_arm_step(planar3_arm_state *s"
-        in (tmp_path / "fw" / "planar3_arm.h").read_text()
-    )
+    fw = tmp_path / "fw"
+    files = sorted(p.name for p in fw.iterdir())
+    assert files == [
+        "planar3.c",
+        "planar3.h",
+        "planar3_arm.c",
+        "planar3_arm.h",
+        "planar3_arm_force.c",
+        "planar3_arm_force.h",
+        "planar3_force.c",
+        "planar3_force.h",
+    ]
+    assert "int planar3_arm_step(planar3_arm_state *s" in (fw / "planar3_arm.h").read_text()
+    # The firmware's contact build: the force-mode joints and the law around them, strict C99.
+    import shutil
+    import subprocess
+
+    from seadesign.embedded.codegen.emit import STRICT_CFLAGS
+
+    if shutil.which("gcc") is None:
+        return
+    for src in ("planar3_force.c", "planar3_arm_force.c", "planar3_arm.c", "planar3.c"):
+        out = tmp_path / "x.o"
+        r = subprocess.run(
+            ["gcc", *STRICT_CFLAGS, "-I", str(fw), "-c", str(fw / src), "-o", str(out)],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        assert r.returncode == 0, (src, r.stderr)
 
 
 @pytest.mark.parametrize("ball", ["force_soft", "force_stiff"])

@@ -42,9 +42,32 @@ def codegen(
 
         spec = validate_spec(doc["spec"], str(design))
         if ArmControl.of(spec.data).collocated:
-            from seadesign.embedded.codegen.arm import render_arm
+            import warnings
 
-            ha, ca_ = render_arm(name, spec, precision.value, sha[:16], doc["spec_sha256"][:16])
+            from seadesign.design.controller import discretise
+            from seadesign.design.pipeline import design as design_joints
+            from seadesign.embedded.codegen.arm import render_arm, render_arm_force
+            from seadesign.sim.simulate import spec_for_modes
+            from seadesign.spec.spec import Mode
+
+            stamps = (sha[:16], doc["spec_sha256"][:16])
+            ha, ca_ = render_arm(name, spec, precision.value, *stamps)
             files.update({f"{name}_arm.h": ha.encode(), f"{name}_arm.c": ca_.encode()})
+            # Contact tasks: the joints designed in force mode (the inner loop, <name>_force)
+            # and the contact-force law around them (<name>_arm_force).
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                force = design_joints(spec_for_modes(spec, (Mode.FORCE,) * len(spec.joints)))
+            fj = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in force.joints]
+            hf, cf = render(f"{name}_force", fj, precision.value, *stamps)
+            hw, cw = render_arm_force(name, spec, precision.value, stamps, f"{name}_force")
+            files.update(
+                {
+                    f"{name}_force.h": hf.encode(),
+                    f"{name}_force.c": cf.encode(),
+                    f"{name}_arm_force.h": hw.encode(),
+                    f"{name}_arm_force.c": cw.encode(),
+                }
+            )
         write_files(out, files)
     print(f"wrote {', '.join(str(out / f) for f in files)} ({precision.value})")

@@ -181,13 +181,14 @@ class CompiledArmForceController(CompiledController):
         self.sample_time = joints[0].sample_time
         self._tmp = tempfile.TemporaryDirectory(prefix="seadesign-sil-force-")
         d = Path(self._tmp.name)
-        h, c = render(name, joints, precision, "sil", "sil")
-        hf, cf = render_arm_force(name, spec, centre, precision, ("sil", "sil"))
-        for fname, text in ((f"{name}.h", h), (f"{name}.c", c), (f"{name}_arm_force.h", hf)):
+        inner = f"{name}_force"  # the force-mode joints, as codegen exports them
+        h, c = render(inner, joints, precision, "sil", "sil")
+        hf, cf = render_arm_force(name, spec, precision, ("sil", "sil"), inner)
+        for fname, text in ((f"{inner}.h", h), (f"{inner}.c", c), (f"{name}_arm_force.h", hf)):
             (d / fname).write_text(text)
         (d / f"{name}_arm_force.c").write_text(cf)
         lib = d / f"lib{name}_arm_force_{precision}.so"
-        sources = [str(d / f"{name}.c"), str(d / f"{name}_arm_force.c")]
+        sources = [str(d / f"{inner}.c"), str(d / f"{name}_arm_force.c")]
         res = subprocess.run(
             ["gcc", *HOST_CFLAGS, *sources, "-o", str(lib), "-lm"],
             capture_output=True,
@@ -201,7 +202,7 @@ class CompiledArmForceController(CompiledController):
         self._ct = ctypes.c_float if precision == "float32" else ctypes.c_double
         self._reset = getattr(self._lib, f"{name}_arm_force_reset")
         self._step = getattr(self._lib, f"{name}_arm_force_step")
-        self._joint_flags = getattr(self._lib, f"{name}_joint_flags")  # of the inner state,
+        self._joint_flags = getattr(self._lib, f"{inner}_joint_flags")  # of the inner state,
         # which the force state starts with after its parameters: read through an offset
         npar = int(hf.split(f"#define {name.upper()}_ARM_FORCE_NUM_PARAMETERS ")[1].split()[0])
         self._state = ctypes.create_string_buffer(8 * npar + STATE_BYTES_PER_JOINT * n)
@@ -213,6 +214,12 @@ class CompiledArmForceController(CompiledController):
         self._py, self._pr, self._pu = (a.ctypes.data_as(pt) for a in (self._y, self._r, self._u))
         self.flags = np.zeros(n, dtype=np.int32)
         self.returned = 0
+        self._centre = np.array(centre, dtype=self._dt)
+        self._pc = self._centre.ctypes.data_as(pt)
+
+    def reset(self, y: Array) -> None:
+        self._y[:] = y
+        self._reset(self._state, self._py, self._pc)
 
     def step(self, y: Array, r: Array) -> Array:
         self._y[:] = y

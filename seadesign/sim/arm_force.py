@@ -43,9 +43,10 @@ from seadesign.spec.spec import Spec
 Array = NDArray[np.float64]
 
 
-def force_maps(spec: Spec, centre: tuple[float, float]) -> tuple[ca.Function, ca.Function]:
-    """``(init, outer)``: ``init(y0) -> p`` (the reset's parameters ``[q0, tau0, g0(q0), a0,
-    K, D]``) and ``outer(y, r, p) -> r_inner`` (the inner law's reference jets, 5 per joint)."""
+def force_maps(spec: Spec) -> tuple[ca.Function, ca.Function]:
+    """``(init, outer)``: ``init(y0, c) -> p`` (the reset's parameters ``[q0, tau0, g0(q0),
+    a0, K, D, c]``; ``c`` the contact surface's centre of curvature in the plane, m) and
+    ``outer(y, r, p) -> r_inner`` (the inner law's reference jets, 5 per joint)."""
     from seadesign.sim.arm_control import nominal_arm
     from seadesign.sim.plants.symbolic import build_arm
 
@@ -56,27 +57,31 @@ def force_maps(spec: Spec, centre: tuple[float, float]) -> tuple[ca.Function, ca
     k = ca.DM([j.nominal.stiffness for j in spec.joints])
     wn = min(j.design.decay_rate for j in spec.joints)
     zeta = min(j.design.min_damping for j in spec.joints)
-    c = ca.DM(list(centre))
 
-    def contact(q: ca.SX) -> ca.SX:
+    def contact(q: ca.SX, c: ca.SX) -> ca.SX:
         points, J = sym.kinematics(q)
         d = points[-1, :].T - c
         return J.T @ (d / ca.norm_2(d))
 
-    y = ca.SX.sym("y", 4 * n)
+    y, c = ca.SX.sym("y", 4 * n), ca.SX.sym("c", 2)
     q, v = y[2::4], y[3::4]
     M0 = sym.mass_matrix(q, w)
-    a0 = contact(q)
     p = ca.vertcat(
-        q, k * (y[0::4] - q), sym.gravity(q, w), a0, ca.vec(wn**2 * M0), ca.vec(2 * zeta * wn * M0)
+        q,
+        k * (y[0::4] - q),
+        sym.gravity(q, w),
+        contact(q, c),
+        ca.vec(wn**2 * M0),
+        ca.vec(2 * zeta * wn * M0),
+        c,
     )
-    init = ca.Function("force_init", [y], [p], ["y"], ["p"])
+    init = ca.Function("force_init", [y, c], [p], ["y", "c"], ["p"])
 
     r, pp = ca.SX.sym("r", 5 * n), ca.SX.sym("p", p.numel())
     q0, tau0, g00, a0s = (pp[i * n : (i + 1) * n] for i in range(4))
     K = ca.reshape(pp[4 * n : 4 * n + n * n], n, n)
-    D = ca.reshape(pp[4 * n + n * n :], n, n)
-    a = contact(q)
+    D = ca.reshape(pp[4 * n + n * n : 4 * n + 2 * n * n], n, n)
+    a = contact(q, pp[4 * n + 2 * n * n :])
     Ma = ca.solve(sym.mass_matrix(q, w), a)
     Np = ca.SX.eye(n) - (Ma @ a.T) / ca.dot(a, Ma)
     tau_imp = Np.T @ K @ Np @ (q0 - q) - Np.T @ D @ Np @ v + sym.gravity(q, w) - g00
@@ -107,7 +112,8 @@ class ArmForceController:
         self.sample_time = T
         self.joints = [discretise(jd, T, jd.spec.torque_limit) for jd in d.joints]
         self.inner = ProposedController(self.joints)
-        self._init, outer = force_maps(spec, centre)
+        self._init, outer = force_maps(spec)
+        self._centre = np.array(centre, dtype=np.float64)
         self._outer_sym = outer
         # Evaluated through a buffer over preallocated arrays (a call with numpy arguments
         # costs ~40 us of conversions; this ~2 us), as ``Arm`` steps its plant.
@@ -126,7 +132,7 @@ class ArmForceController:
 
     def reset(self, y: Array) -> None:
         y = np.asarray(y, dtype=np.float64)
-        self._p = np.asarray(self._init(y), dtype=np.float64).ravel()
+        self._p = np.asarray(self._init(y, self._centre), dtype=np.float64).ravel()
         self._p_in[:] = self._p
         self.inner.reset(y)
         self.flags = self.inner.flags
