@@ -177,7 +177,7 @@ def scenario_postures(spec: Spec, sc: Scenario, samples: int = POSTURE_SAMPLES) 
     """Where a scenario takes the arm: position joints at their reference (which the
     controller tracks to millimetres when it works), force joints at the initial posture (a
     contact holds them near it); payloads attached from their time on."""
-    from seadesign.sim.simulate import scenario_modes
+    from seadesign.sim.simulate import contact_task, scenario_modes
     from seadesign.spec.references import sample
 
     n = len(spec.joints)
@@ -195,7 +195,7 @@ def scenario_postures(spec: Spec, sc: Scenario, samples: int = POSTURE_SAMPLES) 
     # A force scenario presses the tip on its ball with the intended contact force (or holds
     # it touching, with no force given): its postures are in contact.
     pressed: list[float | None] = [None] * times.size
-    if sc.ball is not None and all(m is Mode.FORCE for m in scenario_modes(spec, sc)):
+    if sc.ball is not None and contact_task(spec, sc):
         f = (
             sample(sc.contact_force, times, 0.0)[:, 0]
             if sc.contact_force is not None
@@ -349,13 +349,9 @@ def linear_controller(
     (``runs.primary_controller``): the paper's law (``proposed``: one linear map for every
     posture) or the arm-level law (``arm``: a function of the arm and the posture)."""
     from seadesign.design.controller import discretise
+    from seadesign.sim.simulate import contact_task
 
-    if (
-        name == "arm"
-        and sc is not None
-        and sc.ball is not None
-        and Mode.FORCE in {j.mode for j in spec.joints}
-    ):
+    if name == "arm" and sc is not None and sc.ball is not None and contact_task(spec, sc):
         from seadesign.sim.arm_force import ArmForceController, arm_force_linear_map
 
         force = ArmForceController(spec, d, (sc.ball.x, sc.ball.y))

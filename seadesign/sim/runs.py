@@ -16,7 +16,13 @@ from seadesign.design.controller import ProposedController, discretise
 from seadesign.design.pipeline import Design, design
 from seadesign.results import Controller, SimulationResult
 from seadesign.sim.metrics import metrics
-from seadesign.sim.simulate import build_plant, scenario_modes, simulate, spec_for_modes
+from seadesign.sim.simulate import (
+    build_plant,
+    contact_task,
+    scenario_modes,
+    simulate,
+    spec_for_modes,
+)
 from seadesign.spec.scenarios import Scenario
 from seadesign.spec.spec import Mode, Spec
 
@@ -31,10 +37,8 @@ def primary_controller(spec: Spec, sc: Scenario) -> str:
 
     if not ArmControl.of(spec.data).collocated:
         return "proposed"
-    modes = set(scenario_modes(spec, sc))
-    if modes == {Mode.POSITION} or (modes == {Mode.FORCE} and sc.ball is not None):
-        return "arm"
-    return "proposed"
+    position = set(scenario_modes(spec, sc)) == {Mode.POSITION}
+    return "arm" if position or contact_task(spec, sc) else "proposed"
 
 
 def scenario_controllers(spec: Spec, sc: Scenario, baselines: bool) -> tuple[str, ...]:
@@ -79,7 +83,7 @@ def make_controller(name: str, d: Design, sc: Scenario | None = None) -> Control
     scenario needs the scenario (its ball)."""
     T = d.spec.sample_time
     if name == "arm":
-        if sc is not None and sc.ball is not None and Mode.FORCE in scenario_modes(d.spec, sc):
+        if sc is not None and sc.ball is not None and contact_task(d.spec, sc):
             from seadesign.sim.arm_force import ArmForceController
 
             return ArmForceController(d.spec, d, (sc.ball.x, sc.ball.y))

@@ -191,6 +191,12 @@ def scenario_modes(spec: Spec, sc: Scenario) -> tuple[Mode, ...]:
     return tuple(Mode(sc.mode) if sc.mode else j.mode for j in spec.joints)
 
 
+def contact_task(spec: Spec, sc: Scenario) -> bool:
+    """A force scenario against a ball: every joint controls its spring torque and the tip
+    presses on a surface (the arm-level mode's contact-force law, pressed-contact postures)."""
+    return sc.ball is not None and all(m is Mode.FORCE for m in scenario_modes(spec, sc))
+
+
 def spec_for_modes(spec: Spec, modes: tuple[Mode, ...]) -> Spec:
     """The spec with each joint's mode replaced (a scenario may control force or position)."""
     from seadesign.spec.spec import validate_spec

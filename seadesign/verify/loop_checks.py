@@ -44,11 +44,10 @@ def check_closed_loop(session: Session, sc: Any) -> Check:
     spec = session.spec
     d, plant = session.setup(sc)
     py = metrics(session.python_run(sc))
-    from seadesign.sim.simulate import scenario_modes
-    from seadesign.spec.spec import Mode
+    from seadesign.sim.simulate import contact_task
 
     arm = primary_controller(spec, sc) == "arm"
-    if arm and sc.ball is not None and Mode.FORCE in scenario_modes(spec, sc):
+    if arm and sc.ball is not None and contact_task(spec, sc):
         from seadesign.embedded.sil import CompiledArmForceController
 
         cj = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
