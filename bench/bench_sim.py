@@ -88,6 +88,17 @@ def main() -> None:
         "plain_solve_ivp_wall_per_simulated_s": plain_per_s,
         "speedup_vs_plain": plain_per_s / ours_per_s,
     }
+    # Every scenario with the controller it is run and checked with (the arm-level laws).
+    from seadesign.sim.runs import primary_controller
+
+    designs = Designs(spec)
+    for other in spec.scenarios:
+        ds = designs.for_scenario(other)
+        name = primary_controller(spec, other)
+        run = simulate(
+            ds.spec, other, make_controller(name, ds, other), build_plant(ds.spec, other)
+        )
+        out[f"real_time_factor[{other.name}/{name}]"] = other.duration / run.wall_time
     path = ROOT / "build" / "bench"
     path.mkdir(parents=True, exist_ok=True)
     (path / "sim.json").write_text(json.dumps(out, indent=2) + "\n")
