@@ -78,6 +78,12 @@ robot:
     mode: collocated     # joint is designed for its own link inertia, the arm's spans 0.05-17x
                          # of it); position scenarios run the motor-side law of
                          # seadesign/sim/arm_control.py, force scenarios the paper's law per joint
+    damping: 0.69
+    lag_stiffness: 1.3   # motor PD 1.3 k above 2 rad/s, 3 k at DC: damps the ~20 rad/s mode of
+    lag_frequency: 2.05  # spring and PD in series (0.045 -> 0.11) at +1.5 mrad payload error
+    rayleigh_alpha: 24.5     # link damping alpha M0 + beta K through the motors: every coupled
+    rayleigh_beta: 6.6e-4    # link mode >= 0.12 (alpha/(2w) + beta w/2; 0.003 at 630 rad/s without)
+    min_damping: 0.1     # verify's coupled[...] requires every mode of the arm's loop >= 0.1
   links:
     - {length: 0.40, mass: 2.0, com: 0.200, inertia: 0.026667}
     - {length: 0.35, mass: 1.5, com: 0.175, inertia: 0.015313}

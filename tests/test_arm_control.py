@@ -19,6 +19,12 @@ from .conftest import SPECS
 #: bound the issue sets for other draws of the actual plant and of the sensor noise.
 MAX_ERROR = 0.01
 OTHER_DRAWS_MAX_ERROR = 0.015
+#: The wrist's time in saturation in regulation (s): the spec's requirement on the bundled draw;
+#: on other draws the wrist's mass and inertia differ by up to 10 and 20 %, and with them how
+#: long the landing of the payload needs more than its 40 N m (0.100-0.104 s with the law
+#: without the injected link damping, 0.106-0.113 s with it): transient, not sustained.
+WRIST_SATURATION = 0.1
+OTHER_DRAWS_WRIST_SATURATION = 0.12
 
 
 def _planar3(**changes: Any) -> Any:
@@ -114,13 +120,15 @@ def test_arm_law_meets_the_position_targets_on_other_draws(
     data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
     data["actual"]["seed"], data["implementation"]["seed"] = actual_seed, sensor_seed
     spec = validate_spec(data)
-    limit = MAX_ERROR if (actual_seed, sensor_seed) == (7, 1) else OTHER_DRAWS_MAX_ERROR
+    bundled = (actual_seed, sensor_seed) == (7, 1)
+    limit = MAX_ERROR if bundled else OTHER_DRAWS_MAX_ERROR
+    saturation = WRIST_SATURATION if bundled else OTHER_DRAWS_WRIST_SATURATION
     for sc in spec.scenarios[:2]:
         res = simulate(spec, sc, CollocatedController(spec))
         m = metrics(res)["joints"]
         assert max(j["max_error"] for j in m.values()) <= limit, (sc.name, m)
         assert m["shoulder"]["saturation_time"] == 0.0 and m["elbow"]["saturation_time"] == 0.0
-        assert m["wrist"]["saturation_time"] <= (0.1 if sc.name == "regulation" else 0.0) + 0.01
+        assert m["wrist"]["saturation_time"] <= (saturation if sc.name == "regulation" else 0.0)
         # The controller's internals are recorded: the payload estimate finds the tip payload.
         est = res.internals["payload_estimate"][:, 0]
         assert abs(est[0]) < 1e-9 and est[-1] > 1.0
@@ -289,8 +297,14 @@ def test_arm_force_law_holds_the_contact_force_and_is_certified(ball: str) -> No
 
 @pytest.mark.parametrize(
     "off",
-    [{"integral_rate": 0.0}, {"payload_gain": 0.0}, {"disturbance_observer": False}],
-    ids=["no-integral", "no-payload-estimate", "no-observer"],
+    [
+        {"integral_rate": 0.0},
+        {"payload_gain": 0.0},
+        {"disturbance_observer": False},
+        {"lag_frequency": 0.0},
+        {"rayleigh_alpha": 0.0, "rayleigh_beta": 0.0},
+    ],
+    ids=["no-integral", "no-payload-estimate", "no-observer", "no-lag", "no-injected-damping"],
 )
 def test_switched_off_features_leave_no_false_marginal_mode(off: dict[str, Any]) -> None:
     """A feature switched off leaves states that keep their value and touch nothing; the
@@ -301,7 +315,7 @@ def test_switched_off_features_leave_no_false_marginal_mode(off: dict[str, Any])
     from seadesign.sim.simulate import build_plant
 
     data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
-    data["robot"]["control"] = {"mode": "collocated", **off}
+    data["robot"]["control"].update(off)
     spec = validate_spec(data)
     sc = spec.scenarios[0]
     with warnings.catch_warnings():

@@ -7,8 +7,11 @@ nominal arm is the spec's links with the nominal actuators and one lumped tip ma
                                                                       reference (its jet r)
     tau_L  = tau_d + tau_I                                            what the springs must carry
     th_d   = q_d + tau_L / k,  th_d' = q_d' + tau_d' / k,  th_d'' = q_d'' + tau_d'' / k
-    u0     = tau_L + Kp (th_d - th) + Kd (th_d' - th') + J / (1 + Kt) th_d'' + bJ th_d'
-    u      = (1 + Kt) u0 - Kt k (th - q) + J dhat_m,   clipped to the torque limit
+    e      = th_d - th,   e_f+ = a e_f + (1 - a) e,  a = exp(-w_l T)        (the lag; e_f = e
+                                                                      on the first step)
+    u0     = tau_L + Kf e + (Kp - Kf) e_f+ + Kd (th_d' - th') + J / (1 + Kt) th_d'' + bJ th_d'
+    u      = (1 + Kt) u0 - Kt k (th - q) + J dhat_m
+             - J (alpha v + beta M0(q; m)^-1 (k v)),  v = th' - q',   clipped to the torque limit
     tau_I' = Ki (q_d - q)                          (held while the joint saturates)
     m'     = gamma phi^T rho_f / phi^T phi,  phi = dg0/dm (q),
     rho    = k (th - q) - (tau_d - g0(q_d) + g0(q)),  rho_f = rho low-passed at w_f
@@ -24,11 +27,23 @@ nominal arm is the spec's links with the nominal actuators and one lumped tip ma
   meets besides its nominal model (friction, hysteresis, inertia error). The mismatched channel
   is not used: compensating the link side through a spring is what destabilised the
   decentralised law on the arm (engineering notes).
+* The lag (``Kp`` at DC, ``Kf`` above ``w_l``) softens the PD at the slow coupled mode of
+  spring and PD in series (a standard linear solid, ~20 rad/s on planar3), which a stiff PD
+  leaves at damping 0.045, and keeps ``Kp`` against a payload's static load.
+* ``alpha``/``beta`` inject Rayleigh damping into the links through the motors: above the motor
+  modes the motor is a double integrator, so the torque ``-J D v`` (``v = tau_s' / k``) moves
+  it by ``D v / s^2`` and the springs press on the links with ``-k D (th' - q') / s^2``, which
+  at a link mode acts as a joint-space damping ``alpha M0 + beta K``: damping ratio ``alpha /
+  (2 w) + beta w / 2`` on every coupled link mode, whatever its shape (Rayleigh, Theory of
+  Sound, 1877, for the proportional form). Without it the links ring on their springs with the
+  motors effectively locked (``J w^2 >> k``: planar3's 420-640 rad/s modes at damping 0.003).
+  ``beta M0^-1 K v`` is the links' jerk, estimated as ``M0^-1 tau_s'``.
 * ``tau_I`` removes the static error the payloads' gravity leaves; ``m`` estimates a tip
   payload from the residual of the springs' torque against the model (inertial terms along the
   reference, gravity at the measured posture), its residual filtered below the coupled modes.
 
-Gains: ``Kp = kappa k``, ``Kd = 2 zeta sqrt((Kp + k) J / (1 + Kt))`` (a critically damped motor
+Gains: ``Kp = kappa k``, ``Kf = kappa_f k`` (``lag_stiffness``), ``Kd = 2 zeta sqrt((Kp + k) J /
+(1 + Kt))`` (a critically damped motor
 against spring and PD when the link is held), ``Ki = rate k Kp / (k + Kp)`` (the springs and PD
 in series, per second), all from ``robot.control``.
 """
@@ -78,13 +93,17 @@ def nominal_arm(spec: Spec) -> ArmParameters:
 
 @dataclass(frozen=True)
 class CollocatedGains:
-    Kp: Array
+    Kp: Array  # the motor PD's stiffness at DC
     Kd: Array
     Ki: Array
     Kt: float
     payload_gain: float
     payload_filter: float
     observer: bool
+    Kp_fast: Array  # its stiffness above the lag's corner (Kp without a lag)
+    lag_frequency: float  # rad/s; 0: no lag
+    alpha: float  # Rayleigh link damping injected through the motors (1/s)
+    beta: float  # (s)
 
     @classmethod
     def of(cls, spec: Spec, c: ArmControl) -> CollocatedGains:
@@ -93,8 +112,19 @@ class CollocatedGains:
         Kp = c.motor_stiffness * k
         Kd = 2.0 * c.damping * np.sqrt((Kp + k) * J / (1.0 + c.torque_feedback))
         Ki = c.integral_rate * k * Kp / (k + Kp)
+        lag = c.lag_frequency > 0.0
         return cls(
-            Kp, Kd, Ki, c.torque_feedback, c.payload_gain, c.payload_filter, c.disturbance_observer
+            Kp,
+            Kd,
+            Ki,
+            c.torque_feedback,
+            c.payload_gain,
+            c.payload_filter,
+            c.disturbance_observer,
+            c.lag_stiffness * k if lag else Kp,
+            c.lag_frequency,
+            c.rayleigh_alpha,
+            c.rayleigh_beta,
         )
 
 
@@ -119,6 +149,8 @@ def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], ca.Functi
     limits = [j.torque_limit for j in spec.joints]
     lag = max(round(j.implementation.max_delay / T) for j in spec.joints)
     sizes = {"tI": n, "z": 3 * n, "u": n * (lag + 1), "yp": 4 * n, "m": 1, "rf": n}
+    if g.lag_frequency > 0.0:
+        sizes["ef"] = n
     sl: dict[str, slice] = {}
     o = 0
     for key, size in sizes.items():
@@ -165,9 +197,23 @@ def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], ca.Functi
     tau_L = tau + tI
     qd, dqd, ddqd = r[0::5], r[1::5], r[2::5]
     thd, dthd, ddthd = qd + tau_L / k, dqd + d1 / k, ddqd + d2 / k
-    u0 = tau_L + ca.DM(g.Kp) * (thd - th) + ca.DM(g.Kd) * (dthd - dth)
+    e = thd - th
+    stiff = ca.DM(g.Kp) * e
+    extra: list[ca.SX] = []
+    if g.lag_frequency > 0.0:  # Kp_fast e + (Kp - Kp_fast) ef, ef the error low-passed
+        a_l = math.exp(-g.lag_frequency * T)
+        ef_next = a_l * ca.if_else(first > 0.5, e, s[sl["ef"]]) + (1.0 - a_l) * e
+        stiff = ca.DM(g.Kp_fast) * e + ca.DM(g.Kp - g.Kp_fast) * ef_next
+        extra.append(ef_next)
+    u0 = tau_L + stiff + ca.DM(g.Kd) * (dthd - dth)
     u0 = u0 + J / (1.0 + g.Kt) * ddthd + bJ * dthd
     raw = (1.0 + g.Kt) * u0 - g.Kt * tau_s + dm
+    if g.alpha > 0.0 or g.beta > 0.0:  # Rayleigh link damping through the motors
+        from seadesign.sim.plants.symbolic import build_arm
+
+        v = dth - y[3::4]  # the springs' deflection rate, tau_s' / k
+        M0 = build_arm(nominal_arm(spec)).mass_matrix(q, m)
+        raw = raw - J * (g.alpha * v + g.beta * ca.solve(M0, k * v))
     # Clipped to each joint's limit (a joint without one is not clipped, and its integral is
     # never held); the integral holds while its joint clips.
     u = ca.vertcat(
@@ -182,7 +228,7 @@ def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], ca.Functi
     tI_next = ca.if_else(clipping, tI, tI + T * ca.DM(g.Ki) * (qd - q))
     hist = s[sl["u"]]
     hist_next = ca.vertcat(u, hist[: lag * n]) if lag else u
-    s_next = ca.vertcat(tI_next, z_next, hist_next, y, m_next, rf_next)
+    s_next = ca.vertcat(tI_next, z_next, hist_next, y, m_next, rf_next, *extra)
     shown = ca.vertcat(thd, tau_L, dm, tI, ca.repmat(m, n, 1))
     held = k * (y[0::4] - y[2::4])  # the springs' torque: the static load
     s_reset = ca.vertcat(
@@ -190,7 +236,7 @@ def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], ca.Functi
         ca.DM(z0) @ y,
         ca.repmat(held, lag + 1, 1),
         y,
-        ca.SX.zeros(1 + n),
+        ca.SX.zeros(1 + n + (n if extra else 0)),  # the lag starts at the error (``first``)
     )
     reset = ca.Function("collocated_reset", [y], [s_reset], ["y"], ["s"])
     f = ca.Function(

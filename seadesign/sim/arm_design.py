@@ -10,6 +10,8 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
+import numpy as np
+
 from seadesign.design.pipeline import Design
 from seadesign.spec.spec import Spec
 
@@ -17,6 +19,7 @@ from seadesign.spec.spec import Spec
 def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
     """``None`` unless ``robot.control.mode`` is collocated. ``designs``: a ``runs.Designs``."""
     from seadesign.sim.arm_control import CollocatedGains, nominal_arm
+    from seadesign.sim.arm_energy import spec_energy_certificate
     from seadesign.sim.coupling import linear_controller, sampled_scan, scenario_postures
     from seadesign.sim.plants import Arm, PayloadSlot
     from seadesign.sim.runs import primary_controller
@@ -36,9 +39,8 @@ def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
         d: Design = designs.for_scenario(sc)
         slots = tuple(PayloadSlot(p.link, p.position) for p in sc.payloads)
         arm = Arm(dataclasses.replace(nominal_arm(spec), payload_slots=slots), spec.sample_time)
-        res = sampled_scan(
-            d.spec, linear_controller(d.spec, d, "arm"), arm, scenario_postures(d.spec, sc)
-        )
+        postures = scenario_postures(d.spec, sc, payload_range=True)
+        res = sampled_scan(d.spec, linear_controller(d.spec, d, "arm"), arm, postures)
         z = res.worst.worst
         checks[sc.name] = {
             "stable": res.stable,
@@ -53,6 +55,10 @@ def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
         "settings": dataclasses.asdict(control),
         "gains": {
             "Kp": g.Kp.tolist(),
+            "Kp_fast": g.Kp_fast.tolist(),
+            "lag_frequency": g.lag_frequency,
+            "rayleigh_alpha": g.alpha,
+            "rayleigh_beta": g.beta,
             "Kd": g.Kd.tolist(),
             "Ki": g.Ki.tolist(),
             "Kt": g.Kt,
@@ -60,8 +66,17 @@ def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
             "payload_filter": g.payload_filter,
             "disturbance_observer": g.observer,
         },
-        "units": {"Kp": "N m/rad", "Kd": "N m s/rad", "Ki": "N m/(rad s)"},
+        "units": {
+            "Kp": "N m/rad",
+            "Kp_fast": "N m/rad",
+            "Kd": "N m s/rad",
+            "Ki": "N m/(rad s)",
+            "lag_frequency": "rad/s",
+            "rayleigh_alpha": "1/s",
+            "rayleigh_beta": "s",
+        },
         "coupled_nominal_arm": checks,
+        "energy": spec_energy_certificate(spec, np.minimum(g.Kp, g.Kp_fast)).document(),
     }
 
 
@@ -74,13 +89,16 @@ def arm_report(doc: dict[str, Any]) -> list[str]:
         "Position scenarios run the collocated law (`seadesign/sim/arm_control.py`); force "
         "scenarios the per-joint law above.",
         "",
-        "| joint | Kp (N m/rad) | Kd (N m s/rad) | Ki (N m/(rad s)) |",
-        "|---|---|---|---|",
+        "| joint | Kp (N m/rad) | Kp above the lag | Kd (N m s/rad) | Ki (N m/(rad s)) |",
+        "|---|---|---|---|---|",
     ]
-    for i, (kp, kd, ki) in enumerate(zip(g["Kp"], g["Kd"], g["Ki"], strict=True)):
-        lines.append(f"| {i} | {kp:.4g} | {kd:.4g} | {ki:.4g} |")
+    for i, (kp, kf, kd, ki) in enumerate(zip(g["Kp"], g["Kp_fast"], g["Kd"], g["Ki"], strict=True)):
+        lines.append(f"| {i} | {kp:.4g} | {kf:.4g} | {kd:.4g} | {ki:.4g} |")
     lines += [
         "",
+        f"Lag corner {g['lag_frequency']:g} rad/s (0: none); Rayleigh link damping through the "
+        f"motors alpha {g['rayleigh_alpha']:g} 1/s, beta {g['rayleigh_beta']:g} s "
+        "(damping ratio alpha/(2w) + beta w/2 on a link mode at w). "
         f"Torque feedback Kt {g['Kt']:g}, payload estimate gain {g['payload_gain']:g} 1/s "
         f"(residual filter {g['payload_filter']:g} rad/s), matched DOb "
         f"{'on' if g['disturbance_observer'] else 'off'}.",
@@ -91,5 +109,23 @@ def arm_report(doc: dict[str, Any]) -> list[str]:
     for name, c in doc["coupled_nominal_arm"].items():
         verdict = "stable" if c["stable"] else "UNSTABLE"
         lines.append(f"- `{name}`: **{verdict}**; {c['summary']}")
+    if "energy" in doc:
+        from seadesign.sim.arm_energy import EnergyCertificate
+
+        energy = EnergyCertificate(**{k: _tuples(v) for k, v in doc["energy"].items()})
+        lines += [
+            "",
+            "Energy certificate of the nonlinear arm (`seadesign/sim/arm_energy.py`: the "
+            "potential of springs, motor PD and gravity is strictly convex where K_s + dg/dq > 0, "
+            "so V = kinetic + potential energy is a Lyapunov function for every posture history "
+            "in the box; sampling, delay and the observers are the sampled check's):",
+            "",
+            f"- {energy.summary()}",
+        ]
     lines.append("")
     return lines
+
+
+def _tuples(v: Any) -> Any:
+    """JSON lists back to the tuples of a dataclass."""
+    return tuple(_tuples(x) for x in v) if isinstance(v, list) else v

@@ -173,10 +173,14 @@ class CouplingScan:
         )
 
 
-def scenario_postures(spec: Spec, sc: Scenario, samples: int = POSTURE_SAMPLES) -> list[Posture]:
+def scenario_postures(
+    spec: Spec, sc: Scenario, samples: int = POSTURE_SAMPLES, payload_range: bool = False
+) -> list[Posture]:
     """Where a scenario takes the arm: position joints at their reference (which the
     controller tracks to millimetres when it works), force joints at the initial posture (a
-    contact holds them near it); payloads attached from their time on."""
+    contact holds them near it); payloads attached from their time on, or with
+    ``payload_range`` at every posture with each of ``PAYLOAD_FRACTIONS`` of the declared
+    masses: the payload range the spec declares, at any time."""
     from seadesign.sim.simulate import contact_task, scenario_modes
     from seadesign.spec.references import sample
 
@@ -202,10 +206,22 @@ def scenario_postures(spec: Spec, sc: Scenario, samples: int = POSTURE_SAMPLES) 
             else np.zeros(times.size)
         )
         pressed = [max(float(v), 0.0) for v in f]
+    if not payload_range or masses.size == 0:
+        return [
+            Posture(float(t), Q[k], np.where(attach <= t, masses, 0.0), pressed[k])
+            for k, t in enumerate(times)
+        ]
     return [
-        Posture(float(t), Q[k], np.where(attach <= t, masses, 0.0), pressed[k])
+        Posture(float(t), Q[k], f * masses, pressed[k])
         for k, t in enumerate(times)
+        for f in PAYLOAD_FRACTIONS
     ]
+
+
+#: ``scenario_postures(payload_range=True)``: the scenario's payloads, together, at these
+#: fractions of their declared masses at every posture (none, half, all: a payload lighter than
+#: declared, or one that lands earlier or later than the scenario says).
+PAYLOAD_FRACTIONS = (0.0, 0.5, 1.0)
 
 
 def inertia_ratios(d: Design, M: Array) -> Array:
@@ -434,7 +450,8 @@ class SampledScan:
         z, d = self.worst.worst, self.least_damped
         return (
             f"sampled loop (delay {1e3 * self.worst.delay:.3g} ms, gravity stiffness, "
-            f"{self.n_loops} postures x delays): slowest mode {z.real:.4g}{z.imag:+.4g}j 1/s at "
+            f"{self.n_loops} loops over postures, payloads and delays): slowest mode "
+            f"{z.real:.4g}{z.imag:+.4g}j 1/s at "
             f"t = {self.time:.3g} s; least damping {d.damping:.3g}"
         )
 

@@ -123,7 +123,7 @@ def run_scenarios(
         if len(plant.arms) == 1 and len(d.joints) > 1:
             from seadesign.sim.coupling import linear_controller, sampled_scan, scenario_postures
 
-            postures = scenario_postures(d.spec, sc)
+            postures = scenario_postures(d.spec, sc, payload_range=True)
             for name in dict.fromkeys((primary, "proposed")):
                 if name == primary or name in names:
                     ctrl = linear_controller(d.spec, d, name, sc)

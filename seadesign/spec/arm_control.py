@@ -8,9 +8,12 @@ about a set point that carries the nominal arm's inverse dynamics through the sp
 IEEE TAC 36(10), 1991: PD plus gravity compensation on the motor side is stable for any link
 inertia when the springs dominate gravity's stiffness; Albu-Schaeffer, Ott and Hirzinger, IJRR
 26(1), 2007: torque feedback scales the motor inertia), the paper's matched-channel DOb
-cancelling the motor-side disturbance, a slow link integral and an online estimate of a lumped
-tip payload. The engineering notes give the evidence for this structure over a cascade through
-the paper's force law.
+cancelling the motor-side disturbance, a slow link integral, an online estimate of a lumped
+tip payload, optionally a lag on the motor error and Rayleigh damping of the links injected
+through the motors (``rayleigh_alpha``/``rayleigh_beta``: damping ratio ``alpha / (2 w) + beta w
+/ 2`` on a link mode at ``w``). ``min_damping`` makes the least damped mode of the coupled
+sampled loop a requirement of verify's ``coupled[...]``. The engineering notes give the
+evidence for this structure over a cascade through the paper's force law.
 """
 
 from __future__ import annotations
@@ -32,7 +35,26 @@ ARM_CONTROL_FORMAT = Record(
         "damping": Number("", "zeta of Kd = 2 zeta sqrt((Kp + k) J / (1 + Kt))", gt=0.0),
         "torque_feedback": Number("", "Kt: apparent motor inertia J / (1 + Kt)", ge=0.0),
         "integral_rate": Number("1/s", "link integral Ki = rate k Kp / (k + Kp); 0 = none", ge=0.0),
+        "lag_stiffness": Number(
+            "",
+            "motor PD stiffness above lag_frequency, a multiple of k (motor_stiffness: DC)",
+            gt=0.0,
+        ),
+        "lag_frequency": Number("rad/s", "corner of the lag on the motor error; 0 = none", ge=0.0),
+        "rayleigh_alpha": Number(
+            "1/s", "link damping injected through the motors, mass-proportional part", ge=0.0
+        ),
+        "rayleigh_beta": Number(
+            "s", "link damping injected through the motors, stiffness-proportional part", ge=0.0
+        ),
         "disturbance_observer": Boolean("cancel the motor side's disturbance (matched DOb)"),
+        "min_damping": Number(
+            "",
+            "least damping ratio of any mode of the coupled sampled loop that verify's "
+            "coupled[...] requires (0: stability only)",
+            ge=0.0,
+            lt=1.0,
+        ),
         "payload_gain": Number("1/s", "gain of the tip-payload estimate; 0 = none", ge=0.0),
         "payload_filter": Number("rad/s", "low-pass of the payload estimate's residual", gt=0.0),
     },
@@ -42,7 +64,12 @@ ARM_CONTROL_FORMAT = Record(
         "damping": 0.7,
         "torque_feedback": 0.0,
         "integral_rate": 1.0,
+        "lag_stiffness": 1.0,
+        "lag_frequency": 0.0,
+        "rayleigh_alpha": 0.0,
+        "rayleigh_beta": 0.0,
         "disturbance_observer": True,
+        "min_damping": 0.0,
         "payload_gain": 3.0,
         "payload_filter": 5.0,
     },
@@ -58,7 +85,12 @@ class ArmControl:
     damping: float
     torque_feedback: float
     integral_rate: float
+    lag_stiffness: float
+    lag_frequency: float
+    rayleigh_alpha: float
+    rayleigh_beta: float
     disturbance_observer: bool
+    min_damping: float
     payload_gain: float
     payload_filter: float
 

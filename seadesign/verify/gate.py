@@ -24,6 +24,10 @@ Checks (each with a measured value and the limit it is held to):
    payload attachment; ``coupling.sampled_scan``); the detail gives the slowest and the least
    damped mode, and for a failure the continuous check's comparison of the spread of
    ``eig(m_n^-1 M)`` with the link inertia ratio each joint tolerates alone.
+   With ``robot.control.mode: collocated`` also ``energy[arm]``: the energy certificate of the
+   nonlinear arm under the design's motor PD (``arm_energy``: the potential of springs, PD and
+   gravity strictly convex, ``K_s + dg/dq > 0``, at every posture or in the scenarios' box,
+   for every mass vertex of the declared ranges, with the grid's Lipschitz bound).
 8. ``closed_loop[scenario]``: the C controller in the loop with the plant (SIL) against the
    Python closed loop, per scenario of the spec.
 9. ``requirements[scenario]``: the compiled controller's closed-loop metrics against the
@@ -56,7 +60,12 @@ from seadesign.verify.code_checks import (
     trajectory,
 )
 from seadesign.verify.design_checks import check_bound, check_certificate, check_law
-from seadesign.verify.loop_checks import check_closed_loop, check_coupled, check_requirements
+from seadesign.verify.loop_checks import (
+    check_closed_loop,
+    check_coupled,
+    check_energy,
+    check_requirements,
+)
 from seadesign.verify.running_checks import check_running, check_sampled
 
 
@@ -128,6 +137,7 @@ def verify(
             from seadesign.verify.arm_checks import arm_checks
 
             checks += arm_checks(session, name, root, available(), require_pil)
+            checks.append(timed("energy[arm]", lambda: check_energy(doc, session)))
         for i, joint in enumerate(joints):
             checks.append(
                 timed(

@@ -19,19 +19,25 @@ def check_coupled(session: Session, sc: Any) -> Check:
     """The controllers of every joint on the coupled arm, as they run (``sampled_scan``:
     sampled, delayed, velocity estimators, gravity's stiffness, payloads) at every posture of
     the scenario. A failing detail adds why for the paper's law: the spread of ``eig(m_n^-1
-    M)`` against the link inertia the joints tolerate alone (continuous ``scan``)."""
+    M)`` against the link inertia the joints tolerate alone (continuous ``scan``). With
+    ``robot.control.min_damping`` every mode's damping ratio must also reach it."""
     from seadesign.sim.coupling import linear_controller, sampled_scan, scan, scenario_postures
     from seadesign.sim.runs import primary_controller
+    from seadesign.spec.arm_control import ArmControl
 
     d, plant = session.setup(sc)
     spec = d.spec
-    postures = scenario_postures(spec, sc)
+    postures = scenario_postures(spec, sc, payload_range=True)
     primary = primary_controller(session.spec, sc)
     res = sampled_scan(spec, linear_controller(spec, d, primary, sc), plant.arms[0], postures)
     detail = f"{primary}: {res.summary()}"
     if not res.stable and primary == "proposed":
         detail += f"; continuous, without delay: {scan(d, plant.arms[0], postures).summary()}"
-    return Check(f"coupled[{sc.name}]", res.stable, res.worst.worst.real, 0.0, detail)
+    required = ArmControl.of(spec.data).min_damping
+    damped = res.least_damped.damping >= required
+    if required > 0.0:
+        detail += f" ({'>=' if damped else 'BELOW'} robot.control.min_damping {required:g})"
+    return Check(f"coupled[{sc.name}]", res.stable and damped, res.worst.worst.real, 0.0, detail)
 
 
 def check_closed_loop(session: Session, sc: Any) -> Check:
@@ -123,3 +129,26 @@ def check_requirements(session: Session, sc: Any) -> Check:
         1.0,
         ("failed: " + "; ".join(failures)) if failures else f"worst {worst_text}",
     )
+
+
+def check_energy(doc: dict[str, Any], session: Session) -> Check:
+    """``energy[arm]``: the energy certificate of the collocated law recomputed
+    (``arm_energy.spec_energy_certificate``) with the design's motor PD stiffness (design.json's
+    ``arm_control.gains.Kp``; the spec's gains for a design made from a spec here): ``K_s +
+    dg/dq > 0`` over the postures and the mass ranges, with the grid's bound; the PD's stiffness
+    the lower of its DC and its above-the-lag value."""
+    import numpy as np
+
+    from seadesign.sim.arm_control import CollocatedGains
+    from seadesign.sim.arm_energy import spec_energy_certificate
+    from seadesign.spec.arm_control import ArmControl
+
+    spec = session.spec
+    gains = (doc.get("arm_control") or {}).get("gains")
+    if gains is not None:
+        Kp = np.minimum(np.array(gains["Kp"]), np.array(gains.get("Kp_fast", gains["Kp"])))
+    else:
+        g = CollocatedGains.of(spec, ArmControl.of(spec.data))
+        Kp = np.minimum(g.Kp, g.Kp_fast)
+    cert = spec_energy_certificate(spec, Kp)
+    return Check("energy[arm]", cert.holds, cert.margin, cert.grid_bound, cert.summary())
