@@ -395,3 +395,62 @@ def test_larger_gains_fail_the_sampled_check(doc: dict[str, Any], tmp_path: Path
     checks = {c["name"]: c for c in json.loads((tmp_path / "v.json").read_text())["checks"]}
     assert not checks["sampled[position_axis]"]["passed"]
     assert checks["sampled[torque_axis]"]["passed"]
+
+
+def _force_mode_planar3(tmp_path: Path) -> dict[str, Any]:
+    """planar3 with its joints declared in force mode (the position scenarios say position)."""
+    import yaml
+
+    data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
+    for j in data["joints"]:
+        j["mode"] = "force"
+    for sc in data["scenarios"]:
+        sc.setdefault("mode", "position")
+    spec = tmp_path / "planar3_force.yaml"
+    spec.write_text(yaml.safe_dump(data))
+    out = tmp_path / "d"
+    res = CliRunner().invoke(app, ["synth", str(spec), "-o", str(out), "--no-report"])
+    assert res.exit_code == 0, res.stdout + res.stderr
+    d: dict[str, Any] = json.loads((out / "design.json").read_text())
+    return d
+
+
+def test_force_bench_stays_within_the_torque_limit(tmp_path: Path) -> None:
+    """The force bench is what the sampled loop predicts only while the drive does not clip:
+    planar3's force-mode joints (150 / 80 / 40 N m) were 12 / 17 / 21 dB off when 10 N m sines
+    against the locked link asked for up to J w^2 / k times that (340 N m at 40 Hz on the
+    shoulder) and each frequency switched at an arbitrary phase (a 6.9 N m step of the wrist's
+    reference, which its clipped loop did not leave). Sized and faded sines agree."""
+    from seadesign.verify.check import Session
+    from seadesign.verify.running_checks import check_running
+
+    d = _force_mode_planar3(tmp_path)
+    spec = validate_spec(d["spec"], "design.json")
+    session = Session(spec)
+    for i, joint in enumerate(discrete_joints(d)):
+        chk = check_running(i, session, joint, spec.name)
+        assert chk.passed, chk.detail
+        assert "sat at its limit" not in chk.detail, chk.detail
+
+
+def test_force_references_are_smooth_and_sized() -> None:
+    """Every sine fades in and out (the reference and its two derivatives are continuous, so
+    switching frequency steps nothing) and is sized by the predicted torque per N m."""
+    from seadesign.sim import bench
+    from seadesign.spec.implementation import resolve
+
+    T = 0.0005
+    impl = resolve(None, None, T, 15.0)
+    gain = np.geomspace(1.0, 1e3, len(bench.FORCE_FREQUENCIES))
+    t, R, segs, amps = bench.force_references(T, impl, 150.0, gain)
+    assert np.all(amps <= bench.FORCE_TORQUE_SHARE * 150.0 / gain * (1 + 1e-12))
+    assert amps[0] == 10.0 and amps[-1] < 0.1
+    w = 2 * np.pi * np.array(bench.FORCE_FREQUENCIES)
+    # no sample steps the reference by more than its fastest sine does (the old switch: ~A)
+    assert np.max(np.abs(np.diff(R[:, 0]))) <= 1.2 * np.max(amps * w) * T
+    for (f, _a, b), A, wf in zip(segs, amps, w, strict=True):
+        switch = b + bench.FORCE_RAMP_PERIODS / f  # the next frequency starts here
+        near = np.abs(t - switch) <= T  # all three near 0 there (a cut sine: ~A, A w, A w^2)
+        assert np.all(np.abs(R[near, :3]) <= 0.05 * A * np.array([1, wf, wf * wf])), f
+        on = (t >= b - bench.FORCE_PERIODS / f) & (t < b)  # the fitted window: full amplitude
+        assert abs(np.max(np.abs(R[on, 0])) - A) < 2e-2 * A, f

@@ -61,6 +61,19 @@ def frequency_response(
     return out
 
 
+def torque_response(loop: SampledLoop, mode: str, hz: Array, T: float) -> NDArray[np.complex128]:
+    """``U / R`` at the frequencies ``hz``: the torque the (unsaturated) loop computes per unit
+    sinusoid of the tracked quantity, ``U (zI - A)^-1 B r(w) + Ur r(w)``, ``z = e^{j w T}``."""
+    N = loop.A.shape[0]
+    out = np.empty(hz.size, dtype=np.complex128)
+    for i, f in enumerate(hz):
+        w = 2.0 * math.pi * float(f)
+        z = np.exp(1j * w * T)
+        r = reference_phasor(w, mode)
+        out[i] = loop.U[0] @ np.linalg.solve(z * np.eye(N) - loop.A, loop.B @ r) + loop.Ur[0] @ r
+    return out
+
+
 def tracking_bandwidth(hz: Array, response: NDArray[np.complex128]) -> float:
     """First frequency (Hz, log-interpolated) where ``|response|`` leaves +-BANDWIDTH_DB dB;
     inf if it never does on the grid, 0 if it is outside already at the first point."""

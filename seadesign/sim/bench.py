@@ -39,10 +39,20 @@ SETTLING_DECAYS = 5.0
 MIN_PHASE = 0.25
 #: Force references: stepped sines of the spring torque at these frequencies (Hz), each for
 #: ``FORCE_PERIODS`` periods after a settling window, amplitude ``FORCE_AMPLITUDE`` N m (or a
-#: fifth of the torque limit, if smaller).
+#: fifth of the torque limit, if smaller, or less where the loop needs more torque, below).
 FORCE_FREQUENCIES = (1.0, 2.0, 5.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 80.0, 100.0, 150.0, 200.0)
 FORCE_PERIODS = 6
 FORCE_AMPLITUDE = 10.0
+#: Each sine fades in and out over this many of its periods (a C2 envelope: ``tau_ref``,
+#: ``tau_ref'`` and ``tau_ref''`` stay continuous, so switching frequency is no step of the
+#: reference; a sine cut at an arbitrary phase stepped the reference by up to its amplitude,
+#: which drove a drive with a torque limit into saturation it did not leave).
+FORCE_RAMP_PERIODS = 2.0
+#: The sampled loop is linear (no torque limit): each sine's amplitude is capped so that the
+#: torque the loop predicts for it (``loop_figures.torque_response``) is at most this share of
+#: the limit. Against a locked link a spring-torque sine of amplitude A needs about
+#: ``A |J w^2 / k - 1|`` of motor torque: 340 N m at 40 Hz for 10 N m on planar3's shoulder.
+FORCE_TORQUE_SHARE = 1.0 / 3.0
 
 
 @dataclass(frozen=True)
@@ -77,30 +87,68 @@ def position_references(T: float, impl: Implementation) -> tuple[Array, Array, l
     return t, R, [L, 2 * L]
 
 
+def _smoothstep(x: Array) -> tuple[Array, Array, Array]:
+    """``10 x^3 - 15 x^4 + 6 x^5`` on [0, 1] (0 before, 1 after) and its first two derivatives
+    in ``x``: both vanish at the ends (C2)."""
+    x = np.clip(x, 0.0, 1.0)
+    return (
+        x**3 * (10.0 - 15.0 * x + 6.0 * x * x),
+        30.0 * x * x * (1.0 - x) ** 2,
+        60.0 * x * (1.0 - x) * (1.0 - 2.0 * x),
+    )
+
+
 def force_segments(impl: Implementation) -> list[tuple[float, float, float]]:
-    """(frequency Hz, start s, end s) of each stepped sine."""
+    """(frequency Hz, start s, end s) of each stepped sine: it fades in from ``start`` over
+    ``FORCE_RAMP_PERIODS`` periods, settles, runs ``FORCE_PERIODS`` periods up to ``end`` (the
+    window ``sine_response`` fits) and fades out over the ramp after ``end``."""
     settle = SETTLING_DECAYS / impl.min_decay_rate
     out, t0 = [], 0.0
     for f in FORCE_FREQUENCIES:
-        dur = settle + FORCE_PERIODS / f
-        out.append((f, t0, t0 + dur))
-        t0 += dur
+        ramp = FORCE_RAMP_PERIODS / f
+        end = t0 + ramp + settle + FORCE_PERIODS / f
+        out.append((f, t0, end))
+        t0 = end + ramp
     return out
 
 
+def force_amplitudes(torque_limit: float, torque_gain: Array | None = None) -> Array:
+    """Amplitude of each sine (N m): ``FORCE_AMPLITUDE``, a fifth of the torque limit, and
+    ``FORCE_TORQUE_SHARE`` of the limit over ``torque_gain`` (the predicted torque per N m of
+    reference at each of ``FORCE_FREQUENCIES``), whichever is smallest."""
+    amp = np.full(len(FORCE_FREQUENCIES), min(FORCE_AMPLITUDE, 0.2 * torque_limit))
+    if torque_gain is not None and math.isfinite(torque_limit):
+        with np.errstate(divide="ignore"):
+            amp = np.minimum(amp, FORCE_TORQUE_SHARE * torque_limit / np.asarray(torque_gain))
+    return amp
+
+
 def force_references(
-    T: float, impl: Implementation, torque_limit: float
-) -> tuple[Array, Array, list[tuple[float, float, float]], float]:
-    """(t, R, segments, amplitude): stepped sines of the spring torque reference."""
-    amp = min(FORCE_AMPLITUDE, 0.2 * torque_limit)
+    T: float, impl: Implementation, torque_limit: float, torque_gain: Array | None = None
+) -> tuple[Array, Array, list[tuple[float, float, float]], Array]:
+    """(t, R, segments, amplitudes): stepped sines of the spring torque reference, each faded
+    in and out (``force_segments``), amplitudes from ``force_amplitudes``."""
+    amps = force_amplitudes(torque_limit, torque_gain)
     segs = force_segments(impl)
-    N = math.floor(segs[-1][2] / T + 1e-9) + 1
+    t_end = segs[-1][2] + FORCE_RAMP_PERIODS / segs[-1][0]
+    N = math.floor(t_end / T + 1e-9) + 1
     t = np.arange(N, dtype=np.float64) * T
     R = np.zeros((N, 5))
-    for f, a, b in segs:
-        on = (t >= a) & (t < b)
-        R[on, :3] = _sine_from(t[on], a, amp, f)[:, :3]
-    return t, R, segs, amp
+    for (f, a, b), amp in zip(segs, amps, strict=True):
+        ramp = FORCE_RAMP_PERIODS / f
+        on = (t >= a) & (t < b + ramp)
+        tt = t[on]
+        up, up1, up2 = _smoothstep((tt - a) / ramp)
+        dn, dn1, dn2 = _smoothstep((b + ramp - tt) / ramp)
+        e = up * dn  # envelope and its time derivatives
+        e1 = (up1 * dn - up * dn1) / ramp
+        e2 = (up2 * dn - 2.0 * up1 * dn1 + up * dn2) / ramp**2
+        w = 2.0 * math.pi * f
+        sn, cs = np.sin(w * (tt - a)), np.cos(w * (tt - a))
+        R[on, 0] = amp * e * sn
+        R[on, 1] = amp * (e1 * sn + w * e * cs)
+        R[on, 2] = amp * (e2 * sn + 2.0 * w * e1 * cs - w * w * e * sn)
+    return t, R, segs, amps
 
 
 def run(

@@ -10,8 +10,9 @@
   corner of the tolerance box with the worst delay, the assumptions' encoders and velocity
   estimation (``seadesign.sim.bench``), on a default reference (position: a step, then a sine
   starting with a velocity the link does not have; force: stepped sines against a fixed
-  environment); its figures are held to the certificate: no divergence; position: the error at
-  the end of each phase (after the time the certified decay rate allows) within
+  environment, faded in and out, each sized so that the sampled loop needs at most a share of
+  the torque limit for it); its figures are held to the certificate: no divergence; position:
+  the error at the end of each phase (after the time the certified decay rate allows) within
   ``SETTLED_FRACTION``, and the torque the measurement errors command (``loop_figures``)
   within a third of the torque limit; force: the measured gain within
   ``RESPONSE_AGREEMENT_DB`` of the sampled loop's prediction.
@@ -59,7 +60,12 @@ def check_running(i: int, session: Session, joint: DiscreteJoint, name: str) -> 
     """The compiled (float32) controller of joint ``i`` on its bench, under the assumptions."""
     import numpy as np
 
-    from seadesign.design.loop_figures import frequency_response, torque_noise, tracking_bandwidth
+    from seadesign.design.loop_figures import (
+        frequency_response,
+        torque_noise,
+        torque_response,
+        tracking_bandwidth,
+    )
     from seadesign.design.pipeline import NOISE_SIGMAS
     from seadesign.design.sampled import Actuator, ControllerMap, sampled_loop
     from seadesign.embedded.sil import CompiledController
@@ -112,11 +118,19 @@ def check_running(i: int, session: Session, joint: DiscreteJoint, name: str) -> 
             + (f" (limit {j.torque_limit:g})" if math.isfinite(j.torque_limit) else ""),
         )
     act = Actuator.locked(p)
-    t, R, segs, amp = bench.force_references(T, impl, j.torque_limit)
-    run = bench.run(ctrl, act, impl, delay, T, R, act.torque)
-    hz = np.array([f for f, _, _ in segs])
-    measured = np.array([bench.sine_response(t, run.output, f, a, b) / amp for f, a, b in segs])
     loop = sampled_loop(act, T, delay, ControllerMap.of(joint), impl)
+    hz = np.array(bench.FORCE_FREQUENCIES)
+    # The prediction is the linear loop: the sines are sized so that it needs no more than a
+    # share of the torque limit (bench.FORCE_TORQUE_SHARE), else the clip is what is measured.
+    gain = np.abs(torque_response(loop, "force", hz, T))
+    t, R, segs, amps = bench.force_references(T, impl, j.torque_limit, gain)
+    run = bench.run(ctrl, act, impl, delay, T, R, act.torque)
+    measured = np.array(
+        [
+            bench.sine_response(t, run.output, f, a, b) / A
+            for (f, a, b), A in zip(segs, amps, strict=True)
+        ]
+    )
     predicted = frequency_response(loop, act.torque, "force", hz, T)
     fine = np.geomspace(0.1, 0.5 / T, 400)
     bw = tracking_bandwidth(fine, frequency_response(loop, act.torque, "force", fine, T))
@@ -126,13 +140,34 @@ def check_running(i: int, session: Session, joint: DiscreteJoint, name: str) -> 
     worst = float(np.max(diff[below])) if below.any() else math.inf
     measured_bw = tracking_bandwidth(hz, measured) if np.all(np.isfinite(measured)) else 0.0
     ok = bool(np.all(np.isfinite(run.u))) and worst <= RESPONSE_AGREEMENT_DB
+    clipped = []  # compared sines during whose fit window the drive sat at its limit
+    for (f, _a, b), cmp in zip(segs, below, strict=True):
+        share = float(
+            np.mean(np.abs(run.u[(t >= b - bench.FORCE_PERIODS / f) & (t < b)]) >= j.torque_limit)
+        )
+        if cmp and share > 0.0:
+            clipped.append(f"{f:g} Hz ({100 * share:.0f} %)")
     return Check(
         f"running[{j.name}]",
         ok,
         worst if math.isfinite(worst) else None,
         RESPONSE_AGREEMENT_DB,
-        f"{where}, link against a rigid environment: stepped sines of {amp:g} N m, "
-        f"{hz[0]:g}-{hz[-1]:g} Hz; force tracking bandwidth (+-3 dB) {bw:.3g} Hz predicted by "
-        f"the sampled loop, {measured_bw:.3g} Hz measured on the stepped-sine grid; gain "
-        f"within {worst:.2g} dB of the prediction below it",
+        f"{where}, link against a rigid environment: stepped sines of {amps[0]:.3g}"
+        + (f"-{amps.min():.3g}" if amps.min() < amps[0] else "")
+        + " N m"
+        + (
+            f" (predicted torque <= {bench.FORCE_TORQUE_SHARE:.2g} of the {j.torque_limit:g} N m "
+            "limit)"
+            if math.isfinite(j.torque_limit)
+            else ""
+        )
+        + f", {hz[0]:g}-{hz[-1]:g} Hz; force tracking bandwidth "
+        f"(+-3 dB) {bw:.3g} Hz predicted by the sampled loop, {measured_bw:.3g} Hz measured on "
+        f"the stepped-sine grid; gain within {worst:.2g} dB of the prediction below it"
+        + (
+            f"; the drive sat at its limit while fitting {', '.join(clipped)} of the samples "
+            "(the prediction has no torque limit)"
+            if clipped
+            else ""
+        ),
     )
