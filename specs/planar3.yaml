@@ -9,7 +9,7 @@ description: >-
 sample_time: 0.0005
 joints:
   - name: shoulder
-    mode: position
+    mode: force          # the inner loop of the contact law; position scenarios: arm law
     nominal:
       motor_inertia: 2.78
       motor_damping: 15.0
@@ -30,7 +30,7 @@ joints:
       stiffness: 0.0     # spring only adds error (200 N m/rad: 1.8 / 10.5 N rms on the soft /
       damping: 0.0       # stiff ball, against 0.31 / 0.25 N without; engineering notes)
   - name: elbow
-    mode: position
+    mode: force          # the inner loop of the contact law; position scenarios: arm law
     nominal:
       motor_inertia: 1.5
       motor_damping: 8.0
@@ -51,7 +51,7 @@ joints:
       stiffness: 0.0     # spring only adds error (200 N m/rad: 1.8 / 10.5 N rms on the soft /
       damping: 0.0       # stiff ball, against 0.31 / 0.25 N without; engineering notes)
   - name: wrist
-    mode: position
+    mode: force          # the inner loop of the contact law; position scenarios: arm law
     nominal:
       motor_inertia: 0.8
       motor_damping: 4.0
@@ -113,6 +113,7 @@ scenarios:
   - name: regulation     # the paper's Fig. 3: steps at every joint, payloads added at 3 s
     duration: 10.0
     settle: 1.0
+    mode: position
     references:
       - {type: step, steps: [{time: 0.5, value: 0.6}, {time: 6.0, value: 0.2}], transition: 0.6}
       - {type: step, steps: [{time: 1.0, value: 0.8}, {time: 6.5, value: 0.4}], transition: 0.6}
@@ -129,6 +130,7 @@ scenarios:
   - name: tracking       # the paper's Fig. 4: sinusoids, payloads added at 3 s
     duration: 10.0
     settle: 1.0
+    mode: position
     references:          # offset = amplitude and phase -pi/2: each starts at rest at 0
       - {type: sine, amplitude: 0.4, frequency: 0.4, offset: 0.4, phase: -1.5707963}
       - {type: sine, amplitude: 0.5, frequency: 0.5, offset: 0.5, phase: -1.5707963}

@@ -214,17 +214,24 @@ def test_arm_c_is_strict_reproducible_and_the_law_bit_for_bit(tmp_path: Any) -> 
     assert pil.instructions_per_step is not None and pil.stack_bytes > 0
 
 
-def test_codegen_exports_the_arm_law_beside_the_joints(tmp_path: Any) -> None:
-    """A collocated spec's firmware: the joints, the arm law, and for contact tasks the
-    force-mode joints (``<name>_force``) with the contact-force law around them."""
+@pytest.mark.parametrize("declared", ["force", "position"])
+def test_codegen_exports_the_arm_law_beside_the_joints(tmp_path: Any, declared: str) -> None:
+    """A collocated spec's firmware: the joints, the arm law and the contact-force law around
+    the joints in force mode. planar3 declares its joints in force mode (design.json carries
+    and certifies that inner loop); a spec that declares them in position mode gets them
+    designed in force mode as ``<name>_force``."""
     from typer.testing import CliRunner
 
     from seadesign.cli.main import app
 
+    data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
+    if declared == "position":
+        for j in data["joints"]:
+            j["mode"] = "position"
+    spec_file = tmp_path / "planar3.yaml"
+    spec_file.write_text(yaml.safe_dump(data))
     runner = CliRunner()
-    res = runner.invoke(
-        app, ["synth", str(SPECS / "planar3.yaml"), "-o", str(tmp_path / "d"), "--no-report"]
-    )
+    res = runner.invoke(app, ["synth", str(spec_file), "-o", str(tmp_path / "d"), "--no-report"])
     assert res.exit_code == 0, res.output
     res = runner.invoke(
         app, ["codegen", str(tmp_path / "d" / "design.json"), "-o", str(tmp_path / "fw")]
@@ -232,17 +239,16 @@ def test_codegen_exports_the_arm_law_beside_the_joints(tmp_path: Any) -> None:
     assert res.exit_code == 0, res.output
     fw = tmp_path / "fw"
     files = sorted(p.name for p in fw.iterdir())
-    assert files == [
-        "planar3.c",
-        "planar3.h",
-        "planar3_arm.c",
-        "planar3_arm.h",
-        "planar3_arm_force.c",
-        "planar3_arm_force.h",
-        "planar3_force.c",
-        "planar3_force.h",
-    ]
+    inner = "planar3" if declared == "force" else "planar3_force"
+    expected = [f"planar3{x}.{e}" for x in ("", "_arm", "_arm_force") for e in ("c", "h")]
+    if declared == "position":
+        expected += ["planar3_force.c", "planar3_force.h"]
+    assert files == sorted(expected)
     assert "int planar3_arm_step(planar3_arm_state *s" in (fw / "planar3_arm.h").read_text()
+    assert (
+        f'#include "{inner}.h"'
+        in (fw / "planar3_arm_force.h").read_text() + (fw / "planar3_arm_force.c").read_text()
+    )
     # The firmware's contact build: the force-mode joints and the law around them, strict C99.
     import shutil
     import subprocess
@@ -251,7 +257,7 @@ def test_codegen_exports_the_arm_law_beside_the_joints(tmp_path: Any) -> None:
 
     if shutil.which("gcc") is None:
         return
-    for src in ("planar3_force.c", "planar3_arm_force.c", "planar3_arm.c", "planar3.c"):
+    for src in sorted({f"{inner}.c", "planar3_arm_force.c", "planar3_arm.c", "planar3.c"}):
         out = tmp_path / "x.o"
         r = subprocess.run(
             ["gcc", *STRICT_CFLAGS, "-I", str(fw), "-c", str(fw / src), "-o", str(out)],

@@ -274,9 +274,12 @@ def test_joints_of_one_shape_share_a_kernel_over_the_structural_terms(tmp_path: 
     from seadesign.embedded.codegen.emit import render, uses_loops
     from seadesign.embedded.codegen.kernels import layout
     from seadesign.embedded.codegen.program import joint_program
-    from seadesign.spec.spec import load_spec
+    from seadesign.sim.simulate import spec_for_modes
+    from seadesign.spec.spec import Mode, load_spec
 
-    spec = load_spec(SPECS / "planar3.yaml")
+    # planar3's joints in position mode (the spec declares them in force mode, the inner loop
+    # of its contact law)
+    spec = spec_for_modes(load_spec(SPECS / "planar3.yaml"), (Mode.POSITION,) * 3)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         d = design(spec, workers=1)
@@ -302,9 +305,10 @@ def test_per_joint_flags_name_the_joint_that_saturated() -> None:
     from seadesign.design.pipeline import design
     from seadesign.embedded.codegen.program import ProgramController
     from seadesign.embedded.sil import CompiledController
-    from seadesign.spec.spec import load_spec
+    from seadesign.sim.simulate import spec_for_modes
+    from seadesign.spec.spec import Mode, load_spec
 
-    spec = load_spec(SPECS / "planar3.yaml")
+    spec = spec_for_modes(load_spec(SPECS / "planar3.yaml"), (Mode.POSITION,) * 3)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         d = design(spec, workers=1)
@@ -333,13 +337,15 @@ def test_observer_channels_share_a_loop_only_in_a_kernel_of_one_joint(
     from seadesign.embedded.codegen import emit
     from seadesign.embedded.codegen.program import ProgramController
     from seadesign.embedded.sil import CompiledController
-    from seadesign.spec.spec import load_spec
+    from seadesign.sim.simulate import spec_for_modes
+    from seadesign.spec.spec import Mode, load_spec
 
     # Paired: 8 coefficients of the matched row and the mismatched row's own 4 per iteration.
     paired = "q[2] * z5 + q[8] * wp"
     rng = np.random.default_rng(7)
     for name, forced, expect_pair in (("bench_sea", False, True), ("planar3", True, False)):
-        spec = load_spec(SPECS / f"{name}.yaml")
+        declared = load_spec(SPECS / f"{name}.yaml")  # planar3 declares force mode
+        spec = spec_for_modes(declared, (Mode.POSITION,) * len(declared.joints))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             d = design(spec, workers=1)

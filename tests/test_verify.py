@@ -398,17 +398,10 @@ def test_larger_gains_fail_the_sampled_check(doc: dict[str, Any], tmp_path: Path
 
 
 def _force_mode_planar3(tmp_path: Path) -> dict[str, Any]:
-    """planar3 with its joints declared in force mode (the position scenarios say position)."""
-    import yaml
-
-    data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
-    for j in data["joints"]:
-        j["mode"] = "force"
-    for sc in data["scenarios"]:
-        sc.setdefault("mode", "position")
-    spec = tmp_path / "planar3_force.yaml"
-    spec.write_text(yaml.safe_dump(data))
+    """planar3's design: its joints are declared in force mode (the position scenarios say
+    position)."""
     out = tmp_path / "d"
+    spec = SPECS / "planar3.yaml"
     res = CliRunner().invoke(app, ["synth", str(spec), "-o", str(out), "--no-report"])
     assert res.exit_code == 0, res.stdout + res.stderr
     d: dict[str, Any] = json.loads((out / "design.json").read_text())

@@ -53,21 +53,20 @@ def codegen(
             stamps = (sha[:16], doc["spec_sha256"][:16])
             ha, ca_ = render_arm(name, spec, precision.value, *stamps)
             files.update({f"{name}_arm.h": ha.encode(), f"{name}_arm.c": ca_.encode()})
-            # Contact tasks: the joints designed in force mode (the inner loop, <name>_force)
-            # and the contact-force law around them (<name>_arm_force).
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                force = design_joints(spec_for_modes(spec, (Mode.FORCE,) * len(spec.joints)))
-            fj = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in force.joints]
-            hf, cf = render(f"{name}_force", fj, precision.value, *stamps)
-            hw, cw = render_arm_force(name, spec, precision.value, stamps, f"{name}_force")
-            files.update(
-                {
-                    f"{name}_force.h": hf.encode(),
-                    f"{name}_force.c": cf.encode(),
-                    f"{name}_arm_force.h": hw.encode(),
-                    f"{name}_arm_force.c": cw.encode(),
-                }
-            )
+            # Contact tasks: the contact-force law (<name>_arm_force) around the joints in
+            # force mode: <name> itself when the spec declares them so (design.json carries
+            # and certifies them), else designed here in force mode as <name>_force.
+            inner = name
+            if any(j.mode is not Mode.FORCE for j in spec.joints):
+                inner = f"{name}_force"
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    modes = (Mode.FORCE,) * len(spec.joints)
+                    force = design_joints(spec_for_modes(spec, modes))
+                fj = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in force.joints]
+                hf, cf = render(inner, fj, precision.value, *stamps)
+                files.update({f"{inner}.h": hf.encode(), f"{inner}.c": cf.encode()})
+            hw, cw = render_arm_force(name, spec, precision.value, stamps, inner)
+            files.update({f"{name}_arm_force.h": hw.encode(), f"{name}_arm_force.c": cw.encode()})
         write_files(out, files)
     print(f"wrote {', '.join(str(out / f) for f in files)} ({precision.value})")

@@ -464,7 +464,12 @@ def sampled_scan(spec: Spec, controller: Any, arm: Arm, postures: list[Posture])
     worst: CouplingCheck | None = None
     least: CouplingCheck | None = None
     worst_t, count = 0.0, 0
+    seen: set[tuple[bytes, bytes, float | None]] = set()
     for p in postures:
+        key = (p.q.tobytes(), np.asarray(p.payload).tobytes(), p.normal_force)
+        if key in seen:  # a held reference revisits its posture: the same loops
+            continue
+        seen.add(key)
         ctrl = controller(arm, p) if callable(controller) else controller
         for f in DELAY_FRACTIONS if max_delay > 0 else (0.0,):
             chk = sampled_check(spec, ctrl, arm, p, f * max_delay)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 from seadesign.design.controller import ProposedController, discretise
 from seadesign.design.pipeline import Design, design
@@ -58,8 +58,33 @@ class Run:
     coupling: Any = None  # coupling.SampledScan of this controller on the arm (arm scenarios)
 
 
+class _OnDemand:
+    """A ``Design`` whose per-joint laws are designed when first asked for: the arm-level law
+    of a scenario needs only the scenario's spec, and designing the paper's law in another
+    mode for it (LMIs per joint) took 2 s of synth on planar3."""
+
+    def __init__(self, spec: Spec) -> None:
+        self.spec = spec
+        self._design: Design | None = None
+
+    @property
+    def design(self) -> Design:
+        if self._design is None:
+            self._design = design(self.spec)
+        return self._design
+
+    @property
+    def joints(self) -> Any:
+        return self.design.joints
+
+    @property
+    def timings(self) -> dict[str, float]:
+        return self.design.timings
+
+
 class Designs:
-    """Designs of a spec per tuple of joint modes (each made once)."""
+    """Designs of a spec per tuple of joint modes (each made once, when its joints are first
+    needed)."""
 
     def __init__(self, spec: Spec) -> None:
         self.spec = spec
@@ -71,7 +96,7 @@ class Designs:
 
     def for_modes(self, modes: tuple[Mode, ...]) -> Design:
         if modes not in self._cache:
-            self._cache[modes] = design(spec_for_modes(self.spec, modes))
+            self._cache[modes] = cast(Design, _OnDemand(spec_for_modes(self.spec, modes)))
         return self._cache[modes]
 
     def for_scenario(self, sc: Scenario) -> Design:
