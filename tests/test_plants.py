@@ -13,6 +13,7 @@ import pytest
 from seadesign.design.model import symbolic_model
 from seadesign.errors import SpecError
 from seadesign.sim.plants import (
+    RK4_SAFE_STEP,
     Actuator,
     Arm,
     ArmParameters,
@@ -557,3 +558,31 @@ def test_friction_slope_raises_the_suggested_substeps() -> None:
     assert Arm.suggest_substeps(dataclasses.replace(arm.params, ball=steep), 5e-4) > base
     with pytest.raises(SpecError, match=r"ball\.slip_velocity"):
         ArmParameters(LINKS3, ACTUATORS3, ball=dataclasses.replace(b, friction=0.5))
+
+
+def test_suggested_substeps_keep_the_friction_modes_stable_with_margin() -> None:
+    """Only the overdamped modes of the contact friction's slope get the stability-only limit:
+    at the suggested step every one of them stays in RK4's stability region at DECAY_MARGIN
+    times its rate, and every other mode within RK4_SAFE_STEP."""
+    from seadesign.sim.plants.arm import DECAY_MARGIN, OVERDAMPED, RK4_DECAY_STEP
+
+    q = np.array([0.3, -0.6, 0.8])
+    arm, _ = _ball_arm(q, 2e-3, direction=-2.0)
+    b = arm.params.ball
+    assert b is not None
+    rough = dataclasses.replace(b, friction=0.5, slip_velocity=0.01, normal_force_bound=40.0)
+    params = dataclasses.replace(arm.params, ball=rough)
+    dt = 5e-4
+    h = dt / Arm.suggest_substeps(params, dt)
+
+    def rk4_gain(z: np.ndarray) -> np.ndarray:
+        return np.abs(1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24)
+
+    relaxed = 0
+    for ev, friction in Arm.sampled_modes(params):
+        overdamped = friction & (-ev.real >= OVERDAMPED * np.abs(ev))
+        assert np.all(np.abs(ev[~overdamped]) * h <= RK4_SAFE_STEP)
+        assert np.all(np.abs(ev[overdamped]) * h <= RK4_DECAY_STEP)
+        assert np.all(rk4_gain(DECAY_MARGIN * h * ev[overdamped]) <= 1.0)
+        relaxed += int(np.sum(np.abs(ev[overdamped]) * h > RK4_SAFE_STEP))
+    assert relaxed > 0  # the friction modes are what the relaxed limit is for

@@ -3,7 +3,8 @@
 The plant is integrated with fixed-step RK4, ``substeps`` steps per controller period with the
 torque held (``plants.arm``): deterministic, matched to the sampled controller (a zero-order
 hold is exactly what the drive applies) and cheap; the substep count resolves the fastest
-plant mode (spring, friction slope, ball contact). Everything that is random (uncertain
+plant mode (spring, joint friction slope, ball contact) and keeps the ball friction's overdamped
+modes stable (``Arm.suggest_substeps``). Everything that is random (uncertain
 parameters, sensor noise) is drawn from explicit seeds in the spec.
 
 True disturbances (for the traces) follow Eqs. (3)-(4) against the *nominal* design model:

@@ -33,12 +33,15 @@ modes are the spring modes ``sqrt(k / J)`` (motor side) and ``sqrt(k / M)`` (lin
 ball contact ``sqrt(K |J_tip|^2 / M)`` while touching, the Dahl element ``sqrt(sigma / J)`` and
 the steep friction region ``Fs / (v_eps J)`` (a fast real mode). ``Arm.suggest_substeps``
 computes them from the linearisation and returns a number that keeps ``|lambda| h`` below
-``RK4_SAFE_STEP``.
+``RK4_SAFE_STEP``, except for the overdamped modes that the contact friction's slope adds: they
+decay within a substep whatever RK4 does to them, so they need stability only, ``|lambda| h <=
+RK4_DECAY_STEP`` (see there).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -50,6 +53,7 @@ from seadesign.sim.plants.parameters import ArmParameters
 from seadesign.sim.plants.symbolic import ArmSymbolic, build_arm, rk4_step
 
 Array = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
 
 #: Largest ``|lambda| dt / substeps`` that ``suggest_substeps`` allows for an eigenvalue lambda
 #: of the linearised plant. RK4 is stable up to ~2.8 along both axes; 0.5 leaves a factor of
@@ -58,11 +62,32 @@ Array = NDArray[np.float64]
 #: undamped mode at |h lambda| = 0.5 is ~1e-4 per step, against ~1e-2 at 1.0).
 RK4_SAFE_STEP = 0.5
 
+#: RK4's stability region ``|1 + z + z^2/2 + z^3/6 + z^4/24| <= 1`` contains every ``z`` with
+#: ``|z| <= RK4_DECAY_RADIUS`` within ``arccos(OVERDAMPED)`` (25.8 deg) of the negative real axis
+#: (the radius is smallest on the axis itself, where it is 2.7853; 2.80 at 8 deg, 2.85 at 25 deg).
+RK4_DECAY_RADIUS = 2.785
+
+#: Damping ratio ``-Re(lambda) / |lambda|`` from which a mode counts as overdamped (the cone of
+#: RK4_DECAY_RADIUS). The contact friction's modes are real (ratio 1) on the bundled specs.
+OVERDAMPED = 0.9
+
+#: Safety factor on the overdamped modes' step: stable up to twice the friction slope that
+#: ``fastest_mode`` assumes (a normal force of twice ``normal_force_bound``, itself
+#: ``FRICTION_FORCE_MARGIN`` times the largest contact-force reference of a scenario).
+DECAY_MARGIN = 2.0
+
+#: Largest ``|lambda| dt / substeps`` for the overdamped modes that the contact friction's slope
+#: adds (the stuck tip's tangential damping ``mu F_n / v_eps``, up to ~9000 1/s on planar3's
+#: balls): RK4 need not resolve a mode that decays to 28 % per substep (exactly: 25 %), only keep
+#: it stable. The contact-free modes, the joints' friction included, keep RK4_SAFE_STEP (the
+#: Dahl element's rate at speed is not in the linearisation).
+RK4_DECAY_STEP = RK4_DECAY_RADIUS / DECAY_MARGIN
+
 #: Configurations sampled by ``suggest_substeps`` besides the stretched arm (qm = 0): the inertia
 #: seen by the link-side modes depends on the configuration (smallest when the arm is folded).
 SUGGEST_SAMPLES = 32
 
-#: Tangent directions sampled by ``fastest_mode`` for the contact friction's slope (the tangent
+#: Tangent directions sampled by ``sampled_modes`` for the contact friction's slope (the tangent
 #: depends on where the tip touches the ball, which the linearisation at rest does not know).
 FRICTION_DIRECTIONS = 16
 
@@ -254,9 +279,10 @@ class Arm:
     # Choosing the substeps
 
     @staticmethod
-    def fastest_mode(params: ArmParameters) -> float:
-        """The largest ``|lambda|`` (1/s) of the plant linearised at static equilibrium, over the
-        stretched arm and SUGGEST_SAMPLES seeded random configurations, without payload.
+    def sampled_modes(params: ArmParameters) -> Iterator[tuple[ComplexArray, bool]]:
+        """Eigenvalues of the plant linearised at static equilibrium, over the stretched arm
+        and SUGGEST_SAMPLES seeded random configurations, without payload, each array with
+        whether it includes the contact friction's slope.
 
         With a ball, its stiffness and damping are added in the worst direction at every
         sample, whether or not the tip touches there: ``K J_tip^T J_tip`` and ``D J_tip^T
@@ -266,24 +292,23 @@ class Arm:
         / v_eps`` on the slip velocity ``v_s = c^T qm'``, ``c = J_tip^T t - r 1`` (tangent t,
         tip radius r), with ``F_n`` the ball's ``normal_force_bound`` (default ``K (R + r)``).
         It is added for FRICTION_DIRECTIONS tangents evenly spread over the circle (on top of
-        the ball's worst-direction terms) and the largest |lambda| of them is taken.
+        the ball's worst-direction terms), one array (flagged True) per tangent.
         """
         sym = build_arm(params)
         n = params.n_joints
         rng = np.random.default_rng(SUGGEST_SEED)
         configs = np.vstack([np.zeros(n), rng.uniform(-math.pi, math.pi, (SUGGEST_SAMPLES, n))])
         no_payload = np.zeros(params.n_payloads)
-        fastest = 0.0
+        rows, cols_q, cols_v = slice(3 * n, 4 * n), slice(2 * n, 3 * n), slice(3 * n, 4 * n)
         for q in configs:
             A = np.array(sym.linearisation(q), dtype=np.float64)
-            if params.ball is not None:
+            b = params.ball
+            if b is not None:
                 M = np.array(sym.mass_matrix(q, no_payload))
                 Jt = np.array(sym.kinematics(q)[1])
                 G = np.linalg.solve(M, Jt.T @ Jt)
-                rows, cols_q, cols_v = slice(3 * n, 4 * n), slice(2 * n, 3 * n), slice(3 * n, 4 * n)
-                A[rows, cols_q] -= params.ball.stiffness * G
-                A[rows, cols_v] -= params.ball.damping * G
-                b = params.ball
+                A[rows, cols_q] -= b.stiffness * G
+                A[rows, cols_v] -= b.damping * G
                 if b.has_friction:
                     normal = b.normal_force_bound or b.stiffness * (b.radius + params.tip_radius)
                     slope = b.friction * normal / b.slip_velocity
@@ -292,20 +317,36 @@ class Arm:
                         c = Jt.T @ np.array([math.cos(angle), math.sin(angle)]) - params.tip_radius
                         Af = A.copy()
                         Af[rows, cols_v] -= slope * np.linalg.solve(M, np.outer(c, c))
-                        fastest = max(fastest, float(np.abs(np.linalg.eigvals(Af)).max()))
-            fastest = max(fastest, float(np.abs(np.linalg.eigvals(A)).max()))
-        return fastest
+                        yield np.linalg.eigvals(Af).astype(np.complex128), True
+            yield np.linalg.eigvals(A).astype(np.complex128), False
+
+    @staticmethod
+    def fastest_mode(params: ArmParameters) -> float:
+        """The largest ``|lambda|`` (1/s) of ``sampled_modes``."""
+        return max(float(np.abs(ev).max()) for ev, _ in Arm.sampled_modes(params))
 
     @staticmethod
     def suggest_substeps(params: ArmParameters, dt: float) -> int:
-        """Substeps per ``dt`` that keep ``fastest_mode(params) dt / substeps <= RK4_SAFE_STEP``.
+        """Substeps per ``dt`` that keep ``|lambda| dt / substeps`` below its limit for every
+        eigenvalue lambda of ``sampled_modes(params)``: RK4_DECAY_STEP for the overdamped ones
+        (damping ratio >= OVERDAMPED) of the linearisations with the contact friction's slope,
+        RK4_SAFE_STEP for all others (every mode of the contact-free linearisations, whose
+        overdamped joint-friction modes therefore keep the resolving step).
 
         Not covered (state dependent, not in the linearisation at rest): the Dahl element's
         decay rate ``sigma |qJ'| / tau_h_max`` at speed, and contact damping at impact
         velocities; for fast motions with hysteresis check ``sigma |qJ'|max / tau_h_max *
         dt / substeps`` stays below RK4_SAFE_STEP as well.
         """
-        return max(1, math.ceil(Arm.fastest_mode(params) * dt / RK4_SAFE_STEP))
+        rate = 0.0  # steps per second
+        for ev, friction in Arm.sampled_modes(params):
+            size = np.abs(ev)
+            limit = np.full(ev.shape, RK4_SAFE_STEP)
+            if friction:
+                overdamped = -ev.real >= OVERDAMPED * size
+                limit[overdamped] = RK4_DECAY_STEP
+            rate = max(rate, float((size / limit).max()))
+        return max(1, math.ceil(rate * dt))
 
     # ------------------------------------------------------------------------------------------
 

@@ -104,7 +104,7 @@ class Ball:
     models generally; like the joints' ``Friction`` it replaces sticking by a steep viscous
     region of slope ``mu F_n / v_eps`` (the tip creeps at ``|v_s| < v_eps`` under a tangential
     load below ``mu F_n``), which is a stiff damping mode for the fixed-step integrator.
-    ``normal_force_bound`` (N) is the normal force ``Arm.fastest_mode`` assumes for that slope
+    ``normal_force_bound`` (N) is the normal force ``Arm.sampled_modes`` assumes for that slope
     (it limits nothing in the simulation; 0 = ``K (R + r)``, the spring force at full
     penetration). ``friction`` 0 = frictionless (the default).
     """
