@@ -210,6 +210,26 @@ def _block(mats: list[Array]) -> Array:
     return out
 
 
+@dataclass(frozen=True)
+class StepMap:
+    """One step of ``ProposedController`` after its first, as plain arithmetic (for an
+    equivalent implementation elsewhere, such as a compiled one with an outer loop around it).
+    With ``q = [S, y, r]`` (state, measurement, reference):
+
+        [z', g', u_raw] = M q,     u = min(max(u_raw, -torque_limit), torque_limit),
+        S' = [z', g', y, u, r],    dhat = scale (z' - Lx y)            (``estimates``),
+
+    ``integrated`` the number of rows of ``[z', g']`` and ``observers`` that of ``z'``; a
+    joint is flagged FLAG_SATURATED where ``u != u_raw``."""
+
+    M: Array
+    integrated: int
+    observers: int
+    torque_limit: Array
+    Lx: Array
+    scale: Array
+
+
 class ProposedController:
     """All joints' discrete controllers, stepped together.
 
@@ -306,6 +326,25 @@ class ProposedController:
     def state(self) -> Array:
         """A copy of the stored state ``S = [z, g, x_prev, u_prev, r_prev]`` (all joints)."""
         return self._S.copy()
+
+    @state.setter
+    def state(self, S: Array) -> None:
+        """Continue from ``S`` (a copy is stored), as left by ``StepMap`` arithmetic run
+        elsewhere; ``S`` must come from this controller (after its first step)."""
+        if np.shape(S) != self._S.shape:
+            raise ValueError(f"state needs shape {self._S.shape}, got {np.shape(S)}")
+        self._S = np.array(S, dtype=np.float64)
+
+    def step_map(self) -> StepMap:
+        """The arithmetic of every step after the first (finite input; copies)."""
+        return StepMap(
+            M=self._M.copy(),
+            integrated=self._nzg,
+            observers=self._sizes[0],
+            torque_limit=self._umax.copy(),
+            Lx=self._Lx.copy(),
+            scale=self._scale.copy(),
+        )
 
     def linear_map(self) -> tuple[Array, Array, Array, Array, Array, Array]:
         """The step as a linear system, without saturation: ``(Ac, Bc, Rc, Cc, Dc, Ec)`` with

@@ -25,18 +25,22 @@ nominal arm) and ``a0 = a(q0)``:
 
 The outer map is static (no state of its own) and one CasADi Function (with its reset), as the
 position law is (``arm_control``); its linearisation composes with the inner law's matrices.
+In the loop, the outer map and the inner law's ``StepMap`` run as one compiled Function
+(``force_step``); the first step after a reset and a step with non-finite input go through
+``ProposedController`` itself, the reference implementation, whose state they share.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.design.controller import ProposedController, discretise
+from seadesign.design.controller import FLAG_SATURATED, ProposedController, StepMap, discretise
 from seadesign.design.pipeline import Design
 from seadesign.spec.spec import Spec
 
@@ -95,6 +99,38 @@ def force_maps(spec: Spec) -> tuple[ca.Function, ca.Function]:
     return init, outer
 
 
+def force_step(outer: ca.Function, law: StepMap) -> ca.Function:
+    """``(S, y, r, p) -> (u, S', u_raw, tau_ref, dhat, flags, check)``: ``outer`` and then the
+    inner law's step ``law`` (see ``StepMap``) on its reference jets ``r_inner = outer(y, r,
+    p)``, one Function: ``tau_ref = r_inner[0::5]`` (what ``internals`` shows), ``flags`` the
+    joints' FLAG_SATURATED as numbers. ``check = sum(y) + sum(r) + sum(u_raw)`` is finite only
+    if all of them are: otherwise the outputs are not the law's (C's fmin/fmax drop a NaN that
+    numpy's clip keeps) and the caller must not use them."""
+    n = law.torque_limit.size
+    S = ca.SX.sym("S", law.M.shape[1] - 9 * n)
+    y, r, p = ca.SX.sym("y", 4 * n), ca.SX.sym("r", 5 * n), ca.SX.sym("p", outer.size1_in(2))
+    ref = outer(y, r, p)
+    out = ca.sparsify(ca.DM(law.M)) @ ca.vertcat(S, y, ref)
+    zg, raw = out[: law.integrated], out[law.integrated :]
+    u = ca.vertcat(
+        *[
+            ca.fmin(ca.fmax(raw[i], -lim), lim) if math.isfinite(lim) else raw[i]
+            for i, lim in enumerate(law.torque_limit)
+        ]
+    )
+    nz = law.observers
+    dhat = ca.DM(law.scale) * (zg[:nz] - ca.sparsify(ca.DM(law.Lx)) @ y)
+    flags = FLAG_SATURATED * (u != raw)
+    check = ca.sum1(y) + ca.sum1(r) + ca.sum1(raw)
+    return ca.Function(
+        "force_step",
+        [S, y, r, p],
+        [u, ca.vertcat(zg, y, u, ref), raw, ref[0::5], dhat, flags, check],
+        ["S", "y", "r", "p"],
+        ["u", "S_next", "raw", "tau_ref", "dhat", "flags", "check"],
+    )
+
+
 class ArmForceController:
     """The module's law as a ``results.Controller`` (``d``: the joints designed in force mode;
     ``centre``: the contact surface's centre of curvature, the scenario's ball)."""
@@ -108,56 +144,88 @@ class ArmForceController:
         from seadesign.sim.plants.compiled import compiled
 
         T = spec.sample_time
-        self.n_joints = len(spec.joints)
+        n = self.n_joints = len(spec.joints)
         self.sample_time = T
         self.joints = [discretise(jd, T, jd.spec.torque_limit) for jd in d.joints]
         self.inner = ProposedController(self.joints)
         self._init, outer = force_maps(spec)
         self._centre = np.array(centre, dtype=np.float64)
         self._outer_sym = outer
+        self._outer = compiled(outer)
+        step = compiled(force_step(outer, self.inner.step_map()))
         # Evaluated through a buffer over preallocated arrays (a call with numpy arguments
-        # costs ~40 us of conversions; this ~2 us), as ``Arm`` steps its plant.
-        self._y_in, self._r_in = np.zeros(4 * self.n_joints), np.zeros(5 * self.n_joints)
-        self._p_in, self._ref = np.zeros(outer.size1_in(2)), np.zeros(5 * self.n_joints)
+        # costs ~40 us of conversions; this ~2 us), as ``Arm`` steps its plant. The state S
+        # and the outer map's parameters p live in the argument arrays between steps.
+        self._S, self._y_in, self._r_in = (
+            np.zeros(step.size1_in(0)),
+            np.zeros(4 * n),
+            np.zeros(5 * n),
+        )
+        self._p = np.zeros(outer.size1_in(2))
+        self._u, self._S_out, self._raw = np.zeros(n), np.zeros(self._S.size), np.zeros(n)
+        self._tau_ref, self._dhat = np.zeros(n), np.zeros(step.size1_out(4))
+        self._flags, self._check = np.zeros(n), np.zeros(1)
         buffer: Any
-        buffer, self._eval = compiled(outer).buffer()
-        for i, arr in enumerate((self._y_in, self._r_in, self._p_in)):
+        buffer, self._eval = step.buffer()
+        for i, arr in enumerate((self._S, self._y_in, self._r_in, self._p)):
             buffer.set_arg(i, arr.data)
-        buffer.set_res(0, self._ref.data)
+        outs = (self._u, self._S_out, self._raw, self._tau_ref, self._dhat, self._flags)
+        for i, arr in enumerate((*outs, self._check)):
+            buffer.set_res(i, arr.data)
         self._buffer = buffer
-        self._p = np.zeros(self._init.size1_out(0))
+        self._first = True
         self.flags = self.inner.flags
-        self._shown: dict[str, Array] = {}
         self._jacobian: ca.Function | None = None
 
     def reset(self, y: Array) -> None:
         y = np.asarray(y, dtype=np.float64)
-        self._p = np.asarray(self._init(y, self._centre), dtype=np.float64).ravel()
-        self._p_in[:] = self._p
+        self._p[:] = np.asarray(self._init(y, self._centre), dtype=np.float64).ravel()
         self.inner.reset(y)
+        self._S[:] = self.inner.state
+        self._first = True
         self.flags = self.inner.flags
 
     def reference(self, y: Array, r: Array) -> Array:
         """The inner law's reference jets for measurement ``y`` and references ``r``."""
-        self._y_in[:] = y
-        self._r_in[:] = r
-        self._eval()
-        return self._ref.copy()
+        return np.asarray(self._outer(y, r, self._p), dtype=np.float64).ravel()
 
     def step(self, y: Array, r: Array) -> Array:
-        y, r = np.asarray(y, dtype=np.float64), np.asarray(r, dtype=np.float64)
-        ref = self.reference(y, r) if np.isfinite(y).all() and np.isfinite(r).all() else r
+        self._y_in[:] = y
+        self._r_in[:] = r
+        if self._first:
+            return self._step_reference(self._y_in, self._r_in)
+        self._eval()
+        if not math.isfinite(self._check[0]):
+            return self._step_reference(self._y_in, self._r_in)
+        self._S[:] = self._S_out
+        self.flags = self._flags.astype(np.int32)
+        return self._u.copy()
+
+    def _step_reference(self, y: Array, r: Array) -> Array:
+        """The step through ``ProposedController`` (the first after a reset, or non-finite
+        input: the inner law's guard keeps the affected joints' state and output)."""
+        finite = np.isfinite(y).all() and np.isfinite(r).all()
+        ref = self.reference(y, r) if finite else r
+        self.inner.state = self._S
         u = self.inner.step(y, ref)
+        self._S[:] = self.inner.state
+        self._first = False
         self.flags = self.inner.flags
-        self._shown = {"spring_torque_reference": ref[0::5].copy()}
+        self._raw[:] = self.inner.internals()["commanded_torque"]
+        self._tau_ref[:] = ref[0::5]
+        self._dhat[:] = self.inner.estimates()
         return u
 
     def estimates(self) -> Array:
-        return self.inner.estimates()
+        return self._dhat.copy()
 
     def internals(self) -> dict[str, Array]:
-        """The spring-torque reference the outer map gives the inner law (N m)."""
-        return {**self.inner.internals(), **self._shown}
+        """The law's torque before the clip (N m) and the spring-torque reference the outer
+        map gives the inner law (N m)."""
+        return {
+            "commanded_torque": self._raw.copy(),
+            "spring_torque_reference": self._tau_ref.copy(),
+        }
 
     def linear_map(self, y0: Array, r0: Array) -> tuple[Array, Array, Array, Array]:
         """The loop's controller linearised at ``(y0, r0)`` after a reset at ``y0``: the inner
