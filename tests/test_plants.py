@@ -532,6 +532,23 @@ def test_friction_acts_at_the_contact_point_of_a_round_tip() -> None:
     assert abs(acc - expected) <= ROUNDOFF_RTOL * 1e3 * abs(expected)
 
 
+def test_contact_forces_are_the_outputs_row_by_row() -> None:
+    """The mapped evaluation is the per-state one, bit for bit (the same operations)."""
+    q = np.array([0.3, -0.6, 0.8])
+    arm, _ = _ball_arm(q, 2e-3, direction=-2.0)
+    b = arm.params.ball
+    assert b is not None
+    rough = dataclasses.replace(b, friction=0.5, slip_velocity=0.01)
+    arm = Arm(dataclasses.replace(arm.params, ball=rough), dt=1e-3, substeps=1)
+    rng = np.random.default_rng(SEED)
+    states = np.tile(arm.rest_state(q), (50, 1))
+    states[:, 6:12] += rng.normal(0.0, 1e-3, (50, 6))  # link angles and velocities
+    rows = np.array([arm.outputs(x, np.zeros(3)).contact_force for x in states])
+    forces = arm.contact_forces(states)
+    assert np.abs(rows).max() > 0.0
+    np.testing.assert_array_equal(forces, rows)
+
+
 def test_zero_friction_is_the_frictionless_plant_bit_for_bit() -> None:
     q = np.array([0.3, -0.6, 0.8])
     arm, _ = _ball_arm(q, 2e-3, direction=-2.0)

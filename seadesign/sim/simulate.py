@@ -409,7 +409,7 @@ def _result(
     force = np.array([m is Mode.FORCE for m in modes])
     actual = np.where(force, plant.stiffness * (qJ - qm), qm)
     measured = np.where(force, kn * (Y[:, 0::4] - Y[:, 2::4]), Y[:, 2::4])
-    points, contact = _geometry(plant, qm, X, U, n)
+    points, contact = _geometry(plant, qm, X, n)
     ball = None
     normal = None
     normal_ref = None
@@ -446,7 +446,7 @@ def _result(
     )
 
 
-def _geometry(plant: Plant, qm: Array, X: Array, U: Array, n: int) -> tuple[Array, Array]:
+def _geometry(plant: Plant, qm: Array, X: Array, n: int) -> tuple[Array, Array]:
     """Joint and tip positions per sample (forward kinematics), and the contact force."""
     N = qm.shape[0]
     if len(plant.arms) == 1 and plant.joint_of_arm[0] == tuple(range(n)) and n > 0:
@@ -458,10 +458,10 @@ def _geometry(plant: Plant, qm: Array, X: Array, U: Array, n: int) -> tuple[Arra
         contact = np.zeros((N, 2))
         if arm.params.ball is not None:
             # Hysteresis state is not logged; it does not enter the contact force.
-            x = np.zeros(arm.n_states)
-            for k in range(N):
-                x[: 4 * n] = _unpermute(X[k], n)
-                contact[k] = arm.outputs(x, U[k]).contact_force
+            states = np.zeros((N, arm.n_states))
+            for c in range(4):  # [qJ, qJ', qm, qm'] per joint -> [qJ (n), qJ' (n), ...]
+                states[:, c * n : (c + 1) * n] = X[:, c::4]
+            contact = arm.contact_forces(states)
         return points, contact
     # Benches: each link drawn from its own base, side by side.
     points = np.zeros((N, n + 1, 2))
@@ -477,8 +477,3 @@ def normal_force(tip: Array, force: Array, ball: tuple[float, float, float]) -> 
     d = tip - np.array(ball[:2])
     dist = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)
     return np.asarray(np.sum(force * d, axis=1) / dist, dtype=np.float64)
-
-
-def _unpermute(row: Array, n: int) -> Array:
-    """[qJ, qJ', qm, qm'] per joint -> [qJ (n), qJ' (n), qm (n), qm' (n)] (one arm)."""
-    return np.concatenate([row[c::4] for c in range(4)])

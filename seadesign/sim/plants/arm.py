@@ -215,6 +215,18 @@ class Arm:
             hysteresis_torque=self._flat(res[7]),
         )
 
+    def contact_forces(self, states: ArrayLike) -> Array:
+        """``outputs(x, 0).contact_force`` for every row ``x`` of ``states`` (N, 5n), no
+        payload: (N, 2), N. One mapped evaluation (a call per row costs ~100 us of argument
+        conversions); the force depends on the link angles and velocities only."""
+        X = np.asarray(states, dtype=np.float64)
+        if X.ndim != 2 or X.shape[1] != self.n_states:
+            raise ValueError(f"states needs shape (N, {self.n_states}), got {X.shape}")
+        N = X.shape[0]
+        f = self._sym.outputs.map(N)
+        res = f(X.T, np.zeros((self.n_joints, N)), np.zeros((self.n_payloads, N)))
+        return np.array(res[5], dtype=np.float64).T.reshape(N, 2)
+
     def measurement(self, x: ArrayLike) -> Array:
         """``y = [qJ, qJ', qm, qm']`` per joint (length 4n, the convention of results.py)."""
         n = self.n_joints
