@@ -1,5 +1,6 @@
 """The fast paths of planar3's contact scenarios against their references: the compiled
-contact-force step against ``ProposedController``."""
+contact-force step against ``ProposedController``, and the plant at its suggested substeps
+(the ball friction's overdamped modes kept stable, not resolved) against 4x the substeps."""
 
 from __future__ import annotations
 
@@ -21,6 +22,24 @@ from .conftest import SPECS
 #: (the law's gains), so this is ~1e-8 N m absolute on torques of O(10) N m.
 DOT_TERMS = 84
 ROUNDOFF = 2.0 * DOT_TERMS * np.finfo(np.float64).eps / (1.0 - DOT_TERMS * np.finfo(np.float64).eps)
+
+#: One period from the same state, suggested substeps against 4x them, along a whole run: RK4's
+#: local error, measured 3e-12 rad and 1.8e-7 N on both balls (it shrinks 28x from 4 to 9
+#: substeps: fourth order, the friction modes included). The bounds are 30x that and still four
+#: orders of magnitude below the encoders' quantum (7.5e-7 rad) and the force's 1 N requirement.
+LOCAL_ANGLE_ATOL = 1e-10
+LOCAL_FORCE_ATOL = 1e-5
+
+#: Closed loop, suggested substeps against 4x them: the loop re-quantises every round-off-level
+#: difference through the 23-bit encoders (quantum 7.5e-7 rad, noise 2e-6 rad), so the runs part
+#: at that level whatever the step: measured 2.7e-3 / 4.1e-3 N and 4.1e-6 / 2.2e-6 rad (soft /
+#: stiff), against 1.5e-3 / 4.2e-3 N and 3.3e-6 / 2.5e-6 rad for the former 9 substeps. The
+#: bounds leave 2.5x: 1 % of the contact test's 1 N bound, 0.1 % of the planar3 angle limit.
+FORCE_ATOL = 1e-2
+ANGLE_ATOL = 1e-5
+
+#: The reference run's substeps, as a multiple of the suggested ones.
+REFERENCE_FACTOR = 4
 
 
 @pytest.fixture(scope="module")
@@ -87,3 +106,54 @@ def test_compiled_force_step_is_the_reference_law_to_round_off(contact: tuple[An
         assert np.all(
             np.abs(shown["commanded_torque"] - ref.internals()["commanded_torque"]) <= bound[m:]
         )
+
+
+def _advance(arm: Any, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    w = np.zeros(arm.n_payloads) if arm.n_payloads else None
+    out: np.ndarray = arm.step(x, u, w)
+    return out
+
+
+@pytest.mark.parametrize("ball", ["force_soft", "force_stiff"])
+def test_ball_scenarios_agree_with_four_times_the_substeps(
+    contact: tuple[Any, Any], ball: str
+) -> None:
+    """Both balls: one period's error along the run (the integrator's own), and the closed
+    loop's contact force and link angles (what the reports show) against the reference run."""
+    from seadesign.sim.plants import Arm
+    from seadesign.sim.runs import make_controller
+    from seadesign.sim.simulate import build_plant, simulate
+
+    spec, d = contact
+    sc = _scenario(spec, ball)
+    plant = build_plant(d.spec, sc)
+    arm = plant.arms[0]
+    fine_sc = dataclasses.replace(sc, substeps=REFERENCE_FACTOR * arm.substeps)
+    fine = build_plant(d.spec, fine_sc).arms[0]
+    run = simulate(d.spec, sc, make_controller("arm", d, sc), plant)
+    ref = simulate(
+        d.spec, fine_sc, make_controller("arm", d, fine_sc), build_plant(d.spec, fine_sc)
+    )
+    assert isinstance(fine, Arm) and fine.substeps == REFERENCE_FACTOR * arm.substeps
+
+    # One period from the same state, along the run's torques.
+    x = arm.rest_state(np.array(sc.initial))
+    coarse_next, fine_next = [], []
+    for u in run.motor_torque[:-1]:
+        coarse_next.append(_advance(arm, x, u))
+        fine_next.append(_advance(fine, x, u))
+        x = coarse_next[-1]
+    a, b = np.array(coarse_next), np.array(fine_next)
+    n = arm.n_joints
+    local_angle = float(np.abs(a[:, 2 * n : 3 * n] - b[:, 2 * n : 3 * n]).max())
+    local_force = float(np.abs(arm.contact_forces(a) - arm.contact_forces(b)).max())
+    assert local_angle <= LOCAL_ANGLE_ATOL, local_angle
+    assert local_force <= LOCAL_FORCE_ATOL, local_force
+
+    # The closed loop.
+    assert run.contact_normal_force is not None and ref.contact_normal_force is not None
+    force = float(np.abs(run.contact_normal_force - ref.contact_normal_force).max())
+    vector = float(np.abs(run.contact_force - ref.contact_force).max())
+    angle = float(np.abs(run.x[:, 2::4] - ref.x[:, 2::4]).max())
+    assert max(force, vector) <= FORCE_ATOL, (force, vector)
+    assert angle <= ANGLE_ATOL, angle
