@@ -462,3 +462,16 @@ def test_contact_force_reference_in_a_force_scenario(scen_data: dict[str, Any]) 
     # Measured 0.44 N rms, 0.63 N max: the 5 % stiffness uncertainty of the torque measurement
     # alone allows ~1 N at 20 N.
     assert m["contact_force_rms_error"] < 1.0 and m["contact_force_max_error"] < 1.5, m
+
+
+def test_a_plant_state_that_turns_non_finite_is_reported_with_its_time() -> None:
+    """A diverging run driven past what the substeps resolve ends in NaN: the result says when
+    (``plant_nonfinite_at``), which simulate prints and the report states; a finite run has
+    no such entry."""
+    from seadesign.sim.simulate import _info
+
+    t = np.arange(10) * 0.5e-3
+    X = np.zeros((10, 4))
+    assert "plant_nonfinite_at" not in _info(t, X, 1.0)
+    X[6:, 2] = np.nan
+    assert _info(t, X, 1.0)["plant_nonfinite_at"] == t[6]

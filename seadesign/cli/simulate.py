@@ -152,6 +152,14 @@ def simulate(
                     f"unstable on the coupled arm as it runs ({r.coupling.summary()}); "
                     "seadesign verify says more"
                 )
+            if "plant_nonfinite_at" in r.result.info:
+                err(
+                    f"warning: {r.scenario.name}/{r.result.controller}: the plant's state "
+                    f"became non-finite at t = {r.result.info['plant_nonfinite_at']:.4g} s (a "
+                    f"diverging run beyond what {r.result.plant_steps_per_sample} RK4 substeps "
+                    "per sample resolve; raise the scenario's substeps to follow it); its "
+                    "metrics are null"
+                )
             err(
                 f"{r.scenario.name}/{r.result.controller}: {r.result.t[-1]:.3g} s simulated in "
                 f"{r.result.wall_time:.3g} s ({r.result.info['real_time_factor']:.3g}x real "

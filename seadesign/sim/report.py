@@ -166,6 +166,15 @@ def markdown(spec: Spec, runs: list[Run]) -> str:
             f"{r.result.controller} {r.result.info['real_time_factor']:.3g}x" for r in group
         )
         lines += ["", f"Real-time factor: {rtf}.", ""]
+        for r in group:
+            if "plant_nonfinite_at" in r.result.info:
+                lines += [
+                    f"**{r.result.controller}: the plant's state became non-finite at t = "
+                    f"{r.result.info['plant_nonfinite_at']:.4g} s** (a diverging run beyond what "
+                    f"{r.result.plant_steps_per_sample} RK4 substeps per sample resolve); its "
+                    "metrics are null.",
+                    "",
+                ]
     return "\n".join(lines) + "\n"
 
 

@@ -211,6 +211,11 @@ def metrics_document(runs: list[Run]) -> dict[str, Any]:
             "wall_time": r.result.wall_time,
             "real_time_factor": r.result.info["real_time_factor"],
             "plant_steps_per_sample": r.result.plant_steps_per_sample,
+            **(
+                {"plant_nonfinite_at": r.result.info["plant_nonfinite_at"]}
+                if "plant_nonfinite_at" in r.result.info
+                else {}
+            ),
             **({"coupled_linear_check": coupled} if coupled is not None else {}),
         }
     return dict(_finite(out))

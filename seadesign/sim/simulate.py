@@ -441,9 +441,20 @@ def _result(
         settle_time=sc.settle,
         wall_time=wall,
         plant_steps_per_sample=plant.arms[0].substeps,
-        info={"real_time_factor": float(t[-1] / wall) if wall > 0 else math.inf},
+        info=_info(t, X, wall),
         r=R,
     )
+
+
+def _info(t: Array, X: Array, wall: float) -> dict[str, float]:
+    """The run's real-time factor and, if the plant's state became non-finite (a diverging run
+    driven past what its RK4 substeps resolve, e.g. a Dahl hysteresis element spun at the
+    drive's top speed), when (``plant_nonfinite_at``, s): from there its metrics are null."""
+    info = {"real_time_factor": float(t[-1] / wall) if wall > 0 else math.inf}
+    bad = ~np.isfinite(X).all(axis=1)
+    if bad.any():
+        info["plant_nonfinite_at"] = float(t[int(np.argmax(bad))])
+    return info
 
 
 def _geometry(plant: Plant, qm: Array, X: Array, n: int) -> tuple[Array, Array]:
