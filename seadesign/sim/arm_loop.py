@@ -29,7 +29,6 @@ modes; saturation is not modelled.
 
 from __future__ import annotations
 
-import cmath
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -225,16 +224,40 @@ class Mode:
 EXEMPT_TOL = 1e-6
 
 
-def modes(Acl: Array, T: float, exempt: int = 0) -> tuple[list[Mode], int]:
-    """The loop's eigenvalues as ``Mode``s, slowest decay first, and how many were exempt: up to
-    ``exempt`` eigenvalues within ``EXEMPT_TOL`` of z = 1 (reference modes, marginal by
-    construction) are left out; one further from 1 is kept and judged."""
+def spectrum(Acl: Array, T: float, exempt: int = 0) -> tuple[NDArray[np.complex128], int]:
+    """The loop's eigenvalues ``z`` without up to ``exempt`` within ``EXEMPT_TOL`` of z = 1
+    (reference modes, marginal by construction; one further from 1 is kept and judged), and how
+    many were left out."""
     z = np.linalg.eigvals(Acl)
     order = np.argsort(np.abs(z - 1.0))
     out_idx = [i for i in order[:exempt] if abs(z[i] - 1.0) <= EXEMPT_TOL]
-    kept = np.delete(z, out_idx)
-    out = [
-        Mode(complex(v), cmath.log(complex(v)) / T if v != 0 else complex(-math.inf, 0.0))
-        for v in kept
-    ]
-    return sorted(out, key=lambda md: -md.s.real), len(out_idx)
+    return np.delete(z, out_idx).astype(np.complex128), len(out_idx)
+
+
+def _log(z: NDArray[np.complex128], T: float) -> NDArray[np.complex128]:
+    """``s = ln(z) / T``, ``-inf`` for z = 0."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out: NDArray[np.complex128] = np.where(
+            z != 0, np.log(np.where(z != 0, z, 1.0)) / T, complex(-math.inf, 0.0)
+        )
+    return out
+
+
+def continuous(z: NDArray[np.complex128], T: float) -> tuple[NDArray[np.complex128], Array]:
+    """``s = ln(z) / T`` and each mode's damping ratio (``Mode.damping``), slowest decay
+    first."""
+    s = _log(z, T)
+    mag = np.abs(s)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        damping = np.where((s == 0) | ~np.isfinite(mag), 1.0, -s.real / np.where(mag > 0, mag, 1))
+    order = np.argsort(-s.real, kind="stable")
+    return s[order], damping[order]
+
+
+def modes(Acl: Array, T: float, exempt: int = 0) -> tuple[list[Mode], int]:
+    """The loop's eigenvalues as ``Mode``s, slowest decay first, and how many were exempt
+    (``spectrum``)."""
+    kept, n_out = spectrum(Acl, T, exempt)
+    s = _log(kept, T)
+    order = np.argsort(-s.real, kind="stable")
+    return [Mode(complex(kept[i]), complex(s[i])) for i in order], n_out

@@ -392,7 +392,13 @@ def marginal_modes(spec: Spec) -> int:
 
 def sampled_check(spec: Spec, controller: Any, arm: Arm, p: Posture, delay: float) -> CouplingCheck:
     """The loop that runs at posture ``p`` with actuation ``delay`` (``arm_loop``)."""
-    from seadesign.sim.arm_loop import closed_loop, contact_stiffness, linearised_arm, modes
+    from seadesign.sim.arm_loop import (
+        closed_loop,
+        contact_stiffness,
+        continuous,
+        linearised_arm,
+        spectrum,
+    )
 
     w = p.payload if arm.n_payloads else None
     G, D = arm.gravity_stiffness(p.q, w), None
@@ -416,13 +422,14 @@ def sampled_check(spec: Spec, controller: Any, arm: Arm, p: Posture, delay: floa
     ]
     Acl = closed_loop(A, B, spec.sample_time, delay, controller, filters)
     exempt = marginal_modes(spec) if controller.marginal is None else controller.marginal
-    found, _ = modes(Acl, spec.sample_time, exempt)
-    slow = [m for m in found if math.isfinite(m.s.real)]
+    z, _ = spectrum(Acl, spec.sample_time, exempt)
+    s, damping = continuous(z, spec.sample_time)
+    slow = s[np.isfinite(s.real)]
     return CouplingCheck(
         posture=tuple(float(x) for x in p.q),
-        eigenvalues=tuple(m.s for m in slow[:4]),
-        stable=bool(max(abs(m.z) for m in found) < 1.0 - STABLE_RADIUS_MARGIN) if found else True,
-        damping=min((m.damping for m in found), default=1.0),
+        eigenvalues=tuple(complex(v) for v in slow[:4]),
+        stable=bool(np.abs(z).max() < 1.0 - STABLE_RADIUS_MARGIN) if z.size else True,
+        damping=float(damping.min()) if z.size else 1.0,
         delay=delay,
     )
 
