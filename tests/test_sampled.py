@@ -328,3 +328,35 @@ def test_a_torque_limit_the_certificate_does_not_cover_is_refused(
         robust_design(spec, "refuse")
     assert "does not cover the torque limit" in str(info.value)
     assert robust_design(spec, "fragile").joints[0].fragile
+
+
+def test_force_joint_torque_noise_matches_a_noisy_simulation() -> None:
+    """A force joint against a rigid environment (its running bench): the errors do not drive
+    its reference modes, so the stationary torque variance exists, and a long noisy run shows
+    it. bench_force's force joint commands ~144 N m rms from its default encoders (it has no
+    torque limit; with one it would saturate on noise, as the running check now says)."""
+    from seadesign.design.loop_figures import torque_noise
+    from seadesign.design.pipeline import design
+    from seadesign.design.sampled import Actuator
+    from seadesign.sim import bench
+    from seadesign.spec.spec import Mode, load_spec
+
+    from .conftest import SPECS
+
+    spec = load_spec(SPECS / "bench_force.yaml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        jd = next(j for j in design(spec, workers=1).joints if j.spec.mode is Mode.FORCE)
+    T = spec.sample_time
+    impl = dataclasses.replace(
+        jd.spec.implementation, encoder_bits=32, motor_angle_noise=2e-6, link_angle_noise=1e-6
+    )
+    dj = discretise(jd, T, math.inf)
+    predicted = torque_noise(dj, jd.spec.nominal, impl)
+    act = Actuator.locked(jd.spec.nominal)
+    run = bench.run(
+        ProposedController([dj]), act, impl, impl.max_delay, T, np.zeros((20000, 5)), act.torque
+    )
+    measured = float(np.sqrt(np.mean(run.u[2000:] ** 2)))
+    assert measured == pytest.approx(predicted, rel=0.05), (measured, predicted)
+    assert 100.0 < torque_noise(dj, jd.spec.nominal, jd.spec.implementation) < 200.0

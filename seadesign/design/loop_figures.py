@@ -122,6 +122,9 @@ def measurement_variance(impl: Implementation) -> Array:
 NOISE_RTOL = 1e-12
 NOISE_MIN_TERMS = 100
 NOISE_MAX_TERMS = 200_000
+#: A force joint's response still at this share of the variance once its slowest
+#: non-reference mode has decayed (``NOISE_RTOL``) is a reference mode the errors drive.
+NOISE_UNDECAYED = 1e-6
 
 
 def torque_noise(joint: DiscreteJoint, nominal: NominalParameters, impl: Implementation) -> float:
@@ -130,15 +133,17 @@ def torque_noise(joint: DiscreteJoint, nominal: NominalParameters, impl: Impleme
     ``h_0 = Un``, ``h_k = U A^(k-1) Bn`` from the errors to the torque (the stationary variance
     of a stable loop driven by white errors of covariance ``S``). Summed directly: the loop's
     state is scaled over ~16 decades, and a discrete Lyapunov solve returned a negative
-    variance on the bench joint where the sum matches simulation to 1e-4. inf if the loop is
-    not stable; nan for force joints, whose free reference states (eigenvalues at 1) make the
-    stationary variance undefined."""
-    if joint.mode.value != "position":
-        return math.nan
-    loop = sampled_loop(
-        Actuator.free(nominal), joint.sample_time, impl.max_delay, ControllerMap.of(joint), impl
-    )
-    rho = float(np.max(np.abs(np.linalg.eigvals(loop.A))))
+    variance on the bench joint where the sum matches simulation to 1e-4. A position joint's
+    loop is the free link; a force joint's is the link against a rigid environment (its
+    ``running`` bench), whose reference modes (eigenvalues at 1, ``sampled.slow_targets``) the
+    errors do not drive: the sum then converges at the rate of the other modes, and if a
+    reference mode is driven after all (the response has not decayed) the torque random-walks
+    and the result is inf, as it is for an unstable loop."""
+    force = joint.mode.value != "position"
+    act = Actuator.locked(nominal) if force else Actuator.free(nominal)
+    loop = sampled_loop(act, joint.sample_time, impl.max_delay, ControllerMap.of(joint), impl)
+    slow = slow_targets(joint, impl.min_decay_rate, nominal, free=False) if force else ()
+    rho = spectral_radius(loop.A, np.asarray(slow))
     if rho >= 1.0:
         return math.inf
     terms = NOISE_MIN_TERMS
@@ -147,7 +152,11 @@ def torque_noise(joint: DiscreteJoint, nominal: NominalParameters, impl: Impleme
     s = measurement_variance(impl)
     total = float(loop.Un[0] ** 2 @ s)
     x = loop.Bn.copy()
+    last = 0.0
     for _ in range(min(terms, NOISE_MAX_TERMS)):
-        total += float((loop.U[0] @ x) ** 2 @ s)
+        last = float((loop.U[0] @ x) ** 2 @ s)
+        total += last
         x = loop.A @ x
+    if force and last > NOISE_UNDECAYED * total:
+        return math.inf
     return math.sqrt(total)

@@ -80,8 +80,9 @@ class JointDesign:
     #: Force joints: spring-torque tracking bandwidth of the sampled loop against a rigid
     #: environment (Hz, ``seadesign.design.sampled.force_bandwidth``); nan otherwise.
     force_bandwidth: float = math.nan
-    #: Position joints: RMS torque the angle measurements' errors command in the sampled loop
-    #: (N m, ``seadesign.design.loop_figures.torque_noise``); nan otherwise.
+    #: RMS torque the angle measurements' errors command in the sampled loop
+    #: (N m, ``seadesign.design.loop_figures.torque_noise``; a force joint against a rigid
+    #: environment).
     torque_noise: float = math.nan
 
     @property

@@ -139,7 +139,9 @@ def check_running(i: int, session: Session, joint: DiscreteJoint, name: str) -> 
         diff = np.abs(20 * np.log10(np.abs(measured) / np.abs(predicted)))
     worst = float(np.max(diff[below])) if below.any() else math.inf
     measured_bw = tracking_bandwidth(hz, measured) if np.all(np.isfinite(measured)) else 0.0
-    ok = bool(np.all(np.isfinite(run.u))) and worst <= RESPONSE_AGREEMENT_DB
+    noise = torque_noise(joint, j.nominal, impl)
+    noisy = math.isfinite(j.torque_limit) and NOISE_SIGMAS * noise > j.torque_limit
+    ok = bool(np.all(np.isfinite(run.u))) and worst <= RESPONSE_AGREEMENT_DB and not noisy
     clipped = []  # compared sines during whose fit window the drive sat at its limit
     for (f, _a, b), cmp in zip(segs, below, strict=True):
         share = float(
@@ -168,6 +170,13 @@ def check_running(i: int, session: Session, joint: DiscreteJoint, name: str) -> 
             f"; the drive sat at its limit while fitting {', '.join(clipped)} of the samples "
             "(the prediction has no torque limit)"
             if clipped
+            else ""
+        )
+        + f"; measurement errors alone {noise:.3g} N m rms"
+        + (
+            f" ({NOISE_SIGMAS:g} sigma over the {j.torque_limit:g} N m limit: the drive "
+            "saturates on noise)"
+            if noisy
             else ""
         ),
     )
