@@ -40,7 +40,7 @@ def codegen(
         from seadesign.spec.arm_control import ArmControl
         from seadesign.spec.spec import validate_spec
 
-        spec = validate_spec(doc["spec"], str(design))
+        spec = validate_spec(doc["spec"], str(design), doc.get("robot_urdf"))
         if ArmControl.of(spec.data).collocated:
             import warnings
 

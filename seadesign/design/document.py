@@ -270,6 +270,7 @@ def document(d: Design) -> dict[str, Any]:
         "design_format": DESIGN_FORMAT_VERSION,
         "spec": d.spec.data,
         "spec_sha256": d.spec.sha256,
+        **({"robot_urdf": d.spec.urdf.text} if d.spec.urdf is not None else {}),
         "versions": versions(),
         "sample_time": d.spec.sample_time,
         "joints": [

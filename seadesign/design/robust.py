@@ -77,7 +77,7 @@ def scaled_spec(spec: Spec, index: int, s: float) -> tuple[Spec, dict[str, float
         changed["observer.fastest_pole"] = max(
             abs(complex(p["re"], p["im"])) if isinstance(p, dict) else abs(float(p)) for p in poles
         )
-    return validate_spec(data, spec.source), changed
+    return validate_spec(data, spec.source, spec.urdf.text if spec.urdf else None), changed
 
 
 def _attempt(spec: Spec, index: int, s: float) -> tuple[JointDesign, dict[str, float]] | None:

@@ -41,10 +41,18 @@ Checked numerically, with every step bounded:
   spread);
 * the springs: ``K_s`` grows with ``K``; the lowest stiffness of ``actual.uncertainty`` is used;
 * postures: a grid of step ``h_k`` per joint; between grid points ``|dG_ij/dq_k| <= W``, ``W =
-  g sum_b m_b l_b`` over the point masses (``l_b`` the chain's length from the base to mass
-  ``b``: every entry of ``G`` is ``g sum_b m_b sum_i a_bi d^2 sin(phi_i)``, ``phi_i`` the sum of
-  the first i angles, ``sum_i |a_bi| = l_b``), so ``||G(q) - G(q_grid)||_2 <= n W sum_k h_k /
-  2`` (Frobenius, Weyl) and the grid's minimum must exceed that. The grid is refined until it
+  g sum_b m_b l_b`` over the point masses, ``l_b`` the chain's length from the first joint to
+  mass ``b`` (the lengths of the segments joint to joint, then the mass's distance from its
+  link's joint). For any chain of revolute joints (planar or a URDF's): the mass's height is
+  ``z_b = e_z . (c + R_1 s_1 + R_1 R_2 s_2 + ... + R_1 ... R_i s_b)``, the ``s`` the constant
+  segment vectors of norms summing to ``l_b`` and ``R_j = exp(q_j [a_j]x)`` the rotations about
+  unit axes; each derivative ``d^r R_j / dq_j^r = [a_j]x^r R_j`` has norm <= 1, so every third
+  derivative of ``z_b`` is at most ``sum |s| = l_b`` and ``|dG_ij/dq_k| = g |sum_b m_b d^3 z_b /
+  dq_i dq_j dq_k| <= W`` (for the planar chain the familiar form: every entry of ``G`` is ``g
+  sum_b m_b sum_i a_bi d^2 sin(phi_i)``, ``sum_i |a_bi| = l_b``). A URDF link's own mass is
+  one point mass at its centre of mass (gravity sees no more of a rigid body), its rotational
+  inertia gives no ``G``. So ``||G(q) - G(q_grid)||_2 <= n W sum_k h_k / 2`` (Frobenius, Weyl)
+  and the grid's minimum must exceed that. The grid is refined until it
   does or a grid point fails outright (a posture where ``U`` is not convex: a counterexample).
 
 First over every posture (``[-pi, pi]`` per joint: ``G`` is 2 pi-periodic); if the springs do
@@ -133,17 +141,34 @@ def point_masses(
     """The arm as point masses for ``G``: ``(arm, lo, hi, reach)``, ``arm`` the links without
     mass and one payload slot per link's centre of mass and per payload, ``lo``/``hi`` each
     mass's range, ``reach`` its chain length from the base (``l_b``)."""
-    links = params.links
-    slots = [PayloadSlot(i, lk.com) for i, lk in enumerate(links)]
+    if params.urdf is not None:
+        urdf = params.urdf
+        ms, _ = urdf.scales()
+        slots = [PayloadSlot(i, 0.0, b.com) for i, b in enumerate(urdf.bodies)]
+        m = np.array([b.mass * s for b, s in zip(urdf.bodies, ms, strict=True)])
+        # Massless bodies (their inertias give no G) carrying the point masses.
+        body = {"urdf": dataclasses.replace(urdf, mass_scale=(0.0,) * urdf.n)}
+    else:
+        links = params.links
+        slots = [PayloadSlot(i, lk.com) for i, lk in enumerate(links)]
+        m = np.array([lk.mass for lk in links])
+        body = {"links": tuple(dataclasses.replace(lk, mass=0.0) for lk in links)}
     slots += [s for s, _ in payloads]
-    m = np.array([lk.mass for lk in links])
     lo = np.concatenate([m * (1.0 - link_mass_tolerance), np.zeros(len(payloads))])
     hi = np.concatenate([m * (1.0 + link_mass_tolerance), [w for _, w in payloads]])
-    before = np.concatenate([[0.0], np.cumsum([lk.length for lk in links])])
-    reach = np.array([before[s.link] + abs(s.distance) for s in slots])
-    massless = tuple(dataclasses.replace(lk, mass=0.0) for lk in links)  # inertia: no G
-    arm = dataclasses.replace(params, links=massless, payload_slots=tuple(slots), ball=None)
+    before = np.concatenate([[0.0], np.cumsum(params.link_lengths)])
+    reach = np.array([before[s.link] + _distance(params, s) for s in slots])
+    arm = dataclasses.replace(params, payload_slots=tuple(slots), ball=None, **body)
     return arm, lo, hi, reach
+
+
+def _distance(params: ArmParameters, s: PayloadSlot) -> float:
+    """A slot's distance from its link's joint (m): ``|distance|`` along a planar link, the
+    length of ``distance u + offset`` on a URDF link."""
+    if params.urdf is None:
+        return abs(s.distance)
+    seg = np.array(params.urdf.segments[s.link])
+    return float(np.linalg.norm(seg / np.linalg.norm(seg) * s.distance + np.array(s.offset)))
 
 
 def energy_certificate(

@@ -98,18 +98,12 @@ def actual_parameters(spec: Spec, ball: Ball | None, slots: tuple[PayloadSlot, .
         hyst.append(Hysteresis(h["max_torque"], h["stiffness"]) if h else Hysteresis())
     robot = data.get("robot")
     if robot is not None:
-        links = tuple(
-            Link(
-                length=lk["length"],
-                mass=lk["mass"] * float(factor["link_mass"][i]),
-                com=lk["com"],
-                inertia=lk["inertia"] * float(factor["link_inertia"][i]),
-            )
-            for i, lk in enumerate(robot["links"])
-        )
+        from seadesign.sim.arm_control import robot_links
+
+        body = robot_links(spec, factor["link_mass"], factor["link_inertia"])
         return [
             ArmParameters(
-                links=links,
+                **body,
                 actuators=tuple(actuators),
                 motor_friction=tuple(mfric),
                 link_friction=tuple(lfric),
@@ -207,7 +201,9 @@ def spec_for_modes(spec: Spec, modes: tuple[Mode, ...]) -> Spec:
     data = spec.data
     for j, m in zip(data["joints"], modes, strict=True):
         j["mode"] = m.value
-    return replace(validate_spec(data, spec.source), source=spec.source)
+    return replace(
+        validate_spec(data, spec.source, spec.urdf.text if spec.urdf else None), source=spec.source
+    )
 
 
 def _permutation(plant: Plant, n: int) -> NDArray[np.intp]:
@@ -462,10 +458,18 @@ def _geometry(plant: Plant, qm: Array, X: Array, n: int) -> tuple[Array, Array]:
     N = qm.shape[0]
     if len(plant.arms) == 1 and plant.joint_of_arm[0] == tuple(range(n)) and n > 0:
         arm = plant.arms[0]
-        lengths = np.array([lk.length for lk in arm.params.links])
-        angles = np.cumsum(qm, axis=1)
-        steps = np.stack([lengths * np.cos(angles), lengths * np.sin(angles)], axis=2)
-        points = np.concatenate([np.zeros((N, 1, 2)), np.cumsum(steps, axis=1)], axis=1)
+        if arm.params.urdf is not None:
+            from seadesign.sim.plants.symbolic import build_arm
+
+            # The URDF's forward kinematics (plane of contact x-z), (n+1, 2) per sample.
+            f = build_arm(arm.params).kinematics.map(N)
+            flat = np.array(f(qm.T)[0])  # (n+1, 2N): column blocks per sample
+            points = flat.reshape(n + 1, N, 2).transpose(1, 0, 2)
+        else:
+            lengths = np.array([lk.length for lk in arm.params.links])
+            angles = np.cumsum(qm, axis=1)
+            steps = np.stack([lengths * np.cos(angles), lengths * np.sin(angles)], axis=2)
+            points = np.concatenate([np.zeros((N, 1, 2)), np.cumsum(steps, axis=1)], axis=1)
         contact = np.zeros((N, 2))
         if arm.params.ball is not None:
             # Hysteresis state is not logged; it does not enter the contact force.

@@ -34,7 +34,7 @@ from typing import Any
 
 from seadesign.errors import Problem
 from seadesign.spec.arm_control import ARM_CONTROL_FORMAT
-from seadesign.spec.schema import Boolean, Choice, Identifier, Number, Record, Seq, join
+from seadesign.spec.schema import Boolean, Choice, Identifier, Number, Record, Seq, Text, join
 
 UNCERTAIN_KEYS = (
     "motor_inertia",
@@ -57,14 +57,20 @@ _LINK = Record(
 )
 
 ROBOT_FORMAT = Record(
-    description="Planar arm in a vertical plane, one link per joint (the paper's Fig. 2).",
+    description=(
+        "The arm: a planar chain in a vertical plane, one link per joint (the paper's Fig. 2), "
+        "or the serial chain of a URDF file from base_link to tip_link (seadesign.spec.urdf)."
+    ),
     fields={
-        "gravity": Number("m/s^2", "along -y", ge=0.0),
+        "gravity": Number("m/s^2", "along -y (links) or the world's -z (urdf)", ge=0.0),
         "tip_radius": Number("m", "radius of the tip, for contact", ge=0.0),
         "links": Seq(_LINK, "one per joint, in joint order", min_items=1),
+        "urdf": Text("URDF file, relative to the spec file", max_length=4096),
+        "base_link": Text("urdf: the link the chain starts from (fixed to the world)"),
+        "tip_link": Text("urdf: the link whose origin is the tip"),
         "control": ARM_CONTROL_FORMAT,
     },
-    required=("links",),
+    exclusive=(("links", "urdf"),),
     defaults={"gravity": 9.81, "tip_radius": 0.0},
 )
 
@@ -294,7 +300,15 @@ class Scenario:
 def check_simulation(data: dict[str, Any], n_joints: int, problems: list[Problem]) -> None:
     """Cross-field rules of the simulation sections (on data that passed the format)."""
     robot = data.get("robot")
-    if robot is not None and len(robot["links"]) != n_joints:
+    if robot is not None and "urdf" in robot:
+        for key in ("base_link", "tip_link"):
+            if key not in robot:
+                problems.append(Problem(join("robot", key), "required with urdf"))
+    if robot is not None and "links" in robot:
+        for key in ("base_link", "tip_link"):
+            if key in robot:
+                problems.append(Problem(join("robot", key), "only with urdf (links start at the origin)"))
+    if robot is not None and "links" in robot and len(robot["links"]) != n_joints:
         problems.append(
             Problem(
                 "robot.links",

@@ -37,6 +37,7 @@ from seadesign.spec.scenarios import (
     check_simulation,
     scenario,
 )
+from seadesign.spec.urdf import UrdfRobot, load_urdf_robot
 from seadesign.spec.schema import (
     INVALID,
     Choice,
@@ -273,6 +274,9 @@ class Spec:
     canonical: str
     source: str = ""
     scenarios: tuple[Scenario, ...] = ()
+    #: The chain of ``robot.urdf`` (None for ``robot.links`` or no robot); its XML travels with
+    #: design documents (``document.py``: ``robot_urdf``).
+    urdf: UrdfRobot | None = None
 
     @property
     def data(self) -> dict[str, Any]:
@@ -281,7 +285,12 @@ class Spec:
 
     @property
     def sha256(self) -> str:
-        return hashlib.sha256(self.canonical.encode()).hexdigest()
+        """Of the canonical data, and of the URDF's XML if the robot is a URDF (the file is
+        part of what the spec says)."""
+        text = self.canonical
+        if self.urdf is not None:
+            text += "\n" + self.urdf.text
+        return hashlib.sha256(text.encode()).hexdigest()
 
 
 def canonical_json(data: Any) -> str:
@@ -308,8 +317,11 @@ def _poles(data: dict[str, Any]) -> tuple[complex, ...]:
     return tuple(out)
 
 
-def validate_spec(raw: Any, source: str = "") -> Spec:
-    """Validate parsed data against the format and the cross-field rules; all problems at once."""
+def validate_spec(raw: Any, source: str = "", urdf_text: str | None = None) -> Spec:
+    """Validate parsed data against the format and the cross-field rules; all problems at once.
+
+    A ``robot.urdf`` path is relative to ``source``'s directory; ``urdf_text`` (the file's
+    content, as a design document carries it) is used instead of reading it."""
     problems: list[Problem] = []
     if isinstance(raw, dict) and "sensors" in raw:
         problems.append(Problem("sensors", RENAMED_SENSORS))
@@ -335,8 +347,13 @@ def validate_spec(raw: Any, source: str = "") -> Spec:
     )
     for i, j in joints_data:
         _check_joint(i, j, sample_time, problems)
+    urdf = None
     if data is not None:
         check_simulation(data, len(data["joints"]), problems)
+        robot = data.get("robot")
+        if robot is not None and "urdf" in robot and "base_link" in robot and "tip_link" in robot:
+            names = [j["name"] for j in data["joints"]]
+            urdf = load_urdf_robot(robot, names, source, problems, urdf_text)
         T = data["sample_time"]
         check_implementation("implementation", data.get("implementation"), T, problems)
         for i, j in enumerate(data["joints"]):
@@ -357,6 +374,7 @@ def validate_spec(raw: Any, source: str = "") -> Spec:
         canonical=canonical_json(data),
         source=source,
         scenarios=tuple(scenario(sc) for sc in data.get("scenarios") or []),
+        urdf=urdf,
     )
 
 

@@ -74,7 +74,7 @@ def verify(
 ) -> list[Check]:
     """Run every check on a design document; generated code goes to ``out`` (or a temp dir)."""
     warnings.simplefilter("ignore")
-    spec = validate_spec(doc["spec"], "design.json")
+    spec = validate_spec(doc["spec"], "design.json", doc.get("robot_urdf"))
     name = spec.name
     checks: list[Check] = []
     session = Session(spec)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from seadesign.errors import Problem, SpecError
+from seadesign.spec.urdf import UrdfRobot
 
 #: Standard gravity, m/s^2.
 STANDARD_GRAVITY = 9.81
@@ -125,10 +126,13 @@ class Ball:
 
 class PayloadSlot(NamedTuple):
     """Where a payload point mass can sit: on link ``link`` (0 = base link), ``distance`` along
-    that link from its joint (m). The mass itself is a run-time input of the simulation."""
+    that link from its joint (m), plus ``offset`` (m, in the link's frame; URDF arms only: a
+    point off the line from joint to joint, e.g. a link's centre of mass). The mass itself is a
+    run-time input of the simulation."""
 
     link: int
     distance: float
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 NO_FRICTION = Friction()
@@ -137,7 +141,9 @@ NO_HYSTERESIS = Hysteresis()
 
 @dataclass(frozen=True)
 class ArmParameters:
-    """An n-link planar arm in a vertical plane with an SEA at every joint.
+    """An n-link arm with an SEA at every joint: a planar chain in a vertical plane (``links``)
+    or the chain of a URDF (``urdf``, with ``links`` empty; its plane of contact is the world's
+    x-z plane, see ``seadesign.spec.urdf``).
 
     ``links`` and ``actuators`` run base to tip. ``motor_friction``, ``link_friction`` and
     ``hysteresis`` give one entry per joint, or are empty for none at every joint (normalised to
@@ -155,9 +161,10 @@ class ArmParameters:
     tip_radius: float = 0.0
     ball: Ball | None = None
     payload_slots: tuple[PayloadSlot, ...] = ()
+    urdf: UrdfRobot | None = None
 
     def __post_init__(self) -> None:
-        n = len(self.links)
+        n = self.urdf.n if self.urdf is not None else len(self.links)
         # Normalise (frozen dataclass: the only way is object.__setattr__, done once here).
         object.__setattr__(self, "links", tuple(self.links))
         object.__setattr__(self, "actuators", tuple(self.actuators))
@@ -171,7 +178,12 @@ class ArmParameters:
         object.__setattr__(
             self,
             "payload_slots",
-            tuple(PayloadSlot(int(s[0]), float(s[1])) for s in self.payload_slots),
+            tuple(
+                PayloadSlot(int(s[0]), float(s[1]), tuple(float(c) for c in s[2]))  # type: ignore[arg-type]
+                if len(s) > 2
+                else PayloadSlot(int(s[0]), float(s[1]))
+                for s in self.payload_slots
+            ),
         )
         problems = _check(self)
         if problems:
@@ -179,7 +191,14 @@ class ArmParameters:
 
     @property
     def n_joints(self) -> int:
-        return len(self.links)
+        return self.urdf.n if self.urdf is not None else len(self.links)
+
+    @property
+    def link_lengths(self) -> tuple[float, ...]:
+        """Joint to next joint (or the tip), base to tip (m)."""
+        if self.urdf is not None:
+            return self.urdf.lengths
+        return tuple(lk.length for lk in self.links)
 
     @property
     def n_payloads(self) -> int:
@@ -196,7 +215,9 @@ def _finite(path: str, value: float, lower: float, strict: bool, out: list[Probl
 
 def _check(p: ArmParameters) -> list[Problem]:
     out: list[Problem] = []
-    n = len(p.links)
+    n = p.n_joints
+    if p.urdf is not None and p.links:
+        out.append(Problem("links", "must be empty with a urdf (the URDF defines the links)"))
     if n == 0:
         out.append(Problem("links", "an arm needs at least one link"))
     for name in ("actuators", "motor_friction", "link_friction", "hysteresis"):
@@ -254,4 +275,6 @@ def _check(p: ArmParameters) -> list[Problem]:
             out.append(Problem(f"payload_slots[{i}].link", f"must be in [0, {n}), got {s.link}"))
         if not math.isfinite(s.distance):
             out.append(Problem(f"payload_slots[{i}].distance", "must be finite"))
+        if p.urdf is None and any(c != 0.0 for c in s.offset):
+            out.append(Problem(f"payload_slots[{i}].offset", "only on a URDF arm"))
     return out

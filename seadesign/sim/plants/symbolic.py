@@ -152,9 +152,16 @@ class _Pose:
     rates: list[ca.SX]
     points: list[Vec]
     tip_velocity: Vec
+    q: ca.SX | None = None  # URDF arms: the coordinates (their kinematics are adam's)
+    v: ca.SX | None = None
 
 
 def _pose(p: ArmParameters, q: ca.SX, v: ca.SX) -> _Pose:
+    if p.urdf is not None:
+        from seadesign.sim.plants import urdf_dynamics
+
+        points, rate, tip_velocity = urdf_dynamics.pose(p, q, v)
+        return _Pose([], [rate], points, tip_velocity, q, v)
     zero = ca.SX(0.0)
     theta, rates = [q[0]], [v[0]]
     for i in range(1, p.n_joints):
@@ -202,7 +209,14 @@ def _chain(
         Q_i = Q_{i+1} + 2 l_i e_i . R_{i+1} + l_i^2 S_{i+1} + sum_{b on i} (m_b d_b^2 + I_b),
         R_i = R_{i+1} + (S_{i+1} l_i + sum_{b on i} m_b d_b) e_i,   S_i = S_{i+1} + sum m_b,
         M_ii = Q_i,   M_ji = M_ij = Q_i + (o_i - o_j) . R_i   (j < i).
+
+    A URDF arm's ``(M, h)`` are adam-robotics' (``urdf_dynamics.chain``).
     """
+    if p.urdf is not None:
+        from seadesign.sim.plants import urdf_dynamics
+
+        assert pose.q is not None and pose.v is not None
+        return urdf_dynamics.chain(p, pose.q, pose.v, w, tip_force, tip_moment)
     n = p.n_joints
     e, rates = pose.directions, pose.rates
     bodies = _bodies(p, w)
@@ -263,6 +277,11 @@ def _chain(
 
 def _potential(p: ArmParameters, pose: _Pose, w: ca.SX) -> ca.SX:
     """Gravity potential ``g sum_b m_b y_b`` (zero at the base height)."""
+    if p.urdf is not None:
+        from seadesign.sim.plants import urdf_dynamics
+
+        assert pose.q is not None
+        return urdf_dynamics.potential(p, pose.q, w)
     return p.gravity * sum(
         (
             b.mass * (pose.points[b.link][1] + b.distance * pose.directions[b.link][1])
@@ -383,6 +402,8 @@ def build_arm(p: ArmParameters) -> ArmSymbolic:
     q = ca.SX.sym("q", n)
     zeros = ca.SX.zeros(n)
     xw = ["x", "u", "w"]
+    # adam's graphs repeat subexpressions (each frame's kinematics is built anew): merged.
+    opts = {"cse": True} if p.urdf is not None else {}
 
     dyn = _dynamics(p, x, u, w, contact=True)
     _, vJ, qm, vm, th = _split(x, n)
@@ -393,7 +414,7 @@ def build_arm(p: ArmParameters) -> ArmSymbolic:
         + _potential(p, dyn.pose, w)
         + 0.5 * sum(a.stiffness * spring[i] ** 2 for i, a in enumerate(p.actuators))
     )
-    ode = ca.Function("arm_ode", [x, u, w], [dyn.xdot], xw, ["xdot"])
+    ode = ca.Function("arm_ode", [x, u, w], [dyn.xdot], xw, ["xdot"], opts)
     outputs = ca.Function(
         "arm_outputs",
         [x, u, w],
@@ -409,6 +430,7 @@ def build_arm(p: ArmParameters) -> ArmSymbolic:
         ],
         xw,
         ["motor_acc", "link_acc", "tau_s", "points", "tip_velocity", "force", "energy", "tau_h"],
+        opts,
     )
 
     pose = _pose(p, q, zeros)
@@ -417,28 +439,29 @@ def build_arm(p: ArmParameters) -> ArmSymbolic:
     rest_force, rest_moment = _contact_force(p, pose)  # at rest: no friction (v_s = 0)
     _, load = _chain(p, pose, w, rest_force, rest_moment)
     tip = ca.vertcat(*pose.points[-1])
-    mass_matrix = ca.Function("arm_M", [q, w], [M], ["q", "w"], ["M"])
-    gravity = ca.Function("arm_g", [q, w], [g], ["q", "w"], ["g"])
+    mass_matrix = ca.Function("arm_M", [q, w], [M], ["q", "w"], ["M"], opts)
+    gravity = ca.Function("arm_g", [q, w], [g], ["q", "w"], ["g"], opts)
     kinematics = ca.Function(
         "arm_kinematics",
         [q],
         [_matrix(pose.points), ca.jacobian(tip, q)],
         ["q"],
         ["points", "J_tip"],
+        opts,
     )
-    static_load = ca.Function("arm_static_load", [q, w], [load], ["q", "w"], ["tau"])
+    static_load = ca.Function("arm_static_load", [q, w], [load], ["q", "w"], ["tau"], opts)
 
     free = _dynamics(p, x, u, ca.SX.zeros(P), contact=False).xdot
     g0 = ca.substitute(g, w, ca.SX.zeros(P))
     k = ca.DM([a.stiffness for a in p.actuators])
     rest = ca.vertcat(q + g0 / k, zeros, q, zeros, zeros)
     A = ca.substitute(ca.jacobian(free, x), ca.vertcat(x, u), ca.vertcat(rest, g0))
-    linearisation = ca.Function("arm_linearisation", [q], [A], ["q"], ["A"])
+    linearisation = ca.Function("arm_linearisation", [q], [A], ["q"], ["A"], opts)
     v = ca.SX.sym("v", n)
     _, bias = _chain(p, _pose(p, q, v), w, no_force)
-    coriolis = ca.Function("arm_c", [q, v, w], [bias - g], ["q", "v", "w"], ["c"])
+    coriolis = ca.Function("arm_c", [q, v, w], [bias - g], ["q", "v", "w"], ["c"], opts)
     G = ca.jacobian(g, q)
-    gravity_stiffness = ca.Function("arm_G", [q, w], [G], ["q", "w"], ["G"])
+    gravity_stiffness = ca.Function("arm_G", [q, w], [G], ["q", "w"], ["G"], opts)
     return ArmSymbolic(
         n,
         P,
@@ -495,4 +518,5 @@ def inverse_dynamics_jets(p: ArmParameters) -> ca.Function:
         outs,
         ["r", "w"],
         ["tau", "tau_d1", "tau_d2", "g", "dg_dw"],
+        {"cse": True} if p.urdf is not None else {},
     )
