@@ -71,7 +71,10 @@ joints:
     force_regulariser:   # none: the ball's friction (mu 0.5) holds the tip; with it a virtual
       stiffness: 0.0     # spring only adds error (200 N m/rad: 1.8 / 10.5 N rms on the soft /
       damping: 0.0       # stiff ball, against 0.31 / 0.25 N without; engineering notes)
-robot:
+robot:                   # links 0.40/0.35/0.30 m, 2.0/1.5/1.0 kg, centres of mass at mid-length,
+  urdf: robots/planar3.urdf   # joints about -y: the vertical x-z plane, where ball centres and
+  base_link: base             # tip positions are [x, z]
+  tip_link: tool
   gravity: 9.81
   tip_radius: 0.01
   control:               # arm-level: the decentralised law above diverges on this arm (each
@@ -84,10 +87,6 @@ robot:
     rayleigh_alpha: 24.5     # link damping alpha M0 + beta K through the motors: every coupled
     rayleigh_beta: 6.6e-4    # link mode >= 0.12 (alpha/(2w) + beta w/2; 0.003 at 630 rad/s without)
     min_damping: 0.1     # verify's coupled[...] requires every mode of the arm's loop >= 0.1
-  links:
-    - {length: 0.40, mass: 2.0, com: 0.200, inertia: 0.026667}
-    - {length: 0.35, mass: 1.5, com: 0.175, inertia: 0.015313}
-    - {length: 0.30, mass: 1.0, com: 0.150, inertia: 0.007500}
 actual:                  # the simulated arm: nominal values perturbed, plus friction/hysteresis
   seed: 7
   uncertainty: {motor_inertia: 0.1, motor_damping: 0.2, stiffness: 0.05, link_damping: 0.3,

@@ -39,13 +39,15 @@ def test_robot_control_is_validated_with_paths() -> None:
     data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
     data["robot"]["control"] = {"mode": "cascade", "damping": 0.0, "payload_gain": "fast"}
     with pytest.raises(SpecError) as err:
-        validate_spec(data)
+        validate_spec(data, str(SPECS / "planar3.yaml"))
     text = str(err.value)
     assert "robot.control.mode: expected one of decentralised | collocated" in text
     assert "robot.control.damping: must be > 0" in text
     assert "robot.control.payload_gain" in text
     data["robot"].pop("control")
-    assert ArmControl.of(validate_spec(data).data).mode == "decentralised"
+    assert (
+        ArmControl.of(validate_spec(data, str(SPECS / "planar3.yaml")).data).mode == "decentralised"
+    )
     assert ArmControl.of(load_spec(SPECS / "planar3.yaml").data).collocated
 
 

@@ -147,7 +147,7 @@ def point_masses(
         slots = [PayloadSlot(i, 0.0, b.com) for i, b in enumerate(urdf.bodies)]
         m = np.array([b.mass * s for b, s in zip(urdf.bodies, ms, strict=True)])
         # Massless bodies (their inertias give no G) carrying the point masses.
-        body = {"urdf": dataclasses.replace(urdf, mass_scale=(0.0,) * urdf.n)}
+        body: dict[str, Any] = {"urdf": dataclasses.replace(urdf, mass_scale=(0.0,) * urdf.n)}
     else:
         links = params.links
         slots = [PayloadSlot(i, lk.com) for i, lk in enumerate(links)]

@@ -35,6 +35,7 @@ from typing import Any
 from seadesign.errors import Problem
 from seadesign.spec.arm_control import ARM_CONTROL_FORMAT
 from seadesign.spec.schema import Boolean, Choice, Identifier, Number, Record, Seq, Text, join
+from seadesign.spec.urdf import check_robot_keys
 
 UNCERTAIN_KEYS = (
     "motor_inertia",
@@ -300,14 +301,8 @@ class Scenario:
 def check_simulation(data: dict[str, Any], n_joints: int, problems: list[Problem]) -> None:
     """Cross-field rules of the simulation sections (on data that passed the format)."""
     robot = data.get("robot")
-    if robot is not None and "urdf" in robot:
-        for key in ("base_link", "tip_link"):
-            if key not in robot:
-                problems.append(Problem(join("robot", key), "required with urdf"))
-    if robot is not None and "links" in robot:
-        for key in ("base_link", "tip_link"):
-            if key in robot:
-                problems.append(Problem(join("robot", key), "only with urdf (links start at the origin)"))
+    if robot is not None:
+        check_robot_keys(robot, problems)
     if robot is not None and "links" in robot and len(robot["links"]) != n_joints:
         problems.append(
             Problem(

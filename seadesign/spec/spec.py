@@ -37,7 +37,6 @@ from seadesign.spec.scenarios import (
     check_simulation,
     scenario,
 )
-from seadesign.spec.urdf import UrdfRobot, load_urdf_robot
 from seadesign.spec.schema import (
     INVALID,
     Choice,
@@ -51,6 +50,7 @@ from seadesign.spec.schema import (
     check_unique,
     join,
 )
+from seadesign.spec.urdf import UrdfRobot, load_urdf_robot
 
 SPEC_FORMAT_VERSION = 1
 

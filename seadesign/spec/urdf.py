@@ -116,9 +116,21 @@ def _vector(text: str | None, default: Vec3) -> Vec3:
     return (parts[0], parts[1], parts[2])
 
 
+def _unit(a: Vec3) -> Vec3:
+    norm = math.sqrt(sum(c * c for c in a))
+    return (a[0] / norm, a[1] / norm, a[2] / norm)
+
+
 def _rpy(r: float, p: float, y: float) -> Mat3:
     """URDF's fixed-axis roll-pitch-yaw: R = Rz(y) Ry(p) Rx(r)."""
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(r),
+        math.sin(r),
+        math.cos(p),
+        math.sin(p),
+        math.cos(y),
+        math.sin(y),
+    )
     return (
         (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
         (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
@@ -167,6 +179,15 @@ def _origin(el: ET.Element | None) -> Pose:
     return (_rpy(*rpy), xyz)
 
 
+def check_robot_keys(robot: dict[str, Any], problems: list[Problem]) -> None:
+    """``base_link`` and ``tip_link`` come with ``urdf``, and only with it."""
+    for key in ("base_link", "tip_link"):
+        if "urdf" in robot and key not in robot:
+            problems.append(Problem(f"robot.{key}", "required with urdf"))
+        if "links" in robot and key in robot:
+            problems.append(Problem(f"robot.{key}", "only with urdf (links start at the origin)"))
+
+
 def load_urdf_robot(
     robot: dict[str, Any],
     joint_names: list[str],
@@ -197,7 +218,9 @@ def load_urdf_robot(
         )
         return None
     if root.tag != "robot":
-        problems.append(Problem(where, f"{robot['urdf']}: the root element is <{root.tag}>, expected <robot>"))
+        problems.append(
+            Problem(where, f"{robot['urdf']}: the root element is <{root.tag}>, expected <robot>")
+        )
         return None
     name = robot["urdf"]
     links: dict[str, ET.Element] = {}
@@ -215,7 +238,12 @@ def load_urdf_robot(
         p = parent.get("link") if parent is not None else None
         c = child.get("link") if child is not None else None
         if not p or not c or p not in links or c not in links:
-            problems.append(Problem(where, f"{name}: joint {jn!r} needs a parent and a child link defined in the file"))
+            problems.append(
+                Problem(
+                    where,
+                    f"{name}: joint {jn!r} needs a parent and a child link defined in the file",
+                )
+            )
             continue
         try:
             origin = _origin(el.find("origin"))
@@ -247,7 +275,10 @@ def load_urdf_robot(
     while at != base:
         if at in seen or at not in parent_joint:
             problems.append(
-                Problem("robot.tip_link", f"link {tip!r} does not hang below base_link {base!r} in {name}")
+                Problem(
+                    "robot.tip_link",
+                    f"link {tip!r} does not hang below base_link {base!r} in {name}",
+                )
             )
             return None
         seen.add(at)
@@ -260,7 +291,11 @@ def load_urdf_robot(
         j = parent_joint[at]
         if j.type != "fixed":
             problems.append(
-                Problem("robot.base_link", f"joint {j.name!r} ({j.type}) between the URDF's root and base_link {base!r} is not fixed: the base must not move")
+                Problem(
+                    "robot.base_link",
+                    f"joint {j.name!r} ({j.type}) between the URDF's root and base_link {base!r} "
+                    "is not fixed: the base must not move",
+                )
             )
         at = j.parent
         if at == base:
@@ -270,26 +305,49 @@ def load_urdf_robot(
     for j in moving:
         if j.type not in REVOLUTE_TYPES and j.name not in joint_names:
             problems.append(
-                Problem(where, f"{name}: joint {j.name!r} on the chain is {j.type}: only revolute joints (each with an SEA) and fixed joints are supported")
+                Problem(
+                    where,
+                    f"{name}: joint {j.name!r} on the chain is {j.type}: only revolute joints "
+                    "(each with an SEA) and fixed joints are supported",
+                )
             )
     for i, jn in enumerate(joint_names):
         jp = f"joints[{i}].name"
         if jn in joints and joints[jn].type not in REVOLUTE_TYPES:
             problems.append(
-                Problem(jp, f"joint {jn!r} of {name} is {joints[jn].type or 'of no type'}: an SEA drives a revolute joint")
+                Problem(
+                    jp,
+                    f"joint {jn!r} of {name} is {joints[jn].type or 'of no type'}: an SEA drives "
+                    "a revolute joint",
+                )
             )
         elif jn not in revolute:
             chain_list = ", ".join(revolute) or "none"
             problems.append(
-                Problem(jp, f"no revolute joint {jn!r} on the chain from {base!r} to {tip!r} of {name} (its revolute joints, base to tip: {chain_list})")
+                Problem(
+                    jp,
+                    f"no revolute joint {jn!r} on the chain from {base!r} to {tip!r} of {name} "
+                    f"(its revolute joints, base to tip: {chain_list})",
+                )
             )
         elif len(revolute) == len(joint_names) and revolute[i] != jn:
             problems.append(
-                Problem(jp, f"joint {jn!r} is revolute joint {revolute.index(jn)} of the chain, listed at {i}: spec joints follow the chain from the base ({', '.join(revolute)})")
+                Problem(
+                    jp,
+                    f"joint {jn!r} is revolute joint {revolute.index(jn)} of the chain, listed at "
+                    f"{i}: spec joints follow the chain from the base ({', '.join(revolute)})",
+                )
             )
-    if len(revolute) != len(joint_names) and not any(p.path.startswith("joints[") for p in problems[before:]):
+    if len(revolute) != len(joint_names) and not any(
+        p.path.startswith("joints[") for p in problems[before:]
+    ):
         problems.append(
-            Problem("joints", f"the chain from {base!r} to {tip!r} of {name} has {len(revolute)} revolute joint(s) ({', '.join(revolute) or 'none'}), the spec declares {len(joint_names)}: one SEA per joint")
+            Problem(
+                "joints",
+                f"the chain from {base!r} to {tip!r} of {name} has {len(revolute)} revolute "
+                f"joint(s) ({', '.join(revolute) or 'none'}), the spec declares "
+                f"{len(joint_names)}: one SEA per joint",
+            )
         )
     for j in moving:
         norm = math.sqrt(sum(c * c for c in j.axis))
@@ -339,23 +397,38 @@ def load_urdf_robot(
         if k < 0:
             continue
         if not math.isfinite(m) or m <= 0.0:
+            given = mass_el.get("value") if mass_el is not None else "none"
             problems.append(
-                Problem(where, f"{name}: link {ln!r} (moved by joint {moving[k].name!r}): mass must be finite and > 0, got {mass_el.get('value') if mass_el is not None else 'none'}")
+                Problem(
+                    where,
+                    f"{name}: link {ln!r} (moved by joint {moving[k].name!r}): mass must be "
+                    f"finite and > 0, got {given}",
+                )
             )
             continue
         if not all(math.isfinite(d) and d >= 0.0 for d in diag):
-            problems.append(Problem(where, f"{name}: link {ln!r}: inertia ixx, iyy, izz must be finite and >= 0, got {diag}"))
+            problems.append(
+                Problem(
+                    where,
+                    f"{name}: link {ln!r}: inertia ixx, iyy, izz must be finite and >= 0, got "
+                    f"{diag}",
+                )
+            )
             continue
-        c = _apply(pose[0], com_local)
-        c = (c[0] + pose[1][0], c[1] + pose[1][1], c[2] + pose[1][2])
+        cw = _apply(pose[0], com_local)
+        cw = (cw[0] + pose[1][0], cw[1] + pose[1][1], cw[2] + pose[1][2])
         masses[k] += m
-        single[k].append(c)
+        single[k].append(cw)
         for a in range(3):
-            moments[k][a] += m * c[a]
+            moments[k][a] += m * cw[a]
     for k, j in enumerate(moving):
         if masses[k] <= 0.0 and not any(p.path == where for p in problems[before:]):
             problems.append(
-                Problem(where, f"{name}: nothing moved by joint {j.name!r} has mass (link {j.child!r}): its inertia would be zero")
+                Problem(
+                    where,
+                    f"{name}: nothing moved by joint {j.name!r} has mass (link {j.child!r}): its "
+                    "inertia would be zero",
+                )
             )
     if len(problems) > before:
         return None
@@ -372,7 +445,11 @@ def load_urdf_robot(
         if not math.sqrt(sum(c * c for c in s)) > 0.0:
             nxt = moving[k + 1].name if k + 1 < len(moving) else f"tip_link {tip!r}"
             problems.append(
-                Problem(where, f"{name}: joint {moving[k].name!r} and {nxt} are at the same point: the link has no length to measure payload positions along")
+                Problem(
+                    where,
+                    f"{name}: joint {moving[k].name!r} and {nxt} are at the same point: the link "
+                    "has no length to measure payload positions along",
+                )
             )
     if len(problems) > before:
         return None
@@ -383,7 +460,7 @@ def load_urdf_robot(
         tip_link=tip,
         joints=tuple(j.name for j in moving),
         child_links=tuple(j.child for j in moving),
-        axes=tuple(tuple(c / math.sqrt(sum(x * x for x in j.axis)) for c in j.axis) for j in moving),  # type: ignore[misc]
+        axes=tuple(_unit(j.axis) for j in moving),
         segments=tuple(segments),
         bodies=tuple(
             LinkBody(m, one[0] if len(one) == 1 else (mo[0] / m, mo[1] / m, mo[2] / m))

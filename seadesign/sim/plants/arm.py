@@ -48,9 +48,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from seadesign.sim.plants.compiled import compiled
+from seadesign.sim.plants.compiled import compiled, rk4_step
 from seadesign.sim.plants.parameters import ArmParameters
-from seadesign.sim.plants.symbolic import ArmSymbolic, build_arm, rk4_step
+from seadesign.sim.plants.symbolic import ArmSymbolic, build_arm
 
 Array = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]

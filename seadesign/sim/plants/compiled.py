@@ -21,6 +21,8 @@ from pathlib import Path
 
 import casadi as ca
 
+from seadesign.sim.plants.symbolic import ArmSymbolic
+
 CFLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off")
 
 
@@ -65,3 +67,19 @@ def compiled(f: ca.Function) -> ca.Function:
         return ca.external(f.name(), str(lib))
     except RuntimeError:
         return f
+
+
+def rk4_step(sym: ArmSymbolic, dt: float, substeps: int) -> ca.Function:
+    """``step(x, u, w) -> x(t + dt)``: ``substeps`` classical RK4 steps of ``dt / substeps``
+    with ``u`` and ``w`` held constant (zero-order hold), expanded into one SX Function."""
+    n, P = sym.n, sym.n_payloads
+    x0, u, w = ca.SX.sym("x", 5 * n), ca.SX.sym("u", n), ca.SX.sym("w", P)
+    h = dt / substeps
+    x = x0
+    for _ in range(substeps):
+        k1 = sym.ode(x, u, w)
+        k2 = sym.ode(x + 0.5 * h * k1, u, w)
+        k3 = sym.ode(x + 0.5 * h * k2, u, w)
+        k4 = sym.ode(x + h * k3, u, w)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return ca.Function("arm_step", [x0, u, w], [x], ["x", "u", "w"], ["x_next"])

@@ -49,6 +49,7 @@ from functools import lru_cache
 
 import casadi as ca
 
+from seadesign.sim.plants import urdf_dynamics
 from seadesign.sim.plants.parameters import ArmParameters, Friction
 
 #: Smallest tip-to-centre distance used to form the contact normal, m. Only reached with the tip
@@ -158,10 +159,8 @@ class _Pose:
 
 def _pose(p: ArmParameters, q: ca.SX, v: ca.SX) -> _Pose:
     if p.urdf is not None:
-        from seadesign.sim.plants import urdf_dynamics
-
-        points, rate, tip_velocity = urdf_dynamics.pose(p, q, v)
-        return _Pose([], [rate], points, tip_velocity, q, v)
+        corners, rate, tip_velocity = urdf_dynamics.pose(p, q, v)
+        return _Pose([], [rate], corners, tip_velocity, q, v)
     zero = ca.SX(0.0)
     theta, rates = [q[0]], [v[0]]
     for i in range(1, p.n_joints):
@@ -213,8 +212,6 @@ def _chain(
     A URDF arm's ``(M, h)`` are adam-robotics' (``urdf_dynamics.chain``).
     """
     if p.urdf is not None:
-        from seadesign.sim.plants import urdf_dynamics
-
         assert pose.q is not None and pose.v is not None
         return urdf_dynamics.chain(p, pose.q, pose.v, w, tip_force, tip_moment)
     n = p.n_joints
@@ -278,8 +275,6 @@ def _chain(
 def _potential(p: ArmParameters, pose: _Pose, w: ca.SX) -> ca.SX:
     """Gravity potential ``g sum_b m_b y_b`` (zero at the base height)."""
     if p.urdf is not None:
-        from seadesign.sim.plants import urdf_dynamics
-
         assert pose.q is not None
         return urdf_dynamics.potential(p, pose.q, w)
     return p.gravity * sum(
@@ -405,6 +400,9 @@ def build_arm(p: ArmParameters) -> ArmSymbolic:
     # adam's graphs repeat subexpressions (each frame's kinematics is built anew): merged.
     opts = {"cse": True} if p.urdf is not None else {}
 
+    def fn(*args: object) -> ca.Function:
+        return ca.Function(*args, opts)
+
     dyn = _dynamics(p, x, u, w, contact=True)
     _, vJ, qm, vm, th = _split(x, n)
     spring = x[0:n] - qm
@@ -414,8 +412,8 @@ def build_arm(p: ArmParameters) -> ArmSymbolic:
         + _potential(p, dyn.pose, w)
         + 0.5 * sum(a.stiffness * spring[i] ** 2 for i, a in enumerate(p.actuators))
     )
-    ode = ca.Function("arm_ode", [x, u, w], [dyn.xdot], xw, ["xdot"], opts)
-    outputs = ca.Function(
+    ode = fn("arm_ode", [x, u, w], [dyn.xdot], xw, ["xdot"])
+    outputs = fn(
         "arm_outputs",
         [x, u, w],
         [
@@ -430,7 +428,6 @@ def build_arm(p: ArmParameters) -> ArmSymbolic:
         ],
         xw,
         ["motor_acc", "link_acc", "tau_s", "points", "tip_velocity", "force", "energy", "tau_h"],
-        opts,
     )
 
     pose = _pose(p, q, zeros)
@@ -439,29 +436,28 @@ def build_arm(p: ArmParameters) -> ArmSymbolic:
     rest_force, rest_moment = _contact_force(p, pose)  # at rest: no friction (v_s = 0)
     _, load = _chain(p, pose, w, rest_force, rest_moment)
     tip = ca.vertcat(*pose.points[-1])
-    mass_matrix = ca.Function("arm_M", [q, w], [M], ["q", "w"], ["M"], opts)
-    gravity = ca.Function("arm_g", [q, w], [g], ["q", "w"], ["g"], opts)
-    kinematics = ca.Function(
+    mass_matrix = fn("arm_M", [q, w], [M], ["q", "w"], ["M"])
+    gravity = fn("arm_g", [q, w], [g], ["q", "w"], ["g"])
+    kinematics = fn(
         "arm_kinematics",
         [q],
         [_matrix(pose.points), ca.jacobian(tip, q)],
         ["q"],
         ["points", "J_tip"],
-        opts,
     )
-    static_load = ca.Function("arm_static_load", [q, w], [load], ["q", "w"], ["tau"], opts)
+    static_load = fn("arm_static_load", [q, w], [load], ["q", "w"], ["tau"])
 
     free = _dynamics(p, x, u, ca.SX.zeros(P), contact=False).xdot
     g0 = ca.substitute(g, w, ca.SX.zeros(P))
     k = ca.DM([a.stiffness for a in p.actuators])
     rest = ca.vertcat(q + g0 / k, zeros, q, zeros, zeros)
     A = ca.substitute(ca.jacobian(free, x), ca.vertcat(x, u), ca.vertcat(rest, g0))
-    linearisation = ca.Function("arm_linearisation", [q], [A], ["q"], ["A"], opts)
+    linearisation = fn("arm_linearisation", [q], [A], ["q"], ["A"])
     v = ca.SX.sym("v", n)
     _, bias = _chain(p, _pose(p, q, v), w, no_force)
-    coriolis = ca.Function("arm_c", [q, v, w], [bias - g], ["q", "v", "w"], ["c"], opts)
+    coriolis = fn("arm_c", [q, v, w], [bias - g], ["q", "v", "w"], ["c"])
     G = ca.jacobian(g, q)
-    gravity_stiffness = ca.Function("arm_G", [q, w], [G], ["q", "w"], ["G"], opts)
+    gravity_stiffness = fn("arm_G", [q, w], [G], ["q", "w"], ["G"])
     return ArmSymbolic(
         n,
         P,
@@ -475,22 +471,6 @@ def build_arm(p: ArmParameters) -> ArmSymbolic:
         coriolis,
         gravity_stiffness,
     )
-
-
-def rk4_step(sym: ArmSymbolic, dt: float, substeps: int) -> ca.Function:
-    """``step(x, u, w) -> x(t + dt)``: ``substeps`` classical RK4 steps of ``dt / substeps``
-    with ``u`` and ``w`` held constant (zero-order hold), expanded into one SX Function."""
-    n, P = sym.n, sym.n_payloads
-    x0, u, w = ca.SX.sym("x", 5 * n), ca.SX.sym("u", n), ca.SX.sym("w", P)
-    h = dt / substeps
-    x = x0
-    for _ in range(substeps):
-        k1 = sym.ode(x, u, w)
-        k2 = sym.ode(x + 0.5 * h * k1, u, w)
-        k3 = sym.ode(x + 0.5 * h * k2, u, w)
-        k4 = sym.ode(x + h * k3, u, w)
-        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-    return ca.Function("arm_step", [x0, u, w], [x], ["x", "u", "w"], ["x_next"])
 
 
 def inverse_dynamics_jets(p: ArmParameters) -> ca.Function:

@@ -53,7 +53,8 @@ def _base() -> ca.SX:
 def frame(p: ArmParameters, link: str, q: ca.SX) -> ca.SX:
     """The 4x4 world pose of ``link`` at ``q``."""
     assert p.urdf is not None
-    return kindyn(p.urdf, p.gravity).forward_kinematics(link, _base(), q)
+    T: ca.SX = kindyn(p.urdf, p.gravity).forward_kinematics(link, _base(), q)
+    return T
 
 
 def plane(x: ca.SX) -> Vec:
@@ -74,11 +75,13 @@ def pose(p: ArmParameters, q: ca.SX, v: ca.SX) -> tuple[list[Vec], ca.SX, Vec]:
 def tip_jacobian(p: ArmParameters, q: ca.SX) -> ca.SX:
     """The tip link's 6 x n Jacobian (linear world velocity, then angular)."""
     assert p.urdf is not None
-    J = kindyn(p.urdf, p.gravity).jacobian(p.urdf.tip_link, _base(), q)
+    J: ca.SX = kindyn(p.urdf, p.gravity).jacobian(p.urdf.tip_link, _base(), q)
     return J[:, 6:]
 
 
-def _slot_point(p: ArmParameters, link: int, distance: float, offset: tuple[float, ...]) -> list[float]:
+def _slot_point(
+    p: ArmParameters, link: int, distance: float, offset: tuple[float, ...]
+) -> list[float]:
     assert p.urdf is not None
     seg = p.urdf.segments[link]
     length = math.sqrt(sum(c * c for c in seg))
@@ -106,13 +109,20 @@ def chain(
     n, H = p.n_joints, _base()
     M = kd.mass_matrix(H, q)[6:, 6:]
     h = kd.bias_force(H, q, ca.SX.zeros(6), v)[6:]
-    up = ca.DM([0.0, 0.0, p.gravity])
-    for s, slot in enumerate(p.payload_slots):
-        pos = _world(p, slot.link, _slot_point(p, slot.link, slot.distance, slot.offset), q)
-        Jb = ca.jacobian(pos, q)
-        acc = ca.jtimes(Jb @ v, q, v)
-        M = M + w[s] * (Jb.T @ Jb)
-        h = h + Jb.T @ (w[s] * (acc + up))
+    if p.payload_slots:
+        # Differentiated with respect to symbols, then evaluated at (q, v), which may be
+        # expressions (a reference jet's Taylor polynomial).
+        qs, vs = ca.SX.sym("q", n), ca.SX.sym("v", n)
+        up = ca.DM([0.0, 0.0, p.gravity])
+        Mp, hp = ca.SX.zeros(n, n), ca.SX.zeros(n)
+        for s, slot in enumerate(p.payload_slots):
+            pos = _world(p, slot.link, _slot_point(p, slot.link, slot.distance, slot.offset), qs)
+            Jb = ca.jacobian(pos, qs)
+            acc = ca.jtimes(Jb @ vs, qs, vs)
+            Mp = Mp + w[s] * (Jb.T @ Jb)
+            hp = hp + Jb.T @ (w[s] * (acc + up))
+        Mp, hp = ca.substitute([Mp, hp], [qs, vs], [q, v])
+        M, h = M + Mp, h + hp
     if not (_is_zero(tip_force[0]) and _is_zero(tip_force[1])) or tip_moment is not None:
         J = tip_jacobian(p, q)
         h = h - J[0, :].T * tip_force[0] - J[2, :].T * tip_force[1]
@@ -135,5 +145,9 @@ def potential(p: ArmParameters, q: ca.SX, w: ca.SX) -> ca.SX:
     for i, body in enumerate(p.urdf.bodies):
         V = V + body.mass * ms[i] * _world(p, i, list(body.com), q)[2]
     for s, slot in enumerate(p.payload_slots):
-        V = V + w[s] * _world(p, slot.link, _slot_point(p, slot.link, slot.distance, slot.offset), q)[2]
+        V = (
+            V
+            + w[s]
+            * _world(p, slot.link, _slot_point(p, slot.link, slot.distance, slot.offset), q)[2]
+        )
     return p.gravity * V
