@@ -20,6 +20,16 @@ ROOT = Path(__file__).resolve().parents[1]
 SPECS = ROOT / "specs"
 
 
+def spec_data(name: str) -> dict[str, Any]:
+    """A bundled spec's YAML as data to edit, its ``robot.urdf`` made absolute so that the data
+    validates (or is written) anywhere."""
+    data: dict[str, Any] = yaml.safe_load((SPECS / f"{name}.yaml").read_text())
+    robot = data.get("robot") or {}
+    if "urdf" in robot:
+        robot["urdf"] = str((SPECS / robot["urdf"]).resolve())
+    return data
+
+
 @pytest.fixture(scope="session")
 def bench_data() -> dict[str, Any]:
     data: dict[str, Any] = yaml.safe_load((SPECS / "bench_sea.yaml").read_text())

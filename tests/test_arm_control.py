@@ -13,7 +13,7 @@ import yaml
 from seadesign.spec.arm_control import ArmControl
 from seadesign.spec.spec import SpecError, load_spec, validate_spec
 
-from .conftest import SPECS
+from .conftest import SPECS, spec_data
 
 #: The position requirements of planar3 (spec): max link error after settling, rad; and the
 #: bound the issue sets for other draws of the actual plant and of the sensor noise.
@@ -28,7 +28,7 @@ OTHER_DRAWS_WRIST_SATURATION = 0.12
 
 
 def _planar3(**changes: Any) -> Any:
-    data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
+    data = spec_data("planar3")
     for key, value in changes.items():
         section, field = key.split("__")
         data[section][field] = value
@@ -36,7 +36,7 @@ def _planar3(**changes: Any) -> Any:
 
 
 def test_robot_control_is_validated_with_paths() -> None:
-    data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
+    data = spec_data("planar3")
     data["robot"]["control"] = {"mode": "cascade", "damping": 0.0, "payload_gain": "fast"}
     with pytest.raises(SpecError) as err:
         validate_spec(data, str(SPECS / "planar3.yaml"))
@@ -119,7 +119,7 @@ def test_arm_law_meets_the_position_targets_on_other_draws(
     from seadesign.sim.metrics import metrics
     from seadesign.sim.simulate import simulate
 
-    data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
+    data = spec_data("planar3")
     data["actual"]["seed"], data["implementation"]["seed"] = actual_seed, sensor_seed
     spec = validate_spec(data)
     bundled = (actual_seed, sensor_seed) == (7, 1)
@@ -226,7 +226,7 @@ def test_codegen_exports_the_arm_law_beside_the_joints(tmp_path: Any, declared: 
 
     from seadesign.cli.main import app
 
-    data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
+    data = spec_data("planar3")
     if declared == "position":
         for j in data["joints"]:
             j["mode"] = "position"
@@ -322,7 +322,7 @@ def test_switched_off_features_leave_no_false_marginal_mode(off: dict[str, Any])
     from seadesign.sim.runs import Designs
     from seadesign.sim.simulate import build_plant
 
-    data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
+    data = spec_data("planar3")
     data["robot"]["control"].update(off)
     spec = validate_spec(data)
     sc = spec.scenarios[0]
@@ -348,7 +348,7 @@ def test_arm_c_compiles_for_joints_without_a_torque_limit(tmp_path: Any) -> None
 
     if shutil.which("gcc") is None:
         pytest.skip("no C compiler")
-    data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
+    data = spec_data("planar3")
     for j in data["joints"]:
         j.pop("torque_limit")
     for sc in data["scenarios"]:

@@ -9,15 +9,14 @@ import dataclasses
 from typing import Any
 
 import numpy as np
-import yaml
 
 from seadesign.spec.spec import load_spec, validate_spec
 
-from .conftest import SPECS
+from .conftest import SPECS, spec_data
 
 
 def _spec(**control: Any) -> Any:
-    data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
+    data = spec_data("planar3")
     data["robot"]["control"].update(control)
     return validate_spec(data)
 
@@ -36,11 +35,16 @@ def _arm_at(spec: Any, masses: tuple[float, ...]) -> Any:
     from seadesign.sim.plants import Arm, PayloadSlot
 
     base = nominal_arm(spec)
-    n = len(base.links)
+    slots = tuple(PayloadSlot(p.link, p.position) for p in spec.scenarios[0].payloads)
+    n = base.n_joints
+    if base.urdf is not None:  # the URDF's bodies scaled to the vertex's masses
+        nominal = [b.mass for b in base.urdf.bodies]
+        scale = tuple(m / m0 for m, m0 in zip(masses[:n], nominal, strict=True))
+        urdf = dataclasses.replace(base.urdf, mass_scale=scale)
+        return Arm(dataclasses.replace(base, urdf=urdf, payload_slots=slots), spec.sample_time)
     links = tuple(
         dataclasses.replace(lk, mass=m) for lk, m in zip(base.links, masses[:n], strict=True)
     )
-    slots = tuple(PayloadSlot(p.link, p.position) for p in spec.scenarios[0].payloads)
     return Arm(dataclasses.replace(base, links=links, payload_slots=slots), spec.sample_time)
 
 
@@ -63,7 +67,14 @@ def test_planar3_is_certified_at_every_posture_and_the_bound_holds_off_the_grid(
     assert 0.0 < cert.grid_bound < cert.margin < min(cert.series_stiffness)
 
     rng = np.random.default_rng(5)
-    masses = [lk["mass"] for lk in spec.data["robot"]["links"]]
+    from seadesign.sim.arm_control import nominal_arm
+
+    base = nominal_arm(spec)
+    masses = (
+        [b.mass for b in base.urdf.bodies]
+        if base.urdf is not None
+        else [lk.mass for lk in base.links]
+    )
     declared = np.array([p.mass for p in spec.scenarios[0].payloads])
     Ks = np.diag(cert.series_stiffness)
     lowest = np.inf

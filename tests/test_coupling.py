@@ -145,7 +145,7 @@ def test_force_joints_report_zero_modes_apart(
     data = planar3[0].data
     for j in data["joints"]:
         j["force_regulariser"] = {"stiffness": regulariser[0], "damping": regulariser[1]}
-    spec = validate_spec(data, "planar3")
+    spec = validate_spec(data, str(SPECS / "planar3.yaml"))
     sc = next(s for s in spec.scenarios if s.mode == "force")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -5,7 +5,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import pickle
+from typing import Any
 
+import casadi as ca
 import control
 import numpy as np
 import pytest
@@ -23,7 +25,7 @@ from seadesign.sim.plants import (
     Link,
     PayloadSlot,
 )
-from seadesign.sim.plants.symbolic import lagrange_reference
+from seadesign.sim.plants.symbolic import _bodies
 
 #: Energy of the undamped, unforced arm over 2 s (4000 periods of 4 RK4 substeps): RK4 loses
 #: ~(h w)^6 / 72 of an undamped mode's energy per step; the fastest mode here is ~630 rad/s, so
@@ -63,6 +65,32 @@ ACTUATORS3 = (
     Actuator(motor_inertia=0.8, motor_damping=4.0, stiffness=2000.0, link_damping=0.01),
 )
 UNDAMPED3 = tuple(dataclasses.replace(a, motor_damping=0.0, link_damping=0.0) for a in ACTUATORS3)
+
+
+def lagrange_reference(p: Any) -> Any:
+    """``(q, v, w) -> (M, h, V)`` by the literal Lagrangian derivation, automatic
+    differentiation of T and V: ``M = d^2 T / dv^2``, ``h = d(M v)/dq v - dT/dq + dV/dq``.
+
+    Slower than the recursions of ``_chain`` (which the simulation uses); kept as the
+    independent check of them (no contact: ``h = C v + g``).
+    """
+    n = p.n_joints
+    q, v, w = ca.SX.sym("q", n), ca.SX.sym("v", n), ca.SX.sym("w", p.n_payloads)
+    theta = ca.cumsum(q)
+    joints = [ca.SX.zeros(2)]
+    for i, link in enumerate(p.links):
+        joints.append(joints[-1] + link.length * ca.vertcat(ca.cos(theta[i]), ca.sin(theta[i])))
+    T = ca.SX(0.0)
+    V = ca.SX(0.0)
+    for b in _bodies(p, w):
+        i = b.link
+        pos = joints[i] + b.distance * ca.vertcat(ca.cos(theta[i]), ca.sin(theta[i]))
+        vel = ca.jtimes(pos, q, v)
+        T = T + 0.5 * b.mass * ca.dot(vel, vel) + 0.5 * b.inertia * ca.sum1(v[: i + 1]) ** 2
+        V = V + b.mass * p.gravity * pos[1]
+    M = ca.hessian(T, v)[0]
+    h = ca.jtimes(M @ v, q, v) - ca.gradient(T, q) + ca.gradient(V, q)
+    return ca.Function("arm_lagrange", [q, v, w], [M, h, V], ["q", "v", "w"], ["M", "h", "V"])
 
 
 def _rel(a: np.ndarray, b: np.ndarray) -> float:

@@ -57,7 +57,7 @@ def test_verify_passes_with_junit_and_json(doc: dict[str, Any], tmp_path: Path) 
 
 
 def _spec(doc: dict[str, Any]) -> Any:
-    return validate_spec(doc["spec"])
+    return validate_spec(doc["spec"], "", doc.get("robot_urdf"))
 
 
 def test_flipped_sign_in_K_fails_the_certificate(doc: dict[str, Any]) -> None:
@@ -418,7 +418,7 @@ def test_force_bench_stays_within_the_torque_limit(tmp_path: Path) -> None:
     from seadesign.verify.running_checks import check_running
 
     d = _force_mode_planar3(tmp_path)
-    spec = validate_spec(d["spec"], "design.json")
+    spec = validate_spec(d["spec"], "design.json", d.get("robot_urdf"))
     session = Session(spec)
     for i, joint in enumerate(discrete_joints(d)):
         chk = check_running(i, session, joint, spec.name)

@@ -33,8 +33,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from seadesign.errors import Problem
-from seadesign.spec.arm_control import ARM_CONTROL_FORMAT
-from seadesign.spec.schema import Boolean, Choice, Identifier, Number, Record, Seq, Text, join
+from seadesign.spec.schema import Boolean, Choice, Identifier, Number, Record, Seq, join
 from seadesign.spec.urdf import check_robot_keys
 
 UNCERTAIN_KEYS = (
@@ -44,35 +43,6 @@ UNCERTAIN_KEYS = (
     "link_damping",
     "link_mass",
     "link_inertia",
-)
-
-_LINK = Record(
-    description="A rigid link, base to tip.",
-    fields={
-        "length": Number("m", "joint to next joint (or tip)", gt=0.0),
-        "mass": Number("kg", "", ge=0.0),
-        "com": Number("m", "centre of mass, distance from the link's joint", ge=0.0),
-        "inertia": Number("kg m^2", "about the centre of mass", ge=0.0),
-    },
-    required=("length", "mass", "com", "inertia"),
-)
-
-ROBOT_FORMAT = Record(
-    description=(
-        "The arm: a planar chain in a vertical plane, one link per joint (the paper's Fig. 2), "
-        "or the serial chain of a URDF file from base_link to tip_link (seadesign.spec.urdf)."
-    ),
-    fields={
-        "gravity": Number("m/s^2", "along -y (links) or the world's -z (urdf)", ge=0.0),
-        "tip_radius": Number("m", "radius of the tip, for contact", ge=0.0),
-        "links": Seq(_LINK, "one per joint, in joint order", min_items=1),
-        "urdf": Text("URDF file, relative to the spec file", max_length=4096),
-        "base_link": Text("urdf: the link the chain starts from (fixed to the world)"),
-        "tip_link": Text("urdf: the link whose origin is the tip"),
-        "control": ARM_CONTROL_FORMAT,
-    },
-    exclusive=(("links", "urdf"),),
-    defaults={"gravity": 9.81, "tip_radius": 0.0},
 )
 
 _FRICTION = Record(

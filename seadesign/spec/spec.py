@@ -29,9 +29,9 @@ from seadesign.spec.implementation import (
     resolve,
 )
 from seadesign.spec.loading import parse_yaml, read_text
+from seadesign.spec.robot import ROBOT_FORMAT
 from seadesign.spec.scenarios import (
     ACTUAL_FORMAT,
-    ROBOT_FORMAT,
     SCENARIO_FORMAT,
     Scenario,
     check_simulation,

@@ -93,17 +93,17 @@ class UrdfRobot:
                 continue
             mass = inertial.find("mass")
             if mass is not None and ms[i] != 1.0:
-                mass.set("value", repr(float(mass.get("value", "0")) * ms[i]))
+                mass.set("value", repr(float(mass.get("value", "0")) * float(ms[i])))
             inertia = inertial.find("inertia")
             if inertia is not None and js[i] != 1.0:
                 for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
-                    inertia.set(key, repr(float(inertia.get(key, "0")) * js[i]))
+                    inertia.set(key, repr(float(inertia.get(key, "0")) * float(js[i])))
         for joint in root.findall("joint"):
             axis = joint.find("axis")
             if axis is not None:
                 a = _vector(axis.get("xyz"), (1.0, 0.0, 0.0))
                 norm = math.sqrt(sum(c * c for c in a))
-                axis.set("xyz", " ".join(repr(c / norm) for c in a))
+                axis.set("xyz", " ".join(repr(float(c / norm)) for c in a))
         return ET.tostring(root, encoding="unicode")
 
 

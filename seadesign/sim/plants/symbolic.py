@@ -12,9 +12,9 @@ over the bodies b (link centres of mass and payloads) and ``V = g sum_b m_b y_b`
 
     M qm'' + C qm' + g(qm) = tau_s - bm qm' - f_link(qm') + J_tip^T F,
 
-which ``_chain`` evaluates by O(n) recursions (see there; ``lagrange_reference`` is the literal
-derivation by automatic differentiation of T and V, kept to check it). M is positive definite
-and solved by an unrolled Cholesky factorisation. Motor side, spring and gearbox:
+which ``_chain`` evaluates by O(n) recursions (see there; ``tests/test_plants.py`` holds the
+literal derivation by automatic differentiation of T and V, kept to check it). M is positive
+definite and solved by an unrolled Cholesky factorisation. Motor side, spring and gearbox:
 
     J qJ'' = u - tau_s - bJ qJ' - f_motor(qJ') - tau_h,   tau_s = k (qJ - qm),
     tau_h' = sigma (qJ' - |qJ'| tau_h / tau_h_max)                           (Dahl; 0 if none).
@@ -46,6 +46,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import casadi as ca
 
@@ -286,32 +287,6 @@ def _potential(p: ArmParameters, pose: _Pose, w: ca.SX) -> ca.SX:
     )
 
 
-def lagrange_reference(p: ArmParameters) -> ca.Function:
-    """``(q, v, w) -> (M, h, V)`` by the literal Lagrangian derivation, automatic
-    differentiation of T and V: ``M = d^2 T / dv^2``, ``h = d(M v)/dq v - dT/dq + dV/dq``.
-
-    Slower than the recursions of ``_chain`` (which the simulation uses); kept as the
-    independent check of them (no contact: ``h = C v + g``).
-    """
-    n = p.n_joints
-    q, v, w = ca.SX.sym("q", n), ca.SX.sym("v", n), ca.SX.sym("w", p.n_payloads)
-    theta = ca.cumsum(q)
-    joints = [ca.SX.zeros(2)]
-    for i, link in enumerate(p.links):
-        joints.append(joints[-1] + link.length * ca.vertcat(ca.cos(theta[i]), ca.sin(theta[i])))
-    T = ca.SX(0.0)
-    V = ca.SX(0.0)
-    for b in _bodies(p, w):
-        i = b.link
-        pos = joints[i] + b.distance * ca.vertcat(ca.cos(theta[i]), ca.sin(theta[i]))
-        vel = ca.jtimes(pos, q, v)
-        T = T + 0.5 * b.mass * ca.dot(vel, vel) + 0.5 * b.inertia * ca.sum1(v[: i + 1]) ** 2
-        V = V + b.mass * p.gravity * pos[1]
-    M = ca.hessian(T, v)[0]
-    h = ca.jtimes(M @ v, q, v) - ca.gradient(T, q) + ca.gradient(V, q)
-    return ca.Function("arm_lagrange", [q, v, w], [M, h, V], ["q", "v", "w"], ["M", "h", "V"])
-
-
 def _contact_force(p: ArmParameters, pose: _Pose) -> tuple[Vec, ca.SX | None]:
     """Force of the ball on the tip (Kelvin-Voigt along the outward normal, pushing only, plus
     regularised Coulomb friction along the tangent) and the friction's moment on the last link
@@ -400,8 +375,10 @@ def build_arm(p: ArmParameters) -> ArmSymbolic:
     # adam's graphs repeat subexpressions (each frame's kinematics is built anew): merged.
     opts = {"cse": True} if p.urdf is not None else {}
 
-    def fn(*args: object) -> ca.Function:
-        return ca.Function(*args, opts)
+    make: Any = ca.Function
+
+    def fn(*args: object) -> Any:
+        return make(*args, opts)
 
     dyn = _dynamics(p, x, u, w, contact=True)
     _, vJ, qm, vm, th = _split(x, n)
