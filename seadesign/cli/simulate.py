@@ -53,6 +53,13 @@ def simulate(
     report: Annotated[
         Path | None, typer.Option(help="Write report.md and figures into this directory.")
     ] = None,
+    sample: Annotated[
+        int | None,
+        typer.Option(help="Run sample K of a sweep (its drawn plant and noise) instead."),
+    ] = None,
+    seed: Annotated[
+        int | None, typer.Option(help="The sweep's seed (default: the spec's actual.seed).")
+    ] = None,
 ) -> None:
     """Simulate SPEC's scenarios on its actual plant (robot, payloads, friction, hysteresis,
     contact, sensors) with the primary controller (the arm-level design of robot.control on
@@ -63,6 +70,14 @@ def simulate(
         from seadesign.spec.spec import load_spec
 
         s = load_spec(spec)
+        if sample is not None:  # the spec with the sweep sample's seeds (sim.samples)
+            from seadesign.sim.samples import sample_spec, uncertainty
+
+            if sample < 0:
+                raise SpecError([Problem("--sample", f"must be >= 0, got {sample}")])
+            uncertainty(s)
+            default = int((s.data.get("actual") or {}).get("seed", 0))
+            s = sample_spec(s, seed if seed is not None else default, sample)
         if not s.scenarios:
             raise SpecError([Problem("scenarios", "the spec defines no scenarios")], s.source)
         names = [sc.name for sc in s.scenarios]
