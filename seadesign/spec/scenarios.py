@@ -201,6 +201,7 @@ SCENARIO_FORMAT = Record(
                     "settling_time": Number("s", "", gt=0.0),
                     "max_torque": Number("N m", "peak motor torque", gt=0.0),
                     "max_saturation_time": Number("s", "time spent saturated", ge=0.0),
+                    "min_yield": Number("", "sweep samples to meet the limits", gt=0.0, le=1.0),
                 },
                 required=("joint",),
             ),
@@ -420,12 +421,13 @@ def _check_rest(
         if pl["time"] >= sc["duration"]:
             problems.append(Problem(join(pp, "time"), "must be within the duration"))
     for i, req in enumerate(sc.get("requirements") or []):
+        at = join(join(path, "requirements"), i)
+        if "min_yield" in req and len(req) == 2:  # the joint and the yield: no limit
+            problems.append(Problem(join(at, "min_yield"), "needs a limit (max_error, ...)"))
         if req["joint"] not in joint_names:
+            known = ", ".join(joint_names)
             problems.append(
-                Problem(
-                    join(join(join(path, "requirements"), i), "joint"),
-                    f"unknown joint {req['joint']!r} (joints: {', '.join(joint_names)})",
-                )
+                Problem(join(at, "joint"), f"unknown joint {req['joint']!r} (joints: {known})")
             )
     if sc.get("ball") is not None and not has_robot:
         problems.append(Problem(join(path, "ball"), "contact needs a robot section"))
