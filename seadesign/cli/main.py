@@ -7,7 +7,7 @@ import gc
 
 import typer
 
-from seadesign.cli import check, codegen, schema, simulate, synth, verify
+from seadesign.cli import check, codegen, schema, simulate, sweep, synth, verify
 
 app = typer.Typer(
     name="seadesign",
@@ -26,6 +26,7 @@ app.command("synth")(synth.synth)
 app.command("simulate")(simulate.simulate)
 app.command("codegen")(codegen.codegen)
 app.command("verify")(verify.verify)
+app.command("sweep")(sweep.sweep)
 
 
 def run() -> None:

@@ -1,0 +1,197 @@
+"""``seadesign sweep SPEC --samples N``: a robustness campaign over the spec's uncertainty."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from seadesign.cli.common import err, guarded, single_threaded_blas, table
+
+
+class Progress:
+    """A progress bar on stderr: samples done, yield so far (every requirement met), time
+    left from the rate of this run's samples. On a terminal it redraws one line; otherwise it
+    prints a line at every tenth of the sweep (logs stay short)."""
+
+    def __init__(self, total: int, requirements: list[Any]) -> None:
+        self.total = total
+        self.requirements = requirements
+        self.start = time.perf_counter()
+        self.already = 0
+        self.passed = 0
+        self.counted = 0
+        self.tty = sys.stderr.isatty()
+        self._last_tenth = -1
+
+    def resumed(self, already: int) -> None:
+        self.already = already
+        if already:
+            err(f"resuming: {already} of {self.total} samples already in the stream")
+
+    def __call__(self, record: dict[str, Any], done: int) -> None:
+        from seadesign.verify.sweep.stats import sample_passes
+
+        self.counted += 1
+        self.passed += sample_passes(record, self.requirements)
+        new = done - self.already
+        elapsed = time.perf_counter() - self.start
+        left = (self.total - done) * elapsed / new if new else 0.0
+        width = 30
+        fill = int(width * done / self.total)
+        text = (
+            f"sweep [{'#' * fill}{'.' * (width - fill)}] {done}/{self.total}  yield so far "
+            f"{self.passed}/{self.counted}  {left:5.0f} s left"
+        )
+        if self.tty:
+            end = "\n" if done >= self.total else ""
+            sys.stderr.write(f"\r{text}{end}")
+            sys.stderr.flush()
+        elif (tenth := 10 * done // self.total) != self._last_tenth:
+            self._last_tenth = tenth
+            err(text)
+
+
+def select(spec: Any, scenario: list[str] | None, all_: bool) -> list[Any]:
+    """The scenarios a command runs: ``--all``, the named ones, or the only one."""
+    from seadesign.errors import Problem, SpecError
+
+    names = [sc.name for sc in spec.scenarios]
+    if not names:
+        raise SpecError([Problem("scenarios", "the spec defines no scenarios")], spec.source)
+    if scenario:
+        unknown = [n for n in scenario if n not in names]
+        if unknown:
+            raise SpecError(
+                [
+                    Problem(
+                        "--scenario",
+                        f"unknown scenario {', '.join(unknown)} (the spec has: {', '.join(names)})",
+                    )
+                ],
+                spec.source,
+            )
+        return [sc for sc in spec.scenarios if sc.name in scenario]
+    if all_ or len(names) == 1:
+        return list(spec.scenarios)
+    raise SpecError(
+        [Problem("--scenario", f"choose --scenario NAME or --all (scenarios: {', '.join(names)})")],
+        spec.source,
+    )
+
+
+def sweep(
+    spec: Annotated[
+        Path, typer.Argument(help="Spec file (YAML).", metavar="SPEC", show_default=False)
+    ],
+    samples: Annotated[
+        int, typer.Option("--samples", "-n", help="Number of plants to draw.", show_default=False)
+    ],
+    scenario: Annotated[
+        list[str] | None, typer.Option("--scenario", "-s", help="Scenario to run (repeatable).")
+    ] = None,
+    all_: Annotated[bool, typer.Option("--all", help="Run every scenario of the spec.")] = False,
+    json_out: Annotated[
+        Path | None,
+        typer.Option(
+            "--json",
+            help="Stream the samples here as JSON lines as they finish; a stream of the same "
+            "sweep (spec, seed, samples, scenarios) is resumed.",
+        ),
+    ] = None,
+    report: Annotated[
+        Path | None,
+        typer.Option(help="Write report.md, summary.json and the distributions' figures here."),
+    ] = None,
+    workers: Annotated[
+        int | None,
+        typer.Option(help="Local worker processes (default: one per core; 1: this process)."),
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            help="A Dask scheduler (tcp://HOST:PORT) to run the samples on (needs "
+            "seadesign[dask] here and seadesign on the workers)."
+        ),
+    ] = None,
+    seed: Annotated[
+        int | None, typer.Option(help="Seed of the campaign (default: the spec's actual.seed).")
+    ] = None,
+) -> None:
+    """Draw SAMPLES actual plants from SPEC's actual.uncertainty (and sensor-noise seeds), close
+    each around the compiled C controller on the chosen scenarios and report, per requirement,
+    the yield with its Wilson interval, the worst sample (re-run it with simulate --sample K)
+    and the parameters the metrics depend on most.
+
+    Exit codes: 0 the sweep ran (whatever its yields: verify --sweep gates them), 2 bad input
+    (options, spec, a stream of another sweep, an unreachable scheduler), 130 interrupted (the
+    stream keeps every finished sample)."""
+    single_threaded_blas()
+    with guarded():
+        from seadesign.errors import Problem, SpecError
+        from seadesign.spec.spec import load_spec
+
+        if samples <= 0:
+            raise SpecError([Problem("--samples", f"must be a positive integer, got {samples}")])
+        if workers is not None and workers <= 0:
+            raise SpecError([Problem("--workers", f"must be a positive integer, got {workers}")])
+        s = load_spec(spec)
+        chosen = select(s, scenario, all_)
+        from seadesign.sim.samples import uncertainty
+
+        uncertainty(s)
+        from seadesign.verify.sweep import campaign
+        from seadesign.verify.sweep.stats import requirements_of
+
+        seed_ = seed if seed is not None else int((s.data.get("actual") or {}).get("seed", 0))
+        bar = Progress(samples, requirements_of(chosen))
+        n_workers = workers if workers is not None else (os.cpu_count() or 1)
+        t0 = time.perf_counter()
+        c = campaign(s, chosen, samples, seed_, json_out, n_workers, scheduler, bar, bar.resumed)
+        wall = time.perf_counter() - t0
+        doc = c.summary
+        rows = []
+        for y in doc["requirements"]:
+            lo, hi = y["interval"]
+            w = y["worst"]
+            rows.append(
+                [
+                    f"{y['scenario']}.{y['joint']}",
+                    f"{y['passed']}/{y['samples']}",
+                    f"{100 * y['yield']:.1f} %",
+                    f"{100 * lo:.1f}-{100 * hi:.1f} %",
+                    "-" if y["min_yield"] is None else f"{y['min_yield']:g}",
+                    str(w["sample"]),
+                    "diverged" if w["ratio"] is None else f"{w['ratio']:.3g} x {w['limit']}",
+                ]
+            )
+        if rows:
+            print(
+                table(
+                    ["requirement", "passed", "yield", "95 % interval", "min", "worst", "at"],
+                    rows,
+                )
+            )
+        else:
+            print("the chosen scenarios have no requirements: no yields (metrics in the stream)")
+        a = doc["all_requirements"]
+        print(
+            f"all requirements: {a['passed']}/{doc['samples']} samples "
+            f"({100 * a['yield']:.1f} %), seed {seed_}"
+        )
+        for y in doc["requirements"]:
+            if "command" in y["worst"]:
+                print(f"worst of {y['scenario']}.{y['joint']}: {y['worst']['command']}")
+        err(f"sweep: {samples} samples x {len(chosen)} scenarios in {wall:.3g} s")
+        if report is not None:
+            from seadesign.outputs import write_files
+            from seadesign.verify.sweep.report import report_files
+
+            write_files(report, report_files(doc, c.records, c.requirements))
+            print(f"wrote {report / 'report.md'}")
+        if json_out is not None:
+            print(f"samples in {json_out}")
