@@ -54,14 +54,14 @@ scenarios:
       - {type: step, steps: [{time: 0.5, value: 0.5}, {time: 2.5, value: -0.2}], transition: 0.4}
     requirements:
       - {joint: joint1, max_error: 2.0e-3, rms_error: 1.0e-3, max_torque: 250.0,
-         max_saturation_time: 0.0}
+         max_saturation_time: 0.0, min_yield: 0.95}   # of the drawn plants (verify --sweep N)
   - name: tracking
     duration: 4.0
     settle: 1.0
     references:
       - {type: sine, amplitude: 0.5, frequency: 0.5, offset: 0.5, phase: -1.5707963}
     requirements:
-      - {joint: joint1, max_error: 1.0e-3, rms_error: 2.0e-4, max_torque: 250.0}
+      - {joint: joint1, max_error: 1.0e-3, rms_error: 2.0e-4, max_torque: 250.0, min_yield: 0.95}
   - name: force_soft
     duration: 4.0
     settle: 1.0

@@ -27,6 +27,14 @@ def verify(
     pil: Annotated[
         bool, typer.Option("--pil", help="Fail (not skip) without the Cortex-M toolchain/QEMU.")
     ] = False,
+    sweep: Annotated[
+        int | None,
+        typer.Option(
+            "--sweep",
+            help="Also sweep N drawn plants (seed: the spec's actual.seed) and gate each "
+            "requirement's yield on its min_yield (yield[scenario.joint]).",
+        ),
+    ] = None,
 ) -> None:
     """Verify a design end to end: re-checked certificates and law, generated C compiled strictly
     and under sanitizers, back-to-back and closed-loop SIL against the Python reference."""
@@ -55,7 +63,21 @@ def verify(
             import json
 
             doc, sha = json.loads(text), hashlib.sha256(text.encode()).hexdigest()
-        checks = run_verify(doc, sha, out, require_pil=pil)
+        if sweep is not None and sweep <= 0:
+            from seadesign.errors import Problem, SpecError
+
+            raise SpecError([Problem("--sweep", f"must be a positive integer, got {sweep}")])
+        yields = []
+        if sweep is not None:  # first: a spec without a min_yield is refused before the rest
+            import os
+
+            from seadesign.spec.spec import validate_spec
+            from seadesign.verify.sweep import yield_checks
+
+            s = validate_spec(doc["spec"], str(target))
+            seed = int((s.data.get("actual") or {}).get("seed", 0))
+            yields = yield_checks(s, sweep, seed, os.cpu_count() or 1)
+        checks = run_verify(doc, sha, out, require_pil=pil) + yields
         rows = [
             [
                 c.name,
