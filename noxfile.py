@@ -60,3 +60,4 @@ def bench(session: nox.Session) -> None:
     session.run(sys.executable, "bench/bench_cli.py", *session.posargs)
     session.run(sys.executable, "bench/bench_sim.py")
     session.run(sys.executable, "bench/bench_c.py")
+    session.run(sys.executable, "bench/bench_sweep.py")
