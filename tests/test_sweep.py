@@ -401,3 +401,18 @@ def test_job_pickles(short: Spec) -> None:
 
     job = task.prepare(short, list(short.scenarios), SEED)
     assert pickle.loads(pickle.dumps(job)).key == job.key
+
+
+def test_drawn_parameters_of_a_urdf_arm() -> None:
+    """planar3's arm comes from a URDF: a sample lists its bodies' drawn masses (kg) and the
+    factors on their inertia tensors, besides the actuators' values."""
+    from seadesign.sim.samples import drawn_parameters, sample_spec
+    from seadesign.spec.spec import load_spec
+
+    from .conftest import SPECS
+
+    spec = load_spec(SPECS / "planar3.yaml")
+    drawn = drawn_parameters(sample_spec(spec, 7, 0))
+    assert 1.8 <= drawn["shoulder.link_mass"] <= 2.2  # 2.0 kg +- 10 %
+    assert 0.8 <= drawn["wrist.link_inertia"] <= 1.2  # a factor, +- 20 %
+    assert 2.78 * 0.9 <= drawn["shoulder.motor_inertia"] <= 2.78 * 1.1

@@ -72,14 +72,20 @@ def drawn_parameters(spec: Spec) -> dict[str, float]:
     for i, j in enumerate(spec.joints):
         p = params[0] if robot else params[i]
         local = i if robot else 0
-        a, link = p.actuators[local], p.links[local]
+        a = p.actuators[local]
+        if p.urdf is not None:  # a URDF's bodies: their mass and inertia scales as drawn
+            ms, js = p.urdf.scales()
+            mass, inertia = p.urdf.bodies[local].mass * ms[local], js[local]
+        else:
+            mass, inertia = p.links[local].mass, p.links[local].inertia
         values: dict[str, Any] = {
             "motor_inertia": a.motor_inertia,
             "motor_damping": a.motor_damping,
             "stiffness": a.stiffness,
             "link_damping": a.link_damping,
-            "link_mass": link.mass if robot else None,
-            "link_inertia": link.inertia,
+            "link_mass": mass if robot else None,
+            # for a URDF link, the factor on its inertia tensor (the tensor has no one value)
+            "link_inertia": inertia,
         }
         for key in UNCERTAIN_KEYS:
             drawn = key not in explicit[i] or (robot and key in ("link_mass", "link_inertia"))
