@@ -61,3 +61,4 @@ def bench(session: nox.Session) -> None:
     session.run(sys.executable, "bench/bench_sim.py")
     session.run(sys.executable, "bench/bench_c.py")
     session.run(sys.executable, "bench/bench_sweep.py")
+    session.run(sys.executable, "bench/bench_mujoco.py")

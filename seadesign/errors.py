@@ -68,6 +68,13 @@ class OutputError(SeadesignError, OSError):
         return (type(self), (self.path, self.reason))
 
 
+class MissingDependencyError(SeadesignError, ImportError):
+    """An option needs an optional dependency that is not installed (exit code 2: a bad option
+    for this installation); the message names the extra that provides it."""
+
+    exit_code = EXIT_BAD_INPUT
+
+
 class ModelError(SpecError):
     """A joint's parameters give a model that cannot be trusted numerically (refused as input)."""
 

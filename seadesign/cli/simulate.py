@@ -60,6 +60,13 @@ def simulate(
     seed: Annotated[
         int | None, typer.Option(help="The sweep's seed (default: the spec's actual.seed).")
     ] = None,
+    plant: Annotated[
+        str,
+        typer.Option(
+            help="Physics engine of the plant: casadi (our model, RK4) or mujoco (the same "
+            "arm as a MuJoCo model; needs the extra seadesign[mujoco]; exit 2 without it).",
+        ),
+    ] = "casadi",
 ) -> None:
     """Simulate SPEC's scenarios on its actual plant (robot, payloads, friction, hysteresis,
     contact, sensors) with the primary controller (the arm-level design of robot.control on
@@ -67,8 +74,17 @@ def simulate(
     single_threaded_blas()
     with guarded():
         from seadesign.errors import Problem, SpecError
+        from seadesign.sim.simulate import PLANTS
         from seadesign.spec.spec import load_spec
 
+        if plant not in PLANTS:
+            raise SpecError(
+                [Problem("--plant", f"must be one of {', '.join(PLANTS)}, got {plant!r}")]
+            )
+        if plant == "mujoco":
+            from seadesign.sim.plants.mujoco_plant import require
+
+            require()
         s = load_spec(spec)
         if sample is not None:  # the spec with the sweep sample's seeds (sim.samples)
             from seadesign.sim.samples import sample_spec, uncertainty
@@ -110,7 +126,7 @@ def simulate(
 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            runs = run_scenarios(s, chosen, None, _progress, baselines)
+            runs = run_scenarios(s, chosen, None, _progress, baselines, plant)
         rows = []
         for r in runs:
             for j, m in r.metrics["joints"].items():
@@ -178,7 +194,7 @@ def simulate(
             err(
                 f"{r.scenario.name}/{r.result.controller}: {r.result.t[-1]:.3g} s simulated in "
                 f"{r.result.wall_time:.3g} s ({r.result.info['real_time_factor']:.3g}x real "
-                f"time, {r.result.plant_steps_per_sample} plant steps per sample)"
+                f"time, {r.result.plant_steps_per_sample} {plant} plant steps per sample)"
             )
         from seadesign.outputs import write_files
 

@@ -35,16 +35,34 @@ def verify(
             "requirement's yield on its min_yield (yield[scenario.joint]).",
         ),
     ] = None,
+    plant: Annotated[
+        str,
+        typer.Option(
+            help="Engine of the closed-loop checks (closed_loop, requirements): casadi or "
+            "mujoco (needs seadesign[mujoco]; exit 2 without it).",
+        ),
+    ] = "casadi",
 ) -> None:
     """Verify a design end to end: re-checked certificates and law, generated C compiled strictly
     and under sanitizers, back-to-back and closed-loop SIL against the Python reference."""
     single_threaded_blas()
     with guarded():
         from seadesign.embedded.codegen.load import load_design
+        from seadesign.errors import Problem, SpecError
         from seadesign.outputs import write_files
+        from seadesign.sim.simulate import PLANTS
         from seadesign.verify.formats import as_json
         from seadesign.verify.formats import junit as to_junit
         from seadesign.verify.gate import verify as run_verify
+
+        if plant not in PLANTS:
+            raise SpecError(
+                [Problem("--plant", f"must be one of {', '.join(PLANTS)}, got {plant!r}")]
+            )
+        if plant == "mujoco":
+            from seadesign.sim.plants.mujoco_plant import require
+
+            require()
 
         if target.suffix == ".json":
             doc, sha = load_design(target)
@@ -74,10 +92,10 @@ def verify(
             from seadesign.spec.spec import validate_spec
             from seadesign.verify.sweep import yield_checks
 
-            s = validate_spec(doc["spec"], str(target))
+            s = validate_spec(doc["spec"], str(target), doc.get("robot_urdf"))
             seed = int((s.data.get("actual") or {}).get("seed", 0))
             yields = yield_checks(s, sweep, seed, os.cpu_count() or 1)
-        checks = run_verify(doc, sha, out, require_pil=pil) + yields
+        checks = run_verify(doc, sha, out, require_pil=pil, plant=plant) + yields
         rows = [
             [
                 c.name,

@@ -132,27 +132,30 @@ def run_scenarios(
     controllers: Iterable[str] | None = None,
     progress: Callable[[str, float], None] | None = None,
     baselines: bool = False,
+    plant: str = "casadi",
 ) -> list[Run]:
     """Simulate every scenario with every controller (the plant is built once per scenario);
     ``controllers`` None: each scenario's ``scenario_controllers``. The primary controller's
     run, and the paper's law's where it runs beside an arm-level law, carry the coupled check
-    of the arm (``coupling.sampled_scan``)."""
+    of the arm (``coupling.sampled_scan``). ``plant``: the engine that integrates the arm
+    (``simulate.PLANTS``); the coupled check linearises the CasADi model either way."""
     designs = Designs(spec)
     runs = []
     for sc in scenarios:
         d = designs.for_scenario(sc)
-        plant = build_plant(d.spec, sc)
+        built = build_plant(d.spec, sc, plant)
         primary = primary_controller(spec, sc)
         names = scenario_controllers(spec, sc, baselines) if controllers is None else controllers
         checks: dict[str, Any] = {}  # the coupled check of the primary and of the paper's law
-        if len(plant.arms) == 1 and len(d.joints) > 1:
+        if len(built.arms) == 1 and len(d.joints) > 1:
             from seadesign.sim.coupling import linear_controller, sampled_scan, scenario_postures
 
             postures = scenario_postures(d.spec, sc, payload_range=True)
             for name in dict.fromkeys((primary, "proposed")):
                 if name == primary or name in names:
                     ctrl = linear_controller(d.spec, d, name, sc)
-                    checks[name] = sampled_scan(d.spec, ctrl, plant.arms[0], postures)
+                    model = built if plant == "casadi" else build_plant(d.spec, sc)
+                    checks[name] = sampled_scan(d.spec, ctrl, model.arms[0], postures)
         for name in names:
             ctrl = make_controller(name, d, sc)
             label = f"{sc.name}/{name}"
@@ -161,7 +164,7 @@ def run_scenarios(
                 if progress is not None:
                     progress(label, f)
 
-            res = simulate(d.spec, sc, ctrl, plant, report)
+            res = simulate(d.spec, sc, ctrl, built, report)
             runs.append(Run(sc, res, metrics(res), checks.get(name)))
     return runs
 

@@ -61,6 +61,11 @@ class Plant:
     joint_of_arm: tuple[tuple[int, ...], ...]  # joints (spec indices) of each arm
     stiffness: Array  # actual k per joint (for the actual spring torque)
     slots: tuple[PayloadSlot, ...]
+    engine: str = "casadi"  # PLANTS: the arms are ``Arm`` (casadi) or ``MujocoArm`` (mujoco)
+
+
+#: The physics engines a plant can be built with (``build_plant``).
+PLANTS = ("casadi", "mujoco")
 
 
 def actual_parameters(spec: Spec, ball: Ball | None, slots: tuple[PayloadSlot, ...]) -> Any:
@@ -142,7 +147,9 @@ def _friction(f: dict[str, Any] | None) -> Friction:
     return Friction(f["coulomb"], static, f["stribeck_velocity"], FRICTION_SMOOTHING)
 
 
-def build_plant(spec: Spec, sc: Scenario) -> Plant:
+def build_plant(spec: Spec, sc: Scenario, engine: str = "casadi") -> Plant:
+    """The scenario's actual plant, integrated by our CasADi model (``casadi``) or by MuJoCo
+    (``mujoco``, ``plants.mujoco_plant``: the same parameters as a MuJoCo model)."""
     slots = tuple(PayloadSlot(p.link, p.position) for p in sc.payloads)
     ball = None
     if sc.ball is not None:
@@ -156,14 +163,22 @@ def build_plant(spec: Spec, sc: Scenario) -> Plant:
                 normal_force_bound=_normal_force_bound(sc),
             )
     params = actual_parameters(spec, ball, slots)
-    arms = tuple(Arm(p, spec.sample_time, sc.substeps) for p in params)
+    if engine == "mujoco":
+        from seadesign.sim.plants.mujoco_plant import MujocoArm, require
+
+        require()
+        arms: tuple[Any, ...] = tuple(MujocoArm(p, spec.sample_time, sc.substeps) for p in params)
+    elif engine == "casadi":
+        arms = tuple(Arm(p, spec.sample_time, sc.substeps) for p in params)
+    else:
+        raise ValueError(f"unknown plant {engine!r} (expected one of {', '.join(PLANTS)})")
     joints = (
         (tuple(range(len(spec.joints))),)
         if len(arms) == 1 and spec.data.get("robot")
         else tuple((i,) for i in range(len(arms)))
     )
     k = np.concatenate([[a.stiffness for a in p.actuators] for p in params])
-    return Plant(arms=arms, joint_of_arm=joints, stiffness=k, slots=slots)
+    return Plant(arms=arms, joint_of_arm=joints, stiffness=k, slots=slots, engine=engine)
 
 
 #: The substep suggestion assumes this multiple of the largest contact-force reference as the
@@ -227,11 +242,16 @@ def _segment_arms(plant: Plant, act: Actuation, T: float) -> list[tuple[Arm, ...
         else:
             out.append(
                 tuple(
-                    Arm(a.params, length, max(1, math.ceil(a.substeps * length / T)))
+                    _resized(a, length, max(1, math.ceil(a.substeps * length / T)))
                     for a in plant.arms
                 )
             )
     return out
+
+
+def _resized(a: Any, dt: float, substeps: int) -> Any:
+    """The same plant arm stepping periods of ``dt`` (either engine)."""
+    return a.resized(dt, substeps) if hasattr(a, "resized") else Arm(a.params, dt, substeps)
 
 
 def simulate(

@@ -28,24 +28,28 @@ class Session:
     joint modes, the plant of each scenario, the Python closed loop of each scenario and the
     compiled controller's closed-loop metrics (for the requirements)."""
 
-    def __init__(self, spec: Spec) -> None:
+    def __init__(self, spec: Spec, plant: str = "casadi") -> None:
         from seadesign.sim.runs import Designs
 
         self.spec = spec
+        self.plant = plant  # the engine of the closed loops (``simulate.PLANTS``)
         self.designs = Designs(spec)
         self._setup: dict[str, tuple[Any, Any]] = {}
         self._python: dict[str, Any] = {}
         self._sampled: dict[int, Any] = {}
         self.c_metrics: dict[str, dict[str, Any]] = {}
 
-    def setup(self, sc: Any) -> tuple[Any, Any]:
-        """(design, plant) of a scenario."""
+    def setup(self, sc: Any, model: bool = False) -> tuple[Any, Any]:
+        """(design, plant) of a scenario: the session's engine, or (``model``) the CasADi
+        plant whatever the engine (for the checks that linearise it)."""
         from seadesign.sim.simulate import build_plant
 
-        if sc.name not in self._setup:
+        key = sc.name if not model or self.plant == "casadi" else f"{sc.name}/casadi"
+        if key not in self._setup:
             d = self.designs.for_scenario(sc)
-            self._setup[sc.name] = (d, build_plant(d.spec, sc))
-        return self._setup[sc.name]
+            engine = "casadi" if model else self.plant
+            self._setup[key] = (d, build_plant(d.spec, sc, engine))
+        return self._setup[key]
 
     def sampled(self, i: int, joint: Any) -> Any:
         """The sampled-loop certificate of joint ``i`` from its exported matrices (once)."""

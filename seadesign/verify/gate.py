@@ -70,14 +70,20 @@ from seadesign.verify.running_checks import check_running, check_sampled
 
 
 def verify(
-    doc: dict[str, Any], design_sha: str, out: Path | None = None, require_pil: bool = False
+    doc: dict[str, Any],
+    design_sha: str,
+    out: Path | None = None,
+    require_pil: bool = False,
+    plant: str = "casadi",
 ) -> list[Check]:
-    """Run every check on a design document; generated code goes to ``out`` (or a temp dir)."""
+    """Run every check on a design document; generated code goes to ``out`` (or a temp dir).
+    ``plant``: the engine of the closed loops (``closed_loop[...]``, ``requirements[...]``,
+    ``closed_loop[arm/float32]``); the coupled checks linearise the CasADi model."""
     warnings.simplefilter("ignore")
     spec = validate_spec(doc["spec"], "design.json", doc.get("robot_urdf"))
     name = spec.name
     checks: list[Check] = []
-    session = Session(spec)
+    session = Session(spec, plant)
     for i in range(len(spec.joints)):
         checks.append(timed(f"bound[{i}]", lambda i=i: check_bound(session, i)))
         checks.append(timed(f"certificate[{i}]", lambda i=i: check_certificate(doc, i, spec)))

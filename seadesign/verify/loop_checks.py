@@ -25,7 +25,7 @@ def check_coupled(session: Session, sc: Any) -> Check:
     from seadesign.sim.runs import primary_controller
     from seadesign.spec.arm_control import ArmControl
 
-    d, plant = session.setup(sc)
+    d, plant = session.setup(sc, model=True)
     spec = d.spec
     postures = scenario_postures(spec, sc, payload_range=True)
     primary = primary_controller(session.spec, sc)

@@ -1,0 +1,152 @@
+"""The MuJoCo plant (``seadesign.sim.plants.mujoco_plant``) against the CasADi plant, and the
+``--plant`` option with and without MuJoCo installed.
+
+Cross-check tolerances (planar3, its arm-level controller, both plants integrated by RK4 with
+the same substeps; measured differences in the comments). What differs between the engines:
+
+* joint friction: MuJoCo's ``frictionloss`` (a constraint: the joint sticks below the Coulomb
+  level) against the CasADi plant's tanh-smoothed law (it creeps below ``v_eps``); the
+  Stribeck excess is the same law in both, held over a substep in MuJoCo;
+* Dahl hysteresis: exact over each substep's rotor increment in MuJoCo, RK4 in CasADi;
+* contact: MuJoCo's soft constraint (calibrated to the static K delta; the damping holds up
+  to the ~1 % of the applied force the impedance lets through; friction a cone with a linear
+  sticking slope) against Kelvin-Voigt with tanh friction.
+
+Without friction and hysteresis the closed loops agree to 1.1e-6 rad (the encoders' quantum
+is 7.5e-7 rad): the rigid-body, spring, damping, gravity and payload models match.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+
+import numpy as np
+import pytest
+
+from seadesign.spec.spec import load_spec
+
+from .test_cli import SPECS, assert_no_traceback, invoke
+
+#: Regulation (4 s, payloads at 3 s): link angles, rad. Measured 2.0e-4 (the friction models
+#: around the reversals); a quarter of the requirement's 1e-2 rad would still be far above it.
+POSITION_ANGLE_TOL = 5e-4
+#: Force (force_soft, 5 s): link angles, rad (measured 9.3e-4: the tip's tangential creep under
+#: the tanh friction against MuJoCo's cone) and the normal contact force, N (measured 0.033 N of
+#: the 20 N reference: the contact models' damping and friction coupling).
+FORCE_ANGLE_TOL = 2.5e-3
+FORCE_NORMAL_TOL = 0.1
+#: Relative difference of the rms control errors (measured 0.5 % position, 5.5 % force).
+RMS_RTOL = 0.15
+#: A bench spec scenario for the command-line runs (4 s, no robot: one bench per joint).
+SCENARIO = "regulation"
+
+
+def _runs(name: str, duration: float) -> tuple[object, object]:
+    from seadesign.sim.runs import Designs, make_controller, primary_controller
+    from seadesign.sim.simulate import build_plant, simulate
+
+    spec = load_spec(SPECS / "planar3.yaml")
+    sc = next(s for s in spec.scenarios if s.name == name)
+    sc = dataclasses.replace(sc, duration=duration)
+    d = Designs(spec).for_scenario(sc)
+    out = []
+    for engine in ("casadi", "mujoco"):
+        ctrl = make_controller(primary_controller(spec, sc), d, sc)
+        out.append(simulate(d.spec, sc, ctrl, build_plant(d.spec, sc, engine)))
+    return out[0], out[1]
+
+
+def _rms(res: object) -> np.ndarray:
+    r = res  # SimulationResult
+    err = r.controlled - r.reference  # type: ignore[attr-defined]
+    return np.sqrt(np.mean(err[r.t > 1.0] ** 2, axis=0))  # type: ignore[attr-defined]
+
+
+needs_mujoco = pytest.mark.skipif(
+    "mujoco" not in sys.modules and __import__("importlib").util.find_spec("mujoco") is None,
+    reason="mujoco is not installed (pip install 'seadesign[mujoco]')",
+)
+
+
+@needs_mujoco
+def test_position_scenario_agrees() -> None:
+    a, b = _runs("regulation", 4.0)
+    diff = np.abs(a.x[:, 2::4] - b.x[:, 2::4]).max()  # type: ignore[attr-defined]
+    assert diff < POSITION_ANGLE_TOL
+    np.testing.assert_allclose(_rms(b), _rms(a), rtol=RMS_RTOL)
+
+
+@needs_mujoco
+def test_force_scenario_agrees() -> None:
+    a, b = _runs("force_soft", 5.0)
+    diff = np.abs(a.x[:, 2::4] - b.x[:, 2::4]).max()  # type: ignore[attr-defined]
+    assert diff < FORCE_ANGLE_TOL
+    fa, fb = a.contact_normal_force, b.contact_normal_force  # type: ignore[attr-defined]
+    assert np.abs(fa - fb).max() < FORCE_NORMAL_TOL
+    assert fb.max() > 19.0  # the 20 N step was reached on both
+    np.testing.assert_allclose(_rms(b), _rms(a), rtol=RMS_RTOL)
+
+
+@needs_mujoco
+def test_open_loop_without_friction_matches() -> None:
+    """Rigid bodies, springs, gravity and payloads alone: the engines agree to round-off."""
+    from seadesign.sim.plants import Actuator, ArmParameters, Link, PayloadSlot
+    from seadesign.sim.plants.arm import Arm
+    from seadesign.sim.plants.mujoco_plant import MujocoArm
+
+    p = ArmParameters(
+        links=(Link(0.4, 2.0, 0.2, 0.027), Link(0.35, 1.5, 0.175, 0.015)),
+        actuators=(Actuator(2.78, 15.0, 5000.0, 0.05), Actuator(1.5, 8.0, 3000.0, 0.03)),
+        payload_slots=(PayloadSlot(1, 0.35),),
+    )
+    arm, mj = Arm(p, 5e-4, 4), MujocoArm(p, 5e-4, 4)
+    q0 = np.array([0.3, -0.5])
+    xa, xm = arm.rest_state(q0), mj.rest_state(q0)
+    np.testing.assert_allclose(xm, xa, atol=1e-9)
+    u0, w = arm.holding_torque(q0), np.array([1.5])
+    for k in range(1000):
+        u = u0 + 5.0 * np.sin(0.01 * k) * np.array([1.0, -1.0])
+        pay = w if k >= 500 else None
+        xa, xm = arm.step(xa, u, pay), mj.step(xm, u, pay)
+    np.testing.assert_allclose(xm, xa, atol=1e-7)
+
+
+@needs_mujoco
+def test_cli_simulate_mujoco(tmp_path: object) -> None:
+    import json
+    from pathlib import Path
+
+    out = Path(str(tmp_path)) / "m.json"
+    r = invoke(
+        "simulate",
+        SPECS / "bench_scenarios.yaml",
+        "-s",
+        SCENARIO,
+        "--plant",
+        "mujoco",
+        "--json",
+        out,
+    )
+    assert r.exit_code == 0, r.stderr
+    assert "mujoco plant steps per sample" in r.stderr
+    assert json.loads(out.read_text())["scenarios"]
+
+
+def test_plant_mujoco_without_mujoco(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Without the package: a message naming the extra and exit 2, no traceback; the default
+    plant runs without it."""
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco raises ImportError
+    r = invoke("simulate", SPECS / "bench_scenarios.yaml", "-s", SCENARIO, "--plant", "mujoco")
+    assert r.exit_code == 2
+    assert "seadesign[mujoco]" in r.stderr
+    assert_no_traceback(r)
+    r = invoke("simulate", SPECS / "bench_scenarios.yaml", "-s", SCENARIO)
+    assert r.exit_code == 0, r.stderr
+
+
+def test_unknown_plant_is_refused() -> None:
+    r = invoke("simulate", SPECS / "bench_scenarios.yaml", "-s", SCENARIO, "--plant", "bullet")
+    assert r.exit_code == 2
+    assert "--plant" in r.stderr
+    assert_no_traceback(r)
