@@ -74,7 +74,7 @@ def simulate(
     single_threaded_blas()
     with guarded():
         from seadesign.errors import Problem, SpecError
-        from seadesign.sim.simulate import PLANTS
+        from seadesign.sim.plants.engines import PLANTS
         from seadesign.spec.spec import load_spec
 
         if plant not in PLANTS:

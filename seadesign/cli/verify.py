@@ -50,7 +50,7 @@ def verify(
         from seadesign.embedded.codegen.load import load_design
         from seadesign.errors import Problem, SpecError
         from seadesign.outputs import write_files
-        from seadesign.sim.simulate import PLANTS
+        from seadesign.sim.plants.engines import PLANTS
         from seadesign.verify.formats import as_json
         from seadesign.verify.formats import junit as to_junit
         from seadesign.verify.gate import verify as run_verify

@@ -36,6 +36,7 @@ from seadesign.sim.plants import (
     Link,
     PayloadSlot,
 )
+from seadesign.sim.plants.engines import make_arm, resized
 from seadesign.sim.sensors import SensorModel, Sensors
 from seadesign.spec.references import sample
 from seadesign.spec.scenarios import UNCERTAIN_KEYS, Scenario
@@ -62,10 +63,6 @@ class Plant:
     stiffness: Array  # actual k per joint (for the actual spring torque)
     slots: tuple[PayloadSlot, ...]
     engine: str = "casadi"  # PLANTS: the arms are ``Arm`` (casadi) or ``MujocoArm`` (mujoco)
-
-
-#: The physics engines a plant can be built with (``build_plant``).
-PLANTS = ("casadi", "mujoco")
 
 
 def actual_parameters(spec: Spec, ball: Ball | None, slots: tuple[PayloadSlot, ...]) -> Any:
@@ -163,15 +160,7 @@ def build_plant(spec: Spec, sc: Scenario, engine: str = "casadi") -> Plant:
                 normal_force_bound=_normal_force_bound(sc),
             )
     params = actual_parameters(spec, ball, slots)
-    if engine == "mujoco":
-        from seadesign.sim.plants.mujoco_plant import MujocoArm, require
-
-        require()
-        arms: tuple[Any, ...] = tuple(MujocoArm(p, spec.sample_time, sc.substeps) for p in params)
-    elif engine == "casadi":
-        arms = tuple(Arm(p, spec.sample_time, sc.substeps) for p in params)
-    else:
-        raise ValueError(f"unknown plant {engine!r} (expected one of {', '.join(PLANTS)})")
+    arms = tuple(make_arm(engine, p, spec.sample_time, sc.substeps) for p in params)
     joints = (
         (tuple(range(len(spec.joints))),)
         if len(arms) == 1 and spec.data.get("robot")
@@ -242,16 +231,11 @@ def _segment_arms(plant: Plant, act: Actuation, T: float) -> list[tuple[Arm, ...
         else:
             out.append(
                 tuple(
-                    _resized(a, length, max(1, math.ceil(a.substeps * length / T)))
+                    resized(a, length, max(1, math.ceil(a.substeps * length / T)))
                     for a in plant.arms
                 )
             )
     return out
-
-
-def _resized(a: Any, dt: float, substeps: int) -> Any:
-    """The same plant arm stepping periods of ``dt`` (either engine)."""
-    return a.resized(dt, substeps) if hasattr(a, "resized") else Arm(a.params, dt, substeps)
 
 
 def simulate(
