@@ -1,18 +1,10 @@
 """The SEA arm in MuJoCo: an independent physics engine behind the same interface as ``Arm``.
 
-The model is built programmatically (``mujoco.MjSpec``) from the same robot description as the
-CasADi plant, ``ArmParameters``, in MuJoCo's idioms:
+The model (``seadesign.sim.plants.mujoco_model``: links from ``robot.links`` or the URDF, one
+rotor, spring tendon and motor per SEA, payload bodies, the ball's contact pair) is built from
+the same ``ArmParameters`` as the CasADi plant. What MuJoCo has no element for is done here:
 
-* **links**: a chain of bodies in the x-y plane, each with a hinge about z (the relative link
-  angle qm), its mass at ``com`` along the body's x axis and its inertia about z; gravity along
-  -y. This is the only part a URDF would replace (``MjSpec.from_file`` gives the link bodies
-  and their hinges; ``add_sea`` then adds the actuators to the named joints).
-* **each SEA** (``add_sea``): a rotor body on the link's parent at the joint, with its own hinge
-  (qJ, same axis) whose ``armature`` is the motor inertia J and whose ``damping`` is bJ; a
-  fixed tendon ``qJ - qm`` with the spring's ``stiffness`` k (rest length 0); a ``motor``
-  actuator on the rotor hinge (ctrl = u, N m, unlimited: the controller saturates). The link
-  hinge carries the link damping bm.
-* **friction**: the Coulomb level Fc of each side as the hinge's ``frictionloss`` (MuJoCo's
+* **friction**: the Coulomb level Fc of each side is the hinge's ``frictionloss`` (MuJoCo's
   dry friction, a constraint: it sticks instead of creeping); the Stribeck excess ``(Fs - Fc)
   exp(-(v/vs)^2) tanh(v/v_eps)`` as ``qfrc_applied``, computed from the velocity at the start of
   every substep and held over it (MuJoCo has no Stribeck curve).
@@ -20,20 +12,19 @@ CasADi plant, ``ArmParameters``, in MuJoCo's idioms:
   applied on the rotor through ``qfrc_applied`` and tau_h is advanced after every substep by
   the exact solution of the Dahl law over the rotor's angle increment (rate independent:
   ``tau_h = s + (tau_h0 - s) exp(-sigma |dq| / tau_max)``, ``s = tau_max sign(dq)``).
-* **payloads**: one massless body per slot, welded to its link at ``distance`` (no joint); a
-  payload is attached by setting its ``body_mass`` at run time and ``mj_setConst`` (a point mass,
-  as in the CasADi plant; no rebuild, no weld constraint whose softness would add a mode).
-* **ball**: a sphere geom on the world and a sphere geom of ``tip_radius`` at the tip, one
-  explicit contact ``pair`` (condim 3, elliptic cone, friction coefficient mu). MuJoCo's soft
-  contact is not a spring in N/m: its force solves ``(A + R) f = a_ref - a0`` with ``a_ref = -b
-  v - k d r`` (impedance d, regulariser ``R = (1 - d)/d A_approx``). In statics ``f = k d r /
-  R``; so the pair's ``solref`` is set to direct stiffness/damping ``(-K R / d, -D R)`` with R
-  read from the engine (``efc_R``) while in contact: the static force is exactly the spec's
-  ``K delta`` and the damping's ``D delta'`` holds up to the ``A / R`` (~ d) share of the applied
-  force the soft constraint also resists. The friction rows' reference damping
-  (``solreffriction``) makes the sticking slope ``mu F_n / v_eps`` of the spec's regularised
-  law at the current normal force; beyond it MuJoCo's cone limits the tangential force at mu
-  F_n exactly (the CasADi plant's tanh approaches it smoothly).
+* **payloads**: a payload is attached by setting its slot body's ``body_mass`` at run time and
+  ``mj_setConst`` (a point mass, as in the CasADi plant; no rebuild, no weld constraint whose
+  softness would add a mode).
+* **contact**: MuJoCo's soft contact is not a spring in N/m: its force solves ``(A + R) f =
+  a_ref - a0`` with ``a_ref = -b v - k d r`` (impedance d, regulariser ``R = (1 - d)/d
+  A_approx``). In statics ``f = k d r / R``; so the pair's ``solref`` is set to direct
+  stiffness/damping ``(-K R / d, -D R)`` with R read from the engine (``efc_R``) while in
+  contact: the static force is exactly the spec's ``K delta`` and the damping's ``D delta'``
+  holds up to the ``A / R`` (~ d) share of the applied force the soft constraint also resists.
+  The friction rows' reference damping (``solreffriction``) makes the sticking slope ``mu F_n /
+  v_eps`` of the spec's regularised law at the current normal force; beyond it MuJoCo's cone
+  limits the tangential force at mu F_n exactly (the CasADi plant's tanh approaches it
+  smoothly). Contact forces are reported in the plane of contact (x-y, or x-z for a URDF).
 
 State, input and payload vectors are the CasADi plant's: ``x = [qJ, qJ', qm, qm', tau_h]`` (n
 each), ``u`` (n motor torques, held over each ``step``), ``w`` (one mass per payload slot).
@@ -44,33 +35,23 @@ MuJoCo's own order of joints follows its body tree, so every access goes through
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from seadesign.sim.plants.parameters import Actuator, ArmParameters, Friction
+from seadesign.sim.plants.mujoco_model import (
+    CONTACT_IMPEDANCE,
+    DEFAULT_INTEGRATOR,
+    INTEGRATORS,
+    TINY_INERTIA,
+    build_spec,
+)
+from seadesign.sim.plants.parameters import ArmParameters, Friction
 
 Array = NDArray[np.float64]
 
-#: Integrators by name; ``rk4`` (default) matches the CasADi plant's integrator, so that a
-#: comparison sees the engines' models (contact, friction) and not their integration error.
-INTEGRATORS = ("rk4", "implicitfast", "euler")
-DEFAULT_INTEGRATOR = "rk4"
-
-#: Contact impedance d (solimp dmin = dmax): the share of the reference acceleration the soft
-#: contact imposes. Small: the force is the spring-damper law of ``a_ref`` (through ``R``)
-#: and only ~d of the arm's applied force enters it directly (see the module docstring).
-CONTACT_IMPEDANCE = 0.01
-
-#: A body with a hinge needs positive mass and inertia in MuJoCo: these stand in for zero (the
-#: rotor bodies, whose inertia is the hinge's armature, and massless bench links).
-TINY_MASS = 1e-9
-TINY_INERTIA = 1e-12
-
-#: The tip's sphere when the spec's tip has no radius (the ball's radius shrinks by as much).
-TINY_RADIUS = 1e-6
+__all__ = ["DEFAULT_INTEGRATOR", "INTEGRATORS", "MujocoArm", "available", "require"]
 
 
 def available() -> bool:
@@ -91,122 +72,6 @@ def require() -> None:
             "the MuJoCo plant needs the mujoco package: pip install 'seadesign[mujoco]' "
             "(or choose --plant casadi, the default)"
         )
-
-
-@dataclass(frozen=True)
-class Layout:
-    """Names in the MuJoCo model of one SEA arm, base to tip."""
-
-    links: tuple[str, ...]  # link hinges (qm)
-    rotors: tuple[str, ...]  # rotor hinges (qJ)
-    payloads: tuple[str, ...]  # payload bodies, in slot order
-    tip: str  # tip body
-    contact: str | None  # the ball/tip pair
-
-
-def add_sea(spec: Any, parent: Any, at: ArrayLike, link_joint: str, a: Actuator, i: int) -> str:
-    """Add the SEA of one joint to ``spec``: a rotor body on ``parent`` at ``at`` (the joint's
-    position in the parent's frame) with a hinge about z of armature J and damping bJ, a fixed
-    tendon ``rotor - link`` of stiffness k, and a motor on the rotor. Returns the rotor hinge's
-    name. (For a URDF robot the link hinges come from the file; this part is the same.)"""
-    import mujoco
-
-    rotor = parent.add_body(name=f"rotor{i}", pos=list(np.asarray(at, dtype=float)))
-    rotor.mass = TINY_MASS
-    rotor.inertia = [TINY_INERTIA] * 3
-    rotor.explicitinertial = True
-    # A tiny non-colliding geom keeps the explicit inertial if the model is written as XML.
-    rotor.add_geom(
-        type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[1e-3, 0, 0], contype=0, conaffinity=0, mass=0
-    )
-    name = f"motor{i}"
-    j = rotor.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1])
-    j.armature = a.motor_inertia
-    j.damping = [a.motor_damping, 0, 0]
-    t = spec.add_tendon(name=f"spring{i}")
-    t.stiffness = [a.stiffness, 0, 0]
-    t.springlength = [0.0, 0.0]
-    t.wrap_joint(name, 1.0)
-    t.wrap_joint(link_joint, -1.0)
-    act = spec.add_actuator(name=f"u{i}", target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-    act.set_to_motor()
-    return name
-
-
-def build_spec(p: ArmParameters, integrator: str = DEFAULT_INTEGRATOR) -> tuple[Any, Layout]:
-    """The MjSpec of the planar SEA arm ``p`` and the names of its parts."""
-    import mujoco
-
-    if integrator not in INTEGRATORS:
-        raise ValueError(f"integrator must be one of {', '.join(INTEGRATORS)}, got {integrator!r}")
-    spec = mujoco.MjSpec()
-    spec.modelname = "sea_arm"
-    spec.option.gravity = [0.0, -p.gravity, 0.0]
-    spec.option.integrator = {
-        "rk4": mujoco.mjtIntegrator.mjINT_RK4,
-        "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
-        "euler": mujoco.mjtIntegrator.mjINT_EULER,
-    }[integrator]
-    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-    spec.option.tolerance = 1e-10
-    links, rotors, payloads = [], [], []
-    parent, at = spec.worldbody, [0.0, 0.0, 0.0]
-    bodies = []
-    for i, (lk, a) in enumerate(zip(p.links, p.actuators, strict=True)):
-        body = parent.add_body(name=f"link{i}", pos=at)
-        body.mass = max(lk.mass, TINY_MASS)
-        izz = max(lk.inertia, TINY_INERTIA)
-        body.inertia = [izz, izz, izz]
-        body.ipos = [lk.com, 0.0, 0.0]
-        body.explicitinertial = True
-        name = f"joint{i}"
-        j = body.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1])
-        j.damping = [a.link_damping, 0, 0]
-        j.frictionloss = p.link_friction[i].coulomb
-        links.append(name)
-        rotors.append(add_sea(spec, parent, at, name, a, i))
-        spec.joint(rotors[-1]).frictionloss = p.motor_friction[i].coulomb
-        bodies.append(body)
-        parent, at = body, [lk.length, 0.0, 0.0]
-    for s, slot in enumerate(p.payload_slots):
-        b = bodies[slot.link].add_body(name=f"payload{s}", pos=[slot.distance, 0.0, 0.0])
-        b.mass = 0.0
-        b.inertia = [0.0, 0.0, 0.0]
-        b.ipos = [0.0, 0.0, 0.0]
-        b.explicitinertial = True
-        payloads.append(b.name)
-    tip = bodies[-1]
-    contact = None
-    if p.ball is not None:
-        ball = p.ball
-        r = p.tip_radius if p.tip_radius > 0.0 else TINY_RADIUS
-        R = ball.radius + p.tip_radius - r
-        tip.add_geom(
-            name="tip",
-            type=mujoco.mjtGeom.mjGEOM_SPHERE,
-            size=[r, 0, 0],
-            pos=[p.links[-1].length, 0.0, 0.0],
-            contype=0,
-            conaffinity=0,
-            mass=0,
-        )
-        spec.worldbody.add_geom(
-            name="ball",
-            type=mujoco.mjtGeom.mjGEOM_SPHERE,
-            size=[R, 0, 0],
-            pos=[ball.x, ball.y, 0.0],
-            contype=0,
-            conaffinity=0,
-        )
-        pair = spec.add_pair(name="contact", geomname1="ball", geomname2="tip")
-        pair.condim = 3 if ball.has_friction else 1
-        pair.friction = [ball.friction, ball.friction, 0.0, 0.0, 0.0]
-        d = CONTACT_IMPEDANCE
-        pair.solimp = [d, d, 0.001, 0.5, 2.0]
-        # Placeholders: calibrated against the engine's regulariser on first contact.
-        pair.solref = [-ball.stiffness, -ball.damping]
-        contact = "contact"
-    return spec, Layout(tuple(links), tuple(rotors), tuple(payloads), tip.name, contact)
 
 
 class _StribeckExcess:
@@ -288,6 +153,9 @@ class MujocoArm:
         self._h_on = np.array([h.active for h in params.hysteresis])
         self._force6 = np.zeros(6)
         self._calibrated: float | None = None  # the regulariser R the pair's solref is set for
+        # World axes of the plane of contact (x-y for a planar chain, x-z for a URDF arm).
+        self._plane = [0, 1] if params.urdf is None else [0, 2]
+        self._ball_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ball")
 
     def __reduce__(self) -> tuple[type[MujocoArm], tuple[ArmParameters, float, int, str]]:
         return (MujocoArm, (self.params, self.dt, self.substeps, self.integrator))
@@ -428,7 +296,8 @@ class MujocoArm:
         return np.array(d.qfrc_inverse[self._vm], dtype=np.float64)
 
     def contact_forces(self, states: ArrayLike) -> Array:
-        """The force of the ball on the tip (world x, y; N) at every row of ``states`` (N, 5n),
+        """The force of the ball on the tip (in the plane of contact: world x, y of a planar
+        chain, x, z of a URDF arm; N) at every row of ``states`` (N, 5n),
         MuJoCo's contact force at that state (no payload)."""
         X = np.asarray(states, dtype=np.float64)
         out = np.zeros((X.shape[0], 2))
@@ -445,8 +314,11 @@ class MujocoArm:
                 self._calibrate(d)
                 mj.mj_forward(m, d)
                 mj.mj_contactForce(m, d, 0, self._force6)
-                frame = d.contact[0].frame.reshape(3, 3)
-                out[i] = (frame.T @ self._force6[:3])[:2]
+                c = d.contact[0]
+                # The force of geom 1 on geom 2 along the frame's normal (geom 1 to 2); MuJoCo
+                # may order the pair by geom type (tip first against a capsule).
+                sign = 1.0 if c.geom[0] == self._ball_geom else -1.0
+                out[i] = sign * (c.frame.reshape(3, 3).T @ self._force6[:3])[self._plane]
         return out
 
     def measurement(self, x: ArrayLike) -> Array:

@@ -79,9 +79,11 @@ def tip_jacobian(p: ArmParameters, q: ca.SX) -> ca.SX:
     return J[:, 6:]
 
 
-def _slot_point(
+def slot_point(
     p: ArmParameters, link: int, distance: float, offset: tuple[float, ...]
 ) -> list[float]:
+    """A payload slot's point in the frame of joint ``link``'s child link: ``distance`` along
+    the link's segment plus ``offset``."""
     assert p.urdf is not None
     seg = p.urdf.segments[link]
     length = math.sqrt(sum(c * c for c in seg))
@@ -116,7 +118,7 @@ def chain(
         up = ca.DM([0.0, 0.0, p.gravity])
         Mp, hp = ca.SX.zeros(n, n), ca.SX.zeros(n)
         for s, slot in enumerate(p.payload_slots):
-            pos = _world(p, slot.link, _slot_point(p, slot.link, slot.distance, slot.offset), qs)
+            pos = _world(p, slot.link, slot_point(p, slot.link, slot.distance, slot.offset), qs)
             Jb = ca.jacobian(pos, qs)
             acc = ca.jtimes(Jb @ vs, qs, vs)
             Mp = Mp + w[s] * (Jb.T @ Jb)
@@ -148,6 +150,6 @@ def potential(p: ArmParameters, q: ca.SX, w: ca.SX) -> ca.SX:
         V = (
             V
             + w[s]
-            * _world(p, slot.link, _slot_point(p, slot.link, slot.distance, slot.offset), q)[2]
+            * _world(p, slot.link, slot_point(p, slot.link, slot.distance, slot.offset), q)[2]
         )
     return p.gravity * V
