@@ -1,7 +1,8 @@
 """The MuJoCo plant (``seadesign.sim.plants.mujoco_plant``) against the CasADi plant, and the
 ``--plant`` option with and without MuJoCo installed.
 
-Cross-check tolerances (planar3, its arm-level controller, both plants integrated by RK4 with
+Cross-check tolerances (planar3 both as its URDF and as a planar ``robot.links`` chain of the
+same values, its arm-level controller, both plants integrated by RK4 with
 the same substeps; measured differences in the comments). What differs between the engines:
 
 * joint friction: MuJoCo's ``frictionloss`` (a constraint: the joint sticks below the Coulomb
@@ -24,8 +25,9 @@ import sys
 import numpy as np
 import pytest
 
-from seadesign.spec.spec import load_spec
+from seadesign.spec.spec import Spec, load_spec, validate_spec
 
+from .conftest import spec_data
 from .test_cli import SPECS, assert_no_traceback, invoke
 
 #: Regulation (4 s, payloads at 3 s): link angles, rad. Measured 2.0e-4 (the friction models
@@ -36,17 +38,39 @@ POSITION_ANGLE_TOL = 5e-4
 #: the 20 N reference: the contact models' damping and friction coupling).
 FORCE_ANGLE_TOL = 2.5e-3
 FORCE_NORMAL_TOL = 0.1
-#: Relative difference of the rms control errors (measured 0.5 % position, 5.5 % force).
+#: Relative difference of the rms control errors (measured 0.4 % position, 7.3 % force).
 RMS_RTOL = 0.15
 #: A bench spec scenario for the command-line runs (4 s, no robot: one bench per joint).
 SCENARIO = "regulation"
 
 
-def _runs(name: str, duration: float) -> tuple[object, object]:
+#: planar3's links as a planar chain (``robot.links``): the values of its URDF
+#: (specs/robots/planar3.urdf), so both robot forms run the same arm.
+PLANAR3_LINKS = [
+    {"length": 0.40, "mass": 2.0, "com": 0.200, "inertia": 0.026667},
+    {"length": 0.35, "mass": 1.5, "com": 0.175, "inertia": 0.015313},
+    {"length": 0.30, "mass": 1.0, "com": 0.150, "inertia": 0.007500},
+]
+
+#: The robot forms: the bundled spec's URDF (MuJoCo loads the file) and the planar chain.
+ROBOTS = ("urdf", "links")
+
+
+def _planar3(robot: str) -> Spec:
+    if robot == "urdf":
+        return load_spec(SPECS / "planar3.yaml")
+    data = spec_data("planar3")
+    for key in ("urdf", "base_link", "tip_link"):
+        del data["robot"][key]
+    data["robot"]["links"] = PLANAR3_LINKS
+    return validate_spec(data, str(SPECS / "planar3.yaml"))
+
+
+def _runs(name: str, duration: float, robot: str = "urdf") -> tuple[object, object]:
     from seadesign.sim.runs import Designs, make_controller, primary_controller
     from seadesign.sim.simulate import build_plant, simulate
 
-    spec = load_spec(SPECS / "planar3.yaml")
+    spec = _planar3(robot)
     sc = next(s for s in spec.scenarios if s.name == name)
     sc = dataclasses.replace(sc, duration=duration)
     d = Designs(spec).for_scenario(sc)
@@ -70,16 +94,18 @@ needs_mujoco = pytest.mark.skipif(
 
 
 @needs_mujoco
-def test_position_scenario_agrees() -> None:
-    a, b = _runs("regulation", 4.0)
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_position_scenario_agrees(robot: str) -> None:
+    a, b = _runs("regulation", 4.0, robot)
     diff = np.abs(a.x[:, 2::4] - b.x[:, 2::4]).max()  # type: ignore[attr-defined]
     assert diff < POSITION_ANGLE_TOL
     np.testing.assert_allclose(_rms(b), _rms(a), rtol=RMS_RTOL)
 
 
 @needs_mujoco
-def test_force_scenario_agrees() -> None:
-    a, b = _runs("force_soft", 5.0)
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_force_scenario_agrees(robot: str) -> None:
+    a, b = _runs("force_soft", 5.0, robot)
     diff = np.abs(a.x[:, 2::4] - b.x[:, 2::4]).max()  # type: ignore[attr-defined]
     assert diff < FORCE_ANGLE_TOL
     fa, fb = a.contact_normal_force, b.contact_normal_force  # type: ignore[attr-defined]
@@ -107,6 +133,39 @@ def test_open_loop_without_friction_matches() -> None:
     u0, w = arm.holding_torque(q0), np.array([1.5])
     for k in range(1000):
         u = u0 + 5.0 * np.sin(0.01 * k) * np.array([1.0, -1.0])
+        pay = w if k >= 500 else None
+        xa, xm = arm.step(xa, u, pay), mj.step(xm, u, pay)
+    np.testing.assert_allclose(xm, xa, atol=1e-7)
+
+
+@needs_mujoco
+def test_open_loop_urdf_without_friction_matches() -> None:
+    """The same for planar3's URDF as MuJoCo loads it, with its masses and inertias scaled and
+    a payload off the link's line (measured 4e-9 rad)."""
+    from seadesign.sim.plants import Actuator, ArmParameters, PayloadSlot
+    from seadesign.sim.plants.arm import Arm
+    from seadesign.sim.plants.mujoco_plant import MujocoArm
+
+    robot = load_spec(SPECS / "planar3.yaml").urdf
+    assert robot is not None
+    robot = dataclasses.replace(robot, mass_scale=(1.1, 0.9, 1.2), inertia_scale=(0.95, 1.05, 1.1))
+    p = ArmParameters(
+        links=(),
+        urdf=robot,
+        actuators=(
+            Actuator(2.78, 15.0, 5000.0, 0.05),
+            Actuator(1.5, 8.0, 3000.0, 0.03),
+            Actuator(0.8, 5.0, 2000.0, 0.02),
+        ),
+        payload_slots=(PayloadSlot(1, 0.35), PayloadSlot(2, 0.1, (0.0, 0.0, 0.05))),
+    )
+    arm, mj = Arm(p, 5e-4, 4), MujocoArm(p, 5e-4, 4)
+    q0 = np.array([0.3, -0.5, 0.4])
+    xa, xm = arm.rest_state(q0), mj.rest_state(q0)
+    np.testing.assert_allclose(xm, xa, atol=1e-9)
+    u0, w = arm.holding_torque(q0), np.array([1.5, 0.7])
+    for k in range(1000):
+        u = u0 + 5.0 * np.sin(0.01 * k) * np.array([1.0, -1.0, 0.5])
         pay = w if k >= 500 else None
         xa, xm = arm.step(xa, u, pay), mj.step(xm, u, pay)
     np.testing.assert_allclose(xm, xa, atol=1e-7)
