@@ -136,17 +136,9 @@ def test_a_sample_changes_only_the_seeds(short: Spec) -> None:
     # The spec's own draw is the one it always had; samples differ from it and each other.
     assert drawn_parameters(short) != drawn_parameters(a)
     assert drawn_parameters(sample_spec(short, SEED, 4)) != drawn_parameters(a)
-    assert set(drawn_parameters(a)) == {
-        f"joint1.{k}"
-        for k in (
-            "motor_inertia",
-            "motor_damping",
-            "stiffness",
-            "link_damping",
-            "link_mass",
-            "link_inertia",
-        )
-    }
+    from seadesign.spec.scenarios import UNCERTAIN_KEYS
+
+    assert set(drawn_parameters(a)) == {f"joint1.{k}" for k in UNCERTAIN_KEYS}
 
 
 # -- local, Dask, resume ------------------------------------------------------------------------

@@ -134,15 +134,8 @@ class Arm:
 
     def __init__(self, params: ArmParameters, dt: float, substeps: int | None = None) -> None:
         """``substeps`` RK4 steps per ``dt``; None = ``suggest_substeps(params, dt)``."""
-        if not (math.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"dt must be finite and > 0, got {dt!r}")
-        if substeps is None:
-            substeps = Arm.suggest_substeps(params, dt)
-        if int(substeps) != substeps or substeps < 1:
-            raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
         self.params = params
-        self.dt = float(dt)
-        self.substeps = int(substeps)
+        self.dt, self.substeps = Arm.period(params, dt, substeps)
         self._sym: ArmSymbolic = build_arm(params)
         n, P = params.n_joints, params.n_payloads
         self._step_fn = compiled(rk4_step(self._sym, self.dt, self.substeps))
@@ -331,6 +324,18 @@ class Arm:
                         Af[rows, cols_v] -= slope * np.linalg.solve(M, np.outer(c, c))
                         yield np.linalg.eigvals(Af).astype(np.complex128), True
             yield np.linalg.eigvals(A).astype(np.complex128), False
+
+    @staticmethod
+    def period(params: ArmParameters, dt: float, substeps: int | None) -> tuple[float, int]:
+        """``(dt, substeps)`` checked (``dt`` finite and > 0, ``substeps`` an integer >= 1;
+        None: ``suggest_substeps``): the sampling of any plant of ``params``."""
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt must be finite and > 0, got {dt!r}")
+        if substeps is None:
+            substeps = Arm.suggest_substeps(params, dt)
+        if int(substeps) != substeps or substeps < 1:
+            raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+        return float(dt), int(substeps)
 
     @staticmethod
     def fastest_mode(params: ArmParameters) -> float:

@@ -34,7 +34,6 @@ MuJoCo's own order of joints follows its body tree, so every access goes through
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -112,17 +111,10 @@ class MujocoArm:
     ) -> None:
         import mujoco
 
-        if not (math.isfinite(dt) and dt > 0.0):
-            raise ValueError(f"dt must be finite and > 0, got {dt!r}")
-        if substeps is None:
-            from seadesign.sim.plants.arm import Arm
+        from seadesign.sim.plants.arm import Arm
 
-            substeps = Arm.suggest_substeps(params, dt)
-        if int(substeps) != substeps or substeps < 1:
-            raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
         self.params = params
-        self.dt = float(dt)
-        self.substeps = int(substeps)
+        self.dt, self.substeps = Arm.period(params, dt, substeps)
         self.integrator = integrator
         self._mj = mujoco
         spec, self.layout = build_spec(params, integrator)
