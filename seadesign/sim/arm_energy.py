@@ -203,10 +203,10 @@ def _certify(
     box: list[tuple[float, float]],
     everywhere: bool,
 ) -> EnergyCertificate:
-    from seadesign.sim.plants.symbolic import build_arm
+    from seadesign.sim.plants.symbolic import gravity_stiffness
 
     n, nb = len(Ks), len(lo)
-    G_of = build_arm(arm).gravity_stiffness
+    G_of = gravity_stiffness(arm)
     W = abs(gravity) * float(np.sum(np.maximum(np.abs(lo), np.abs(hi)) * reach))
     enumerate_vertices = 2**nb <= ENERGY_MAX_VERTICES
     vertices = (

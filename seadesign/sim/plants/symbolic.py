@@ -287,6 +287,15 @@ def _potential(p: ArmParameters, pose: _Pose, w: ca.SX) -> ca.SX:
     )
 
 
+@lru_cache(maxsize=16)
+def gravity_stiffness(p: ArmParameters) -> ca.Function:
+    """``(q, w) -> dg/dq``, the Hessian of the potential, alone: what the energy certificate
+    evaluates on a grid, without deriving the arm's other Functions (``build_arm``)."""
+    q, w = ca.SX.sym("q", p.n_joints), ca.SX.sym("w", p.n_payloads)
+    V = _potential(p, _pose(p, q, ca.SX.zeros(p.n_joints)), w)
+    return ca.Function("arm_G", [q, w], [ca.hessian(V, q)[0]], ["q", "w"], ["G"])
+
+
 def _contact_force(p: ArmParameters, pose: _Pose) -> tuple[Vec, ca.SX | None]:
     """Force of the ball on the tip (Kelvin-Voigt along the outward normal, pushing only, plus
     regularised Coulomb friction along the tangent) and the friction's moment on the last link

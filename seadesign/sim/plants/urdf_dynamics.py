@@ -22,6 +22,7 @@ adam is imported only here, when a URDF arm is built (its import takes ~0.3-0.8 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from functools import lru_cache
 from typing import TYPE_CHECKING, Any
@@ -50,10 +51,30 @@ def _base() -> ca.SX:
     return ca.SX.eye(4)
 
 
+@lru_cache(maxsize=64)
+def _functions(robot: UrdfRobot, gravity: float, link: str) -> ca.Function:
+    """``q -> (T, J)``: the 4x4 world pose of ``link`` and its 6 x n Jacobian, adam's graph
+    built once per link (building it is Python-level work, ~4 ms a call; the arm's Functions
+    ask for the same frames many times) and then expanded at each use."""
+    kd = kindyn(robot, gravity)
+    q = ca.SX.sym("q", robot.n)
+    T = kd.forward_kinematics(link, _base(), q)
+    J = kd.jacobian(link, _base(), q)[:, 6:]
+    return ca.Function("urdf_frame", [q], [T, J])
+
+
+def _kinematic(robot: UrdfRobot) -> UrdfRobot:
+    """The robot without its mass and inertia scales: its kinematics, shared by every scaled
+    copy (a drawn plant, the energy certificate's massless arm)."""
+    if not robot.mass_scale and not robot.inertia_scale:
+        return robot
+    return dataclasses.replace(robot, mass_scale=(), inertia_scale=())
+
+
 def frame(p: ArmParameters, link: str, q: ca.SX) -> ca.SX:
     """The 4x4 world pose of ``link`` at ``q``."""
     assert p.urdf is not None
-    T: ca.SX = kindyn(p.urdf, p.gravity).forward_kinematics(link, _base(), q)
+    T: ca.SX = _functions(_kinematic(p.urdf), p.gravity, link)(q)[0]
     return T
 
 
@@ -75,8 +96,8 @@ def pose(p: ArmParameters, q: ca.SX, v: ca.SX) -> tuple[list[Vec], ca.SX, Vec]:
 def tip_jacobian(p: ArmParameters, q: ca.SX) -> ca.SX:
     """The tip link's 6 x n Jacobian (linear world velocity, then angular)."""
     assert p.urdf is not None
-    J: ca.SX = kindyn(p.urdf, p.gravity).jacobian(p.urdf.tip_link, _base(), q)
-    return J[:, 6:]
+    J: ca.SX = _functions(_kinematic(p.urdf), p.gravity, p.urdf.tip_link)(q)[1]
+    return J
 
 
 def slot_point(
