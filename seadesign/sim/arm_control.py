@@ -11,7 +11,8 @@ nominal arm is the spec's links with the nominal actuators and one lumped tip ma
                                                                       on the first step)
     u0     = tau_L + Kf e + (Kp - Kf) e_f+ + Kd (th_d' - th') + J / (1 + Kt) th_d'' + bJ th_d'
     u      = (1 + Kt) u0 - Kt k (th - q) + J dhat_m
-             - J (alpha v + beta M0(q; m)^-1 (k v)),  v = th' - q',   clipped to the torque limit
+             - J (alpha v + beta M0(q; m)^-1 (k v)),  v = th' - q' - (th_d' - q_d'),
+                                                      clipped to the torque limit
     tau_I' = Ki (q_d - q)                          (held while the joint saturates)
     m'     = gamma phi^T rho_f / phi^T phi,  phi = dg0/dm (q),
     rho    = k (th - q) - (tau_d - g0(q_d) + g0(q)),  rho_f = rho low-passed at w_f
@@ -31,7 +32,10 @@ nominal arm is the spec's links with the nominal actuators and one lumped tip ma
   spring and PD in series (a standard linear solid, ~20 rad/s on planar3), which a stiff PD
   leaves at damping 0.045, and keeps ``Kp`` against a payload's static load.
 * ``alpha``/``beta`` inject Rayleigh damping into the links through the motors: above the motor
-  modes the motor is a double integrator, so the torque ``-J D v`` (``v = tau_s' / k``) moves
+  modes the motor is a double integrator, so the torque ``-J D v`` (``v`` the springs'
+  deflection rate ``tau_s' / k`` less the one the reference plans, ``tau_d' / k``: the
+  feedforward's own winding of the springs is not damped, which on a drawn plant whose wrist
+  clips at the last step cut the peak error from 21.6 to 18.3 mrad) moves
   it by ``D v / s^2`` and the springs press on the links with ``-k D (th' - q') / s^2``, which
   at a link mode acts as a joint-space damping ``alpha M0 + beta K``: damping ratio ``alpha /
   (2 w) + beta w / 2`` on every coupled link mode, whatever its shape (Rayleigh, Theory of
@@ -238,7 +242,9 @@ def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], ca.Functi
     if g.alpha > 0.0 or g.beta > 0.0:  # Rayleigh link damping through the motors
         from seadesign.sim.plants.symbolic import build_arm
 
-        v = dth - y[3::4]  # the springs' deflection rate, tau_s' / k
+        # the springs' deflection rate, tau_s' / k, against the one the reference plans
+        # (tau_d' / k): the feedforward's own winding of the springs is not damped
+        v = dth - y[3::4] - (dthd - dqd)
         M0 = build_arm(nominal_arm(spec)).mass_matrix(q, m)
         raw = raw - J * (g.alpha * v + g.beta * ca.solve(M0, k * v))
     # Clipped to each joint's limit (a joint without one is not clipped, and its integral is
