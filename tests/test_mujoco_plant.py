@@ -209,3 +209,23 @@ def test_unknown_plant_is_refused() -> None:
     assert r.exit_code == 2
     assert "--plant" in r.stderr
     assert_no_traceback(r)
+
+
+@needs_mujoco
+def test_verify_runs_the_compiled_controller_on_the_mujoco_plant() -> None:
+    """``verify --plant mujoco``: the closed-loop checks close the compiled C around the MuJoCo
+    arm (the session's plant is the engine's), and planar3_stiff's requirements hold there;
+    the coupled checks keep linearising the CasADi model."""
+    from seadesign.verify.check import Session
+    from seadesign.verify.loop_checks import check_closed_loop, check_requirements
+
+    spec = load_spec(SPECS / "planar3_stiff.yaml")
+    session = Session(spec, "mujoco")
+    sc = spec.scenarios[0]
+    _, plant = session.setup(sc)
+    assert type(plant.arms[0]).__name__ == "MujocoArm"
+    assert type(session.setup(sc, model=True)[1].arms[0]).__name__ == "Arm"
+    closed = check_closed_loop(session, sc)
+    assert closed.passed, closed.detail
+    met = check_requirements(session, sc)
+    assert met.passed, met.detail
