@@ -408,3 +408,29 @@ def test_drawn_parameters_of_a_urdf_arm() -> None:
     assert 1.8 <= drawn["shoulder.link_mass"] <= 2.2  # 2.0 kg +- 10 %
     assert 0.8 <= drawn["wrist.link_inertia"] <= 1.2  # a factor, +- 20 %
     assert 2.78 * 0.9 <= drawn["shoulder.motor_inertia"] <= 2.78 * 1.1
+
+
+def test_a_float32_sweep_runs_the_firmware_arithmetic_and_is_its_own_sweep(tmp_path: Any) -> None:
+    """``--precision float32`` closes the loop around the C as the firmware computes it: the
+    metrics agree with the float64 sweep to the closed-loop SIL tolerance, and its stream is
+    another sweep's for a float64 resume (refused)."""
+    from seadesign.errors import SpecError
+    from seadesign.spec.spec import load_spec
+    from seadesign.verify.sweep import campaign
+
+    from .conftest import SPECS
+
+    spec = load_spec(SPECS / "bench_scenarios.yaml")
+    sc = [spec.scenarios[0]]
+    stream = tmp_path / "s.jsonl"
+    c32 = campaign(spec, sc, 2, 3, stream, precision="float32")
+    c64 = campaign(spec, sc, 2, 3)
+    assert c32.summary["precision"] == "float32"
+    for a, b in zip(c32.records, c64.records, strict=True):
+        for j, m in a["scenarios"][sc[0].name]["joints"].items():
+            ref = b["scenarios"][sc[0].name]["joints"][j]["rms_error"]
+            assert abs(m["rms_error"] - ref) <= 1e-2 * ref
+    with pytest.raises(SpecError, match="precision"):
+        campaign(spec, sc, 2, 3, stream, precision="float64")
+    with pytest.raises(SpecError, match="--precision"):
+        campaign(spec, sc, 2, 3, precision="float16")

@@ -121,6 +121,13 @@ def sweep(
     seed: Annotated[
         int | None, typer.Option(help="Seed of the campaign (default: the spec's actual.seed).")
     ] = None,
+    precision: Annotated[
+        str,
+        typer.Option(
+            help="Real type of the compiled controller: float64 (as verify's closed_loop "
+            "checks) or float32 (as the firmware runs)."
+        ),
+    ] = "float64",
 ) -> None:
     """Draw SAMPLES actual plants from SPEC's actual.uncertainty (and sensor-noise seeds), close
     each around the compiled C controller on the chosen scenarios and report, per requirement,
@@ -151,7 +158,9 @@ def sweep(
         bar = Progress(samples, requirements_of(chosen))
         n_workers = workers if workers is not None else (os.cpu_count() or 1)
         t0 = time.perf_counter()
-        c = campaign(s, chosen, samples, seed_, json_out, n_workers, scheduler, bar, bar.resumed)
+        c = campaign(
+            s, chosen, samples, seed_, json_out, n_workers, scheduler, bar, bar.resumed, precision
+        )
         wall = time.perf_counter() - t0
         doc = c.summary
         rows = []

@@ -35,6 +35,7 @@ def campaign(
     scheduler: str | None = None,
     on_sample: Callable[[dict[str, Any], int], None] | None = None,
     on_start: Callable[[int], None] | None = None,
+    precision: str = "float64",
 ) -> Campaign:
     """Run (or resume from ``stream``) a sweep of ``samples`` plants; ``on_start(already)``
     is told how many samples the stream held."""
@@ -45,14 +46,22 @@ def campaign(
         raise SpecError([Problem("--samples", f"must be a positive integer, got {samples}")])
     if seed < 0:
         raise SpecError([Problem("--seed", f"must be >= 0, got {seed}")])
+    if precision not in task.PRECISIONS:
+        raise SpecError(
+            [
+                Problem(
+                    "--precision", f"must be one of {', '.join(task.PRECISIONS)}, got {precision!r}"
+                )
+            ]
+        )
     uncertainty(spec)
-    plan = engine.Plan(spec.sha256, seed, samples, tuple(s.name for s in scenarios))
+    plan = engine.Plan(spec.sha256, seed, samples, tuple(s.name for s in scenarios), precision)
     if on_start is not None and stream is not None:
         on_start(len(engine.read_stream(stream, plan)))
-    job = task.prepare(spec, scenarios, seed)
+    job = task.prepare(spec, scenarios, seed, precision)
     records = engine.run(job, plan, stream, workers, scheduler, on_sample)
     reqs = stats.requirements_of(scenarios)
-    doc = report.summary(spec, records, reqs, seed, [s.name for s in scenarios])
+    doc = report.summary(spec, records, reqs, seed, [s.name for s in scenarios], precision)
     return Campaign(records, reqs, doc)
 
 

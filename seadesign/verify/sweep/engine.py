@@ -33,12 +33,14 @@ class SweepError(SeadesignError, RuntimeError):
 
 @dataclass(frozen=True)
 class Plan:
-    """What identifies a sweep: the spec, the seed, the sample count, the scenarios."""
+    """What identifies a sweep: the spec, the seed, the sample count, the scenarios and the
+    compiled controller's precision."""
 
     spec_sha256: str
     seed: int
     samples: int
     scenarios: tuple[str, ...]
+    precision: str = "float64"  # of the compiled controller
 
     def header(self) -> dict[str, Any]:
         return {
@@ -47,6 +49,7 @@ class Plan:
             "seed": self.seed,
             "samples": self.samples,
             "scenarios": list(self.scenarios),
+            "precision": self.precision,
         }
 
 
@@ -73,7 +76,8 @@ def read_stream(path: Path, plan: Plan) -> dict[int, dict[str, Any]]:
             [Problem("--json", f"{path} is not a sweep's stream ({e}); give another file")]
         ) from None
     if header != plan.header():
-        theirs = {k: header.get(k) for k in ("spec_sha256", "seed", "samples", "scenarios")}
+        keys = ("spec_sha256", "seed", "samples", "scenarios", "precision")
+        theirs = {k: header.get(k) for k in keys}
         ours = {k: v for k, v in plan.header().items() if k != "format"}
         diff = ", ".join(
             f"{k} {theirs.get(k)!r} (this run: {v!r})"

@@ -36,6 +36,7 @@ def summary(
     requirements: list[Requirement],
     seed: int,
     scenarios: list[str],
+    precision: str = "float64",
 ) -> dict[str, Any]:
     """Yields (Wilson intervals at ``LEVEL``), each requirement's worst sample with its
     parameters and the command that re-runs it, the rank correlations."""
@@ -57,6 +58,7 @@ def summary(
         "seed": seed,
         "samples": n,
         "scenarios": scenarios,
+        "precision": precision,
         "level": LEVEL,
         "all_requirements": {"passed": passed, "yield": passed / n if n else 0.0},
         "requirements": ys,
@@ -116,8 +118,8 @@ def markdown(doc: dict[str, Any], figures: list[str]) -> str:
         "",
         f"{n} actual plants drawn from `actual.uncertainty` (uniform, relative) with their "
         f"sensor-noise seeds, seed {doc['seed']}, each closed around the compiled C controller "
-        f"(closed-loop SIL) on {', '.join(doc['scenarios'])}. Spec SHA-256 "
-        f"`{doc['spec_sha256']}`.",
+        f"({doc.get('precision', 'float64')}, closed-loop SIL) on "
+        f"{', '.join(doc['scenarios'])}. Spec SHA-256 `{doc['spec_sha256']}`.",
         "",
         f"All requirements met by {doc['all_requirements']['passed']} of {n} samples "
         f"({_pct(doc['all_requirements']['yield'])}).",

@@ -26,8 +26,9 @@ from seadesign.sim.simulate import build_plant, contact_task, simulate
 from seadesign.spec.scenarios import Scenario
 from seadesign.spec.spec import Spec
 
-#: Precision of the compiled controller in the loop (as closed_loop[...] checks it).
-PRECISION = "float64"
+#: Precisions of the compiled controller in the loop: float64 as closed_loop[...] checks it
+#: (the default), float32 as the firmware runs it.
+PRECISIONS = ("float64", "float32")
 
 
 @dataclass(frozen=True)
@@ -52,9 +53,10 @@ class Job:
     spec: Spec
     seed: int
     scenarios: tuple[ScenarioJob, ...]
+    precision: str = "float64"
 
 
-def prepare(spec: Spec, scenarios: list[Scenario], seed: int) -> Job:
+def prepare(spec: Spec, scenarios: list[Scenario], seed: int, precision: str = "float64") -> Job:
     """The designs of the selected scenarios (once), as a picklable job."""
     designs = Designs(spec)
     jobs = []
@@ -71,9 +73,9 @@ def prepare(spec: Spec, scenarios: list[Scenario], seed: int) -> Job:
                 cj = tuple(discretise(jd, T, jd.spec.torque_limit) for jd in d.joints)
             jobs.append(ScenarioJob(sc, d.spec, kind, spec if kind == "arm" else d.spec, cj))
     key = hashlib.sha256(
-        f"{spec.sha256}:{seed}:{','.join(s.name for s in scenarios)}".encode()
+        f"{spec.sha256}:{seed}:{','.join(s.name for s in scenarios)}:{precision}".encode()
     ).hexdigest()[:16]
-    return Job(key, spec, seed, tuple(jobs))
+    return Job(key, spec, seed, tuple(jobs), precision)
 
 
 #: Compiled controllers of this process, by (job key, scenario).
@@ -95,12 +97,12 @@ def _controller(job: Job, sj: ScenarioJob) -> Controller:
             ball = sj.scenario.ball
             assert ball is not None
             ctrl = CompiledArmForceController(
-                name, sj.controller_spec, list(sj.joints), (ball.x, ball.y), PRECISION
+                name, sj.controller_spec, list(sj.joints), (ball.x, ball.y), job.precision
             )
         elif sj.kind == "arm":
-            ctrl = CompiledArmController(name, sj.controller_spec, PRECISION)
+            ctrl = CompiledArmController(name, sj.controller_spec, job.precision)
         else:
-            ctrl = CompiledController(name, list(sj.joints), PRECISION)
+            ctrl = CompiledController(name, list(sj.joints), job.precision)
         _COMPILED[key] = ctrl
     return _COMPILED[key]
 
