@@ -51,7 +51,7 @@ t = np.arange(args.window[0], args.window[1], T)
 Q = np.stack([sample(r, t, 0.0) for r in sc.references], axis=1)
 w = np.array([p.mass if p.time <= t[0] else 0.0 for p in sc.payloads])
 act = arm.params.actuators[j]
-J, b_J, k = act.motor_inertia, act.motor_damping, act.stiffness
+inertia, damping, k = act.motor_inertia, act.motor_damping, act.stiffness
 fc = arm.params.motor_friction[j].coulomb if arm.params.motor_friction else 0.0
 limit = spec.joints[j].torque_limit
 tau_r, m = np.zeros(t.size), np.zeros(t.size)
@@ -74,7 +74,7 @@ cons = [
     cp.abs(e) <= worst,
     de[1:] == de[:-1] + T * cp.multiply(1.0 / m[:-1], spring - tau_r[:-1]),
     e[1:] == e[:-1] + T * de[1:],
-    dth[1:] == dth[:-1] + T / J * (u - spring - b_J * dth[:-1] - fc * sign[:-1]),
+    dth[1:] == dth[:-1] + T / inertia * (u - spring - damping * dth[:-1] - fc * sign[:-1]),
     th[1:] == th[:-1] + T * dth[1:],
 ]
 if np.isfinite(limit):
