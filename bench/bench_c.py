@@ -12,6 +12,8 @@ import time
 import warnings
 from pathlib import Path
 
+from results import write_results
+
 ROOT = Path(__file__).resolve().parents[1]
 
 HARNESS = r"""
@@ -104,11 +106,7 @@ def main() -> None:
         check=False,
     )
     out["verify_planar3_s"] = time.perf_counter() - t0
-    path = ROOT / "build" / "bench"
-    path.mkdir(parents=True, exist_ok=True)
-    (path / "c.json").write_text(json.dumps(out, indent=2) + "\n")
-    for k, v in out.items():
-        print(f"{k:32s} {v:.4g}")
+    write_results("c", out, width=32)
 
 
 if __name__ == "__main__":

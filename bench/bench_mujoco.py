@@ -6,13 +6,13 @@ saying so) when mujoco is not installed."""
 
 from __future__ import annotations
 
-import json
 import statistics
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
+from results import write_results
 
 from seadesign.sim.plants.mujoco_plant import available
 from seadesign.sim.runs import Designs, make_controller, primary_controller
@@ -72,11 +72,7 @@ def main() -> None:
     for _ in range(PERIODS):
         mujoco.mj_step(m, dd)
     out["mj_step_us[force_soft, rk4]"] = (time.perf_counter() - t0) / PERIODS * 1e6
-    path = ROOT / "build" / "bench"
-    path.mkdir(parents=True, exist_ok=True)
-    (path / "mujoco.json").write_text(json.dumps(out, indent=2) + "\n")
-    for k, v in out.items():
-        print(f"{k:40s} {v:.4g}")
+    write_results("mujoco", out)
 
 
 if __name__ == "__main__":

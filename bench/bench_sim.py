@@ -8,13 +8,13 @@ second only (it is slow), compared per simulated second. Results go to build/ben
 
 from __future__ import annotations
 
-import json
 import statistics
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
+from results import write_results
 from scipy.integrate import solve_ivp
 
 from seadesign.sim.runs import Designs, make_controller
@@ -99,11 +99,7 @@ def main() -> None:
             ds.spec, other, make_controller(name, ds, other), build_plant(ds.spec, other)
         )
         out[f"real_time_factor[{other.name}/{name}]"] = other.duration / run.wall_time
-    path = ROOT / "build" / "bench"
-    path.mkdir(parents=True, exist_ok=True)
-    (path / "sim.json").write_text(json.dumps(out, indent=2) + "\n")
-    for k, v in out.items():
-        print(f"{k:40s} {v:.4g}" if isinstance(v, float) else f"{k:40s} {v}")
+    write_results("sim", out)
 
 
 if __name__ == "__main__":

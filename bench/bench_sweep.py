@@ -13,13 +13,14 @@ Options: ``--samples N`` to change ``SAMPLES``.
 
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+from results import write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "specs" / "bench_scenarios.yaml"
@@ -68,9 +69,7 @@ def main() -> None:
     local = out["local pool (default)"]["wall"]
     ok = "meets" if local < TARGET_SECONDS else "MISSES"
     print(f"  target: {samples} samples < {TARGET_SECONDS:.0f} s locally: {ok} ({local:.1f} s)")
-    path = ROOT / "build" / "bench" / "sweep.json"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(out, indent=1) + "\n")
+    write_results("sweep", out, show=False)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ import yaml
 from seadesign.design.controller import ProposedController, discretise
 from seadesign.design.pipeline import Design, design
 from seadesign.design.sampled import split_delay
-from seadesign.sim.arm_loop import LinearController, closed_loop, linearised_arm, modes
+from seadesign.sim.arm_loop import LinearController, closed_loop, linearised_arm, spectrum
 from seadesign.sim.coupling import Posture, proposed_linear_map, sampled_check
 from seadesign.sim.plants.parameters import Actuator
 from seadesign.spec.spec import validate_spec
@@ -59,8 +59,8 @@ def test_gravity_stiffness_destabilises_an_upright_link() -> None:
     T = 1e-3
     for G, stable in ((0.0, True), (-80.0, False)):
         A, B = linearised_arm([act], M, np.array([[G]]))
-        found, _ = modes(closed_loop(A, B, T, 0.0, ctrl, [None]), T)
-        assert (max(abs(m.z) for m in found) < 1.0) == stable, G
+        z, _ = spectrum(closed_loop(A, B, T, 0.0, ctrl, [None]), T)
+        assert (max(abs(z)) < 1.0) == stable, G
         # The continuous link alone: k - |G| < 0 is a negative stiffness, an unstable pole.
         assert (max(np.linalg.eigvals(A).real) < 1e-9) == (-act.stiffness < G)
 

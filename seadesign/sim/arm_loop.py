@@ -206,19 +206,6 @@ def closed_loop(
     return Acl
 
 
-@dataclass(frozen=True)
-class Mode:
-    """A closed-loop eigenvalue ``z`` and its continuous equivalent ``s = ln(z) / T``."""
-
-    z: complex
-    s: complex
-
-    @property
-    def damping(self) -> float:
-        """``-Re(s) / |s|`` (1 for a real stable mode; a mode at z = 0 counts as 1)."""
-        return 1.0 if self.s == 0 or not math.isfinite(abs(self.s)) else -self.s.real / abs(self.s)
-
-
 #: A reference mode of a force joint's generator sits at z = 1 exactly (within round-off of the
 #: eigenvalue solver; ``design.sampled.EXEMPT_TOL`` for one joint).
 EXEMPT_TOL = 1e-6
@@ -244,20 +231,11 @@ def _log(z: NDArray[np.complex128], T: float) -> NDArray[np.complex128]:
 
 
 def continuous(z: NDArray[np.complex128], T: float) -> tuple[NDArray[np.complex128], Array]:
-    """``s = ln(z) / T`` and each mode's damping ratio (``Mode.damping``), slowest decay
-    first."""
+    """``s = ln(z) / T`` and each mode's damping ratio ``-Re(s) / |s|`` (1 for a real stable
+    mode and for z = 0), slowest decay first."""
     s = _log(z, T)
     mag = np.abs(s)
     with np.errstate(divide="ignore", invalid="ignore"):
         damping = np.where((s == 0) | ~np.isfinite(mag), 1.0, -s.real / np.where(mag > 0, mag, 1))
     order = np.argsort(-s.real, kind="stable")
     return s[order], damping[order]
-
-
-def modes(Acl: Array, T: float, exempt: int = 0) -> tuple[list[Mode], int]:
-    """The loop's eigenvalues as ``Mode``s, slowest decay first, and how many were exempt
-    (``spectrum``)."""
-    kept, n_out = spectrum(Acl, T, exempt)
-    s = _log(kept, T)
-    order = np.argsort(-s.real, kind="stable")
-    return [Mode(complex(kept[i]), complex(s[i])) for i in order], n_out

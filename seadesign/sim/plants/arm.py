@@ -49,7 +49,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from seadesign.sim.plants.compiled import compiled, rk4_step
-from seadesign.sim.plants.parameters import ArmParameters
+from seadesign.sim.plants.parameters import ArmParameters, PlantSizes
 from seadesign.sim.plants.symbolic import ArmSymbolic, build_arm
 
 Array = NDArray[np.float64]
@@ -124,7 +124,7 @@ def _vector(value: ArrayLike, size: int, name: str) -> Array:
     return out
 
 
-class Arm:
+class Arm(PlantSizes):
     """The simulated arm: ``step`` advances one controller period ``dt`` with ``u`` held.
 
     Build cost: the symbolic derivation (cached per parameter set) and one expanded SX Function
@@ -157,21 +157,6 @@ class Arm:
     def __reduce__(self) -> tuple[type[Arm], tuple[ArmParameters, float, int]]:
         """Pickle (and copy) by rebuilding: the CasADi buffer holds raw pointers."""
         return (Arm, (self.params, self.dt, self.substeps))
-
-    # ------------------------------------------------------------------------------------------
-    # Sizes
-
-    @property
-    def n_joints(self) -> int:
-        return self.params.n_joints
-
-    @property
-    def n_states(self) -> int:
-        return 5 * self.params.n_joints
-
-    @property
-    def n_payloads(self) -> int:
-        return self.params.n_payloads
 
     # ------------------------------------------------------------------------------------------
     # Simulation

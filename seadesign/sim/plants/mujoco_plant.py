@@ -46,7 +46,7 @@ from seadesign.sim.plants.mujoco_model import (
     TINY_INERTIA,
     build_spec,
 )
-from seadesign.sim.plants.parameters import ArmParameters, Friction
+from seadesign.sim.plants.parameters import ArmParameters, Friction, PlantSizes
 
 Array = NDArray[np.float64]
 
@@ -95,7 +95,7 @@ class _StribeckExcess:
         return np.asarray(self.excess * np.exp(-w * w) * np.tanh(v * self.inv_eps))
 
 
-class MujocoArm:
+class MujocoArm(PlantSizes):
     """The SEA arm ``params`` in MuJoCo; ``step`` advances one period ``dt`` with ``u`` held,
     ``substeps`` MuJoCo steps of ``dt / substeps`` (None = the CasADi plant's suggestion,
     ``Arm.suggest_substeps``). Duck-typed as ``Arm`` for ``seadesign.sim.simulate``."""
@@ -155,21 +155,6 @@ class MujocoArm:
     def resized(self, dt: float, substeps: int) -> MujocoArm:
         """The same arm stepping periods of ``dt`` in ``substeps`` (a fractional hold)."""
         return MujocoArm(self.params, dt, substeps, self.integrator)
-
-    # ------------------------------------------------------------------------------------------
-    # Sizes
-
-    @property
-    def n_joints(self) -> int:
-        return self.params.n_joints
-
-    @property
-    def n_states(self) -> int:
-        return 5 * self.params.n_joints
-
-    @property
-    def n_payloads(self) -> int:
-        return self.params.n_payloads
 
     # ------------------------------------------------------------------------------------------
     # State and payloads

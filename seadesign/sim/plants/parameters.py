@@ -278,3 +278,22 @@ def _check(p: ArmParameters) -> list[Problem]:
         if p.urdf is None and any(c != 0.0 for c in s.offset):
             out.append(Problem(f"payload_slots[{i}].offset", "only on a URDF arm"))
     return out
+
+
+class PlantSizes:
+    """The sizes every plant of an ``ArmParameters`` has (the CasADi ``Arm``, the MuJoCo arm):
+    joints, states ``[qJ, qJ', qm, qm', tau_h]`` per joint, payload slots."""
+
+    params: ArmParameters
+
+    @property
+    def n_joints(self) -> int:
+        return self.params.n_joints
+
+    @property
+    def n_states(self) -> int:
+        return 5 * self.params.n_joints
+
+    @property
+    def n_payloads(self) -> int:
+        return self.params.n_payloads
