@@ -1,0 +1,167 @@
+"""What any torque history could do for one joint under its torque limit: the smallest max link
+error over a window of a position scenario, by a linear program (cvxpy + Clarabel), with the
+whole future of the reference known or only ``H`` seconds of it (the preview).
+
+The joint alone, every other joint exactly on its reference: its link sees ``m(t) = M_jj(q_r)``
+and the link torque the reference needs, ``tau_r = (M q_r'' + C q_r' + g)_j`` of the actual arm
+with the scenario's payloads attached (the error's effect on ``M``, ``C`` and ``g`` is left
+out: second order in millimetre errors). With ``e = q - r``:
+
+    m e''    = k (th - q) - tau_r,
+    J th''   = u - k (th - q) - bJ th' - Fc sign(th_r'),    |u| <= limit,
+
+``Fc`` the motor's Coulomb friction opposing the planned motion, semi-implicit Euler at the
+sample time, starting on the reference (``e = 0``, ``th = th_r``). Minimise ``max |e|`` over
+the window.
+
+Preview ``H``: a law that sees the reference only as it comes (its jet at ``t``, which is what
+``<name>_step`` receives) cannot know that a demand above the limit is ahead, so it tracks
+exactly while it can. The bound with preview ``H`` fixes ``u`` to the exact-tracking torque
+
+    u_r = J th_r'' + bJ th_r' + tau_r + Fc sign(th_r'),    th_r = r + tau_r / k,
+
+(its differences taken as the recursion takes them, so that it keeps ``e = 0`` exactly)
+before ``t_c - H``, ``t_c`` the first instant where ``|u_r|`` exceeds the limit, and optimises
+it after. ``H = 0`` is the best that any law which tracks a feasible reference exactly does
+without preview (even one that knows the rest of the reference once it clips); ``H = inf`` the
+unrestricted bound. A law at the ``H = 0`` value is optimal for its information; one well above
+it is what sets the error (engineering notes, "The worst draw and the preview bound").
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from seadesign.sim.simulate import build_plant
+from seadesign.spec.references import sample
+from seadesign.spec.spec import Spec
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class TorqueBound:
+    """The bound of one joint over one window: what exact tracking needs, and the smallest max
+    link error (rad) for each preview (s; ``inf``: the whole reference known)."""
+
+    joint: str
+    window: tuple[float, float]
+    limit: float
+    peak_demand: float  # max |u_r| over the window, N m
+    over_limit: tuple[float, float] | None  # first and last instant with |u_r| > limit, s
+    max_error: dict[float, float]  # preview -> smallest max |e|, rad
+
+
+def torque_bound(
+    spec: Spec,
+    scenario: str,
+    joint: str,
+    window: tuple[float, float],
+    previews: Sequence[float] = (math.inf,),
+) -> TorqueBound:
+    """The LP of the module docstring on the spec's actual plant (a sweep's sample is a spec:
+    ``samples.sample_spec``) for the position scenario ``scenario``."""
+    import cvxpy as cp
+
+    sc = next(s for s in spec.scenarios if s.name == scenario)
+    names = [jt.name for jt in spec.joints]
+    j = names.index(joint)
+    arm = build_plant(spec, sc).arms[0]
+    T = spec.sample_time
+    t = np.arange(window[0], window[1], T)
+    Q = np.stack([sample(r, t, 0.0) for r in sc.references], axis=1)
+    w = np.array([p.mass if p.time <= t[0] else 0.0 for p in sc.payloads])
+    act = arm.params.actuators[j]
+    inertia, damping, k = act.motor_inertia, act.motor_damping, act.stiffness
+    fc = arm.params.motor_friction[j].coulomb if arm.params.motor_friction else 0.0
+    limit = spec.joints[j].torque_limit
+    n = t.size
+    tau_r, m = np.zeros(n), np.zeros(n)
+    for i in range(n):
+        q, dq, ddq = Q[i, :, 0], Q[i, :, 1], Q[i, :, 2]
+        M = arm.mass_matrix(q, w)
+        tau_r[i] = (M @ ddq + arm.coriolis(q, dq, w) + arm.gravity_torque(q, w))[j]
+        m[i] = M[j, j]
+    r = Q[:, j, 0]
+    th_r = r + tau_r / k
+    # Exact tracking in the recursion below: e = 0 holds the spring at tau_r, so th = th_r and
+    # th' its backward difference (started at rest in acceleration); u_r is what keeps it there.
+    dth_r = np.empty(n)
+    dth_r[1:] = np.diff(th_r) / T
+    dth_r[0] = dth_r[1]
+    sign = np.sign(dth_r)
+    u_r = np.empty(n)
+    u_r[:-1] = inertia * np.diff(dth_r) / T + damping * dth_r[:-1] + tau_r[:-1] + fc * sign[:-1]
+    u_r[-1] = u_r[-2]
+    over = np.nonzero(np.abs(u_r) > limit)[0]
+    t_c = float(t[over[0]]) if over.size else math.inf
+    out: dict[float, float] = {}
+    for H in previews:
+        e, de, th, dth = (cp.Variable(n) for _ in range(4))
+        u, worst = cp.Variable(n - 1), cp.Variable()
+        spring = k * (th[:-1] - r[:-1] - e[:-1])
+        cons = [
+            e[0] == 0,
+            de[0] == 0,
+            th[0] == th_r[0],
+            dth[0] == dth_r[0],
+            cp.abs(e) <= worst,
+            de[1:] == de[:-1] + T * cp.multiply(1.0 / m[:-1], spring - tau_r[:-1]),
+            e[1:] == e[:-1] + T * de[1:],
+            dth[1:] == dth[:-1] + T / inertia * (u - spring - damping * dth[:-1] - fc * sign[:-1]),
+            th[1:] == th[:-1] + T * dth[1:],
+        ]
+        if math.isfinite(limit):
+            cons.append(cp.abs(u) <= limit)
+        blind = np.nonzero(t[:-1] < t_c - H)[0]  # before the law can see the demand coming
+        if blind.size:
+            cons.append(u[blind] == np.clip(u_r[blind], -limit, limit))
+        problem = cp.Problem(cp.Minimize(worst), cons)
+        problem.solve(solver=cp.CLARABEL)
+        if problem.status != cp.OPTIMAL:
+            raise RuntimeError(f"torque bound LP for preview {H:g} s: {problem.status}")
+        # Re-checked: the returned history replayed through the model, not the solver's value.
+        out[H] = _replayed_max_error(
+            np.asarray(u.value), r, tau_r, m, th_r[0], dth_r[0], k, inertia, damping, fc, sign, T
+        )
+    return TorqueBound(
+        joint,
+        (float(window[0]), float(window[1])),
+        float(limit),
+        float(np.abs(u_r).max()),
+        (float(t[over[0]]), float(t[over[-1]])) if over.size else None,
+        out,
+    )
+
+
+def _replayed_max_error(
+    u: Array,
+    r: Array,
+    tau_r: Array,
+    m: Array,
+    th0: float,
+    dth0: float,
+    k: float,
+    inertia: float,
+    damping: float,
+    fc: float,
+    sign: Array,
+    T: float,
+) -> float:
+    """max |e| of the torque history ``u`` simulated through the LP's own recursion."""
+    e = de = 0.0
+    th, dth = th0, dth0
+    worst = 0.0
+    for i in range(u.size):
+        spring = k * (th - r[i] - e)
+        de += T * (spring - tau_r[i]) / m[i]
+        dth += T / inertia * (u[i] - spring - damping * dth - fc * sign[i])
+        e += T * de
+        th += T * dth
+        worst = max(worst, abs(e))
+    return worst

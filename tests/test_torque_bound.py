@@ -1,0 +1,68 @@
+"""The optimal-control bound under a torque limit (``sim.torque_bound``): it is zero where the
+reference is feasible, it falls with preview, and the arm law sits at its no-preview value on
+the drawn plant where the wrist needs 45 N m of its 40 (the engineering notes' worst draw)."""
+
+from __future__ import annotations
+
+import itertools
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from seadesign.spec.spec import load_spec
+
+from .conftest import SPECS
+
+#: The bound models the joint alone, the others exactly on their references: it leaves out the
+#: error's coupling into the other joints, so the law lands a little on either side of it
+#: (measured: 0.2-7 % below on the bundled draw and four drawn ones). 10 % is that with room.
+LAW_AT_BOUND_RTOL = 0.1
+#: The LP's error where exact tracking is feasible (rad): Clarabel stops at its default
+#: tolerances, which left 1e-6 rad there; 1e-5 rad is 0.1 % of the errors the tests compare.
+FEASIBLE_ATOL = 1e-5
+#: The issue's bound on other draws of the plant (rad).
+OTHER_DRAWS_MAX_ERROR = 0.015
+WINDOW = (6.9, 7.8)  # the wrist's last reference step in regulation
+
+
+@pytest.fixture(scope="module")
+def worst_draw() -> object:
+    """Sample 5 of the campaign with seed 7 (``seadesign sweep specs/planar3.yaml``)."""
+    from seadesign.sim.samples import sample_spec
+
+    return sample_spec(load_spec(SPECS / "planar3.yaml"), 7, 5)
+
+
+def test_the_bound_is_zero_where_the_reference_is_feasible() -> None:
+    from seadesign.sim.torque_bound import torque_bound
+
+    spec = load_spec(SPECS / "planar3.yaml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        b = torque_bound(spec, "regulation", "elbow", (6.3, 7.3), (0.0, math.inf))
+    assert b.over_limit is None and b.peak_demand < b.limit
+    assert all(e < FEASIBLE_ATOL for e in b.max_error.values()), b
+
+
+def test_the_arm_law_is_at_the_no_preview_bound_on_the_worst_draw(worst_draw: object) -> None:
+    from seadesign.sim.arm_control import CollocatedController
+    from seadesign.sim.simulate import simulate
+    from seadesign.sim.torque_bound import torque_bound
+
+    spec = worst_draw
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        b = torque_bound(spec, "regulation", "wrist", WINDOW, (0.0, 0.02, 0.04, math.inf))  # type: ignore[arg-type]
+    assert b.over_limit is not None and b.peak_demand > 1.1 * b.limit
+    e = [b.max_error[H] for H in (0.0, 0.02, 0.04, math.inf)]
+    assert all(x >= y - FEASIBLE_ATOL for x, y in itertools.pairwise(e)), e  # preview only helps
+    # No law without preview meets the issue's 15 mrad on this draw, even granted the bound's
+    # model error; 40 ms of preview would.
+    assert (1.0 - LAW_AT_BOUND_RTOL) * e[0] > OTHER_DRAWS_MAX_ERROR > e[2]
+    sc = next(s for s in spec.scenarios if s.name == "regulation")  # type: ignore[attr-defined]
+    res = simulate(spec, sc, CollocatedController(spec))  # type: ignore[arg-type]
+    win = (res.t >= WINDOW[0]) & (res.t < WINDOW[1])
+    law = float(np.abs(res.controlled - res.reference)[win, 2].max())
+    assert law == pytest.approx(e[0], rel=LAW_AT_BOUND_RTOL), (law, e)
