@@ -1,6 +1,8 @@
-"""The optimal-control bound under a torque limit (``sim.torque_bound``): it is zero where the
-reference is feasible, it falls with preview, and the arm law sits at its no-preview value on
-the drawn plant where the wrist needs 45 N m of its 40 (the engineering notes' worst draw)."""
+"""Torque limits against the reference: what exact tracking needs of the drives
+(``plants.symbolic.drive_demand``, checked by driving the plant with it) and reported with a
+run's metrics; and the optimal-control bound (``sim.torque_bound``): zero where the reference is
+feasible, falling with preview, and the arm law at its no-preview value on the drawn plant
+where the wrist needs 45 N m of its 40 (the engineering notes' worst draw)."""
 
 from __future__ import annotations
 
@@ -22,6 +24,9 @@ LAW_AT_BOUND_RTOL = 0.1
 #: The LP's error where exact tracking is feasible (rad): Clarabel stops at its default
 #: tolerances, which left 1e-6 rad there; 1e-5 rad is 0.1 % of the errors the tests compare.
 FEASIBLE_ATOL = 1e-5
+#: The plant driven open loop by the demand (frictionless, half a sample ahead for the hold):
+#: RK4's substeps against the exact inverse; measured 2.5e-7 rad over 2 s of planar3's steps.
+DEMAND_TRACKING_ATOL = 1e-6
 #: The issue's bound on other draws of the plant (rad).
 OTHER_DRAWS_MAX_ERROR = 0.015
 WINDOW = (6.9, 7.8)  # the wrist's last reference step in regulation
@@ -66,3 +71,50 @@ def test_the_arm_law_is_at_the_no_preview_bound_on_the_worst_draw(worst_draw: ob
     win = (res.t >= WINDOW[0]) & (res.t < WINDOW[1])
     law = float(np.abs(res.controlled - res.reference)[win, 2].max())
     assert law == pytest.approx(e[0], rel=LAW_AT_BOUND_RTOL), (law, e)
+
+
+def test_the_demand_drives_the_plant_exactly_along_the_reference() -> None:
+    from dataclasses import replace
+
+    from seadesign.sim.plants import Arm
+    from seadesign.sim.plants.symbolic import drive_demand
+    from seadesign.sim.simulate import build_plant
+    from seadesign.spec.references import sample
+
+    spec = load_spec(SPECS / "planar3.yaml")
+    sc = next(s for s in spec.scenarios if s.name == "regulation")  # smooth steps from rest
+    p = build_plant(spec, sc).arms[0].params
+    p = replace(p, motor_friction=(), link_friction=(), hysteresis=())  # open loop: no sticking
+    T, n = spec.sample_time, p.n_joints
+    arm, t = Arm(p, T), np.arange(0.0, 2.0, T)
+    w = np.zeros((p.n_payloads, t.size))
+    ahead = np.concatenate([sample(r, t + T / 2, 0.0) for r in sc.references], axis=1)
+    U = np.asarray(drive_demand(p).map(t.size)(ahead.T, w)).T  # held over each period
+    ref = np.concatenate([sample(r, t, 0.0) for r in sc.references], axis=1)[:, 0::5]
+    x = arm.rest_state(np.zeros(n), np.zeros(p.n_payloads))
+    worst = 0.0
+    for k in range(t.size):
+        worst = max(worst, float(np.abs(x[2 * n : 3 * n] - ref[k]).max()))
+        x = arm.step(x, U[k], np.zeros(p.n_payloads))
+    assert worst < DEMAND_TRACKING_ATOL
+    assert np.abs(U).max() > 10.0  # the steps do ask for torque
+
+
+def test_a_run_reports_where_the_reference_is_infeasible() -> None:
+    from seadesign.sim.arm_control import CollocatedController
+    from seadesign.sim.metrics import demand_notes, metrics
+    from seadesign.sim.simulate import simulate
+
+    spec = load_spec(SPECS / "planar3.yaml")
+    sc = next(s for s in spec.scenarios if s.name == "regulation")
+    res = simulate(spec, sc, CollocatedController(spec))
+    m = metrics(res)["joints"]
+    # The issue: the wrist's reference needs ~41.4 N m of its 40 N m near t = 7.2 s.
+    assert m["wrist"]["reference_peak_torque"] > spec.joints[2].torque_limit
+    assert 0.0 < m["wrist"]["reference_over_limit_time"] <= m["wrist"]["saturation_time"]
+    for j in ("shoulder", "elbow"):
+        assert m[j]["reference_over_limit_time"] == 0.0
+        assert 0.0 < m[j]["reference_peak_torque"] <= m[j]["peak_torque"]
+    (note,) = demand_notes(res)
+    assert "wrist" in note and "40 N m" in note
+

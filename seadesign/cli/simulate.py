@@ -176,6 +176,10 @@ def simulate(
                 rows,
             )
         )
+        from seadesign.sim.metrics import demand_notes
+
+        for note in dict.fromkeys(n for r in runs for n in demand_notes(r.result)):
+            err(f"note: {note}")
         for r in runs:
             if r.coupling is not None and not r.coupling.stable:
                 err(

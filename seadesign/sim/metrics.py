@@ -6,7 +6,9 @@ error leaves the band ``SETTLING_BAND`` times the reference's range, or the
 ``MIN_BAND`` floor; 0 if it never leaves), overshoot (largest excursion beyond the final
 reference value after the last move, in its direction, relative to that move; only for
 references that end on a constant target, else null), peak and RMS motor torque, and the
-time spent in saturation.
+time spent in saturation. Position joints of an arm also get what exact tracking of their
+reference needs of the drive on this plant (``reference_peak_torque``) and how long that is
+above the torque limit (``reference_over_limit_time``): saturation that no law avoids.
 
 Force scenarios with a ``contact_force`` reference also get ``contact_force`` metrics: RMS and
 maximum absolute error (N) of the normal contact force (the force along the ball's outward
@@ -15,6 +17,7 @@ normal at the tip, friction excluded) against that reference after the settling 
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -62,6 +65,21 @@ def joint_metrics(res: SimulationResult, i: int) -> dict[str, Any]:
         "peak_torque": float(np.max(np.abs(u))),
         "rms_torque": float(np.sqrt(np.mean(u**2))),
         "saturation_time": float(np.count_nonzero(res.saturated[:, i]) * dt),
+        **_demand_metrics(res, i, dt),
+    }
+
+
+def _demand_metrics(res: SimulationResult, i: int, dt: float) -> dict[str, float | None]:
+    """What exact tracking of the reference needs of joint ``i``'s drive on this plant (N m)
+    and how long that exceeds its torque limit (s): saturation no law avoids (without preview,
+    not even its error: ``sim.torque_bound``). Null where not computed (force joints)."""
+    if res.demand is None or not np.isfinite(res.demand[:, i]).all():
+        return {"reference_peak_torque": None, "reference_over_limit_time": None}
+    d = np.abs(res.demand[:, i])
+    limit = math.inf if res.torque_limit is None else float(res.torque_limit[i])
+    return {
+        "reference_peak_torque": float(d.max()),
+        "reference_over_limit_time": float(np.count_nonzero(d > limit) * dt),
     }
 
 
@@ -88,4 +106,23 @@ def metrics(res: SimulationResult) -> dict[str, Any]:
     contact = contact_metrics(res)
     if contact is not None:
         out["contact_force"] = contact
+    return out
+
+
+def demand_notes(res: SimulationResult) -> list[str]:
+    """One sentence per joint whose reference needs more than its torque limit on this plant
+    (``reference_over_limit_time`` > 0): where saturation is the reference's, not the law's."""
+    out: list[str] = []
+    if res.demand is None or res.torque_limit is None:
+        return out
+    dt = float(np.median(np.diff(res.t))) if res.t.size > 1 else 0.0
+    for i, name in enumerate(res.joint_names):
+        m = _demand_metrics(res, i, dt)
+        over = m["reference_over_limit_time"]
+        if over:
+            out.append(
+                f"{res.scenario}: exact tracking of the {name}'s reference needs "
+                f"{m['reference_peak_torque']:.3g} N m of its {res.torque_limit[i]:.3g} N m, for "
+                f"{over:.3g} s on this plant: saturation there is the reference's, not the law's"
+            )
     return out

@@ -8,6 +8,7 @@ from __future__ import annotations
 from typing import Any
 
 from seadesign.design.report import _png, _pyplot
+from seadesign.sim.metrics import demand_notes
 from seadesign.sim.runs import Run
 from seadesign.spec.spec import Spec
 
@@ -127,6 +128,9 @@ def markdown(spec: Spec, runs: list[Run]) -> str:
                     f"{_fmt(m['overshoot_percent'])} | {_fmt(m['peak_torque'])} | "
                     f"{_fmt(m['rms_torque'])} | {_fmt(m['saturation_time'])} |"
                 )
+        notes = list(dict.fromkeys(n for r in group for n in demand_notes(r.result)))
+        if notes:
+            lines += ["", *(f"Note: {n}." for n in notes)]
         if _has_contact_reference(group):
             lines += [
                 "",

@@ -410,6 +410,7 @@ def _result(
     actual = np.where(force, plant.stiffness * (qJ - qm), qm)
     measured = np.where(force, kn * (Y[:, 0::4] - Y[:, 2::4]), Y[:, 2::4])
     points, contact = _geometry(plant, qm, X, n)
+    demand = _demand(plant, modes, sc, t, R)
     ball = None
     normal = None
     normal_ref = None
@@ -443,7 +444,31 @@ def _result(
         plant_steps_per_sample=plant.arms[0].substeps,
         info=_info(t, X, wall),
         r=R,
+        demand=demand,
+        torque_limit=np.array([j.torque_limit for j in spec.joints], dtype=np.float64),
     )
+
+
+def _demand(plant: Plant, modes: tuple[Mode, ...], sc: Scenario, t: Array, R: Array) -> Array:
+    """(N, n): the drive torque each joint of an all-position arm needs to track the reference
+    exactly on this plant (``plants.symbolic.drive_demand``), the payloads attached when the run
+    attaches them (from the sample at their time on); NaN for the joints of other arms."""
+    from seadesign.sim.plants.symbolic import drive_demand
+
+    out = np.full((t.size, len(modes)), np.nan)
+    attach_at = np.array([p.time for p in sc.payloads])
+    masses = np.array([p.mass for p in sc.payloads])
+    for arm, js in zip(plant.arms, plant.joint_of_arm, strict=True):
+        if not all(modes[j] is Mode.POSITION for j in js):
+            continue
+        jets = np.concatenate([R[:, 5 * j : 5 * j + 5] for j in js], axis=1)
+        if arm.n_payloads:
+            W = np.where(t[:, None] >= attach_at[None, :] - 1e-12, masses[None, :], 0.0)
+        else:
+            W = np.zeros((t.size, 0))
+        f = drive_demand(arm.params).map(t.size)
+        out[:, list(js)] = np.asarray(f(jets.T, W.T), dtype=np.float64).T
+    return out
 
 
 def _info(t: Array, X: Array, wall: float) -> dict[str, float]:

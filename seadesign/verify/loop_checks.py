@@ -121,6 +121,12 @@ def check_requirements(session: Session, sc: Any) -> Check:
             if ratio > worst:
                 worst, worst_text = ratio, text
             if not ratio <= 1.0:
+                over = got.get("reference_over_limit_time")
+                if over:  # the reference itself is infeasible on this plant: say so
+                    text += (
+                        f" (exact tracking of its reference needs "
+                        f"{got['reference_peak_torque']:.3g} N m, above the limit for {over:.3g} s)"
+                    )
                 failures.append(text)
     return Check(
         f"requirements[{sc.name}]",
