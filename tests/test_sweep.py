@@ -107,6 +107,13 @@ def test_yield_against_a_hand_count() -> None:
     assert y.interval == stats.wilson(3, 6)
     assert (y.worst_k, y.worst_limit, y.worst_ratio) == (3, "max_error", math.inf)
     assert [stats.sample_passes(r, [req]) for r in records] == [1, 0, 0, 0, 1, 1]
+    # Of the failures (1, 2, 3), those whose reference needs more than the torque limit: 1 and 3
+    # (0 has an infeasible reference too, but passes; 2 records no demand, as a force joint).
+    for k, over in ((0, 0.01), (1, 0.02), (2, None), (3, 0.03), (4, 0.0)):
+        records[k]["scenarios"]["s"]["joints"]["j"]["reference_over_limit_time"] = over
+    (y,) = stats.yields(records, [req])
+    assert y.infeasible_failures == 2
+    assert stats.infeasible_failures_text(y.as_dict()) == "2/3"
 
 
 def test_spearman_is_a_rank_correlation() -> None:

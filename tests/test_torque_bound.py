@@ -117,4 +117,3 @@ def test_a_run_reports_where_the_reference_is_infeasible() -> None:
         assert 0.0 < m[j]["reference_peak_torque"] <= m[j]["peak_torque"]
     (note,) = demand_notes(res)
     assert "wrist" in note and "40 N m" in note
-

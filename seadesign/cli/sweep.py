@@ -152,7 +152,7 @@ def sweep(
 
         uncertainty(s)
         from seadesign.verify.sweep import campaign
-        from seadesign.verify.sweep.stats import requirements_of
+        from seadesign.verify.sweep.stats import infeasible_failures_text, requirements_of
 
         seed_ = seed if seed is not None else int((s.data.get("actual") or {}).get("seed", 0))
         bar = Progress(samples, requirements_of(chosen))
@@ -176,12 +176,22 @@ def sweep(
                     "-" if y["min_yield"] is None else f"{y['min_yield']:g}",
                     str(w["sample"]),
                     "diverged" if w["ratio"] is None else f"{w['ratio']:.3g} x {w['limit']}",
+                    infeasible_failures_text(y),
                 ]
             )
         if rows:
             print(
                 table(
-                    ["requirement", "passed", "yield", "95 % interval", "min", "worst", "at"],
+                    [
+                        "requirement",
+                        "passed",
+                        "yield",
+                        "95 % interval",
+                        "min",
+                        "worst",
+                        "at",
+                        "failed, reference infeasible",
+                    ],
                     rows,
                 )
             )

@@ -17,6 +17,7 @@ from seadesign.verify.sweep.stats import (
     LIMITS,
     METRICS,
     Requirement,
+    infeasible_failures_text,
     sensitivities,
     significance,
     yields,
@@ -130,8 +131,13 @@ def markdown(doc: dict[str, Any], figures: list[str]) -> str:
         f"at {doc['level']:.0%}. The gate of `verify --sweep` holds when the yield reaches "
         "`min_yield`.",
         "",
-        "| requirement | limits | passed | yield | interval | min_yield | gate | worst sample |",
-        "|---|---|---|---|---|---|---|---|",
+        "Failed, reference infeasible: of the samples failing the requirement, those whose "
+        "plant needs more than the joint's torque limit just to track the reference exactly; "
+        "there saturation is the reference's, and no law without preview tracks through it.",
+        "",
+        "| requirement | limits | passed | yield | interval | min_yield | gate | worst sample "
+        "| failed, reference infeasible |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for y in doc["requirements"]:
         limits = ", ".join(
@@ -145,7 +151,7 @@ def markdown(doc: dict[str, Any], figures: list[str]) -> str:
         lines.append(
             f"| {y['scenario']}.{y['joint']} | {limits} | {y['passed']}/{y['samples']} | "
             f"{_pct(y['yield'])} | {_pct(lo)} - {_pct(hi)} | {mins} | {gate} | "
-            f"{w['sample']} ({ratio}) |"
+            f"{w['sample']} ({ratio}) | {infeasible_failures_text(y)} |"
         )
     lines += ["", "## Worst samples", ""]
     for y in doc["requirements"]:

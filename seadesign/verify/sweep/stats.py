@@ -8,6 +8,10 @@
   passes lands; Wilson's stays inside [0, 1] and keeps its coverage close to the stated level
   down to a few tens of samples (Brown, Cai & DasGupta 2001).
 * **Worst sample** of a requirement: the one with the largest ``metric / limit`` over its limits.
+* **Failures with an infeasible reference**: of the samples failing a requirement, those whose
+  drawn plant needs more than the joint's torque limit just to track the reference exactly
+  (``reference_over_limit_time > 0``, ``sim.metrics``): there saturation is the reference's, and
+  no law without preview tracks through it (``sim.torque_bound``).
 * **Sensitivities**: Spearman's rank correlation of each metric with each drawn parameter. It
   measures a monotone relation whatever its shape and scale (an error that grows like 1/k or
   stays flat until a mode loses damping), is unitless so parameters compare directly, and one
@@ -112,6 +116,7 @@ class Yield:
     worst_k: int
     worst_ratio: float
     worst_limit: str
+    infeasible_failures: int = 0  # failing samples whose reference needs more than the limit
 
     @property
     def value(self) -> float:
@@ -146,6 +151,7 @@ class Yield:
                 "ratio": self.worst_ratio if math.isfinite(self.worst_ratio) else None,
             },
             "holds": self.holds,
+            "failures_with_infeasible_reference": self.infeasible_failures,
         }
 
 
@@ -161,15 +167,34 @@ def yields(records: list[dict[str, Any]], requirements: list[Requirement]) -> li
             p = sum(r[key] <= 1.0 for r in ratios)
             per_limit[key] = (p, p / n if n else 0.0)
         worst_k, worst_ratio, worst_limit = -1, -math.inf, ""
+        infeasible = sum(
+            not all(v <= 1.0 for v in r.values()) and _infeasible(rec, req)
+            for rec, r in zip(records, ratios, strict=True)
+        )
         for rec, r in zip(records, ratios, strict=True):
             key = max(r, key=r.__getitem__) if r else ""
             value = r[key] if r else -math.inf
             if value > worst_ratio:
                 worst_k, worst_ratio, worst_limit = int(rec["k"]), value, key
         out.append(
-            Yield(req, passed, n, wilson(passed, n), per_limit, worst_k, worst_ratio, worst_limit)
+            Yield(
+                req,
+                passed,
+                n,
+                wilson(passed, n),
+                per_limit,
+                worst_k,
+                worst_ratio,
+                worst_limit,
+                infeasible,
+            )
         )
     return out
+
+
+def _infeasible(record: dict[str, Any], req: Requirement) -> bool:
+    over = record["scenarios"][req.scenario]["joints"][req.joint].get("reference_over_limit_time")
+    return bool(over)
 
 
 def _ranks(x: np.ndarray[Any, Any]) -> np.ndarray[Any, Any]:
@@ -215,3 +240,10 @@ def sensitivities(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 rows.sort(key=lambda row: -abs(row["rho"]))
                 out.append({"scenario": scenario, "joint": joint, "metric": metric, "ranked": rows})
     return out
+
+
+def infeasible_failures_text(y: dict[str, Any]) -> str:
+    """``"x/f"``: of the ``f`` samples failing a requirement (``Yield.as_dict``), the ``x`` whose
+    reference is infeasible on their plant; ``-`` when none fails."""
+    failed = y["samples"] - y["passed"]
+    return "-" if failed == 0 else f"{y.get('failures_with_infeasible_reference', 0)}/{failed}"
