@@ -17,6 +17,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 import casadi as ca
@@ -47,26 +48,39 @@ def compiled(f: ca.Function) -> ca.Function:
         source = Path(tmp, name).read_bytes()
     key = hashlib.sha256(source + " ".join(CFLAGS).encode()).hexdigest()[:24]
     lib = cache_dir() / f"{f.name()}_{key}.so"
-    if not lib.exists():
-        lib.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=lib.parent) as build:
-            src = Path(build, name)
-            src.write_bytes(source)
-            out = Path(build, lib.name)
-            try:
-                subprocess.run(
-                    ["cc", *CFLAGS, str(src), "-o", str(out), "-lm"],
-                    check=True,
-                    capture_output=True,
-                    timeout=120,
-                )
-            except (OSError, subprocess.SubprocessError):
-                return f
-            os.replace(out, lib)  # atomic: concurrent builders agree on the same bytes
+    if not build_library(lib, name, source, CFLAGS):
+        return f
     try:
         return ca.external(f.name(), str(lib))
     except RuntimeError:
         return f
+
+
+def build_library(
+    lib: Path, name: str, source: bytes, flags: Sequence[str], libs: Sequence[str] = ("-lm",)
+) -> bool:
+    """Compile the C ``source`` (file ``name``) to the shared library ``lib`` with ``cc
+    flags... -o lib libs...`` unless ``lib`` exists (the caller keys its path by the source and
+    the command); False if the compiler fails. The library is built in a temporary directory
+    next to ``lib`` and moved into place atomically, so concurrent builders agree."""
+    if lib.exists():
+        return True
+    lib.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=lib.parent) as build:
+        src = Path(build, name)
+        src.write_bytes(source)
+        out = Path(build, lib.name)
+        try:
+            subprocess.run(
+                ["cc", *flags, str(src), "-o", str(out), *libs],
+                check=True,
+                capture_output=True,
+                timeout=120,
+            )
+        except (OSError, subprocess.SubprocessError):
+            return False
+        os.replace(out, lib)
+    return True
 
 
 def rk4_step(sym: ArmSymbolic, dt: float, substeps: int) -> ca.Function:
