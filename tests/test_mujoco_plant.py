@@ -2,13 +2,15 @@
 ``--plant`` option with and without MuJoCo installed.
 
 Cross-check tolerances (planar3 both as its URDF and as a planar ``robot.links`` chain of the
-same values, its arm-level controller, both plants integrated by RK4 with
-the same substeps; measured differences in the comments). What differs between the engines:
+same values, its arm-level controller, both plants integrated by RK4, each with its own
+substep suggestion: 4 per period for the CasADi plant, 1 (position) and 3 (contact) for MuJoCo;
+measured differences in the comments). What differs between the engines:
 
 * joint friction: MuJoCo's ``frictionloss`` (a constraint: the joint sticks below the Coulomb
   level) against the CasADi plant's tanh-smoothed law (it creeps below ``v_eps``); the
-  Stribeck excess is the same law in both, held over a substep in MuJoCo;
-* Dahl hysteresis: exact over each substep's rotor increment in MuJoCo, RK4 in CasADi;
+  Stribeck excess is the same law in both, evaluated at every RK4 stage;
+* Dahl hysteresis: at every stage the exact solution over the rotor's increment since the
+  step's start in MuJoCo, RK4 of the differential law in CasADi;
 * contact: MuJoCo's soft constraint (calibrated to the static K delta; the damping holds up
   to the ~1 % of the applied force the impedance lets through; friction a cone with a linear
   sticking slope) against Kelvin-Voigt with tanh friction.
@@ -20,6 +22,7 @@ is 7.5e-7 rad): the rigid-body, spring, damping, gravity and payload models matc
 from __future__ import annotations
 
 import dataclasses
+import shutil
 import sys
 
 import numpy as np
@@ -229,3 +232,96 @@ def test_verify_runs_the_compiled_controller_on_the_mujoco_plant() -> None:
     assert closed.passed, closed.detail
     met = check_requirements(session, sc)
     assert met.passed, met.detail
+
+
+def _planar3_actual() -> object:
+    """planar3's simulated arm (Stribeck friction on both sides and Dahl hysteresis at every
+    joint), without a ball."""
+    from seadesign.sim.simulate import actual_parameters
+
+    return actual_parameters(load_spec(SPECS / "planar3.yaml"), None, ())[0]
+
+
+def _drive(arm: object, steps: int) -> np.ndarray:
+    """States under large torque sines about the holding torques (many reversals; the
+    hysteresis saturates both ways)."""
+    q0 = np.array([0.3, 0.5, -0.4])
+    x = arm.rest_state(q0)  # type: ignore[attr-defined]
+    u0 = arm.holding_torque(q0)  # type: ignore[attr-defined]
+    amplitude, frequency = np.array([30.0, 15.0, 6.0]), np.array([1.0, 1.5, 2.0])
+    out = np.empty((steps, x.size))
+    for k in range(steps):
+        u = u0 + amplitude * np.sin(2.0 * np.pi * frequency * k * 5e-4)
+        x = arm.step(x, u)  # type: ignore[attr-defined]
+        out[k] = x
+    return out
+
+
+@needs_mujoco
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_native_and_python_passive_forces_are_the_same_operations(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The compiled plugin and the Python callback (no compiler) give the same trajectory."""
+    from seadesign.sim.plants.mujoco_plant import MujocoArm
+
+    p = _planar3_actual()
+    native = MujocoArm(p, 5e-4)  # type: ignore[arg-type]
+    monkeypatch.setenv("SEADESIGN_COMPILE", "0")
+    python = MujocoArm(p, 5e-4)  # type: ignore[arg-type]
+    assert (native.passive, python.passive) == ("plugin", "python")
+    np.testing.assert_array_equal(_drive(native, 1000), _drive(python, 1000))
+
+
+@needs_mujoco
+def test_python_callback_is_set_only_while_stepping(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The Python evaluator's callback is global to the process: it replaces any other one
+    for one ``mj_step`` call (a foreign callback adding a large force does not act while the
+    arm steps) and the previous callback is restored; two arms stepped in turn move as each
+    alone (the callback acts on its own data only)."""
+    import mujoco
+
+    from seadesign.sim.plants.mujoco_plant import MujocoArm
+
+    monkeypatch.setenv("SEADESIGN_COMPILE", "0")
+    p = _planar3_actual()
+    a, b, alone = (MujocoArm(p, 5e-4) for _ in range(3))  # type: ignore[arg-type]
+    assert a.passive == "python"
+    q0 = np.array([0.3, 0.5, -0.4])
+    xa = xb = xalone = a.rest_state(q0)
+    u0 = a.holding_torque(q0)
+
+    def foreign(m: object, d: object) -> None:
+        d.qfrc_passive[:] += 100.0  # type: ignore[attr-defined]
+
+    mujoco.set_mjcb_passive(foreign)
+    try:
+        previous = mujoco.get_mjcb_passive()
+        for k in range(200):
+            u = u0 + 20.0 * np.sin(0.05 * k)
+            xa, xb = a.step(xa, u), b.step(xb, -u)
+            assert mujoco.get_mjcb_passive() is previous
+    finally:
+        mujoco.set_mjcb_passive(None)
+    mujoco.MjSpec().compile()  # no Python callback is left behind to break compilation
+    for k in range(200):
+        xalone = alone.step(xalone, u0 + 20.0 * np.sin(0.05 * k))
+    np.testing.assert_array_equal(xa, xalone)
+
+
+@needs_mujoco
+def test_default_substeps_are_as_accurate_as_four_times_as_many() -> None:
+    """MuJoCo's own substep suggestion (no steep tanh mode: the Coulomb level is a constraint)
+    is below the CasADi plant's and resolves the arm: against 4x the substeps the link angles
+    differ by 4.9e-6 rad over 2 s of large sines (the earlier scheme, Stribeck and Dahl held
+    over each substep, differed by 3.0e-5 at the CasADi plant's 4 substeps)."""
+    from seadesign.sim.plants.arm import Arm
+    from seadesign.sim.plants.mujoco_plant import MujocoArm
+
+    p = _planar3_actual()
+    arm = MujocoArm(p, 5e-4)  # type: ignore[arg-type]
+    assert arm.substeps == MujocoArm.suggest_substeps(p, 5e-4)  # type: ignore[arg-type]
+    assert arm.substeps < Arm.suggest_substeps(p, 5e-4)  # type: ignore[arg-type]
+    coarse = _drive(arm, 4000)
+    fine = _drive(MujocoArm(p, 5e-4, 4 * arm.substeps), 4000)  # type: ignore[arg-type]
+    assert np.abs(coarse[:, 6:9] - fine[:, 6:9]).max() < 1.5e-5

@@ -6,12 +6,18 @@ the same ``ArmParameters`` as the CasADi plant. What MuJoCo has no element for i
 
 * **friction**: the Coulomb level Fc of each side is the hinge's ``frictionloss`` (MuJoCo's
   dry friction, a constraint: it sticks instead of creeping); the Stribeck excess ``(Fs - Fc)
-  exp(-(v/vs)^2) tanh(v/v_eps)`` as ``qfrc_applied``, computed from the velocity at the start of
-  every substep and held over it (MuJoCo has no Stribeck curve).
-* **Dahl hysteresis**: its state tau_h is ours (MuJoCo has no such element); ``-tau_h`` is
-  applied on the rotor through ``qfrc_applied`` and tau_h is advanced after every substep by
-  the exact solution of the Dahl law over the rotor's angle increment (rate independent:
-  ``tau_h = s + (tau_h0 - s) exp(-sigma |dq| / tau_max)``, ``s = tau_max sign(dq)``).
+  exp(-(v/vs)^2) tanh(v/v_eps)`` is a passive force evaluated at every integrator stage
+  (``seadesign.sim.plants.mujoco_friction``; MuJoCo has no Stribeck curve).
+* **Dahl hysteresis**: not a MuJoCo element; ``-tau_h`` acts on the rotor as a passive force,
+  with ``tau_h`` at every stage the exact solution of the Dahl law (rate independent) over the
+  rotor's increment ``dq`` since the step's start, ``tau_h = s + (tau_h0 - s) exp(-sigma |dq| /
+  tau_max)``, ``s = tau_max sign(dq)``; after every MuJoCo step ``tau_h0`` takes its end value.
+  Both run in a compiled MuJoCo plugin (its state in ``mjData.plugin_state``), or, without a C
+  compiler, in a Python passive-force callback doing the same operations (slower).
+* **substeps**: by default ``MujocoArm.suggest_substeps``, the CasADi plant's rule applied to
+  the dynamics MuJoCo integrates smoothly: the joints' Coulomb levels are constraints here, not
+  the CasADi plant's steep ``tanh`` (its fastest mode on planar3), so position scenarios need
+  fewer RK4 steps (planar3: 1 per period against 4; contact: 3 against 4).
 * **payloads**: a payload is attached by setting its slot body's ``body_mass`` at run time and
   ``mj_setConst`` (a point mass, as in the CasADi plant; no rebuild, no weld constraint whose
   softness would add a mode).
@@ -34,11 +40,19 @@ MuJoCo's own order of joints follows its body tree, so every access goes through
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from seadesign.sim.plants.mujoco_friction import (
+    INSTANCE,
+    PassiveLaw,
+    PythonPassive,
+    attach,
+    native_plugin,
+)
 from seadesign.sim.plants.mujoco_model import (
     CONTACT_IMPEDANCE,
     DEFAULT_INTEGRATOR,
@@ -73,32 +87,12 @@ def require() -> None:
         )
 
 
-class _StribeckExcess:
-    """The part of ``Friction``'s law above its Coulomb level (which ``frictionloss`` takes),
-    ``(Fs - Fc) exp(-(v / vs)^2) tanh(v / v_eps)``, for one side of every joint at once."""
-
-    def __init__(self, frictions: tuple[Friction, ...]) -> None:
-        on = [f.active and f.static != f.coulomb for f in frictions]
-        self.active = any(on)
-        self.excess = np.array(
-            [f.static - f.coulomb if a else 0.0 for f, a in zip(frictions, on, strict=True)]
-        )
-        self.inv_vs = np.array(
-            [1.0 / f.stribeck_velocity if a else 0.0 for f, a in zip(frictions, on, strict=True)]
-        )
-        self.inv_eps = np.array(
-            [1.0 / f.smoothing_velocity if a else 0.0 for f, a in zip(frictions, on, strict=True)]
-        )
-
-    def __call__(self, v: Array) -> Array:
-        w = v * self.inv_vs
-        return np.asarray(self.excess * np.exp(-w * w) * np.tanh(v * self.inv_eps))
-
-
 class MujocoArm(PlantSizes):
     """The SEA arm ``params`` in MuJoCo; ``step`` advances one period ``dt`` with ``u`` held,
-    ``substeps`` MuJoCo steps of ``dt / substeps`` (None = the CasADi plant's suggestion,
-    ``Arm.suggest_substeps``). Duck-typed as ``Arm`` for ``seadesign.sim.simulate``."""
+    ``substeps`` MuJoCo steps of ``dt / substeps`` (None: ``suggest_substeps``). Duck-typed as
+    ``Arm`` for ``seadesign.sim.simulate``. ``passive`` says how the Stribeck and Dahl torques
+    are evaluated: ``"plugin"`` (compiled), ``"python"`` (callback) or ``"none"`` (the arm has
+    neither)."""
 
     engine = "mujoco"
 
@@ -114,15 +108,21 @@ class MujocoArm(PlantSizes):
         from seadesign.sim.plants.arm import Arm
 
         self.params = params
+        if substeps is None:
+            substeps = MujocoArm.suggest_substeps(params, Arm.period(params, dt, 1)[0])
         self.dt, self.substeps = Arm.period(params, dt, substeps)
         self.integrator = integrator
         self._mj = mujoco
         spec, self.layout = build_spec(params, integrator)
+        self.law = PassiveLaw.of(params, self.layout.rotors, self.layout.links)
+        plugin = native_plugin() if self.law.active else None
+        if plugin is not None:
+            attach(spec, plugin, self.law)
         m = spec.compile()
         m.opt.timestep = self.dt / self.substeps
         self.model = m
         self.data = mujoco.MjData(m)
-        self._scratch = mujoco.MjData(m)
+        self._scratch = mujoco.MjData(m)  # plugin state 0: no Stribeck or Dahl torques there
         jid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, nm) for nm in self.layout.links]
         rid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, nm) for nm in self.layout.rotors]
         self._qm = np.array([m.jnt_qposadr[j] for j in jid])
@@ -133,21 +133,51 @@ class MujocoArm(PlantSizes):
             [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, nm) for nm in self.layout.payloads],
             dtype=np.intp,
         )
-        self._w = np.zeros(params.n_payloads)
-        self._tau_h = np.zeros(params.n_joints)
-        self._last: Array | None = None
-        self._motor_excess = _StribeckExcess(params.motor_friction)
-        self._link_excess = _StribeckExcess(params.link_friction)
-        self._stribeck = self._motor_excess.active or self._link_excess.active
-        self._dahl = any(h.active for h in params.hysteresis)
-        self._h_max = np.array([h.max_torque or 1.0 for h in params.hysteresis])
-        self._h_sigma = np.array([h.stiffness_sigma for h in params.hysteresis])
-        self._h_on = np.array([h.active for h in params.hysteresis])
+        n = params.n_joints
+        self.passive = "plugin" if plugin is not None else "python" if self.law.active else "none"
+        self._python = PythonPassive(self.law, m, self.data) if self.passive == "python" else None
+        # tau_h: the plugin's state [tau_h0 (n), qJ0 (n), on] or the Python evaluator's list.
+        self._plugin_state: Array | None = None
+        if plugin is not None:
+            instance = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_PLUGIN, INSTANCE)
+            adr = int(m.plugin_stateadr[instance])
+            self._plugin_state = self.data.plugin_state[adr : adr + 2 * n + 1]
+        self._tau_h0 = np.zeros(n)  # the state's tau_h when the arm has no law
+        # Views of the data, and the state x as one gather from [qpos, qvel, tau_h].
+        self._qpos, self._qvel, self._ctrl = self.data.qpos, self.data.qvel, self.data.ctrl
+        nq, nv = m.nq, m.nv
+        self._gather = np.concatenate(
+            [self._qJ, nq + self._vJ, self._qm, nq + self._vm, nq + nv + np.arange(n)]
+        ).astype(np.intp)
+        self._last: list[float] | None = None  # the state the data holds after the last step
+        self._w_list = [0.0] * params.n_payloads  # the payload masses the model has
         self._force6 = np.zeros(6)
         self._calibrated: float | None = None  # the regulariser R the pair's solref is set for
         # World axes of the plane of contact (x-y for a planar chain, x-z for a URDF arm).
         self._plane = [0, 1] if params.urdf is None else [0, 2]
         self._ball_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ball")
+
+    @staticmethod
+    def suggest_substeps(params: ArmParameters, dt: float) -> int:
+        """``Arm.suggest_substeps`` of the dynamics MuJoCo integrates smoothly: ``params`` with
+        each side's friction reduced to its Stribeck excess (Coulomb level 0, static level Fs -
+        Fc). The Coulomb level is ``frictionloss``, a constraint, so the CasADi plant's steep
+        ``tanh(v / v_eps)`` mode at the full level Fs (its fastest on planar3) is not in the
+        model; the excess's own slope and every other mode (springs, contact, its friction)
+        are kept, with the same limits on ``|lambda| h``."""
+        from seadesign.sim.plants.arm import Arm
+
+        def excess(f: Friction) -> Friction:
+            if not (f.active and f.static != f.coulomb):
+                return Friction()
+            return replace(f, coulomb=0.0, static=f.static - f.coulomb)
+
+        smooth = replace(
+            params,
+            motor_friction=tuple(excess(f) for f in params.motor_friction),
+            link_friction=tuple(excess(f) for f in params.link_friction),
+        )
+        return Arm.suggest_substeps(smooth, dt)
 
     def __reduce__(self) -> tuple[type[MujocoArm], tuple[ArmParameters, float, int, str]]:
         return (MujocoArm, (self.params, self.dt, self.substeps, self.integrator))
@@ -160,23 +190,48 @@ class MujocoArm(PlantSizes):
     # State and payloads
 
     def _write(self, d: Any, x: Array) -> None:
+        """The angles and velocities of ``x`` into ``d``."""
         n = self.n_joints
         d.qpos[self._qJ] = x[0:n]
         d.qvel[self._vJ] = x[n : 2 * n]
         d.qpos[self._qm] = x[2 * n : 3 * n]
         d.qvel[self._vm] = x[3 * n : 4 * n]
 
-    def _read(self) -> Array:
-        d = self.data
-        return np.concatenate(
-            [d.qpos[self._qJ], d.qvel[self._vJ], d.qpos[self._qm], d.qvel[self._vm], self._tau_h]
-        )
+    def _start(self, x: Array) -> None:
+        """The simulation's data at state ``x``: its angles and velocities, tau_h as the
+        evaluator's Dahl state at the present rotor angles, and ``mj_forward``."""
+        n = self.n_joints
+        self._write(self.data, x)
+        tau_h = x[4 * n : 5 * n]
+        if self._plugin_state is not None:
+            state = self._plugin_state
+            state[0:n] = tau_h
+            state[n : 2 * n] = x[0:n]
+            state[2 * n] = 1.0
+        elif self._python is not None:
+            self._python.set(tau_h)
+        else:
+            self._tau_h0[:] = tau_h  # no hysteresis: tau_h stays what it is
+        self._mj.mj_forward(self.model, self.data)
+
+    def _tau_h(self) -> ArrayLike:
+        n = self.n_joints
+        if self._plugin_state is not None:
+            return self._plugin_state[0:n]
+        if self._python is not None:
+            return self._python.tau_h
+        return self._tau_h0
 
     def _set_payload(self, payload: ArrayLike | None) -> None:
-        w = np.zeros(self.n_payloads) if payload is None else np.asarray(payload, dtype=float)
-        if np.array_equal(w, self._w):
-            return
-        self._w = w.copy()
+        if payload is None:
+            if not any(self._w_list):
+                return
+            w = np.zeros(self.n_payloads)
+        else:
+            w = np.asarray(payload, dtype=float)
+            if w.tolist() == self._w_list:
+                return
+        self._w_list = w.tolist()
         self.model.body_mass[self._payload_ids] = w
         self._mj.mj_setConst(self.model, self._scratch)
         self._calibrated = None
@@ -214,34 +269,22 @@ class MujocoArm(PlantSizes):
     # Simulation
 
     def step(self, x: Array, u: Array, payload: Array | None = None) -> Array:
-        """The state one period ``dt`` later, ``u`` (and ``payload``) held constant."""
-        mj, m, d = self._mj, self.model, self.data
-        n = self.n_joints
+        """The state one period ``dt`` later, ``u`` (and ``payload``) held constant: one
+        ``mj_step`` call of ``substeps`` steps (the data is rewritten only if ``x`` is not the
+        state it holds, i.e. the last step's result)."""
         self._set_payload(payload)
-        if self._last is None or not np.array_equal(x, self._last):
-            self._write(d, np.asarray(x, dtype=float))
-            self._tau_h[:] = x[4 * n : 5 * n]
-            mj.mj_forward(m, d)
-        self._calibrate(d)
-        d.ctrl[:] = u
-        if not (self._stribeck or self._dahl):
-            mj.mj_step(m, d, self.substeps)
+        xv = np.asarray(x, dtype=np.float64)
+        if xv.tolist() != self._last:
+            self._start(xv)
+        if self.layout.contact is not None:
+            self._calibrate(self.data)
+        self._ctrl[:] = u
+        if self._python is None:
+            self._mj.mj_step(self.model, self.data, self.substeps)
         else:
-            qpos, qvel, applied = d.qpos, d.qvel, d.qfrc_applied
-            iqJ, ivJ, ivm = self._qJ, self._vJ, self._vm
-            tau_h = self._tau_h
-            for _ in range(self.substeps):
-                qJ0 = qpos[iqJ]
-                applied[ivJ] = -tau_h - self._motor_excess(qvel[ivJ])
-                applied[ivm] = -self._link_excess(qvel[ivm])
-                mj.mj_step(m, d)
-                if self._dahl:
-                    dq = qpos[iqJ] - qJ0
-                    s = self._h_max * np.sign(dq)
-                    decay = np.exp(-self._h_sigma * np.abs(dq) / self._h_max)
-                    tau_h[:] = np.where(self._h_on, s + (tau_h - s) * decay, tau_h)
-        out = self._read()
-        self._last = out.copy()
+            self._python.step(self.model, self.substeps)
+        out = np.concatenate((self._qpos, self._qvel, self._tau_h()))[self._gather]
+        self._last = out.tolist()
         return out
 
     def rest_state(self, qm: ArrayLike, payload: ArrayLike | None = None) -> Array:
@@ -256,14 +299,14 @@ class MujocoArm(PlantSizes):
     def holding_torque(self, qm: ArrayLike, payload: ArrayLike | None = None) -> Array:
         """The motor torques that keep the arm at rest at ``qm``: MuJoCo's inverse dynamics at
         zero velocity and acceleration with the springs relaxed (gravity, payloads and the
-        contact's static force)."""
+        contact's static force; no Stribeck or Dahl torques: the scratch data's plugin state is
+        off, and the Python callback is not installed)."""
         mj, m = self._mj, self.model
         n = self.n_joints
         self._set_payload(payload)
         d = self._scratch
         q = np.asarray(qm, dtype=float).reshape(n)
         self._write(d, np.concatenate([q, np.zeros(n), q, np.zeros(n)]))
-        d.qfrc_applied[:] = 0.0
         d.ctrl[:] = 0.0
         mj.mj_forward(m, d)
         self._calibrate(d)
@@ -275,7 +318,8 @@ class MujocoArm(PlantSizes):
     def contact_forces(self, states: ArrayLike) -> Array:
         """The force of the ball on the tip (in the plane of contact: world x, y of a planar
         chain, x, z of a URDF arm; N) at every row of ``states`` (N, 5n),
-        MuJoCo's contact force at that state (no payload)."""
+        MuJoCo's contact force at that state (no payload, no motor, Stribeck or Dahl torques:
+        the scratch data's plugin state is off and the Python callback is not installed)."""
         X = np.asarray(states, dtype=np.float64)
         out = np.zeros((X.shape[0], 2))
         if self.layout.contact is None:
@@ -283,7 +327,6 @@ class MujocoArm(PlantSizes):
         mj, m, d = self._mj, self.model, self._scratch
         self._set_payload(None)
         d.ctrl[:] = 0.0
-        d.qfrc_applied[:] = 0.0
         for i, x in enumerate(X):
             self._write(d, x)
             mj.mj_forward(m, d)
