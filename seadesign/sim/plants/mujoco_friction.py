@@ -237,6 +237,7 @@ class PythonPassive:
     def step(self, m: Any, nstep: int) -> None:
         """``nstep`` MuJoCo steps of the data with the law (one ``mj_step`` call)."""
         mujoco = self._mujoco
+        resets = self._resets()
         with _CALLBACK_LOCK:
             previous = mujoco.get_mjcb_passive()
             self._calls = 0
@@ -245,12 +246,23 @@ class PythonPassive:
                 mujoco.mj_step(m, self._data, nstep)
             finally:
                 mujoco.set_mjcb_passive(previous)
-        if self._calls != nstep * self._stages:
+        # The count of evaluations tells the steps apart; an automatic reset (a non-finite
+        # state) adds one, any other difference is an engine this evaluator does not know.
+        if self._calls != nstep * self._stages and self._resets() == resets:
             raise RuntimeError(
                 f"MuJoCo evaluated the passive forces {self._calls} times in {nstep} steps, "
                 f"expected {self._stages} per step"
             )
         self._advance(self._qpos.tolist())
+
+    def _resets(self) -> int:
+        """How often MuJoCo has reset the data for a non-finite position, velocity or
+        acceleration (its warning counters)."""
+        w, bits = self._data.warning, self._mujoco.mjtWarning
+        return sum(
+            int(w[b].number)
+            for b in (bits.mjWARN_BADQPOS, bits.mjWARN_BADQVEL, bits.mjWARN_BADQACC)
+        )
 
     def _advance(self, q: list[float]) -> None:
         th, q0 = self.tau_h, self._q0
