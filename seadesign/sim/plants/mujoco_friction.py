@@ -24,8 +24,8 @@ Two evaluators of the same IEEE operations in the same order (the same trajector
 * **Python** (``PythonPassive``): the law as ``mujoco.set_mjcb_passive`` callback. The callback
   is process-global, and a Python callback breaks ``MjSpec.compile`` (MuJoCo calls it with data
   the bindings do not know); so it is installed only around one ``mj_step`` call, under a
-  process-wide lock, and the previous callback is restored. It costs ~4 us per evaluation (16
-  per RK4 step of planar3), against ~0.1 us native.
+  process-wide lock, and the previous callback is restored. On planar3 it costs ~4 us per
+  evaluation, 4 evaluations per RK4 step, against ~0.1 us native.
 """
 
 from __future__ import annotations
