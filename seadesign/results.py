@@ -81,7 +81,7 @@ class SimulationResult:
     contact_normal_force: Array | None = None  # (N,) contact force along the ball's normal, N
     contact_force_reference: Array | None = None  # (N,) the scenario's contact_force, N
     # (N, n) the motor torque exact tracking of the reference needs on this plant
-    # (``plants.symbolic.drive_demand``; NaN for joints of an arm not all in position mode), and
+    # (``sim.demand.drive_demand``; NaN for joints of an arm not all in position mode), and
     # each joint's torque limit (inf: none)
     demand: Array | None = None
     torque_limit: Array | None = None

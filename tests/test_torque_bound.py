@@ -1,5 +1,5 @@
 """Torque limits against the reference: what exact tracking needs of the drives
-(``plants.symbolic.drive_demand``, checked by driving the plant with it) and reported with a
+(``sim.demand.drive_demand``, checked by driving the plant with it) and reported with a
 run's metrics; and the optimal-control bound (``sim.torque_bound``): zero where the reference is
 feasible, falling with preview, and the arm law at its no-preview value on the drawn plant
 where the wrist needs 45 N m of its 40 (the engineering notes' worst draw)."""
@@ -76,8 +76,8 @@ def test_the_arm_law_is_at_the_no_preview_bound_on_the_worst_draw(worst_draw: ob
 def test_the_demand_drives_the_plant_exactly_along_the_reference() -> None:
     from dataclasses import replace
 
+    from seadesign.sim.demand import drive_demand
     from seadesign.sim.plants import Arm
-    from seadesign.sim.plants.symbolic import drive_demand
     from seadesign.sim.simulate import build_plant
     from seadesign.spec.references import sample
 

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from seadesign.results import Controller, SimulationResult, internals
 from seadesign.sim.actuation import Actuation
+from seadesign.sim.demand import reference_demand
 from seadesign.sim.plants import (
     Actuator,
     Arm,
@@ -397,11 +398,10 @@ def _result(
     qJ, dqJ, qm, dqm = (X[:, c::4] for c in range(4))
     ddqJ = np.gradient(dqJ, T, axis=0)
     ddqm = np.gradient(dqm, T, axis=0)
-    kn = np.array([p.stiffness for p in nom])
-    Jn = np.array([p.motor_inertia for p in nom])
-    bJ = np.array([p.motor_damping for p in nom])
-    mn = np.array([p.link_inertia for p in nom])
-    bm = np.array([p.link_damping for p in nom])
+    kn, Jn, bJ, mn, bm = (
+        np.array([getattr(p, f) for p in nom])
+        for f in ("stiffness", "motor_inertia", "motor_damping", "link_inertia", "link_damping")
+    )
     tau_n = kn * (qJ - qm)
     dist = np.empty((t.size, 2 * n))
     dist[:, 0::2] = U - tau_n - Jn * ddqJ - bJ * dqJ  # Eq. (3), against the nominal model
@@ -410,10 +410,7 @@ def _result(
     actual = np.where(force, plant.stiffness * (qJ - qm), qm)
     measured = np.where(force, kn * (Y[:, 0::4] - Y[:, 2::4]), Y[:, 2::4])
     points, contact = _geometry(plant, qm, X, n)
-    demand = _demand(plant, modes, sc, t, R)
-    ball = None
-    normal = None
-    normal_ref = None
+    ball = normal = normal_ref = None
     if sc.ball is not None:
         ball = (sc.ball.x, sc.ball.y, sc.ball.radius)
         normal = normal_force(points[:, -1], contact, ball)
@@ -444,31 +441,9 @@ def _result(
         plant_steps_per_sample=plant.arms[0].substeps,
         info=_info(t, X, wall),
         r=R,
-        demand=demand,
+        demand=reference_demand(plant.arms, plant.joint_of_arm, modes, sc, t, R),
         torque_limit=np.array([j.torque_limit for j in spec.joints], dtype=np.float64),
     )
-
-
-def _demand(plant: Plant, modes: tuple[Mode, ...], sc: Scenario, t: Array, R: Array) -> Array:
-    """(N, n): the drive torque each joint of an all-position arm needs to track the reference
-    exactly on this plant (``plants.symbolic.drive_demand``), the payloads attached when the run
-    attaches them (from the sample at their time on); NaN for the joints of other arms."""
-    from seadesign.sim.plants.symbolic import drive_demand
-
-    out = np.full((t.size, len(modes)), np.nan)
-    attach_at = np.array([p.time for p in sc.payloads])
-    masses = np.array([p.mass for p in sc.payloads])
-    for arm, js in zip(plant.arms, plant.joint_of_arm, strict=True):
-        if not all(modes[j] is Mode.POSITION for j in js):
-            continue
-        jets = np.concatenate([R[:, 5 * j : 5 * j + 5] for j in js], axis=1)
-        if arm.n_payloads:
-            W = np.where(t[:, None] >= attach_at[None, :] - 1e-12, masses[None, :], 0.0)
-        else:
-            W = np.zeros((t.size, 0))
-        f = drive_demand(arm.params).map(t.size)
-        out[:, list(js)] = np.asarray(f(jets.T, W.T), dtype=np.float64).T
-    return out
 
 
 def _info(t: Array, X: Array, wall: float) -> dict[str, float]:

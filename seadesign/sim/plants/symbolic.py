@@ -486,36 +486,3 @@ def inverse_dynamics_jets(p: ArmParameters) -> ca.Function:
         ["tau", "tau_d1", "tau_d2", "g", "dg_dw"],
         {"cse": True} if p.urdf is not None else {},
     )
-
-
-@lru_cache(maxsize=16)
-def drive_demand(p: ArmParameters) -> ca.Function:
-    """``(r, w) -> u_r``: the motor torque that keeps the arm exactly on a link reference jet
-    ``r`` (per joint ``[q, q', q'', q''', q'''']``, joint-major, 5n) with payload masses ``w``,
-    from the plant's own equations (``_dynamics``, no contact):
-
-        tau_L = M q'' + C q' + g + bL q' + f_L(q')        what each spring must carry
-        th_r  = q + tau_L / k                              the motor angle that gives it
-        u_r   = J th_r'' + bJ th_r' + f_J(th_r') + tau_L
-
-    with ``th_r' = q' + tau_L' / k``, ``th_r'' = q'' + tau_L'' / k`` and ``tau_L' , tau_L''`` the
-    exact derivatives of the smooth part ``M q'' + C q' + g + bL q'`` (``inverse_dynamics_jets``).
-    The friction levels enter ``tau_L`` but not its derivatives: at a reversal they step, which
-    the plant meets by sticking, not by an impulse of motor acceleration. The hysteresis is left
-    out (at most its ``max_torque``). Where ``|u_r|`` exceeds a joint's torque limit, exact
-    tracking is infeasible on this plant and saturation is unavoidable (``sim.torque_bound``
-    says how much error that forces)."""
-    n, P = p.n_joints, p.n_payloads
-    r, w = ca.SX.sym("r", 5 * n), ca.SX.sym("w", P)
-    tau, d1, d2, _, _ = inverse_dynamics_jets(p)(r, w)
-    u = []
-    for i, (a, fm, fl) in enumerate(
-        zip(p.actuators, p.motor_friction, p.link_friction, strict=True)
-    ):
-        dq, ddq, d3q = r[5 * i + 1], r[5 * i + 2], r[5 * i + 3]
-        smooth = tau[i] + a.link_damping * dq
-        tau_l = smooth + friction_torque(fl, dq)
-        dth = dq + (d1[i] + a.link_damping * ddq) / a.stiffness
-        ddth = ddq + (d2[i] + a.link_damping * d3q) / a.stiffness
-        u.append(a.motor_inertia * ddth + a.motor_damping * dth + friction_torque(fm, dth) + tau_l)
-    return ca.Function("arm_drive_demand", [r, w], [ca.vertcat(*u)], ["r", "w"], ["u"])
