@@ -100,6 +100,20 @@ def synth(
         from seadesign.outputs import write_files
 
         t2 = time.perf_counter()
+        from concurrent.futures import ThreadPoolExecutor
+
+        from seadesign.sim.arm_design import arm_document, arm_report
+        from seadesign.sim.runs import Designs
+        from seadesign.spec.arm_control import ArmControl
+
+        # The arm-level law and its certificate need the spec, not the joints' LMIs: they run
+        # beside the design and the figures (with --adjust, after it: it may change the
+        # observers the arm law uses).
+        arm = None
+        pool = ThreadPoolExecutor(max_workers=1)
+        collocated = ArmControl.of(s.data).collocated
+        if collocated and not adjust:
+            arm = pool.submit(arm_document, s, Designs(s))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             policy = "adjust" if adjust else "fragile" if allow_fragile else "refuse"
@@ -109,16 +123,7 @@ def synth(
                 d = robust_design(s, policy, lambda sp: design(sp, on_joint=figures.submit))
         t3 = time.perf_counter()
         files: dict[str, bytes] = {}
-        from concurrent.futures import ThreadPoolExecutor
-
-        from seadesign.spec.arm_control import ArmControl
-
-        arm = None  # the arm-level design and its certificate, while the figures are drawn
-        pool = ThreadPoolExecutor(max_workers=1)
-        if ArmControl.of(d.spec.data).collocated:
-            from seadesign.sim.arm_design import arm_document, arm_report
-            from seadesign.sim.runs import Designs
-
+        if collocated and adjust:
             designs = Designs(d.spec)
             designs.seed(d)
             arm = pool.submit(arm_document, d.spec, designs)
