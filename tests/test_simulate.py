@@ -127,6 +127,9 @@ def test_rrd_trace_reads_back(scen_data: dict[str, Any], tmp_path: Path) -> None
     np.testing.assert_allclose(ref, run.result.reference[:, 0])
     np.testing.assert_allclose(series["/joints/joint1/motor_torque"], run.result.motor_torque[:, 0])
     assert "/joints/joint1/disturbance/mismatched_estimate" in series
+    # What exact tracking of the reference needs of the drive, beside what it got.
+    assert run.result.demand is not None
+    np.testing.assert_allclose(series["/joints/joint1/demand/reference"], run.result.demand[:, 0])
     # The controller's internals: the torque it asked for before the clip.
     asked = run.result.internals["commanded_torque"][:, 0]
     np.testing.assert_allclose(series["/joints/joint1/internals/commanded_torque"], asked)

@@ -5,6 +5,8 @@ float-seconds column is truncated to ns and lands 1 ns early for ~1 % of samples
 
 * ``joints/J/controlled/{reference, measured, actual}``: link angle (rad) or spring torque (N m)
 * ``joints/J/error``, ``joints/J/motor_torque``
+* ``joints/J/demand/{reference, limit}``: the motor torque exact tracking of the reference needs
+  on this plant (``sim.demand``; position joints of an arm) and the joint's torque limit (N m)
 * ``joints/J/disturbance/{matched, matched_estimate, mismatched, mismatched_estimate}`` (N m)
 * ``joints/J/disturbance_rate/{matched, mismatched}_estimate_d1`` and ``..._d2`` (the DOb's
   derivative estimates, N m/s and N m/s^2)
@@ -53,6 +55,11 @@ def write_rrd(result: SimulationResult, path: Path) -> None:
         series(f"{base}/controlled/actual", result.controlled[:, i], "actual")
         series(f"{base}/error", result.error[:, i], "error")
         series(f"{base}/motor_torque", result.motor_torque[:, i], "motor torque")
+        if result.demand is not None and np.isfinite(result.demand[:, i]).all():
+            series(f"{base}/demand/reference", result.demand[:, i], "reference's demand")
+            limit = math.inf if result.torque_limit is None else float(result.torque_limit[i])
+            if math.isfinite(limit):
+                series(f"{base}/demand/limit", np.full(result.t.size, limit), "torque limit")
         series(f"{base}/disturbance/matched", result.disturbance[:, 2 * i], "matched (true)")
         series(
             f"{base}/disturbance/mismatched", result.disturbance[:, 2 * i + 1], "mismatched (true)"
