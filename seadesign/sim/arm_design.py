@@ -32,6 +32,7 @@ def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
         return None
     g = CollocatedGains.of(spec, control)
     checks = {}
+    laws: dict[int, Any] = {}  # one linearised law per design (scenarios of the same modes)
     for sc in spec.scenarios:
         position = all(m is Mode.POSITION for m in scenario_modes(spec, sc))
         if primary_controller(spec, sc) != "arm" or not position:
@@ -40,7 +41,10 @@ def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
         slots = tuple(PayloadSlot(p.link, p.position) for p in sc.payloads)
         arm = Arm(dataclasses.replace(nominal_arm(spec), payload_slots=slots), spec.sample_time)
         postures = scenario_postures(d.spec, sc, payload_range=True)
-        res = sampled_scan(d.spec, linear_controller(d.spec, d, "arm"), arm, postures)
+        if id(d) not in laws:
+            laws[id(d)] = linear_controller(d.spec, d, "arm")
+        law = laws[id(d)]
+        res = sampled_scan(d.spec, law, arm, postures)
         z = res.worst.worst
         checks[sc.name] = {
             "stable": res.stable,
