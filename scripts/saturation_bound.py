@@ -1,7 +1,7 @@
 """The smallest max link error any torque history within a joint's limit reaches over a window
-of a position scenario, with the whole reference known or with only ``H`` seconds of preview
-(``seadesign.sim.torque_bound``, an LP), for the spec's actual plant or a sweep's sample ``K``
-(``seadesign sweep``; ``simulate --sample K``).
+of a position scenario, free from the window's start or only from ``H`` seconds before the
+reference first asks more than the limit (``seadesign.sim.torque_bound``, an LP), for the
+spec's actual plant or a sweep's sample ``K`` (``seadesign sweep``; ``simulate --sample K``).
 
     python scripts/saturation_bound.py specs/planar3.yaml --scenario regulation --joint wrist \\
         --window 6.9 7.8 --sample 5 --seed 7 --preview 0 0.01 0.02 0.04
@@ -29,7 +29,7 @@ parser.add_argument(
     type=float,
     default=[math.inf],
     metavar="H",
-    help="seconds of the reference known ahead (default: all of it)",
+    help="seconds before the first excess from which the torque is free (default: all)",
 )
 args = parser.parse_args()
 
@@ -47,7 +47,7 @@ if b.over_limit is not None:
     head += f", above {b.limit:g} N m over {b.over_limit[0]:.3f}-{b.over_limit[1]:.3f} s"
 print(head)
 for H, e in b.max_error.items():
-    seen = "all of the reference" if not math.isfinite(H) else f"{1e3 * H:g} ms of preview"
+    seen = "free throughout" if not math.isfinite(H) else f"{1e3 * H:g} ms of lead"
     print(
         f"  {seen}: the smallest max error any torque history within {b.limit:g} N m reaches "
         f"over {b.window[0]:g}-{b.window[1]:g} s: {1e3 * e:.3g} mrad"

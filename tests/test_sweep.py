@@ -112,8 +112,8 @@ def test_yield_against_a_hand_count() -> None:
     for k, over in ((0, 0.01), (1, 0.02), (2, None), (3, 0.03), (4, 0.0)):
         records[k]["scenarios"]["s"]["joints"]["j"]["reference_over_limit_time"] = over
     (y,) = stats.yields(records, [req])
-    assert y.infeasible_failures == 2
-    assert stats.infeasible_failures_text(y.as_dict()) == "2/3"
+    assert (y.infeasible_failures, y.infeasible_passes) == (2, 1)
+    assert stats.infeasible_failures_text(y.as_dict()) == "2/3 (1/3 passing)"
 
 
 def test_spearman_is_a_rank_correlation() -> None:

@@ -117,3 +117,58 @@ def test_a_run_reports_where_the_reference_is_infeasible() -> None:
         assert 0.0 < m[j]["reference_peak_torque"] <= m[j]["peak_torque"]
     (note,) = demand_notes(res)
     assert "wrist" in note and "40 N m" in note
+
+
+#: The plant's ODE at the inverted state against the reference's accelerations: round-off of
+#: the two symbolic evaluations (measured ~1e-12 rad/s^2 at accelerations of ~10).
+DEMAND_RESIDUAL_ATOL = 1e-9
+
+
+def test_the_demand_inverts_the_plant_with_friction_and_payloads() -> None:
+    """At the state the inversion asks for (motor at ``th_r``, links on the jet), the plant's
+    own ODE with its friction, damping and a payload gives back the jet's link accelerations
+    and the motor's planned ``th_r''`` (the hysteresis, which the demand leaves out, removed)."""
+    from dataclasses import replace
+
+    import casadi as ca
+
+    from seadesign.sim.demand import drive_demand
+    from seadesign.sim.plants.symbolic import build_arm, friction_torque, inverse_dynamics_jets
+    from seadesign.sim.simulate import build_plant
+
+    spec = load_spec(SPECS / "planar3.yaml")
+    sc = next(s for s in spec.scenarios if s.name == "regulation")
+    p = replace(build_plant(spec, sc).arms[0].params, hysteresis=())
+    n = p.n_joints
+    rng = np.random.default_rng(5)
+    f_ode, jets = build_arm(p).ode, inverse_dynamics_jets(p)
+    v = ca.SX.sym("v")
+    fm = [ca.Function("fm", [v], [friction_torque(f, v)]) for f in p.motor_friction]
+    fl = [ca.Function("fl", [v], [friction_torque(f, v)]) for f in p.link_friction]
+    for _ in range(20):
+        r = rng.uniform(-1.0, 1.0, 5 * n)
+        w = rng.uniform(0.0, 2.5, p.n_payloads)
+        u = np.asarray(drive_demand(p)(r, w)).ravel()
+        tau, d1, d2 = (np.asarray(x).ravel() for x in jets(r, w)[:3])
+        th, dth, ddth = np.zeros(n), np.zeros(n), np.zeros(n)
+        for i, a in enumerate(p.actuators):
+            q, dq, ddq, d3q = r[5 * i : 5 * i + 4]
+            tau_l = tau[i] + a.link_damping * dq + float(fl[i](dq))
+            th[i] = q + tau_l / a.stiffness
+            dth[i] = dq + (d1[i] + a.link_damping * ddq) / a.stiffness
+            ddth[i] = ddq + (d2[i] + a.link_damping * d3q) / a.stiffness
+            assert u[i] == pytest.approx(
+                a.motor_inertia * ddth[i] + a.motor_damping * dth[i] + float(fm[i](dth[i])) + tau_l
+            )
+        x = np.concatenate([th, dth, r[0::5], r[1::5], np.zeros(n)])
+        xdot = np.asarray(f_ode(x, u, w)).ravel()
+        np.testing.assert_allclose(xdot[n : 2 * n], ddth, atol=DEMAND_RESIDUAL_ATOL)
+        np.testing.assert_allclose(xdot[3 * n : 4 * n], r[2::5], atol=DEMAND_RESIDUAL_ATOL)
+
+
+def test_the_bound_refuses_a_force_scenario() -> None:
+    from seadesign.sim.torque_bound import torque_bound
+
+    spec = load_spec(SPECS / "planar3.yaml")
+    with pytest.raises(ValueError, match="position mode"):
+        torque_bound(spec, "force_soft", "wrist", (1.0, 1.5))

@@ -190,7 +190,7 @@ def sweep(
                         "min",
                         "worst",
                         "at",
-                        "failed, reference infeasible",
+                        "reference infeasible: failed (passed)",
                     ],
                     rows,
                 )

@@ -106,14 +106,6 @@ def synth(
         from seadesign.sim.runs import Designs
         from seadesign.spec.arm_control import ArmControl
 
-        # The arm-level law and its certificate need the spec, not the joints' LMIs: they run
-        # beside the design and the figures (with --adjust, after it: it may change the
-        # observers the arm law uses).
-        arm = None
-        pool = ThreadPoolExecutor(max_workers=1)
-        collocated = ArmControl.of(s.data).collocated
-        if collocated and not adjust:
-            arm = pool.submit(arm_document, s, Designs(s))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             policy = "adjust" if adjust else "fragile" if allow_fragile else "refuse"
@@ -123,7 +115,12 @@ def synth(
                 d = robust_design(s, policy, lambda sp: design(sp, on_joint=figures.submit))
         t3 = time.perf_counter()
         files: dict[str, bytes] = {}
-        if collocated and adjust:
+        # The arm-level law and its certificate, in a thread while the figures are drawn. Not
+        # beside the joints' LMIs: their worker pool forks, and a fork while another thread
+        # runs can leave that thread's locks held in the children.
+        arm = None
+        pool = ThreadPoolExecutor(max_workers=1)
+        if ArmControl.of(d.spec.data).collocated:
             designs = Designs(d.spec)
             designs.seed(d)
             arm = pool.submit(arm_document, d.spec, designs)

@@ -12,9 +12,11 @@ payloads attached as the run attaches them, from the plant's own equations
 
 with ``th_r' = q' + tau_L' / k``, ``th_r'' = q'' + tau_L'' / k`` and ``tau_L'``, ``tau_L''``
 the exact derivatives of the smooth part ``M q'' + C q' + g + bL q'``
-(``plants.symbolic.inverse_dynamics_jets``). The friction levels enter ``tau_L`` but not its
-derivatives: at a reversal they step, which the plant meets by sticking, not by an impulse of
-motor acceleration. The hysteresis is left out (at most its ``max_torque``).
+(``plants.symbolic.inverse_dynamics_jets``). Left out: the friction's derivatives (its levels
+enter ``tau_L``; at a reversal they step, which the plant meets by sticking, not by an impulse
+of motor acceleration; elsewhere its slopes add up to ~1 N m on planar3, none at the wrist's
+peak), a payload's landing (a step of ``tau_L``, met by the law's feedback), the hysteresis (at
+most its ``max_torque``) and contact: a scenario with a ball gets no demand.
 """
 
 from __future__ import annotations
@@ -65,8 +67,11 @@ def reference_demand(
     """(N, n): ``u_r`` for each joint of an all-position arm (``arms``: the plant's ``Arm`` or
     ``MujocoArm``, with their joints ``joint_of_arm``), ``R`` the (N, 5n) reference jets the run
     gave the controller, the payloads attached from the sample at their time on (as
-    ``simulate`` attaches them); NaN for the joints of other arms."""
+    ``simulate`` attaches them); NaN for the joints of other arms, and for every joint in a
+    scenario with a ball (the contact force is not modelled here)."""
     out = np.full((t.size, len(modes)), np.nan)
+    if sc.ball is not None:
+        return out
     attach_at = np.array([p.time for p in sc.payloads])
     masses = np.array([p.mass for p in sc.payloads])
     for arm, js in zip(arms, joint_of_arm, strict=True):

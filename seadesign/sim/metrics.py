@@ -8,7 +8,7 @@ reference value after the last move, in its direction, relative to that move; on
 references that end on a constant target, else null), peak and RMS motor torque, and the
 time spent in saturation. Position joints of an arm also get what exact tracking of their
 reference needs of the drive on this plant (``reference_peak_torque``) and how long that is
-above the torque limit (``reference_over_limit_time``): saturation that no law avoids.
+above the torque limit (``reference_over_limit_time``): where no law tracks exactly.
 
 Force scenarios with a ``contact_force`` reference also get ``contact_force`` metrics: RMS and
 maximum absolute error (N) of the normal contact force (the force along the ball's outward
@@ -71,8 +71,9 @@ def joint_metrics(res: SimulationResult, i: int) -> dict[str, Any]:
 
 def _demand_metrics(res: SimulationResult, i: int, dt: float) -> dict[str, float | None]:
     """What exact tracking of the reference needs of joint ``i``'s drive on this plant (N m)
-    and how long that exceeds its torque limit (s): saturation no law avoids (without preview,
-    not even its error: ``sim.torque_bound``). Null where not computed (force joints)."""
+    and how long that exceeds its torque limit (s): there no law tracks exactly, and the error
+    or the saturation is the reference's (``sim.torque_bound`` bounds the error). Null where not
+    computed (force joints, contact)."""
     if res.demand is None or not np.isfinite(res.demand[:, i]).all():
         return {"reference_peak_torque": None, "reference_over_limit_time": None}
     d = np.abs(res.demand[:, i])
@@ -111,7 +112,7 @@ def metrics(res: SimulationResult) -> dict[str, Any]:
 
 def demand_notes(res: SimulationResult) -> list[str]:
     """One sentence per joint whose reference needs more than its torque limit on this plant
-    (``reference_over_limit_time`` > 0): where saturation is the reference's, not the law's."""
+    (``reference_over_limit_time`` > 0): where no law tracks the reference exactly."""
     out: list[str] = []
     if res.demand is None or res.torque_limit is None:
         return out
@@ -123,6 +124,6 @@ def demand_notes(res: SimulationResult) -> list[str]:
             out.append(
                 f"{res.scenario}: exact tracking of the {name}'s reference needs "
                 f"{m['reference_peak_torque']:.3g} N m of its {res.torque_limit[i]:.3g} N m, for "
-                f"{over:.3g} s on this plant: saturation there is the reference's, not the law's"
+                f"{over:.3g} s on this plant: no law tracks it exactly there"
             )
     return out

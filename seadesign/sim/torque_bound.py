@@ -1,11 +1,14 @@
 """What any torque history could do for one joint under its torque limit: the smallest max link
-error over a window of a position scenario, by a linear program (cvxpy + Clarabel), with the
-whole future of the reference known or only ``H`` seconds of it (the preview).
+error over a window of a position scenario, by a linear program (cvxpy + Clarabel), free from
+the window's start or only from ``H`` seconds before the reference first asks more than the
+limit (the lead).
 
 The joint alone, every other joint exactly on its reference: its link sees ``m(t) = M_jj(q_r)``
 and the link torque the reference needs, ``tau_r = (M q_r'' + C q_r' + g)_j`` of the actual arm
-with the scenario's payloads attached (the error's effect on ``M``, ``C`` and ``g`` is left
-out: second order in millimetre errors). With ``e = q - r``:
+with the scenario's payloads attached as the run attaches them (the error's effect on ``M``,
+``C`` and ``g`` is left out: second order in millimetre errors; so are the link's damping and
+friction and the Stribeck excess, which ``sim.demand`` includes: its peak differs by ~0.1 N m
+on planar3's wrist). With ``e = q - r``:
 
     m e''    = k (th - q) - tau_r,
     J th''   = u - k (th - q) - bJ th' - Fc sign(th_r'),    |u| <= limit,
@@ -14,18 +17,20 @@ out: second order in millimetre errors). With ``e = q - r``:
 sample time, starting on the reference (``e = 0``, ``th = th_r``). Minimise ``max |e|`` over
 the window.
 
-Preview ``H``: a law that sees the reference only as it comes (its jet at ``t``, which is what
+Lead ``H``: a law that sees the reference only as it comes (its jet at ``t``, which is what
 ``<name>_step`` receives) cannot know that a demand above the limit is ahead, so it tracks
-exactly while it can. The bound with preview ``H`` fixes ``u`` to the exact-tracking torque
+exactly while it can. The bound with lead ``H`` fixes ``u`` to the exact-tracking torque
 
     u_r = J th_r'' + bJ th_r' + tau_r + Fc sign(th_r'),    th_r = r + tau_r / k,
 
 (its differences taken as the recursion takes them, so that it keeps ``e = 0`` exactly)
 before ``t_c - H``, ``t_c`` the first instant where ``|u_r|`` exceeds the limit, and optimises
-it after. ``H = 0`` is the best that any law which tracks a feasible reference exactly does
-without preview (even one that knows the rest of the reference once it clips); ``H = inf`` the
-unrestricted bound. A law at the ``H = 0`` value is optimal for its information; one well above
-it is what sets the error (engineering notes, "The worst draw and the preview bound").
+it after, knowing the whole rest of the reference. ``H = 0`` is the best that any law which
+tracks a feasible reference exactly does without preview (even one that knows the rest of the
+reference once it clips); ``H = inf`` the unrestricted bound. ``H > 0`` is a reaction time, not
+a preview window: a law that sees only ``[t, t + H]`` does worse. A law at the ``H = 0`` value
+is optimal for its information; one well above it is what sets the error (engineering notes,
+"The worst draw and the preview bound", and the preview prototype round after it).
 """
 
 from __future__ import annotations
@@ -52,9 +57,9 @@ class TorqueBound:
     joint: str
     window: tuple[float, float]
     limit: float
-    peak_demand: float  # max |u_r| over the window, N m
+    peak_demand: float  # max |u_r| over the window, N m (this model's: see the docstring)
     over_limit: tuple[float, float] | None  # first and last instant with |u_r| > limit, s
-    max_error: dict[float, float]  # preview -> smallest max |e|, rad
+    max_error: dict[float, float]  # lead H (s) -> smallest max |e|, rad
 
 
 def torque_bound(
@@ -65,17 +70,24 @@ def torque_bound(
     previews: Sequence[float] = (math.inf,),
 ) -> TorqueBound:
     """The LP of the module docstring on the spec's actual plant (a sweep's sample is a spec:
-    ``samples.sample_spec``) for the position scenario ``scenario``."""
+    ``samples.sample_spec``) for the position scenario ``scenario`` of an arm."""
     import cvxpy as cp
 
+    from seadesign.sim.simulate import scenario_modes
+    from seadesign.spec.spec import Mode
+
     sc = next(s for s in spec.scenarios if s.name == scenario)
+    if not all(m is Mode.POSITION for m in scenario_modes(spec, sc)) or sc.ball is not None:
+        raise ValueError(f"scenario {scenario!r}: the bound needs every joint in position mode")
     names = [jt.name for jt in spec.joints]
     j = names.index(joint)
     arm = build_plant(spec, sc).arms[0]
     T = spec.sample_time
     t = np.arange(window[0], window[1], T)
-    Q = np.stack([sample(r, t, 0.0) for r in sc.references], axis=1)
-    w = np.array([p.mass if p.time <= t[0] else 0.0 for p in sc.payloads])
+    start = sc.initial if sc.initial is not None else [0.0] * len(names)  # where runs start
+    Q = np.stack([sample(r, t, float(q0)) for r, q0 in zip(sc.references, start, strict=True)], 1)
+    attach = np.array([p.time for p in sc.payloads])
+    masses = np.array([p.mass for p in sc.payloads])
     act = arm.params.actuators[j]
     inertia, damping, k = act.motor_inertia, act.motor_damping, act.stiffness
     fc = arm.params.motor_friction[j].coulomb if arm.params.motor_friction else 0.0
@@ -84,6 +96,7 @@ def torque_bound(
     tau_r, m = np.zeros(n), np.zeros(n)
     for i in range(n):
         q, dq, ddq = Q[i, :, 0], Q[i, :, 1], Q[i, :, 2]
+        w = np.where(t[i] >= attach - 1e-12, masses, 0.0)  # as ``simulate`` attaches them
         M = arm.mass_matrix(q, w)
         tau_r[i] = (M @ ddq + arm.coriolis(q, dq, w) + arm.gravity_torque(q, w))[j]
         m[i] = M[j, j]
@@ -118,13 +131,14 @@ def torque_bound(
         ]
         if math.isfinite(limit):
             cons.append(cp.abs(u) <= limit)
-        blind = np.nonzero(t[:-1] < t_c - H)[0]  # before the law can see the demand coming
+        # before the law can see the demand coming (none for an unrestricted bound)
+        blind = np.nonzero(t[:-1] < t_c - H)[0] if math.isfinite(H) else np.zeros(0, int)
         if blind.size:
             cons.append(u[blind] == np.clip(u_r[blind], -limit, limit))
         problem = cp.Problem(cp.Minimize(worst), cons)
         problem.solve(solver=cp.CLARABEL)
         if problem.status != cp.OPTIMAL:
-            raise RuntimeError(f"torque bound LP for preview {H:g} s: {problem.status}")
+            raise RuntimeError(f"torque bound LP for lead {H:g} s: {problem.status}")
         # Re-checked: the returned history replayed through the model, not the solver's value.
         out[H] = _replayed_max_error(
             np.asarray(u.value), r, tau_r, m, th_r[0], dth_r[0], k, inertia, damping, fc, sign, T

@@ -104,6 +104,7 @@ def check_requirements(session: Session, sc: Any) -> Check:
     if m is None:
         return Check(f"requirements[{sc.name}]", False, None, None, "no closed-loop run")
     worst, worst_text, failures = -math.inf, "", []
+    explained: set[str] = set()  # joints whose infeasible reference a failure already names
     for req in sc.requirements:
         got = m["joints"][req["joint"]]
         for key, metric in REQUIREMENTS.items():
@@ -122,11 +123,14 @@ def check_requirements(session: Session, sc: Any) -> Check:
                 worst, worst_text = ratio, text
             if not ratio <= 1.0:
                 over = got.get("reference_over_limit_time")
-                if over:  # the reference itself is infeasible on this plant: say so
+                if over and req["joint"] not in explained:
+                    # the reference itself is infeasible on this plant: say so, once per joint
                     text += (
                         f" (exact tracking of its reference needs "
-                        f"{got['reference_peak_torque']:.3g} N m, above the limit for {over:.3g} s)"
+                        f"{got['reference_peak_torque']:.3g} N m, above the joint's torque limit "
+                        f"for {over:.3g} s)"
                     )
+                    explained.add(req["joint"])
                 failures.append(text)
     return Check(
         f"requirements[{sc.name}]",

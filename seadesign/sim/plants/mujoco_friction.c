@@ -19,6 +19,7 @@
  *
  * Build: cc -O2 -fPIC -shared -ffp-contract=off -I<mujoco>/include -DSEA_PLUGIN_NAME=... */
 
+#define _POSIX_C_SOURCE 200809L /* strtok_r under a strict -std */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>

@@ -120,6 +120,10 @@ class MujocoArm(PlantSizes):
             attach(spec, plugin, self.law)
         m = spec.compile()
         m.opt.timestep = self.dt / self.substeps
+        # A non-finite state stays non-finite, as in the CasADi plant (``simulate`` reports when),
+        # instead of MuJoCo's silent reset to the model's rest pose, which also zeroes the
+        # plugin's state and so would part the native and Python passive forces.
+        m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
         self.model = m
         self.data = mujoco.MjData(m)
         self._scratch = mujoco.MjData(m)  # plugin state 0: no Stribeck or Dahl torques there

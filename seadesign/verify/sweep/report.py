@@ -131,12 +131,12 @@ def markdown(doc: dict[str, Any], figures: list[str]) -> str:
         f"at {doc['level']:.0%}. The gate of `verify --sweep` holds when the yield reaches "
         "`min_yield`.",
         "",
-        "Failed, reference infeasible: of the samples failing the requirement, those whose "
-        "plant needs more than the joint's torque limit just to track the reference exactly; "
-        "there saturation is the reference's, and no law without preview tracks through it.",
+        "Reference infeasible: of the samples failing the requirement, those whose plant "
+        "needs more than the joint's torque limit just to track the reference exactly, and the "
+        "same among the passing ones (the base rate). There no law tracks exactly.",
         "",
         "| requirement | limits | passed | yield | interval | min_yield | gate | worst sample "
-        "| failed, reference infeasible |",
+        "| reference infeasible: failed (passing) |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for y in doc["requirements"]:

@@ -10,8 +10,9 @@
 * **Worst sample** of a requirement: the one with the largest ``metric / limit`` over its limits.
 * **Failures with an infeasible reference**: of the samples failing a requirement, those whose
   drawn plant needs more than the joint's torque limit just to track the reference exactly
-  (``reference_over_limit_time > 0``, ``sim.metrics``): there saturation is the reference's, and
-  no law without preview tracks through it (``sim.torque_bound``).
+  (``reference_over_limit_time > 0``, ``sim.metrics``), beside the same count among the samples
+  that pass (the base rate: an infeasible reference is not by itself a failure). There no law
+  tracks exactly, and ``sim.torque_bound`` bounds the error a law without preview must leave.
 * **Sensitivities**: Spearman's rank correlation of each metric with each drawn parameter. It
   measures a monotone relation whatever its shape and scale (an error that grows like 1/k or
   stays flat until a mode loses damping), is unitless so parameters compare directly, and one
@@ -117,6 +118,7 @@ class Yield:
     worst_ratio: float
     worst_limit: str
     infeasible_failures: int = 0  # failing samples whose reference needs more than the limit
+    infeasible_passes: int = 0  # passing samples whose reference needs more than the limit
 
     @property
     def value(self) -> float:
@@ -152,6 +154,7 @@ class Yield:
             },
             "holds": self.holds,
             "failures_with_infeasible_reference": self.infeasible_failures,
+            "passes_with_infeasible_reference": self.infeasible_passes,
         }
 
 
@@ -167,10 +170,10 @@ def yields(records: list[dict[str, Any]], requirements: list[Requirement]) -> li
             p = sum(r[key] <= 1.0 for r in ratios)
             per_limit[key] = (p, p / n if n else 0.0)
         worst_k, worst_ratio, worst_limit = -1, -math.inf, ""
-        infeasible = sum(
-            not all(v <= 1.0 for v in r.values()) and _infeasible(rec, req)
-            for rec, r in zip(records, ratios, strict=True)
-        )
+        met = [all(v <= 1.0 for v in r.values()) for r in ratios]
+        infeasible = [_infeasible(rec, req) for rec in records]
+        bad_infeasible = sum(i and not m for i, m in zip(infeasible, met, strict=True))
+        good_infeasible = sum(i and m for i, m in zip(infeasible, met, strict=True))
         for rec, r in zip(records, ratios, strict=True):
             key = max(r, key=r.__getitem__) if r else ""
             value = r[key] if r else -math.inf
@@ -186,7 +189,8 @@ def yields(records: list[dict[str, Any]], requirements: list[Requirement]) -> li
                 worst_k,
                 worst_ratio,
                 worst_limit,
-                infeasible,
+                bad_infeasible,
+                good_infeasible,
             )
         )
     return out
@@ -243,7 +247,12 @@ def sensitivities(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def infeasible_failures_text(y: dict[str, Any]) -> str:
-    """``"x/f"``: of the ``f`` samples failing a requirement (``Yield.as_dict``), the ``x`` whose
-    reference is infeasible on their plant; ``-`` when none fails."""
-    failed = y["samples"] - y["passed"]
-    return "-" if failed == 0 else f"{y.get('failures_with_infeasible_reference', 0)}/{failed}"
+    """``"x/f (y/p passing)"``: of the ``f`` samples failing a requirement (``Yield.as_dict``),
+    the ``x`` whose reference is infeasible on their plant, and of the ``p`` passing, the ``y``;
+    ``?`` for a summary written without the counts."""
+    failed, passed = y["samples"] - y["passed"], y["passed"]
+    bad = y.get("failures_with_infeasible_reference")
+    good = y.get("passes_with_infeasible_reference")
+    if bad is None or good is None:
+        return "?"
+    return f"{bad}/{failed} ({good}/{passed} passing)"
