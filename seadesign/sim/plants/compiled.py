@@ -61,25 +61,26 @@ def build_library(
 ) -> bool:
     """Compile the C ``source`` (file ``name``) to the shared library ``lib`` with ``cc
     flags... -o lib libs...`` unless ``lib`` exists (the caller keys its path by the source and
-    the command); False if the compiler fails. The library is built in a temporary directory
-    next to ``lib`` and moved into place atomically, so concurrent builders agree."""
+    the command); False if the compiler fails or the cache cannot be written (the caller then
+    falls back to its uncompiled path). The library is built in a temporary directory next to
+    ``lib`` and moved into place atomically, so concurrent builders agree."""
     if lib.exists():
         return True
-    lib.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=lib.parent) as build:
-        src = Path(build, name)
-        src.write_bytes(source)
-        out = Path(build, lib.name)
-        try:
+    try:
+        lib.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=lib.parent) as build:
+            src = Path(build, name)
+            src.write_bytes(source)
+            out = Path(build, lib.name)
             subprocess.run(
                 ["cc", *flags, str(src), "-o", str(out), *libs],
                 check=True,
                 capture_output=True,
                 timeout=120,
             )
-        except (OSError, subprocess.SubprocessError):
-            return False
-        os.replace(out, lib)
+            os.replace(out, lib)
+    except (OSError, subprocess.SubprocessError):
+        return False
     return True
 
 
