@@ -119,21 +119,21 @@ def synth(
         # beside the joints' LMIs: their worker pool forks, and a fork while another thread
         # runs can leave that thread's locks held in the children.
         arm = None
-        pool = ThreadPoolExecutor(max_workers=1)
-        if ArmControl.of(d.spec.data).collocated:
-            designs = Designs(d.spec)
-            designs.seed(d)
-            arm = pool.submit(arm_document, d.spec, designs)
-        if report:
-            from seadesign.design.report import report_files
+        with ThreadPoolExecutor(max_workers=1) as pool:  # waited for, also on an error
+            if ArmControl.of(d.spec.data).collocated:
+                designs = Designs(d.spec)
+                designs.seed(d)
+                arm = pool.submit(arm_document, d.spec, designs)
+            if report:
+                from seadesign.design.report import report_files
 
-            files.update(report_files(d, figures=figures))
-        doc = document(d)
-        if arm is not None:
-            doc["arm_control"] = arm.result()
-            if "report.md" in files:
-                files["report.md"] += "\n".join(["", *arm_report(doc["arm_control"])]).encode()
-        pool.shutdown()
+                files.update(report_files(d, figures=figures))
+            doc = document(d)
+            if arm is not None:
+                doc["arm_control"] = arm.result()
+                if "report.md" in files:
+                    lines = ["", *arm_report(doc["arm_control"])]
+                    files["report.md"] += "\n".join(lines).encode()
         files["design.json"] = dumps(doc).encode()
         t4 = time.perf_counter()
         write_files(out, files)
