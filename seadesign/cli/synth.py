@@ -100,12 +100,6 @@ def synth(
         from seadesign.outputs import write_files
 
         t2 = time.perf_counter()
-        from concurrent.futures import ThreadPoolExecutor
-
-        from seadesign.sim.arm_design import arm_document, arm_report
-        from seadesign.sim.runs import Designs
-        from seadesign.spec.arm_control import ArmControl
-
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             policy = "adjust" if adjust else "fragile" if allow_fragile else "refuse"
@@ -118,9 +112,16 @@ def synth(
         # The arm-level law and its certificate, in a thread while the figures are drawn. Not
         # beside the joints' LMIs: their worker pool forks, and a fork while another thread
         # runs can leave that thread's locks held in the children.
+        from concurrent.futures import ThreadPoolExecutor
+
+        from seadesign.spec.arm_control import ArmControl
+
         arm = None
         with ThreadPoolExecutor(max_workers=1) as pool:  # waited for, also on an error
             if ArmControl.of(d.spec.data).collocated:
+                from seadesign.sim.arm_design import arm_document
+                from seadesign.sim.runs import Designs
+
                 designs = Designs(d.spec)
                 designs.seed(d)
                 arm = pool.submit(arm_document, d.spec, designs)
@@ -132,6 +133,8 @@ def synth(
             if arm is not None:
                 doc["arm_control"] = arm.result()
                 if "report.md" in files:
+                    from seadesign.sim.arm_design import arm_report
+
                     lines = ["", *arm_report(doc["arm_control"])]
                     files["report.md"] += "\n".join(lines).encode()
         files["design.json"] = dumps(doc).encode()

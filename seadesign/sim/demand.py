@@ -21,6 +21,7 @@ most its ``max_torque``) and contact: a scenario with a ball gets no demand.
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Sequence
 from functools import lru_cache
 from typing import Any
@@ -63,12 +64,18 @@ def reference_demand(
     sc: Scenario,
     t: Array,
     R: Array,
+    cache: dict[bytes, Array] | None = None,
 ) -> Array:
     """(N, n): ``u_r`` for each joint of an all-position arm (``arms``: the plant's ``Arm`` or
     ``MujocoArm``, with their joints ``joint_of_arm``), ``R`` the (N, 5n) reference jets the run
     gave the controller, the payloads attached from the sample at their time on (as
     ``simulate`` attaches them); NaN for the joints of other arms, and for every joint in a
-    scenario with a ball (the contact force is not modelled here)."""
+    scenario with a ball (the contact force is not modelled here). ``cache``: the plant's store
+    of earlier results (``simulate.Plant.demands``), so that the controllers run on one plant
+    (``--baselines``) share one evaluation of the same reference."""
+    key = hashlib.sha256(repr((sc.name, modes)).encode() + t.tobytes() + R.tobytes()).digest()
+    if cache is not None and key in cache:
+        return cache[key]
     out = np.full((t.size, len(modes)), np.nan)
     if sc.ball is not None:
         return out
@@ -84,4 +91,6 @@ def reference_demand(
             W = np.zeros((t.size, 0))
         f = drive_demand(arm.params).map(t.size)
         out[:, list(js)] = np.asarray(f(jets.T, W.T), dtype=np.float64).T
+    if cache is not None:
+        cache[key] = out
     return out

@@ -18,7 +18,7 @@ import dataclasses
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -64,6 +64,7 @@ class Plant:
     stiffness: Array  # actual k per joint (for the actual spring torque)
     slots: tuple[PayloadSlot, ...]
     engine: str = "casadi"  # PLANTS: the arms are ``Arm`` (casadi) or ``MujocoArm`` (mujoco)
+    demands: dict[bytes, Array] = field(default_factory=dict, compare=False, repr=False)
 
 
 def actual_parameters(spec: Spec, ball: Ball | None, slots: tuple[PayloadSlot, ...]) -> Any:
@@ -441,7 +442,7 @@ def _result(
         plant_steps_per_sample=plant.arms[0].substeps,
         info=_info(t, X, wall),
         r=R,
-        demand=reference_demand(plant.arms, plant.joint_of_arm, modes, sc, t, R),
+        demand=reference_demand(plant.arms, plant.joint_of_arm, modes, sc, t, R, plant.demands),
         torque_limit=np.array([j.torque_limit for j in spec.joints], dtype=np.float64),
     )
 

@@ -164,13 +164,13 @@ def yields(records: list[dict[str, Any]], requirements: list[Requirement]) -> li
     n = len(records)
     for req in requirements:
         ratios = [req.ratios(rec) for rec in records]
-        passed = sum(all(v <= 1.0 for v in r.values()) for r in ratios)
+        met = [all(v <= 1.0 for v in r.values()) for r in ratios]
+        passed = sum(met)
         per_limit = {}
         for key in req.limits:
             p = sum(r[key] <= 1.0 for r in ratios)
             per_limit[key] = (p, p / n if n else 0.0)
         worst_k, worst_ratio, worst_limit = -1, -math.inf, ""
-        met = [all(v <= 1.0 for v in r.values()) for r in ratios]
         infeasible = [_infeasible(rec, req) for rec in records]
         bad_infeasible = sum(i and not m for i, m in zip(infeasible, met, strict=True))
         good_infeasible = sum(i and m for i, m in zip(infeasible, met, strict=True))
