@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Set up everything seadesign needs on a fresh Debian machine: system packages (as root, via
-# apt-get) and a virtual environment in .venv with the package and its development tools.
+# apt-get) and a virtual environment in .venv holding exactly uv.lock: the package, its extras
+# and its development tools.
 # Idempotent: a second run installs nothing new. Usage: bash scripts/setup.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -28,9 +29,19 @@ if ((${#missing[@]})); then
   fi
 fi
 
+# The Python environment is exactly uv.lock (every package, extras and development tools
+# included, with hashes), then seadesign itself in editable mode. uv is bootstrapped at the
+# version the lock pins, so the lock installs itself. "--locked" also fails when pyproject.toml
+# has changed without the lock being refreshed (README, "Refreshing the lock").
 if [ ! -x .venv/bin/python ]; then
   "$PYTHON" -m venv .venv
 fi
-.venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -e '.[dev,mujoco,dask]'
+UV_VERSION=$(.venv/bin/python -c '
+import tomllib
+lock = tomllib.load(open("uv.lock", "rb"))
+print(next(p["version"] for p in lock["package"] if p["name"] == "uv"))')
+if [ "$(.venv/bin/uv --version 2>/dev/null | cut -d" " -f2)" != "$UV_VERSION" ]; then
+  .venv/bin/python -m pip install --quiet --disable-pip-version-check "uv==$UV_VERSION"
+fi
+UV_PROJECT_ENVIRONMENT=.venv .venv/bin/uv sync --locked --all-extras --quiet
 echo "setup: ready (.venv/bin/seadesign)"

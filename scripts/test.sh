@@ -7,7 +7,9 @@ bash scripts/setup.sh || exit 1
 .venv/bin/ruff check . || exit 1
 .venv/bin/ruff format --check . || exit 1
 .venv/bin/mypy || exit 1
-.venv/bin/python -m pytest "$@"
+# The suite runs on every core (pytest-xdist's -n auto); SEADESIGN_TEST_PROCESSES=N sets
+# the number of test processes, 0 runs it in this process.
+.venv/bin/python -m pytest -n "${SEADESIGN_TEST_PROCESSES:-auto}" "$@"
 rc=$?
 if [ "$rc" -eq 5 ]; then
   echo "test: pytest collected no tests" >&2

@@ -9,6 +9,8 @@ Exit codes (documented in the README and used by every command):
 * ``EXIT_DESIGN_FAILED`` (1): the input was valid but a design could not be found, or a
   certificate did not re-check.
 * ``EXIT_BAD_INPUT`` (2): the input was refused (bad spec, unreadable file, bad option).
+* ``EXIT_INTERNAL_ERROR`` (3): an unexpected exception, a bug of seadesign or of a library
+  under it (``seadesign.cli.internal``: one line, and the traceback in a report file).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from dataclasses import dataclass
 EXIT_OK = 0
 EXIT_DESIGN_FAILED = 1
 EXIT_BAD_INPUT = 2
+EXIT_INTERNAL_ERROR = 3
 
 
 @dataclass(frozen=True)

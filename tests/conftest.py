@@ -7,6 +7,11 @@ import os
 # One OpenBLAS thread, as the commands run (seadesign.cli.common.single_threaded_blas): the
 # matrices are small and the design and figure workers fill the cores. Read when numpy loads.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# Under pytest-xdist the test processes already fill the cores: the commands' own worker pools
+# (LMIs, figures, sweeps; seadesign.cores) get one process each, instead of forking more
+# processes than cores. Tests that are about pools pass their worker count explicitly.
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ.setdefault("SEADESIGN_WORKERS", "1")
 
 import copy
 import warnings

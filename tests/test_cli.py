@@ -596,9 +596,11 @@ def test_python_m_runs_the_app() -> None:
 
 
 def test_console_script_runs_the_app() -> None:
-    exe = shutil.which("seadesign")
+    # The environment's own script (next to its interpreter), else whatever PATH finds.
+    beside = Path(sys.executable).parent / "seadesign"
+    exe = str(beside) if beside.is_file() else shutil.which("seadesign")
     if exe is None:
-        pytest.skip("the seadesign console script is not on PATH")
+        pytest.skip("the seadesign console script is not installed")
     proc = subprocess.run(
         [exe, "check", str(SPECS / "bench_sea.yaml")],
         capture_output=True, text=True, timeout=60, check=False,

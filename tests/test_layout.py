@@ -11,9 +11,9 @@ import pytest
 PACKAGE = Path(__file__).resolve().parent.parent / "seadesign"
 
 #: The pipeline's order. A module of stage k may import stages 0..k; stage 0 is what every
-#: stage shares (the top-level modules errors, outputs, results).
+#: stage shares (the top-level modules cache, cores, errors, outputs, results).
 STAGES = ("spec", "design", "sim", "embedded", "verify", "cli")
-SHARED = ("errors", "outputs", "results")
+SHARED = ("cache", "cores", "errors", "outputs", "results")
 
 #: Longest module, in lines, before it is split along its concerns.
 MAX_MODULE_LINES = 500

@@ -325,3 +325,28 @@ def test_default_substeps_are_as_accurate_as_four_times_as_many() -> None:
     coarse = _drive(arm, 4000)
     fine = _drive(MujocoArm(p, 5e-4, 4 * arm.substeps), 4000)  # type: ignore[arg-type]
     assert np.abs(coarse[:, 6:9] - fine[:, 6:9]).max() < 1.5e-5
+
+
+@needs_mujoco
+def test_mujoco_log_goes_to_the_cache_not_the_working_directory(
+    tmp_path: object, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A diverging MuJoCo arm makes MuJoCo warn ("Nan, Inf or huge value in QVEL"): the warning
+    is written to the cache's MuJoCo log, not to MUJOCO_LOG.TXT in the working directory, and
+    the state stays non-finite for ``simulate`` to report."""
+    from pathlib import Path
+
+    from seadesign.sim.plants.mujoco_plant import MujocoArm, log_file
+
+    work, cache = Path(str(tmp_path), "work"), Path(str(tmp_path), "cache")
+    work.mkdir()
+    monkeypatch.chdir(work)
+    monkeypatch.setenv("SEADESIGN_CACHE", str(cache))
+    arm = MujocoArm(_planar3_actual(), 5e-4)  # type: ignore[arg-type]
+    x = arm.rest_state(np.array([0.3, 0.5, -0.4]))
+    x[3] = np.nan  # a link velocity
+    x = arm.step(x, np.zeros(3))
+    assert not np.isfinite(x).all()
+    assert log_file() == cache / "mujoco" / "MUJOCO_LOG.TXT"
+    assert "QVEL" in log_file().read_text()
+    assert list(work.iterdir()) == []

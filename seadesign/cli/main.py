@@ -4,29 +4,50 @@ only when it runs, so that ``seadesign --help`` stays instant."""
 from __future__ import annotations
 
 import gc
+import os
+from typing import Annotated
 
 import typer
 
 from seadesign.cli import check, codegen, schema, simulate, sweep, synth, verify
+from seadesign.cli.internal import DEBUG_ENV, guarded_command
 
 app = typer.Typer(
     name="seadesign",
     help=(
         "Robust motion controller synthesis for compliant robots driven by series elastic "
         "actuators: spec -> Brunovsky form -> second-order DOb -> LMI-certified gains.\n\n"
-        "Exit codes: 0 success, 1 design failed or a certificate did not re-check, 2 bad input."
+        "Exit codes: 0 success, 1 design failed or a certificate did not re-check, 2 bad input, "
+        "3 internal error (a bug: the message says where its report is)."
     ),
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
 )
-app.command("check")(check.check)
-app.command("schema")(schema.schema)
-app.command("synth")(synth.synth)
-app.command("simulate")(simulate.simulate)
-app.command("codegen")(codegen.codegen)
-app.command("verify")(verify.verify)
-app.command("sweep")(sweep.sweep)
+
+
+@app.callback()
+def main(
+    debug: Annotated[
+        bool,
+        typer.Option(
+            "--debug",
+            help=f"On an internal error, print the full traceback (as {DEBUG_ENV}=1 does).",
+        ),
+    ] = False,
+) -> None:
+    """Options of every command."""
+    if debug:
+        os.environ[DEBUG_ENV] = "1"
+
+
+app.command("check")(guarded_command(check.check))
+app.command("schema")(guarded_command(schema.schema))
+app.command("synth")(guarded_command(synth.synth))
+app.command("simulate")(guarded_command(simulate.simulate))
+app.command("codegen")(guarded_command(codegen.codegen))
+app.command("verify")(guarded_command(verify.verify))
+app.command("sweep")(guarded_command(sweep.sweep))
 
 
 def run() -> None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 from pathlib import Path
@@ -156,7 +155,9 @@ def sweep(
 
         seed_ = seed if seed is not None else int((s.data.get("actual") or {}).get("seed", 0))
         bar = Progress(samples, requirements_of(chosen))
-        n_workers = workers if workers is not None else (os.cpu_count() or 1)
+        from seadesign.cores import available_cores
+
+        n_workers = workers if workers is not None else available_cores()
         t0 = time.perf_counter()
         c = campaign(
             s, chosen, samples, seed_, json_out, n_workers, scheduler, bar, bar.resumed, precision

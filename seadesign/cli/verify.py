@@ -87,14 +87,14 @@ def verify(
             raise SpecError([Problem("--sweep", f"must be a positive integer, got {sweep}")])
         yields = []
         if sweep is not None:  # first: a spec without a min_yield is refused before the rest
-            import os
-
             from seadesign.spec.spec import validate_spec
             from seadesign.verify.sweep import yield_checks
 
             s = validate_spec(doc["spec"], str(target), doc.get("robot_urdf"))
             seed = int((s.data.get("actual") or {}).get("seed", 0))
-            yields = yield_checks(s, sweep, seed, os.cpu_count() or 1)
+            from seadesign.cores import available_cores
+
+            yields = yield_checks(s, sweep, seed, available_cores())
         checks = run_verify(doc, sha, out, require_pil=pil, plant=plant) + yields
         rows = [
             [

@@ -33,7 +33,7 @@ SETTLE_TAUS = 10.0
 def _signals(t: float, amp: float, w: float) -> np.ndarray:
     """amp * sin(w t) and its derivatives 0..4."""
     s, c = math.sin(w * t), math.cos(w * t)
-    return amp * np.array([s, w * c, -(w**2) * s, -(w**3) * c, w**4 * s])
+    return amp * np.array([s, w * c, -(w**2) * s, -(w**3) * c, w**4 * s], dtype=np.float64)
 
 
 def simulate(

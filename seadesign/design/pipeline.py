@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from seadesign.cores import available_cores
 from seadesign.design.analysis import BodeData, LoopModels, Margins, analyse, loop_models
 from seadesign.design.controller import discretise_parts
 from seadesign.design.law import (
@@ -301,7 +302,6 @@ def design(
     is raised.
     """
     import multiprocessing as mp
-    import os
     import warnings
 
     t0 = time.perf_counter()
@@ -309,7 +309,7 @@ def design(
     models_of(spec)  # refuse every ill-conditioned joint at once, before any design work
     t_sym = time.perf_counter() - t0
     n = len(spec.joints)
-    k = workers if workers is not None else min(os.cpu_count() or 1, n)
+    k = workers if workers is not None else min(available_cores(), n)
     if k > 1 and n > 1 and "fork" in mp.get_all_start_methods():
         _SPEC[:] = [spec]
         try:

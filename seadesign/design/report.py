@@ -354,9 +354,10 @@ class FigureWorkers:
         """Workers for about ``tasks`` figures (one per core, at most one per figure), or None
         where figures are better drawn in this process (one core, no fork)."""
         import multiprocessing as mp
-        import os
 
-        n = min(os.cpu_count() or 1, tasks)
+        from seadesign.cores import available_cores
+
+        n = min(available_cores(), tasks)
         if n < 2 or "fork" not in mp.get_all_start_methods():
             return None
         return cls(n)
@@ -412,14 +413,15 @@ def report_files(
     the caller) or else a pool forked here. The bytes do not depend on where a figure was drawn.
     """
     import multiprocessing as mp
-    import os
 
     tasks = [(i, kind) for kind in KINDS for i in range(len(d.joints))]
     if figures is not None:
         views = [figure_view(jd) for jd in d.joints]
         rendered = figures.render([(views[i], kind) for i, kind in tasks])
     else:
-        n = workers if workers is not None else min(os.cpu_count() or 1, len(tasks))
+        from seadesign.cores import available_cores
+
+        n = workers if workers is not None else min(available_cores(), len(tasks))
         _RENDER[:] = list(d.joints)
         try:
             if n > 1 and "fork" in mp.get_all_start_methods():

@@ -2,7 +2,7 @@
 
 CasADi's SX virtual machine evaluates the arm's RK4 period in ~11 us (n = 3, 4 substeps); the
 same Function generated as C and compiled with ``-O2`` runs in ~3.5 us. Compiling costs ~1.4 s,
-so the shared library is cached under ``$SEADESIGN_CACHE`` (default ``~/.cache/seadesign``),
+so the shared library is cached under ``seadesign.cache.cache_dir("plants")``,
 keyed by the SHA-256 of the generated source and the compiler command: the same plant never
 compiles twice, and a changed plant can never load a stale library. No ``-ffast-math`` and
 ``-ffp-contract=off``: the compiled step performs the same IEEE operations as the VM.
@@ -22,14 +22,10 @@ from pathlib import Path
 
 import casadi as ca
 
+from seadesign.cache import cache_dir
 from seadesign.sim.plants.symbolic import ArmSymbolic
 
 CFLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off")
-
-
-def cache_dir() -> Path:
-    root = os.environ.get("SEADESIGN_CACHE") or str(Path.home() / ".cache" / "seadesign")
-    return Path(root) / "plants"
 
 
 def enabled() -> bool:
@@ -47,7 +43,7 @@ def compiled(f: ca.Function) -> ca.Function:
         gen.generate(tmp + os.sep)
         source = Path(tmp, name).read_bytes()
     key = hashlib.sha256(source + " ".join(CFLAGS).encode()).hexdigest()[:24]
-    lib = cache_dir() / f"{f.name()}_{key}.so"
+    lib = cache_dir("plants") / f"{f.name()}_{key}.so"
     if not build_library(lib, name, source, CFLAGS):
         return f
     try:

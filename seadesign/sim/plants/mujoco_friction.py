@@ -19,7 +19,7 @@ Two evaluators of the same IEEE operations in the same order (the same trajector
 * **native** (``native_plugin``): ``mujoco_friction.c``, a MuJoCo engine plugin (passive-force
   capability; its state ``[tau_h0, qJ0, on]`` is part of ``mjData.plugin_state``), compiled
   once with the wheel's own headers and cached like the compiled CasADi step
-  (``compiled.build_library``, ``$SEADESIGN_CACHE``; ``SEADESIGN_COMPILE=0`` or no ``cc``
+  (``compiled.build_library``, ``seadesign.cache``; ``SEADESIGN_COMPILE=0`` or no ``cc``
   disables it). A period is then one ``mj_step(m, d, nstep)`` without Python in it.
 * **Python** (``PythonPassive``): the law as ``mujoco.set_mjcb_passive`` callback. The callback
   is process-global, and a Python callback breaks ``MjSpec.compile`` (MuJoCo calls it with data
@@ -146,7 +146,8 @@ def native_plugin() -> str | None:
     disabled, no headers in the MuJoCo wheel, or the library does not register)."""
     import mujoco
 
-    from seadesign.sim.plants.compiled import CFLAGS, build_library, cache_dir, enabled
+    from seadesign.cache import cache_dir
+    from seadesign.sim.plants.compiled import CFLAGS, build_library, enabled
 
     if not enabled():
         return None
@@ -161,7 +162,7 @@ def native_plugin() -> str | None:
         if key in _loaded:
             return _loaded[key]
         name = f"seadesign.sea_friction.{key[:16]}"  # a changed build never meets a stale one
-        lib = cache_dir().parent / "mujoco" / f"sea_friction_{key}.so"
+        lib = cache_dir("mujoco") / f"sea_friction_{key}.so"
         flags = [*CFLAGS, f"-I{include}", f'-DSEA_PLUGIN_NAME="{name}"']
         libs = [str(libmujoco), f"-Wl,-rpath,{libmujoco.parent}", "-lm"]
         ok = build_library(lib, SOURCE.name, source, flags, libs)

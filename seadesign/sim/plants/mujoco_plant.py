@@ -32,6 +32,12 @@ the same ``ArmParameters`` as the CasADi plant. What MuJoCo has no element for i
   limits the tangential force at mu F_n exactly (the CasADi plant's tanh approaches it
   smoothly). Contact forces are reported in the plane of contact (x-y, or x-z for a URDF).
 
+* **log**: MuJoCo writes its warnings (e.g. "Nan, Inf or huge value in QVEL") to the console
+  and to ``MUJOCO_LOG.TXT`` in the current directory. ``route_log`` sends them to
+  ``seadesign.cache.cache_dir("mujoco")/MUJOCO_LOG.TXT`` instead, off the console: the event
+  they report, a non-finite state, reaches the user through seadesign's own path (``simulate``
+  reports when the plant's state became non-finite and nulls the metrics from there).
+
 State, input and payload vectors are the CasADi plant's: ``x = [qJ, qJ', qm, qm', tau_h]`` (n
 each), ``u`` (n motor torques, held over each ``step``), ``w`` (one mass per payload slot).
 MuJoCo's own order of joints follows its body tree, so every access goes through
@@ -41,11 +47,13 @@ MuJoCo's own order of joints follows its body tree, so every access goes through
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from seadesign.cache import cache_dir
 from seadesign.sim.plants.mujoco_friction import (
     INSTANCE,
     PassiveLaw,
@@ -64,7 +72,15 @@ from seadesign.sim.plants.parameters import ArmParameters, Friction, PlantSizes
 
 Array = NDArray[np.float64]
 
-__all__ = ["DEFAULT_INTEGRATOR", "INTEGRATORS", "MujocoArm", "available", "require"]
+__all__ = [
+    "DEFAULT_INTEGRATOR",
+    "INTEGRATORS",
+    "MujocoArm",
+    "available",
+    "log_file",
+    "require",
+    "route_log",
+]
 
 
 def available() -> bool:
@@ -85,6 +101,27 @@ def require() -> None:
             "the MuJoCo plant needs the mujoco package: pip install 'seadesign[mujoco]' "
             "(or choose --plant casadi, the default)"
         )
+
+
+def log_file() -> Path:
+    """Where MuJoCo's log goes (``route_log``)."""
+    return cache_dir("mujoco") / "MUJOCO_LOG.TXT"
+
+
+def route_log(mujoco: Any) -> None:
+    """Point MuJoCo's log (``mjLogConfig``, MuJoCo >= 4.0) at ``log_file()`` and off the
+    console. MuJoCo does not create the folder: a missing one would drop the log silently,
+    so it is made here; if it cannot be, the log is not written at all (never into the
+    working directory)."""
+    cfg = mujoco.MjLogConfig.get()
+    path = log_file()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        cfg.logfile, cfg.logto_file = str(path), True
+    except (OSError, ValueError):  # unwritable, or a path longer than mjLogConfig holds
+        cfg.logto_file = False
+    cfg.logto_console = False
+    cfg.set()
 
 
 class MujocoArm(PlantSizes):
@@ -113,6 +150,7 @@ class MujocoArm(PlantSizes):
         self.dt, self.substeps = Arm.period(params, dt, substeps)
         self.integrator = integrator
         self._mj = mujoco
+        route_log(mujoco)
         spec, self.layout = build_spec(params, integrator)
         self.law = PassiveLaw.of(params, self.layout.rotors, self.layout.links)
         plugin = native_plugin() if self.law.active else None
