@@ -43,5 +43,8 @@ print(next(p["version"] for p in lock["package"] if p["name"] == "uv"))')
 if [ "$(.venv/bin/uv --version 2>/dev/null | cut -d" " -f2)" != "$UV_VERSION" ]; then
   .venv/bin/python -m pip install --quiet --disable-pip-version-check "uv==$UV_VERSION"
 fi
-UV_PROJECT_ENVIRONMENT=.venv .venv/bin/uv sync --locked --all-extras --quiet
+# --compile-bytecode: uv does not write .pyc files by default, and where PYTHONDONTWRITEBYTECODE
+# is set (as on CI here) no process writes them later either: every process would compile
+# numpy, scipy, cvxpy and CasADi's Python from source again (seconds per command).
+UV_PROJECT_ENVIRONMENT=.venv .venv/bin/uv sync --locked --all-extras --compile-bytecode --quiet
 echo "setup: ready (.venv/bin/seadesign)"

@@ -3,8 +3,9 @@
 One root, chosen in this order:
 
 1. ``$SEADESIGN_CACHE``;
-2. ``$XDG_CACHE_HOME/seadesign`` (XDG Base Directory Specification);
-3. ``~/.cache/seadesign``.
+2. the platform's user cache folder, from ``platformdirs``: ``$XDG_CACHE_HOME/seadesign``, by
+   default ``~/.cache/seadesign`` on Linux (XDG Base Directory Specification),
+   ``~/Library/Caches/seadesign`` on macOS.
 
 Under it, one folder per kind of content (``cache_dir(kind)``): ``plants`` (compiled plant
 steps), ``mujoco`` (the compiled passive-force plugin and MuJoCo's own log), ``errors`` (the
@@ -23,9 +24,9 @@ def cache_root() -> Path:
     explicit = os.environ.get("SEADESIGN_CACHE")
     if explicit:
         return Path(explicit)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    base = Path(xdg) if xdg and Path(xdg).is_absolute() else Path.home() / ".cache"
-    return base / "seadesign"
+    import platformdirs
+
+    return platformdirs.user_cache_path("seadesign", appauthor=False)
 
 
 def cache_dir(kind: str) -> Path:

@@ -39,7 +39,7 @@ REPORTED_PACKAGES = (
     "mujoco", "rerun-sdk", "typer", "dask",
 )  # fmt: skip
 #: The command line's own exceptions (an exit, a usage error, Ctrl-C): answers, not bugs.
-PASS_THROUGH = (typer.Exit, typer.Abort, typer.TyperException)
+PASS_THROUGH = (typer.Exit, typer.Abort, typer.BadParameter)
 #: Where to report.
 REPORT_TO = "please report it to the seadesign maintainers with that file and your spec"
 
