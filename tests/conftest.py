@@ -35,6 +35,13 @@ def spec_data(name: str) -> dict[str, Any]:
     return data
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The whole-pipeline tests (marked ``slow``, 10-45 s each) first, in their collected order,
+    then the rest: pytest-xdist hands tests out in this order, so the long ones start while
+    there are short ones left to fill the other cores, instead of one ending the run alone."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+
+
 @pytest.fixture(scope="session")
 def bench_data() -> dict[str, Any]:
     data: dict[str, Any] = yaml.safe_load((SPECS / "bench_sea.yaml").read_text())

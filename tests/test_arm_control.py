@@ -136,6 +136,7 @@ def test_arm_law_meets_the_position_targets_on_other_draws(
         assert abs(est[0]) < 1e-9 and est[-1] > 1.0
 
 
+@pytest.mark.slow
 def test_simulate_runs_the_arm_law_and_the_papers_law_beside_it(tmp_path: Any) -> None:
     from typer.testing import CliRunner
 

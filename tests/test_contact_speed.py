@@ -114,6 +114,7 @@ def _advance(arm: Any, x: np.ndarray, u: np.ndarray) -> np.ndarray:
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ball", ["force_soft", "force_stiff"])
 def test_ball_scenarios_agree_with_four_times_the_substeps(
     contact: tuple[Any, Any], ball: str

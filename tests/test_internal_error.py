@@ -64,6 +64,9 @@ def test_debug_prints_the_traceback(
     assert "Traceback (most recent call last)" in result.stderr
     assert "internal error: ZeroDivisionError: float division by zero" in result.stderr
     assert not (broken_stage / "errors").exists()
+    if how == "option":  # the option belongs to that invocation only
+        again = invoke("check", SPEC)
+        assert "Traceback" not in again.stderr and REPORT_RE.search(again.stderr)
 
 
 def test_an_unwritable_cache_prints_the_traceback(

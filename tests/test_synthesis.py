@@ -131,6 +131,7 @@ def test_zero_disturbance_bounds_still_give_a_certified_gain() -> None:
     assert syn.certificate.passed and syn.output_bound == 0.0
 
 
+@pytest.mark.slow
 @settings(
     max_examples=25, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
 )

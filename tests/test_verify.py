@@ -281,6 +281,7 @@ def test_requirements_are_checked_and_can_fail(tmp_path: Path) -> None:
     assert bad.exit_code == 2 and "unknown joint 'nope'" in bad.stderr
 
 
+@pytest.mark.slow
 def test_verify_passes_on_the_stiff_arm(tmp_path: Path) -> None:
     """The whole gate on a coupled 3-link arm where the decentralised design holds: the
     closed-loop SIL of the compiled controller with both payloads meets the requirements."""
@@ -294,6 +295,7 @@ def test_verify_passes_on_the_stiff_arm(tmp_path: Path) -> None:
         assert checks[f"requirements[{sc}]"]["passed"]
 
 
+@pytest.mark.slow
 def test_verify_passes_on_the_papers_arm(tmp_path: Path) -> None:
     """planar3 with its SEA springs, both payloads and both balls: every check, the arm-level
     laws' coupled certificates and their exported C in the loop on all four scenarios included
@@ -408,6 +410,7 @@ def _force_mode_planar3(tmp_path: Path) -> dict[str, Any]:
     return d
 
 
+@pytest.mark.slow
 def test_force_bench_stays_within_the_torque_limit(tmp_path: Path) -> None:
     """The force bench is what the sampled loop predicts only while the drive does not clip:
     planar3's force-mode joints (150 / 80 / 40 N m) were 12 / 17 / 21 dB off when 10 N m sines

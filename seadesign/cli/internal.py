@@ -44,9 +44,18 @@ PASS_THROUGH = (typer.Exit, typer.Abort, typer.BadParameter)
 REPORT_TO = "please report it to the seadesign maintainers with that file and your spec"
 
 
+#: ``--debug`` of the current invocation (set by the app's callback before every command, so an
+#: in-process caller running several commands does not carry one command's flag into the next).
+_debug_option = [False]
+
+
+def set_debug_option(value: bool) -> None:
+    _debug_option[0] = value
+
+
 def debug_requested() -> bool:
-    """Whether the user asked for tracebacks (``--debug`` sets the variable too)."""
-    return os.environ.get(DEBUG_ENV, "").strip().lower() in DEBUG_VALUES
+    """Whether the user asked for tracebacks: ``--debug`` or ``SEADESIGN_DEBUG``."""
+    return _debug_option[0] or os.environ.get(DEBUG_ENV, "").strip().lower() in DEBUG_VALUES
 
 
 def _versions() -> str:

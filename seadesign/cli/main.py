@@ -4,13 +4,12 @@ only when it runs, so that ``seadesign --help`` stays instant."""
 from __future__ import annotations
 
 import gc
-import os
 from typing import Annotated
 
 import typer
 
 from seadesign.cli import check, codegen, schema, simulate, sweep, synth, verify
-from seadesign.cli.internal import DEBUG_ENV, guarded_command
+from seadesign.cli.internal import DEBUG_ENV, guarded_command, set_debug_option
 
 app = typer.Typer(
     name="seadesign",
@@ -37,8 +36,7 @@ def main(
     ] = False,
 ) -> None:
     """Options of every command."""
-    if debug:
-        os.environ[DEBUG_ENV] = "1"
+    set_debug_option(debug)
 
 
 app.command("check")(guarded_command(check.check))
