@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from results import write_results
 
-from seadesign.sim.plants.mujoco_plant import available
+from seadesign.plants.mujoco_plant import available
 from seadesign.sim.runs import Designs, make_controller, primary_controller
 from seadesign.sim.simulate import build_plant, simulate
 from seadesign.spec.spec import load_spec
@@ -42,7 +42,7 @@ def per_period(arm: object, q0: np.ndarray) -> float:
 
 def python_passive(arm: object) -> object:
     """The same MuJoCo arm with the Python callback instead of the compiled plugin."""
-    from seadesign.sim.plants.mujoco_plant import MujocoArm
+    from seadesign.plants.mujoco_plant import MujocoArm
 
     before = os.environ.get("SEADESIGN_COMPILE")
     os.environ["SEADESIGN_COMPILE"] = "0"
@@ -59,7 +59,7 @@ def main() -> None:
     if not available():
         print("bench_mujoco: skipped (mujoco is not installed: pip install 'seadesign[mujoco]')")
         return
-    from seadesign.sim.plants.mujoco_plant import MujocoArm
+    from seadesign.plants.mujoco_plant import MujocoArm
 
     warnings.simplefilter("ignore")
     spec = load_spec(ROOT / "specs" / "planar3.yaml")

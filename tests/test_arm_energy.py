@@ -31,8 +31,8 @@ def _gains(spec: Any) -> Any:
 def _arm_at(spec: Any, masses: tuple[float, ...]) -> Any:
     """The nominal arm with the links' masses of a certificate vertex and the scenario's
     payload slots (masses then given per posture)."""
+    from seadesign.plants import Arm, PayloadSlot
     from seadesign.sim.arm_control import nominal_arm
-    from seadesign.sim.plants import Arm, PayloadSlot
 
     base = nominal_arm(spec)
     slots = tuple(PayloadSlot(p.link, p.position) for p in spec.scenarios[0].payloads)

@@ -14,9 +14,9 @@ import yaml
 from seadesign.design.controller import ProposedController, discretise
 from seadesign.design.pipeline import Design, design
 from seadesign.design.sampled import split_delay
+from seadesign.plants.parameters import Actuator
 from seadesign.sim.arm_loop import LinearController, closed_loop, linearised_arm, spectrum
 from seadesign.sim.coupling import Posture, proposed_linear_map, sampled_check
-from seadesign.sim.plants.parameters import Actuator
 from seadesign.spec.spec import validate_spec
 
 from .conftest import SPECS
@@ -139,7 +139,7 @@ GROWTH_RTOL = 0.2
 
 def _advance(arm: Any, x: np.ndarray, u: np.ndarray, w: np.ndarray, length: float) -> np.ndarray:
     """``x`` after ``length`` seconds with ``u`` held (an arm of that period)."""
-    from seadesign.sim.plants import Arm
+    from seadesign.plants import Arm
 
     key = round(length / arm.dt, 9)
     if key == 1.0:
@@ -161,8 +161,8 @@ def test_contact_linearisation_matches_the_plant() -> None:
     in motion) with the tip pressed 20 N into planar3's soft ball (friction on)."""
     import dataclasses
 
+    from seadesign.plants import Arm
     from seadesign.sim.arm_loop import contact_stiffness
-    from seadesign.sim.plants import Arm
     from seadesign.sim.simulate import build_plant
     from seadesign.spec.spec import load_spec
 

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from seadesign.sim.plants import Actuator, Arm, ArmParameters, Friction, Link
-from seadesign.sim.plants import compiled as compiled_mod
+from seadesign.plants import Actuator, Arm, ArmParameters, Friction, Link
+from seadesign.plants import compiled as compiled_mod
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 

@@ -121,7 +121,7 @@ def test_ball_scenarios_agree_with_four_times_the_substeps(
 ) -> None:
     """Both balls: one period's error along the run (the integrator's own), and the closed
     loop's contact force and link angles (what the reports show) against the reference run."""
-    from seadesign.sim.plants import Arm
+    from seadesign.plants import Arm
     from seadesign.sim.runs import make_controller
     from seadesign.sim.simulate import build_plant, simulate
 

@@ -12,7 +12,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "seadesign"
 
 #: The pipeline's order. A module of stage k may import stages 0..k; stage 0 is what every
 #: stage shares (the top-level modules cache, cores, errors, outputs, results).
-STAGES = ("spec", "design", "sim", "embedded", "verify", "cli")
+STAGES = ("spec", "plants", "design", "sim", "embedded", "verify", "cli")
 SHARED = ("cache", "cores", "errors", "outputs", "results")
 
 #: Longest module, in lines, before it is split along its concerns.

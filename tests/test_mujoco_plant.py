@@ -1,4 +1,4 @@
-"""The MuJoCo plant (``seadesign.sim.plants.mujoco_plant``) against the CasADi plant, and the
+"""The MuJoCo plant (``seadesign.plants.mujoco_plant``) against the CasADi plant, and the
 ``--plant`` option with and without MuJoCo installed.
 
 Cross-check tolerances (planar3 both as its URDF and as a planar ``robot.links`` chain of the
@@ -120,9 +120,9 @@ def test_force_scenario_agrees(robot: str) -> None:
 @needs_mujoco
 def test_open_loop_without_friction_matches() -> None:
     """Rigid bodies, springs, gravity and payloads alone: the engines agree to round-off."""
-    from seadesign.sim.plants import Actuator, ArmParameters, Link, PayloadSlot
-    from seadesign.sim.plants.arm import Arm
-    from seadesign.sim.plants.mujoco_plant import MujocoArm
+    from seadesign.plants import Actuator, ArmParameters, Link, PayloadSlot
+    from seadesign.plants.arm import Arm
+    from seadesign.plants.mujoco_plant import MujocoArm
 
     p = ArmParameters(
         links=(Link(0.4, 2.0, 0.2, 0.027), Link(0.35, 1.5, 0.175, 0.015)),
@@ -145,9 +145,9 @@ def test_open_loop_without_friction_matches() -> None:
 def test_open_loop_urdf_without_friction_matches() -> None:
     """The same for planar3's URDF as MuJoCo loads it, with its masses and inertias scaled and
     a payload off the link's line (measured 4e-9 rad)."""
-    from seadesign.sim.plants import Actuator, ArmParameters, PayloadSlot
-    from seadesign.sim.plants.arm import Arm
-    from seadesign.sim.plants.mujoco_plant import MujocoArm
+    from seadesign.plants import Actuator, ArmParameters, PayloadSlot
+    from seadesign.plants.arm import Arm
+    from seadesign.plants.mujoco_plant import MujocoArm
 
     robot = load_spec(SPECS / "planar3.yaml").urdf
     assert robot is not None
@@ -263,7 +263,7 @@ def test_native_and_python_passive_forces_are_the_same_operations(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     """The compiled plugin and the Python callback (no compiler) give the same trajectory."""
-    from seadesign.sim.plants.mujoco_plant import MujocoArm
+    from seadesign.plants.mujoco_plant import MujocoArm
 
     p = _planar3_actual()
     native = MujocoArm(p, 5e-4)  # type: ignore[arg-type]
@@ -281,7 +281,7 @@ def test_python_callback_is_set_only_while_stepping(monkeypatch: pytest.MonkeyPa
     alone (the callback acts on its own data only)."""
     import mujoco
 
-    from seadesign.sim.plants.mujoco_plant import MujocoArm
+    from seadesign.plants.mujoco_plant import MujocoArm
 
     monkeypatch.setenv("SEADESIGN_COMPILE", "0")
     p = _planar3_actual()
@@ -315,8 +315,8 @@ def test_default_substeps_are_as_accurate_as_four_times_as_many() -> None:
     is below the CasADi plant's and resolves the arm: against 4x the substeps the link angles
     differ by 4.9e-6 rad over 2 s of large sines (the earlier scheme, Stribeck and Dahl held
     over each substep, differed by 3.0e-5 at the CasADi plant's 4 substeps)."""
-    from seadesign.sim.plants.arm import Arm
-    from seadesign.sim.plants.mujoco_plant import MujocoArm
+    from seadesign.plants.arm import Arm
+    from seadesign.plants.mujoco_plant import MujocoArm
 
     p = _planar3_actual()
     arm = MujocoArm(p, 5e-4)  # type: ignore[arg-type]
@@ -336,7 +336,7 @@ def test_mujoco_log_goes_to_the_cache_not_the_working_directory(
     the state stays non-finite for ``simulate`` to report."""
     from pathlib import Path
 
-    from seadesign.sim.plants.mujoco_plant import MujocoArm, log_file
+    from seadesign.plants.mujoco_plant import MujocoArm, log_file
 
     work, cache = Path(str(tmp_path), "work"), Path(str(tmp_path), "cache")
     work.mkdir()

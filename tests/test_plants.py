@@ -1,4 +1,4 @@
-"""The simulated SEA arm (seadesign.sim.plants) against independent computations."""
+"""The simulated SEA arm (seadesign.plants) against independent computations."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import pytest
 
 from seadesign.design.model import symbolic_model
 from seadesign.errors import SpecError
-from seadesign.sim.plants import (
+from seadesign.plants import (
     RK4_SAFE_STEP,
     Actuator,
     Arm,
@@ -25,7 +25,7 @@ from seadesign.sim.plants import (
     Link,
     PayloadSlot,
 )
-from seadesign.sim.plants.symbolic import _bodies
+from seadesign.plants.symbolic import _bodies
 
 #: Energy of the undamped, unforced arm over 2 s (4000 periods of 4 RK4 substeps): RK4 loses
 #: ~(h w)^6 / 72 of an undamped mode's energy per step; the fastest mode here is ~630 rad/s, so
@@ -609,7 +609,7 @@ def test_suggested_substeps_keep_the_friction_modes_stable_with_margin() -> None
     """Only the overdamped modes of the contact friction's slope get the stability-only limit:
     at the suggested step every one of them stays in RK4's stability region at DECAY_MARGIN
     times its rate, and every other mode within RK4_SAFE_STEP."""
-    from seadesign.sim.plants.arm import DECAY_MARGIN, OVERDAMPED, RK4_DECAY_STEP
+    from seadesign.plants.arm import DECAY_MARGIN, OVERDAMPED, RK4_DECAY_STEP
 
     q = np.array([0.3, -0.6, 0.8])
     arm, _ = _ball_arm(q, 2e-3, direction=-2.0)

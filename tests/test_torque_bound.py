@@ -76,8 +76,8 @@ def test_the_arm_law_is_at_the_no_preview_bound_on_the_worst_draw(worst_draw: ob
 def test_the_demand_drives_the_plant_exactly_along_the_reference() -> None:
     from dataclasses import replace
 
+    from seadesign.plants import Arm
     from seadesign.sim.demand import drive_demand
-    from seadesign.sim.plants import Arm
     from seadesign.sim.simulate import build_plant
     from seadesign.spec.references import sample
 
@@ -132,8 +132,8 @@ def test_the_demand_inverts_the_plant_with_friction_and_payloads() -> None:
 
     import casadi as ca
 
+    from seadesign.plants.symbolic import build_arm, friction_torque, inverse_dynamics_jets
     from seadesign.sim.demand import drive_demand
-    from seadesign.sim.plants.symbolic import build_arm, friction_torque, inverse_dynamics_jets
     from seadesign.sim.simulate import build_plant
 
     spec = load_spec(SPECS / "planar3.yaml")

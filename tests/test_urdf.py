@@ -16,9 +16,9 @@ from typer.testing import CliRunner
 
 from seadesign.cli.main import app
 from seadesign.errors import EXIT_BAD_INPUT, SpecError
+from seadesign.plants import Link, PayloadSlot
+from seadesign.plants.symbolic import build_arm, inverse_dynamics_jets
 from seadesign.sim.arm_control import nominal_arm
-from seadesign.sim.plants import Link, PayloadSlot
-from seadesign.sim.plants.symbolic import build_arm, inverse_dynamics_jets
 from seadesign.spec.spec import load_spec, validate_spec
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -74,7 +74,7 @@ def simulate(
     single_threaded_blas()
     with guarded():
         from seadesign.errors import Problem, SpecError
-        from seadesign.sim.plants.engines import PLANTS
+        from seadesign.plants.engines import PLANTS
         from seadesign.spec.spec import load_spec
 
         if plant not in PLANTS:
@@ -82,7 +82,7 @@ def simulate(
                 [Problem("--plant", f"must be one of {', '.join(PLANTS)}, got {plant!r}")]
             )
         if plant == "mujoco":
-            from seadesign.sim.plants.mujoco_plant import require
+            from seadesign.plants.mujoco_plant import require
 
             require()
         s = load_spec(spec)

@@ -50,7 +50,7 @@ def verify(
         from seadesign.embedded.codegen.load import load_design
         from seadesign.errors import Problem, SpecError
         from seadesign.outputs import write_files
-        from seadesign.sim.plants.engines import PLANTS
+        from seadesign.plants.engines import PLANTS
         from seadesign.verify.formats import as_json
         from seadesign.verify.formats import junit as to_junit
         from seadesign.verify.gate import verify as run_verify
@@ -60,7 +60,7 @@ def verify(
                 [Problem("--plant", f"must be one of {', '.join(PLANTS)}, got {plant!r}")]
             )
         if plant == "mujoco":
-            from seadesign.sim.plants.mujoco_plant import require
+            from seadesign.plants.mujoco_plant import require
 
             require()
 

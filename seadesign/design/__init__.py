@@ -1,4 +1,4 @@
-"""Stage 2, the design: from a validated spec to a certified discrete controller.
+"""Stage 3, the design: from a validated spec to a certified discrete controller.
 
 Owns: the joint model of Eq. (7) and its Brunovsky form (``model``, CasADi), the second-order
 disturbance observer (``observer``, Eqs. 9-12), the LMIs for K and P of Eq. (18) (``synthesis``),

@@ -65,7 +65,7 @@ from numpy.typing import NDArray
 from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED, foh_discretise
 from seadesign.design.model import models_of
 from seadesign.design.observer import design_observer, stacked
-from seadesign.sim.plants import Actuator, ArmParameters, Link, PayloadSlot
+from seadesign.plants import Actuator, ArmParameters, Link, PayloadSlot
 from seadesign.spec.arm_control import ArmControl
 from seadesign.spec.spec import Spec
 
@@ -170,7 +170,7 @@ def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], ca.Functi
     check and the exported C. Third: the reset, a Function ``y -> s`` (the observers at
     ``z = Lx y``, no disturbance estimated; the torque history at the springs' torque, the
     static load; the rest zero), so that Python and C reset alike."""
-    from seadesign.sim.plants.symbolic import inverse_dynamics_jets
+    from seadesign.plants.symbolic import inverse_dynamics_jets
 
     n, T = len(spec.joints), spec.sample_time
     g = CollocatedGains.of(spec, ArmControl.of(spec.data))
@@ -240,7 +240,7 @@ def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], ca.Functi
     u0 = u0 + J / (1.0 + g.Kt) * ddthd + bJ * dthd
     raw = (1.0 + g.Kt) * u0 - g.Kt * tau_s + dm
     if g.alpha > 0.0 or g.beta > 0.0:  # Rayleigh link damping through the motors
-        from seadesign.sim.plants.symbolic import build_arm
+        from seadesign.plants.symbolic import build_arm
 
         # the springs' deflection rate, tau_s' / k, against the one the reference plans
         # (tau_d' / k): the feedforward's own winding of the springs is not damped
@@ -290,7 +290,7 @@ class CollocatedController:
     name = "arm"
 
     def __init__(self, spec: Spec) -> None:
-        from seadesign.sim.plants.compiled import compiled
+        from seadesign.plants.compiled import compiled
 
         n = self.n_joints = len(spec.joints)
         self.sample_time = spec.sample_time

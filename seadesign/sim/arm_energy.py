@@ -77,7 +77,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.sim.plants import ArmParameters, PayloadSlot
+from seadesign.plants import ArmParameters, PayloadSlot
 
 Array = NDArray[np.float64]
 
@@ -203,7 +203,7 @@ def _certify(
     box: list[tuple[float, float]],
     everywhere: bool,
 ) -> EnergyCertificate:
-    from seadesign.sim.plants.symbolic import gravity_stiffness
+    from seadesign.plants.symbolic import gravity_stiffness
 
     n, nb = len(Ks), len(lo)
     G_of = gravity_stiffness(arm)

@@ -38,7 +38,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from seadesign.design.sampled import split_delay
-from seadesign.sim.plants.parameters import Actuator
+from seadesign.plants.parameters import Actuator
 
 Array = NDArray[np.float64]
 

@@ -28,8 +28,8 @@ from numpy.typing import NDArray
 
 from seadesign.design.law import continuous_controller
 from seadesign.design.pipeline import Design
-from seadesign.sim.plants import Arm
-from seadesign.sim.plants.parameters import Actuator
+from seadesign.plants import Arm
+from seadesign.plants.parameters import Actuator
 from seadesign.spec.spec import Mode, Spec
 
 if TYPE_CHECKING:

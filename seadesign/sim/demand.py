@@ -30,8 +30,8 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.sim.plants import ArmParameters
-from seadesign.sim.plants.symbolic import friction_torque, inverse_dynamics_jets
+from seadesign.plants import ArmParameters
+from seadesign.plants.symbolic import friction_torque, inverse_dynamics_jets
 from seadesign.spec.scenarios import Scenario
 from seadesign.spec.spec import Mode
 

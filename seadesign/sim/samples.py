@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from seadesign.errors import Problem, SpecError
-from seadesign.sim.plants import ArmParameters
+from seadesign.plants import ArmParameters
 from seadesign.sim.simulate import actual_parameters
 from seadesign.spec.scenarios import UNCERTAIN_KEYS
 from seadesign.spec.spec import Spec, validate_spec

@@ -24,10 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.results import Controller, SimulationResult, internals
-from seadesign.sim.actuation import Actuation
-from seadesign.sim.demand import reference_demand
-from seadesign.sim.plants import (
+from seadesign.plants import (
     Actuator,
     Arm,
     ArmParameters,
@@ -37,7 +34,10 @@ from seadesign.sim.plants import (
     Link,
     PayloadSlot,
 )
-from seadesign.sim.plants.engines import make_arm, resized
+from seadesign.plants.engines import make_arm, resized
+from seadesign.results import Controller, SimulationResult, internals
+from seadesign.sim.actuation import Actuation
+from seadesign.sim.demand import reference_demand
 from seadesign.sim.sensors import SensorModel, Sensors
 from seadesign.spec.references import sample
 from seadesign.spec.scenarios import UNCERTAIN_KEYS, Scenario
@@ -464,7 +464,7 @@ def _geometry(plant: Plant, qm: Array, X: Array, n: int) -> tuple[Array, Array]:
     if len(plant.arms) == 1 and plant.joint_of_arm[0] == tuple(range(n)) and n > 0:
         arm = plant.arms[0]
         if arm.params.urdf is not None:
-            from seadesign.sim.plants.symbolic import build_arm
+            from seadesign.plants.symbolic import build_arm
 
             # The URDF's forward kinematics (plane of contact x-z), (n+1, 2) per sample.
             f = build_arm(arm.params).kinematics.map(N)

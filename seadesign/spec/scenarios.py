@@ -18,7 +18,7 @@ With ``relative: true`` every value (start, step targets, offset, constant) is a
 where the robot is at t = 0.
 
 Contact (``ball``): Kelvin-Voigt normal force and, with ``ball.friction``, regularised Coulomb
-friction ``F_t = -mu F_n tanh(v_s / slip_velocity)`` at the tip (``seadesign.sim.plants``).
+friction ``F_t = -mu F_n tanh(v_s / slip_velocity)`` at the tip (``seadesign.plants``).
 Without ``friction`` the ball is frictionless (the default, as before friction existed).
 ``contact_force`` is the intended normal contact force (N, along the ball's outward normal at
 the tip), a reference of the same types as the joints'; it is not given to the controller

@@ -16,7 +16,7 @@ moves in that plane (every joint axis along y) the ball is the disc of the plana
 other arm the tip's position is projected onto x-z, i.e. the ball acts as a cylinder along y.
 
 Only the standard library's XML parser is used here (the dynamics come from adam-robotics, in
-``seadesign.sim.plants.urdf_dynamics``); every problem is reported with its field path.
+``seadesign.plants.urdf_dynamics``); every problem is reported with its field path.
 """
 
 from __future__ import annotations

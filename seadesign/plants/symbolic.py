@@ -50,8 +50,8 @@ from typing import Any
 
 import casadi as ca
 
-from seadesign.sim.plants import urdf_dynamics
-from seadesign.sim.plants.parameters import ArmParameters, Friction
+from seadesign.plants import urdf_dynamics
+from seadesign.plants.parameters import ArmParameters, Friction
 
 #: Smallest tip-to-centre distance used to form the contact normal, m. Only reached with the tip
 #: at the ball's centre (a penetration of R + r, physically meaningless); it keeps n finite.

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from seadesign.sim.plants.arm import Arm
-from seadesign.sim.plants.parameters import ArmParameters
+from seadesign.plants.arm import Arm
+from seadesign.plants.parameters import ArmParameters
 
 #: The engines, the default first.
 PLANTS = ("casadi", "mujoco")
@@ -15,7 +15,7 @@ PLANTS = ("casadi", "mujoco")
 def make_arm(engine: str, p: ArmParameters, dt: float, substeps: int | None) -> Any:
     """One arm of ``engine`` stepping periods of ``dt`` in ``substeps`` (None: suggested)."""
     if engine == "mujoco":
-        from seadesign.sim.plants.mujoco_plant import MujocoArm, require
+        from seadesign.plants.mujoco_plant import MujocoArm, require
 
         require()
         return MujocoArm(p, dt, substeps)

@@ -1,7 +1,7 @@
 """The simulated plant: an n-link planar arm in a vertical plane with an SEA at every joint.
 
 Per joint i (joint side of the gearing), with the link-side dynamics of the whole chain
-(``seadesign.sim.plants.symbolic`` derives them):
+(``seadesign.plants.symbolic`` derives them):
 
     J qJ'' + bJ qJ' + f_motor(qJ') + tau_h = u - tau_s,          tau_s = k (qJ - qm),
     M(qm) qm'' + C(qm, qm') qm' + g(qm) + bm qm' + f_link(qm') = tau_s + J_tip(qm)^T F_contact,
@@ -48,9 +48,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from seadesign.sim.plants.compiled import compiled, rk4_step
-from seadesign.sim.plants.parameters import ArmParameters, PlantSizes
-from seadesign.sim.plants.symbolic import ArmSymbolic, build_arm
+from seadesign.plants.compiled import compiled, rk4_step
+from seadesign.plants.parameters import ArmParameters, PlantSizes
+from seadesign.plants.symbolic import ArmSymbolic, build_arm
 
 Array = NDArray[np.float64]
 ComplexArray = NDArray[np.complex128]

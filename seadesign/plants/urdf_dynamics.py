@@ -31,7 +31,7 @@ import casadi as ca
 import numpy as np
 
 if TYPE_CHECKING:
-    from seadesign.sim.plants.parameters import ArmParameters
+    from seadesign.plants.parameters import ArmParameters
     from seadesign.spec.urdf import UrdfRobot
 
 Vec = tuple[ca.SX, ca.SX]

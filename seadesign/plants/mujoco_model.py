@@ -1,5 +1,5 @@
 """The MuJoCo model of an SEA arm (``mujoco.MjSpec``), built from the same robot description as
-the CasADi plant, ``ArmParameters``, in MuJoCo's idioms; ``seadesign.sim.plants.mujoco_plant``
+the CasADi plant, ``ArmParameters``, in MuJoCo's idioms; ``seadesign.plants.mujoco_plant``
 runs it.
 
 * **links**, either of two forms:
@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from seadesign.sim.plants.parameters import Actuator, ArmParameters
+from seadesign.plants.parameters import Actuator, ArmParameters
 
 Array = NDArray[np.float64]
 
@@ -159,7 +159,7 @@ def _urdf_chain(p: ArmParameters) -> tuple[Any, list[_Joint], list[Any], list[Ar
 
     import mujoco
 
-    from seadesign.sim.plants.urdf_dynamics import slot_point
+    from seadesign.plants.urdf_dynamics import slot_point
 
     robot = p.urdf
     assert robot is not None

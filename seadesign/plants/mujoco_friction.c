@@ -1,5 +1,5 @@
 /* The SEA arm's Stribeck friction excess and Dahl hysteresis as a MuJoCo passive-force plugin
- * (seadesign/sim/plants/mujoco_friction.py builds, loads and configures it, and documents the
+ * (seadesign/plants/mujoco_friction.py builds, loads and configures it, and documents the
  * law; its Python evaluator performs the same IEEE operations in the same order).
  *
  * Per joint i, at every evaluation of the passive forces (RK4: each of a step's 4 stages):

@@ -1,13 +1,13 @@
 """The SEA arm in MuJoCo: an independent physics engine behind the same interface as ``Arm``.
 
-The model (``seadesign.sim.plants.mujoco_model``: links from ``robot.links`` or the URDF, one
+The model (``seadesign.plants.mujoco_model``: links from ``robot.links`` or the URDF, one
 rotor, spring tendon and motor per SEA, payload bodies, the ball's contact pair) is built from
 the same ``ArmParameters`` as the CasADi plant. What MuJoCo has no element for is done here:
 
 * **friction**: the Coulomb level Fc of each side is the hinge's ``frictionloss`` (MuJoCo's
   dry friction, a constraint: it sticks instead of creeping); the Stribeck excess ``(Fs - Fc)
   exp(-(v/vs)^2) tanh(v/v_eps)`` is a passive force evaluated at every integrator stage
-  (``seadesign.sim.plants.mujoco_friction``; MuJoCo has no Stribeck curve).
+  (``seadesign.plants.mujoco_friction``; MuJoCo has no Stribeck curve).
 * **Dahl hysteresis**: not a MuJoCo element; ``-tau_h`` acts on the rotor as a passive force,
   with ``tau_h`` at every stage the exact solution of the Dahl law (rate independent) over the
   rotor's increment ``dq`` since the step's start, ``tau_h = s + (tau_h0 - s) exp(-sigma |dq| /
@@ -54,21 +54,21 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from seadesign.cache import cache_dir
-from seadesign.sim.plants.mujoco_friction import (
+from seadesign.plants.mujoco_friction import (
     INSTANCE,
     PassiveLaw,
     PythonPassive,
     attach,
     native_plugin,
 )
-from seadesign.sim.plants.mujoco_model import (
+from seadesign.plants.mujoco_model import (
     CONTACT_IMPEDANCE,
     DEFAULT_INTEGRATOR,
     INTEGRATORS,
     TINY_INERTIA,
     build_spec,
 )
-from seadesign.sim.plants.parameters import ArmParameters, Friction, PlantSizes
+from seadesign.plants.parameters import ArmParameters, Friction, PlantSizes
 
 Array = NDArray[np.float64]
 
@@ -142,7 +142,7 @@ class MujocoArm(PlantSizes):
     ) -> None:
         import mujoco
 
-        from seadesign.sim.plants.arm import Arm
+        from seadesign.plants.arm import Arm
 
         self.params = params
         if substeps is None:
@@ -207,7 +207,7 @@ class MujocoArm(PlantSizes):
         ``tanh(v / v_eps)`` mode at the full level Fs (its fastest on planar3) is not in the
         model; the excess's own slope and every other mode (springs, contact, its friction)
         are kept, with the same limits on ``|lambda| h``."""
-        from seadesign.sim.plants.arm import Arm
+        from seadesign.plants.arm import Arm
 
         def excess(f: Friction) -> Friction:
             if not (f.active and f.static != f.coulomb):

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from seadesign.sim.plants.parameters import ArmParameters, Friction, Hysteresis
+from seadesign.plants.parameters import ArmParameters, Friction, Hysteresis
 
 __all__ = ["PassiveLaw", "PythonPassive", "attach", "native_plugin"]
 
@@ -147,7 +147,7 @@ def native_plugin() -> str | None:
     import mujoco
 
     from seadesign.cache import cache_dir
-    from seadesign.sim.plants.compiled import CFLAGS, build_library, enabled
+    from seadesign.plants.compiled import CFLAGS, build_library, enabled
 
     if not enabled():
         return None

@@ -23,7 +23,7 @@ from pathlib import Path
 import casadi as ca
 
 from seadesign.cache import cache_dir
-from seadesign.sim.plants.symbolic import ArmSymbolic
+from seadesign.plants.symbolic import ArmSymbolic
 
 CFLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off")
 
