@@ -89,7 +89,7 @@ def main() -> None:
         "speedup_vs_plain": plain_per_s / ours_per_s,
     }
     # Every scenario with the controller it is run and checked with (the arm-level laws).
-    from seadesign.sim.runs import primary_controller
+    from seadesign.spec.modes import primary_controller
 
     designs = Designs(spec)
     for other in spec.scenarios:

@@ -92,8 +92,9 @@ def test_coupled_check_certifies_the_arm_law_where_the_papers_law_fails() -> Non
     """planar3, regulation: the arm-level law closed around the arm at every posture, payloads,
     gravity's stiffness and the delays: stable; its slowest mode the ~22 rad/s coupled mode."""
     from seadesign.sim.coupling import linear_controller, sampled_scan, scenario_postures
-    from seadesign.sim.runs import Designs, primary_controller
+    from seadesign.sim.runs import Designs
     from seadesign.sim.simulate import build_plant
+    from seadesign.spec.modes import primary_controller
 
     spec = load_spec(SPECS / "planar3.yaml")
     sc = spec.scenarios[0]

@@ -32,7 +32,7 @@ def _arm_at(spec: Any, masses: tuple[float, ...]) -> Any:
     """The nominal arm with the links' masses of a certificate vertex and the scenario's
     payload slots (masses then given per posture)."""
     from seadesign.plants import Arm, PayloadSlot
-    from seadesign.sim.arm_control import nominal_arm
+    from seadesign.plants.nominal import nominal_arm
 
     base = nominal_arm(spec)
     slots = tuple(PayloadSlot(p.link, p.position) for p in spec.scenarios[0].payloads)
@@ -67,7 +67,7 @@ def test_planar3_is_certified_at_every_posture_and_the_bound_holds_off_the_grid(
     assert 0.0 < cert.grid_bound < cert.margin < min(cert.series_stiffness)
 
     rng = np.random.default_rng(5)
-    from seadesign.sim.arm_control import nominal_arm
+    from seadesign.plants.nominal import nominal_arm
 
     base = nominal_arm(spec)
     masses = (

@@ -274,7 +274,7 @@ def test_joints_of_one_shape_share_a_kernel_over_the_structural_terms(tmp_path: 
     from seadesign.embedded.codegen.emit import render, uses_loops
     from seadesign.embedded.codegen.kernels import layout
     from seadesign.embedded.codegen.program import joint_program
-    from seadesign.sim.simulate import spec_for_modes
+    from seadesign.spec.modes import spec_for_modes
     from seadesign.spec.spec import Mode, load_spec
 
     # planar3's joints in position mode (the spec declares them in force mode, the inner loop
@@ -305,7 +305,7 @@ def test_per_joint_flags_name_the_joint_that_saturated() -> None:
     from seadesign.design.pipeline import design
     from seadesign.embedded.codegen.program import ProgramController
     from seadesign.embedded.sil import CompiledController
-    from seadesign.sim.simulate import spec_for_modes
+    from seadesign.spec.modes import spec_for_modes
     from seadesign.spec.spec import Mode, load_spec
 
     spec = spec_for_modes(load_spec(SPECS / "planar3.yaml"), (Mode.POSITION,) * 3)
@@ -337,7 +337,7 @@ def test_observer_channels_share_a_loop_only_in_a_kernel_of_one_joint(
     from seadesign.embedded.codegen import emit
     from seadesign.embedded.codegen.program import ProgramController
     from seadesign.embedded.sil import CompiledController
-    from seadesign.sim.simulate import spec_for_modes
+    from seadesign.spec.modes import spec_for_modes
     from seadesign.spec.spec import Mode, load_spec
 
     # Paired: 8 coefficients of the matched row and the mismatched row's own 4 per iteration.

@@ -70,8 +70,9 @@ def _planar3(robot: str) -> Spec:
 
 
 def _runs(name: str, duration: float, robot: str = "urdf") -> tuple[object, object]:
-    from seadesign.sim.runs import Designs, make_controller, primary_controller
+    from seadesign.sim.runs import Designs, make_controller
     from seadesign.sim.simulate import build_plant, simulate
+    from seadesign.spec.modes import primary_controller
 
     spec = _planar3(robot)
     sc = next(s for s in spec.scenarios if s.name == name)

@@ -17,8 +17,8 @@ from typer.testing import CliRunner
 from seadesign.cli.main import app
 from seadesign.errors import EXIT_BAD_INPUT, SpecError
 from seadesign.plants import Link, PayloadSlot
+from seadesign.plants.nominal import nominal_arm
 from seadesign.plants.symbolic import build_arm, inverse_dynamics_jets
-from seadesign.sim.arm_control import nominal_arm
 from seadesign.spec.spec import load_spec, validate_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -85,7 +85,7 @@ def test_urdf_arm_equals_the_planar_chain(slots: tuple[tuple[int, float], ...]) 
 def test_urdf_scaling_matches_planar_scaling() -> None:
     """The actual plant's link mass/inertia uncertainty scales the URDF's bodies as it scales
     planar links."""
-    from seadesign.sim.arm_control import robot_links
+    from seadesign.plants.nominal import robot_links
 
     spec = load_spec(SPEC)
     ms, js = np.array([1.1, 0.9, 1.05]), np.array([0.8, 1.2, 1.0])

@@ -47,7 +47,7 @@ def codegen(
             from seadesign.design.controller import discretise
             from seadesign.design.pipeline import design as design_joints
             from seadesign.embedded.codegen.arm import render_arm, render_arm_force
-            from seadesign.sim.simulate import spec_for_modes
+            from seadesign.spec.modes import spec_for_modes
             from seadesign.spec.spec import Mode
 
             stamps = (sha[:16], doc["spec_sha256"][:16])

@@ -19,12 +19,12 @@ from seadesign.spec.spec import Spec
 def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
     """``None`` unless ``robot.control.mode`` is collocated. ``designs``: a ``runs.Designs``."""
     from seadesign.plants import Arm, PayloadSlot
-    from seadesign.sim.arm_control import CollocatedGains, nominal_arm
+    from seadesign.plants.nominal import nominal_arm
+    from seadesign.sim.arm_control import CollocatedGains
     from seadesign.sim.arm_energy import spec_energy_certificate
     from seadesign.sim.coupling import linear_controller, sampled_scan, scenario_postures
-    from seadesign.sim.runs import primary_controller
-    from seadesign.sim.simulate import scenario_modes
     from seadesign.spec.arm_control import ArmControl
+    from seadesign.spec.modes import primary_controller, scenario_modes
     from seadesign.spec.spec import Mode
 
     control = ArmControl.of(spec.data)

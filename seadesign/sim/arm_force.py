@@ -51,8 +51,8 @@ def force_maps(spec: Spec) -> tuple[ca.Function, ca.Function]:
     """``(init, outer)``: ``init(y0, c) -> p`` (the reset's parameters ``[q0, tau0, g0(q0),
     a0, K, D, c]``; ``c`` the contact surface's centre of curvature in the plane, m) and
     ``outer(y, r, p) -> r_inner`` (the inner law's reference jets, 5 per joint)."""
+    from seadesign.plants.nominal import nominal_arm
     from seadesign.plants.symbolic import build_arm
-    from seadesign.sim.arm_control import nominal_arm
 
     n = len(spec.joints)
     params = dataclasses.replace(nominal_arm(spec), payload_slots=())

@@ -181,7 +181,7 @@ def scenario_postures(
     contact holds them near it); payloads attached from their time on, or with
     ``payload_range`` at every posture with each of ``PAYLOAD_FRACTIONS`` of the declared
     masses: the payload range the spec declares, at any time."""
-    from seadesign.sim.simulate import contact_task, scenario_modes
+    from seadesign.spec.modes import contact_task, scenario_modes
     from seadesign.spec.references import sample
 
     n = len(spec.joints)
@@ -362,10 +362,10 @@ def linear_controller(
     spec: Spec, d: Design, name: str = "proposed", sc: Scenario | None = None
 ) -> Any:
     """What the coupled check closes around the arm for controller ``name``
-    (``runs.primary_controller``): the paper's law (``proposed``: one linear map for every
+    (``spec.modes.primary_controller``): the paper's law (``proposed``: one linear map for every
     posture) or the arm-level law (``arm``: a function of the arm and the posture)."""
     from seadesign.design.controller import discretise
-    from seadesign.sim.simulate import contact_task
+    from seadesign.spec.modes import contact_task
 
     if name == "arm" and sc is not None and sc.ball is not None and contact_task(spec, sc):
         from seadesign.sim.arm_force import ArmForceController, arm_force_linear_map

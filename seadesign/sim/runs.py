@@ -16,29 +16,12 @@ from seadesign.design.controller import ProposedController, discretise
 from seadesign.design.pipeline import Design, design
 from seadesign.results import Controller, SimulationResult
 from seadesign.sim.metrics import metrics
-from seadesign.sim.simulate import (
-    build_plant,
-    contact_task,
-    scenario_modes,
-    simulate,
-    spec_for_modes,
-)
+from seadesign.sim.simulate import build_plant, simulate
+from seadesign.spec.modes import contact_task, primary_controller, scenario_modes, spec_for_modes
 from seadesign.spec.scenarios import Scenario
 from seadesign.spec.spec import Mode, Spec
 
 CONTROLLERS = ("arm", "proposed", "pid", "dob")
-
-
-def primary_controller(spec: Spec, sc: Scenario) -> str:
-    """The controller a scenario is run and checked with: for a spec whose ``robot.control``
-    is ``collocated``, the arm-level law (``arm``: ``arm_control`` in a position scenario,
-    ``arm_force`` in a force scenario against a ball); else the paper's law per joint."""
-    from seadesign.spec.arm_control import ArmControl
-
-    if not ArmControl.of(spec.data).collocated:
-        return "proposed"
-    position = set(scenario_modes(spec, sc)) == {Mode.POSITION}
-    return "arm" if position or contact_task(spec, sc) else "proposed"
 
 
 def scenario_controllers(spec: Spec, sc: Scenario, baselines: bool) -> tuple[str, ...]:

@@ -39,6 +39,7 @@ from seadesign.results import Controller, SimulationResult, internals
 from seadesign.sim.actuation import Actuation
 from seadesign.sim.demand import reference_demand
 from seadesign.sim.sensors import SensorModel, Sensors
+from seadesign.spec.modes import scenario_modes
 from seadesign.spec.references import sample
 from seadesign.spec.scenarios import UNCERTAIN_KEYS, Scenario
 from seadesign.spec.spec import Mode, Spec
@@ -102,7 +103,7 @@ def actual_parameters(spec: Spec, ball: Ball | None, slots: tuple[PayloadSlot, .
         hyst.append(Hysteresis(h["max_torque"], h["stiffness"]) if h else Hysteresis())
     robot = data.get("robot")
     if robot is not None:
-        from seadesign.sim.arm_control import robot_links
+        from seadesign.plants.nominal import robot_links
 
         body = robot_links(spec, factor["link_mass"], factor["link_inertia"])
         return [
@@ -186,30 +187,6 @@ def _normal_force_bound(sc: Scenario) -> float:
     t = np.linspace(0.0, sc.duration, 2001)
     peak = float(np.max(np.abs(sample(sc.contact_force, t, 0.0)[:, 0])))
     return FRICTION_FORCE_MARGIN * peak
-
-
-def scenario_modes(spec: Spec, sc: Scenario) -> tuple[Mode, ...]:
-    return tuple(Mode(sc.mode) if sc.mode else j.mode for j in spec.joints)
-
-
-def contact_task(spec: Spec, sc: Scenario) -> bool:
-    """A force scenario against a ball: every joint controls its spring torque and the tip
-    presses on a surface (the arm-level mode's contact-force law, pressed-contact postures)."""
-    return sc.ball is not None and all(m is Mode.FORCE for m in scenario_modes(spec, sc))
-
-
-def spec_for_modes(spec: Spec, modes: tuple[Mode, ...]) -> Spec:
-    """The spec with each joint's mode replaced (a scenario may control force or position)."""
-    from seadesign.spec.spec import validate_spec
-
-    if all(j.mode is m for j, m in zip(spec.joints, modes, strict=True)):
-        return spec
-    data = spec.data
-    for j, m in zip(data["joints"], modes, strict=True):
-        j["mode"] = m.value
-    return replace(
-        validate_spec(data, spec.source, spec.urdf.text if spec.urdf else None), source=spec.source
-    )
 
 
 def _permutation(plant: Plant, n: int) -> NDArray[np.intp]:

@@ -73,7 +73,7 @@ def torque_bound(
     ``samples.sample_spec``) for the position scenario ``scenario`` of an arm."""
     import cvxpy as cp
 
-    from seadesign.sim.simulate import scenario_modes
+    from seadesign.spec.modes import scenario_modes
     from seadesign.spec.spec import Mode
 
     sc = next(s for s in spec.scenarios if s.name == scenario)

@@ -62,9 +62,10 @@ class Session:
 
     def python_run(self, sc: Any) -> Any:
         """The Python reference controller's closed loop of a scenario (its primary
-        controller: ``runs.primary_controller``)."""
-        from seadesign.sim.runs import make_controller, primary_controller
+        controller: ``spec.modes.primary_controller``)."""
+        from seadesign.sim.runs import make_controller
         from seadesign.sim.simulate import simulate
+        from seadesign.spec.modes import primary_controller
 
         if sc.name not in self._python:
             d, plant = self.setup(sc)

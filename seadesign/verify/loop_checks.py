@@ -22,8 +22,8 @@ def check_coupled(session: Session, sc: Any) -> Check:
     M)`` against the link inertia the joints tolerate alone (continuous ``scan``). With
     ``robot.control.min_damping`` every mode's damping ratio must also reach it."""
     from seadesign.sim.coupling import linear_controller, sampled_scan, scan, scenario_postures
-    from seadesign.sim.runs import primary_controller
     from seadesign.spec.arm_control import ArmControl
+    from seadesign.spec.modes import primary_controller
 
     d, plant = session.setup(sc, model=True)
     spec = d.spec
@@ -44,13 +44,13 @@ def check_closed_loop(session: Session, sc: Any) -> Check:
     from seadesign.design.controller import discretise
     from seadesign.embedded.sil import CompiledController
     from seadesign.sim.metrics import metrics
-    from seadesign.sim.runs import primary_controller
     from seadesign.sim.simulate import simulate
+    from seadesign.spec.modes import primary_controller
 
     spec = session.spec
     d, plant = session.setup(sc)
     py = metrics(session.python_run(sc))
-    from seadesign.sim.simulate import contact_task
+    from seadesign.spec.modes import contact_task
 
     arm = primary_controller(spec, sc) == "arm"
     if arm and sc.ball is not None and contact_task(spec, sc):

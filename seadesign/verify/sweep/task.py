@@ -20,9 +20,10 @@ from typing import Any
 from seadesign.design.controller import DiscreteJoint, discretise
 from seadesign.results import Controller
 from seadesign.sim.metrics import metrics
-from seadesign.sim.runs import Designs, primary_controller
+from seadesign.sim.runs import Designs
 from seadesign.sim.samples import drawn_parameters, sample_seeds, sample_spec
-from seadesign.sim.simulate import build_plant, contact_task, simulate
+from seadesign.sim.simulate import build_plant, simulate
+from seadesign.spec.modes import contact_task, primary_controller
 from seadesign.spec.scenarios import Scenario
 from seadesign.spec.spec import Spec
 
