@@ -54,7 +54,7 @@ def test_robot_control_is_validated_with_paths() -> None:
 def test_linear_map_is_the_jacobian_of_the_step() -> None:
     """The exact Jacobians (CasADi) against central differences of the compiled step, at a
     posture with the state a reset leaves plus a payload estimate."""
-    from seadesign.sim.arm_control import CollocatedController
+    from seadesign.design.arm.law import CollocatedController
 
     spec = load_spec(SPECS / "planar3.yaml")
     ctrl = CollocatedController(spec)
@@ -91,7 +91,7 @@ def test_linear_map_is_the_jacobian_of_the_step() -> None:
 def test_coupled_check_certifies_the_arm_law_where_the_papers_law_fails() -> None:
     """planar3, regulation: the arm-level law closed around the arm at every posture, payloads,
     gravity's stiffness and the delays: stable; its slowest mode the ~22 rad/s coupled mode."""
-    from seadesign.sim.coupling import linear_controller, sampled_scan, scenario_postures
+    from seadesign.design.arm.coupling import linear_controller, sampled_scan, scenario_postures
     from seadesign.sim.runs import Designs
     from seadesign.sim.simulate import build_plant
     from seadesign.spec.modes import primary_controller
@@ -116,7 +116,7 @@ def test_arm_law_meets_the_position_targets_on_other_draws(
 ) -> None:
     """Both position scenarios with both payloads, on the bundled draw (the requirements) and on
     two other draws of the actual plant and the sensor noise (the issue's 15 mrad)."""
-    from seadesign.sim.arm_control import CollocatedController
+    from seadesign.design.arm.law import CollocatedController
     from seadesign.sim.metrics import metrics
     from seadesign.sim.simulate import simulate
 
@@ -174,10 +174,10 @@ def test_arm_c_is_strict_reproducible_and_the_law_bit_for_bit(tmp_path: Any) -> 
     held and flagged; float32 host equal to the Cortex-M4F (when the toolchain is there)."""
     import shutil
 
+    from seadesign.design.arm.law import CollocatedController
     from seadesign.design.controller import FLAG_NONFINITE
     from seadesign.embedded.codegen.arm import render_arm
     from seadesign.embedded.sil import CompiledArmController
-    from seadesign.sim.arm_control import CollocatedController
     from seadesign.sim.simulate import simulate
 
     if shutil.which("gcc") is None:
@@ -277,9 +277,9 @@ def test_arm_force_law_holds_the_contact_force_and_is_certified(ball: str) -> No
     """The contact-force law on both balls: the coupled check with the pressed contact stable
     (where the per-joint force law is not), the contact force within 1 N of its reference
     after settling, no saturation; its C in the loop agrees with the Python loop."""
+    from seadesign.design.arm.coupling import linear_controller, sampled_scan, scenario_postures
     from seadesign.design.controller import discretise
     from seadesign.embedded.sil import CompiledArmForceController
-    from seadesign.sim.coupling import linear_controller, sampled_scan, scenario_postures
     from seadesign.sim.metrics import metrics
     from seadesign.sim.runs import Designs, make_controller
     from seadesign.sim.simulate import build_plant, simulate
@@ -320,7 +320,7 @@ def test_switched_off_features_leave_no_false_marginal_mode(off: dict[str, Any])
     """A feature switched off leaves states that keep their value and touch nothing; the
     coupled check drops them (``arm_loop.without_idle_states``) instead of failing on their
     eigenvalue 1, and still judges everything else with no exemption."""
-    from seadesign.sim.coupling import linear_controller, sampled_check, scenario_postures
+    from seadesign.design.arm.coupling import linear_controller, sampled_check, scenario_postures
     from seadesign.sim.runs import Designs
     from seadesign.sim.simulate import build_plant
 

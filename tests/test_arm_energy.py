@@ -1,4 +1,4 @@
-"""The energy certificate of the collocated law (``sim/arm_energy.py``): its numbers against an
+"""The energy certificate of the collocated law (``design/arm/energy.py``): its numbers against an
 independent evaluation of gravity's stiffness, its grid bound against postures off the grid,
 and its verdict against the sampled loop (a potential that is not convex is a saddle: the
 loop has an unstable real mode there)."""
@@ -22,7 +22,7 @@ def _spec(**control: Any) -> Any:
 
 
 def _gains(spec: Any) -> Any:
-    from seadesign.sim.arm_control import CollocatedGains
+    from seadesign.design.arm.law import CollocatedGains
     from seadesign.spec.arm_control import ArmControl
 
     return CollocatedGains.of(spec, ArmControl.of(spec.data))
@@ -54,7 +54,7 @@ def test_planar3_is_certified_at_every_posture_and_the_bound_holds_off_the_grid(
     postures and mass vertices, gravity's stiffness from the arm itself (real link masses, not
     unit point masses) never takes lambda_min(K_s + G) below the certified margin less the
     grid's bound."""
-    from seadesign.sim.arm_energy import spec_energy_certificate
+    from seadesign.design.arm.energy import spec_energy_certificate
 
     spec = load_spec(SPECS / "planar3.yaml")
     g = _gains(spec)
@@ -94,8 +94,8 @@ def test_a_rejected_potential_is_a_saddle_of_the_sampled_loop() -> None:
     (no integral, payload estimate, DOb, lag or injected damping, which the certificate does
     not cover) has an
     unstable real mode, while the bundled PD's loop at the same posture is stable."""
-    from seadesign.sim.arm_energy import spec_energy_certificate
-    from seadesign.sim.coupling import Posture, linear_controller, sampled_check
+    from seadesign.design.arm.coupling import Posture, linear_controller, sampled_check
+    from seadesign.design.arm.energy import spec_energy_certificate
     from seadesign.sim.runs import Designs
 
     pd_only = dict(

@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 import yaml
 
+from seadesign.design.arm.coupling import Posture, proposed_linear_map, sampled_check
+from seadesign.design.arm.loop import LinearController, closed_loop, linearised_arm, spectrum
 from seadesign.design.controller import ProposedController, discretise
 from seadesign.design.pipeline import Design, design
 from seadesign.design.sampled import split_delay
 from seadesign.plants.parameters import Actuator
-from seadesign.sim.arm_loop import LinearController, closed_loop, linearised_arm, spectrum
-from seadesign.sim.coupling import Posture, proposed_linear_map, sampled_check
 from seadesign.spec.spec import validate_spec
 
 from .conftest import SPECS
@@ -161,8 +161,8 @@ def test_contact_linearisation_matches_the_plant() -> None:
     in motion) with the tip pressed 20 N into planar3's soft ball (friction on)."""
     import dataclasses
 
+    from seadesign.design.arm.loop import contact_stiffness
     from seadesign.plants import Arm
-    from seadesign.sim.arm_loop import contact_stiffness
     from seadesign.sim.simulate import build_plant
     from seadesign.spec.spec import load_spec
 

@@ -61,8 +61,8 @@ def _scenario(spec: Any, name: str) -> Any:
 def test_compiled_force_step_is_the_reference_law_to_round_off(contact: tuple[Any, Any]) -> None:
     """Every step of a 1 s soft-ball run, from the compiled step's own state: torques, next
     state and flags as ``ProposedController`` computes them on the outer map's reference."""
+    from seadesign.design.arm.force import ArmForceController
     from seadesign.design.controller import ProposedController
-    from seadesign.sim.arm_force import ArmForceController
     from seadesign.sim.runs import make_controller
     from seadesign.sim.simulate import build_plant, simulate
 

@@ -8,8 +8,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from seadesign.design.pipeline import Design
-from seadesign.sim.coupling import (
+from seadesign.design.arm.coupling import (
     TOLERANCE_BISECTIONS,
     TOLERANCE_RANGE,
     TOLERANCE_STEPS_PER_DECADE,
@@ -21,6 +20,7 @@ from seadesign.sim.coupling import (
     scenario_postures,
     single_joint_stable,
 )
+from seadesign.design.pipeline import Design
 
 from .conftest import SPECS
 

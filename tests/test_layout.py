@@ -95,6 +95,33 @@ def test_the_check_sees_an_upward_import() -> None:
     assert not upward_imports("from seadesign.spec.spec import Spec\n", "seadesign.sim.runs")
 
 
+#: Stages that share a rank in the pipeline although the order above is a line: neither imports
+#: the other (the exported C is printed from the design, not from a simulation).
+SIBLINGS = (("embedded", "sim"),)
+
+
+def sibling_imports(source: str, module: str, is_package: bool = False) -> list[str]:
+    """The imports of ``source`` that reach a sibling stage of ``module``'s own."""
+    own = module.split(".")[1] if "." in module else ""
+    banned = {b for a, b in SIBLINGS if a == own} | {a for a, b in SIBLINGS if b == own}
+    return [
+        f"{module}:{line} imports {target} (sibling stage {target.split('.')[1]})"
+        for line, target in imported(source, module, is_package)
+        if len(target.split(".")) > 1 and target.split(".")[1] in banned
+    ]
+
+
+def test_sibling_stages_do_not_import_each_other() -> None:
+    problems = []
+    for path in modules():
+        problems += sibling_imports(
+            path.read_text(), module_name(path), is_package=path.name == "__init__.py"
+        )
+    assert not problems, "\n".join(problems)
+    # ... and the check can fail.
+    assert sibling_imports("from seadesign.sim.runs import Run\n", "seadesign.embedded.sil")
+
+
 def test_every_module_belongs_to_a_stage() -> None:
     for path in modules():
         stage_of(module_name(path))

@@ -119,7 +119,7 @@ def synth(
         arm = None
         with ThreadPoolExecutor(max_workers=1) as pool:  # waited for, also on an error
             if ArmControl.of(d.spec.data).collocated:
-                from seadesign.sim.arm_design import arm_document
+                from seadesign.design.arm.record import arm_document
                 from seadesign.sim.runs import Designs
 
                 designs = Designs(d.spec)
@@ -133,7 +133,7 @@ def synth(
             if arm is not None:
                 doc["arm_control"] = arm.result()
                 if "report.md" in files:
-                    from seadesign.sim.arm_design import arm_report
+                    from seadesign.design.arm.record import arm_report
 
                     lines = ["", *arm_report(doc["arm_control"])]
                     files["report.md"] += "\n".join(lines).encode()

@@ -464,7 +464,7 @@ def inverse_dynamics_jets(p: ArmParameters) -> ca.Function:
     jet: ``r`` holds, per joint, ``[q, q', q'', q''', q'''']`` (joint-major, 5n), ``tau = M(q)
     q'' + C(q, q') q' + g(q)`` (``_chain``, no contact) and its first two time derivatives, exact
     (the jet as a Taylor polynomial in ``s``, differentiated at ``s = 0``), with payload masses
-    ``w``. What an arm-level controller's feedforward needs (``seadesign.sim.arm_control``)."""
+    ``w``. What an arm-level controller's feedforward needs (``seadesign.design.arm.law``)."""
     n, P = p.n_joints, p.n_payloads
     r, w, s = ca.SX.sym("r", 5 * n), ca.SX.sym("w", P), ca.SX.sym("s")
     jet = ca.reshape(r, 5, n).T  # n x 5

@@ -92,10 +92,10 @@ def make_controller(name: str, d: Design, sc: Scenario | None = None) -> Control
     T = d.spec.sample_time
     if name == "arm":
         if sc is not None and sc.ball is not None and contact_task(d.spec, sc):
-            from seadesign.sim.arm_force import ArmForceController
+            from seadesign.design.arm.force import ArmForceController
 
             return ArmForceController(d.spec, d, (sc.ball.x, sc.ball.y))
-        from seadesign.sim.arm_control import CollocatedController
+        from seadesign.design.arm.law import CollocatedController
 
         return CollocatedController(d.spec)
     if name == "proposed":
@@ -131,7 +131,11 @@ def run_scenarios(
         names = scenario_controllers(spec, sc, baselines) if controllers is None else controllers
         checks: dict[str, Any] = {}  # the coupled check of the primary and of the paper's law
         if len(built.arms) == 1 and len(d.joints) > 1:
-            from seadesign.sim.coupling import linear_controller, sampled_scan, scenario_postures
+            from seadesign.design.arm.coupling import (
+                linear_controller,
+                sampled_scan,
+                scenario_postures,
+            )
 
             postures = scenario_postures(d.spec, sc, payload_range=True)
             for name in dict.fromkeys((primary, "proposed")):

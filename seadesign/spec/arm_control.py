@@ -3,7 +3,7 @@ together.
 
 ``decentralised`` (the default, and what a spec without ``robot.control`` gets) is the paper's
 law per joint, each designed for its own nominal link inertia (Eqs. 15-18). ``collocated``
-controls the arm through the motors (``seadesign.sim.arm_control``): a PD on each motor angle
+controls the arm through the motors (``seadesign.design.arm.law``): a PD on each motor angle
 about a set point that carries the nominal arm's inverse dynamics through the spring (Tomei,
 IEEE TAC 36(10), 1991: PD plus gravity compensation on the motor side is stable for any link
 inertia when the springs dominate gravity's stiffness; Albu-Schaeffer, Ott and Hirzinger, IJRR

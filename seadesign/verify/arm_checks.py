@@ -96,8 +96,8 @@ def _replay(ctrl: Any, Y: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.nda
 
 
 def _back_to_back(spec: Any, name: str, Y: np.ndarray, R: np.ndarray) -> Check:
+    from seadesign.design.arm.law import CollocatedController
     from seadesign.embedded.sil import CompiledArmController
-    from seadesign.sim.arm_control import CollocatedController
 
     Yn = Y.copy()
     mid = Y.shape[0] // 2

@@ -21,7 +21,12 @@ def check_coupled(session: Session, sc: Any) -> Check:
     the scenario. A failing detail adds why for the paper's law: the spread of ``eig(m_n^-1
     M)`` against the link inertia the joints tolerate alone (continuous ``scan``). With
     ``robot.control.min_damping`` every mode's damping ratio must also reach it."""
-    from seadesign.sim.coupling import linear_controller, sampled_scan, scan, scenario_postures
+    from seadesign.design.arm.coupling import (
+        linear_controller,
+        sampled_scan,
+        scan,
+        scenario_postures,
+    )
     from seadesign.spec.arm_control import ArmControl
     from seadesign.spec.modes import primary_controller
 
@@ -149,8 +154,8 @@ def check_energy(doc: dict[str, Any], session: Session) -> Check:
     the lower of its DC and its above-the-lag value."""
     import numpy as np
 
-    from seadesign.sim.arm_control import CollocatedGains
-    from seadesign.sim.arm_energy import spec_energy_certificate
+    from seadesign.design.arm.energy import spec_energy_certificate
+    from seadesign.design.arm.law import CollocatedGains
     from seadesign.spec.arm_control import ArmControl
 
     spec = session.spec

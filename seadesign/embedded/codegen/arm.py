@@ -3,7 +3,7 @@
 ``<name>_arm_reset``, ``<name>_arm_step`` (flags returned, per joint ``<name>_arm_joint_flags``),
 the state in the caller's struct, no allocation, no static data besides constants.
 
-The law and its reset are the CasADi Functions of ``seadesign.sim.arm_control`` (one
+The law and its reset are the CasADi Functions of ``seadesign.design.arm.law`` (one
 definition: the simulation steps them compiled, the coupled check differentiates them), printed
 as straight-line C by ``codegen.straightline``: the nominal arm's inverse dynamics along the
 reference jet and its two time derivatives, the gravity model and its payload sensitivity,
@@ -44,7 +44,7 @@ def render_arm(
     name: str, spec: Spec, precision: str, design_sha: str, spec_sha: str
 ) -> tuple[str, str]:
     """``(<name>_arm.h, <name>_arm.c)`` as text."""
-    from seadesign.sim.arm_control import collocated_law
+    from seadesign.design.arm.law import collocated_law
 
     law, slices, reset = collocated_law(spec)
     s, y, r, first = (ca.SX.sym(v, law.size1_in(i)) for i, v in enumerate(("s", "y", "r", "f")))
@@ -145,11 +145,11 @@ def render_arm_force(
     name: str, spec: Spec, precision: str, stamp_shas: tuple[str, str], inner: str | None = None
 ) -> tuple[str, str]:
     """``(<name>_arm_force.h, <name>_arm_force.c)``: the contact-force law of
-    ``sim.arm_force`` - its outer map printed from the same CasADi Functions - around the
+    ``design.arm.force`` - its outer map printed from the same CasADi Functions - around the
     per-joint law ``<inner>_step`` designed in force mode (``inner`` default ``name``; codegen
     exports it as ``<name>_force``). The contact surface's centre of curvature is an argument of
     the reset: one build serves every contact task."""
-    from seadesign.sim.arm_force import force_maps
+    from seadesign.design.arm.force import force_maps
 
     init, outer = force_maps(spec)
     t = Target(precision)

@@ -276,8 +276,8 @@ def spec_energy_certificate(spec: Any, Kp: Array) -> EnergyCertificate:
     design's): the nominal arm, the tolerances of ``actual.uncertainty`` (stiffness, link
     mass), every payload any scenario declares (each between 0 and its largest declared mass)
     and the box of every scenario's postures (``coupling.scenario_postures``)."""
+    from seadesign.design.arm.coupling import scenario_postures
     from seadesign.plants.nominal import nominal_arm
-    from seadesign.sim.coupling import scenario_postures
 
     unc = (spec.data.get("actual") or {}).get("uncertainty") or {}
     largest: dict[PayloadSlot, float] = {}

@@ -18,11 +18,11 @@ from seadesign.spec.spec import Spec
 
 def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
     """``None`` unless ``robot.control.mode`` is collocated. ``designs``: a ``runs.Designs``."""
+    from seadesign.design.arm.coupling import linear_controller, sampled_scan, scenario_postures
+    from seadesign.design.arm.energy import spec_energy_certificate
+    from seadesign.design.arm.law import CollocatedGains
     from seadesign.plants import Arm, PayloadSlot
     from seadesign.plants.nominal import nominal_arm
-    from seadesign.sim.arm_control import CollocatedGains
-    from seadesign.sim.arm_energy import spec_energy_certificate
-    from seadesign.sim.coupling import linear_controller, sampled_scan, scenario_postures
     from seadesign.spec.arm_control import ArmControl
     from seadesign.spec.modes import primary_controller, scenario_modes
     from seadesign.spec.spec import Mode
@@ -90,7 +90,7 @@ def arm_report(doc: dict[str, Any]) -> list[str]:
     lines = [
         "## Arm-level design (`robot.control.mode: collocated`)",
         "",
-        "Position scenarios run the collocated law (`seadesign/sim/arm_control.py`); force "
+        "Position scenarios run the collocated law (`seadesign/design/arm/law.py`); force "
         "scenarios the per-joint law above.",
         "",
         "| joint | Kp (N m/rad) | Kp above the lag | Kd (N m s/rad) | Ki (N m/(rad s)) |",
@@ -114,12 +114,12 @@ def arm_report(doc: dict[str, Any]) -> list[str]:
         verdict = "stable" if c["stable"] else "UNSTABLE"
         lines.append(f"- `{name}`: **{verdict}**; {c['summary']}")
     if "energy" in doc:
-        from seadesign.sim.arm_energy import EnergyCertificate
+        from seadesign.design.arm.energy import EnergyCertificate
 
         energy = EnergyCertificate(**{k: _tuples(v) for k, v in doc["energy"].items()})
         lines += [
             "",
-            "Energy certificate of the nonlinear arm (`seadesign/sim/arm_energy.py`: the "
+            "Energy certificate of the nonlinear arm (`seadesign/design/arm/energy.py`: the "
             "potential of springs, motor PD and gravity is strictly convex where K_s + dg/dq > 0, "
             "so V = kinetic + potential energy is a Lyapunov function for every posture history "
             "in the box; sampling, delay and the observers are the sampled check's):",

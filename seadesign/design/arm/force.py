@@ -243,7 +243,7 @@ class ArmForceController:
 def arm_force_linear_map(ctrl: ArmForceController, arm: Any, p: Any) -> Any:
     """``ctrl`` linearised at posture ``p`` (the arm at rest there, pressed with ``p``'s
     normal force: the references of a scenario asking for it, the springs holding gravity)."""
-    from seadesign.sim.arm_loop import LinearController, without_idle_states
+    from seadesign.design.arm.loop import LinearController, without_idle_states
 
     w = p.payload if arm.n_payloads else None
     y0 = arm.measurement(arm.rest_state(p.q, w))

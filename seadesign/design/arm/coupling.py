@@ -334,8 +334,8 @@ DELAY_FRACTIONS = (0.0, 0.5, 1.0)
 def proposed_linear_map(joints: list[Any]) -> Any:
     """The paper's law of every joint as one ``arm_loop.LinearController``: the matrix the
     exported step multiplies (``ProposedController.linear_map``), references at zero."""
+    from seadesign.design.arm.loop import LinearController
     from seadesign.design.controller import ProposedController
-    from seadesign.sim.arm_loop import LinearController
 
     Ac, Bc, _, Cc, Dc, _ = ProposedController(joints).linear_map()
     return LinearController(Ac, Bc, Cc, Dc)
@@ -346,7 +346,7 @@ def arm_linear_map(controller: Any, arm: Arm, p: Posture) -> Any:
     posture ``p``: measurement of the arm held there, reference jet at the posture, its state
     as a reset there leaves it with the payload estimate at the attached payloads' total (the
     law is affine in its states at rest; the payload enters through the model's gravity)."""
-    from seadesign.sim.arm_loop import LinearController, without_idle_states
+    from seadesign.design.arm.loop import LinearController, without_idle_states
 
     w = p.payload if arm.n_payloads else None
     y0 = arm.measurement(arm.rest_state(p.q, w))
@@ -368,12 +368,12 @@ def linear_controller(
     from seadesign.spec.modes import contact_task
 
     if name == "arm" and sc is not None and sc.ball is not None and contact_task(spec, sc):
-        from seadesign.sim.arm_force import ArmForceController, arm_force_linear_map
+        from seadesign.design.arm.force import ArmForceController, arm_force_linear_map
 
         force = ArmForceController(spec, d, (sc.ball.x, sc.ball.y))
         return lambda arm, p: arm_force_linear_map(force, arm, p)
     if name == "arm":
-        from seadesign.sim.arm_control import CollocatedController
+        from seadesign.design.arm.law import CollocatedController
 
         ctrl = CollocatedController(spec)
         return lambda arm, p: arm_linear_map(ctrl, arm, p)
@@ -392,7 +392,7 @@ def marginal_modes(spec: Spec) -> int:
 
 def sampled_check(spec: Spec, controller: Any, arm: Arm, p: Posture, delay: float) -> CouplingCheck:
     """The loop that runs at posture ``p`` with actuation ``delay`` (``arm_loop``)."""
-    from seadesign.sim.arm_loop import (
+    from seadesign.design.arm.loop import (
         closed_loop,
         contact_stiffness,
         continuous,
