@@ -92,7 +92,7 @@ def simulate(
             if sample < 0:
                 raise SpecError([Problem("--sample", f"must be >= 0, got {sample}")])
             uncertainty(s)
-            default = int((s.data.get("actual") or {}).get("seed", 0))
+            default = s.actual_seed
             s = sample_spec(s, seed if seed is not None else default, sample)
         if not s.scenarios:
             raise SpecError([Problem("scenarios", "the spec defines no scenarios")], s.source)

@@ -153,7 +153,7 @@ def sweep(
         from seadesign.verify.sweep import campaign
         from seadesign.verify.sweep.stats import infeasible_failures_text, requirements_of
 
-        seed_ = seed if seed is not None else int((s.data.get("actual") or {}).get("seed", 0))
+        seed_ = seed if seed is not None else s.actual_seed
         bar = Progress(samples, requirements_of(chosen))
         from seadesign.cores import available_cores
 

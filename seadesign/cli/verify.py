@@ -91,7 +91,7 @@ def verify(
             from seadesign.verify.sweep import yield_checks
 
             s = validate_spec(doc["spec"], str(target), doc.get("robot_urdf"))
-            seed = int((s.data.get("actual") or {}).get("seed", 0))
+            seed = s.actual_seed
             from seadesign.cores import available_cores
 
             yields = yield_checks(s, sweep, seed, available_cores())

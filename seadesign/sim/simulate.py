@@ -74,7 +74,7 @@ def actual_parameters(spec: Spec, ball: Ball | None, slots: tuple[PayloadSlot, .
     data = spec.data
     actual = data.get("actual") or {}
     unc = actual.get("uncertainty") or {}
-    rng = np.random.default_rng(actual.get("seed", 0))
+    rng = np.random.default_rng(spec.actual_seed)
     n = len(spec.joints)
     # One draw per joint and key, in a fixed order, whether used or not: adding an explicit
     # value for one parameter does not change the draws of the others.

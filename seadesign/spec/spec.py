@@ -284,6 +284,12 @@ class Spec:
         return result
 
     @property
+    def actual_seed(self) -> int:
+        """``actual.seed`` (default 0): the seed of the simulated plant's draw from
+        ``actual.uncertainty``, and the default seed of simulate's, sweep's and verify's runs."""
+        return int((self.data.get("actual") or {}).get("seed", 0))
+
+    @property
     def sha256(self) -> str:
         """Of the canonical data, and of the URDF's XML if the robot is a URDF (the file is
         part of what the spec says)."""
