@@ -45,13 +45,13 @@ def test_compiled_step_is_bit_identical_and_cached(
 
 
 def test_an_unwritable_cache_falls_back_instead_of_failing(tmp_path: Path) -> None:
-    """A cache that cannot be created (here below a regular file) makes ``build_library``
+    """A cache that cannot be created (here below a regular file) makes ``cached_library``
     report failure, so its callers run uncompiled, instead of raising."""
     blocker = tmp_path / "file"
     blocker.write_text("not a directory")
     lib = blocker / "sub" / "x.so"
-    assert compiled_mod.build_library(lib, "x.c", b"int x;\n", ("-shared", "-fPIC")) is False
+    assert compiled_mod.cached_library(lib, "x.c", b"int x;\n", ("-shared", "-fPIC")) is False
     if shutil.which("cc") is not None:  # and a writable one builds the same source
         ok = tmp_path / "ok" / "x.so"
-        assert compiled_mod.build_library(ok, "x.c", b"int x;\n", ("-shared", "-fPIC"))
+        assert compiled_mod.cached_library(ok, "x.c", b"int x;\n", ("-shared", "-fPIC"))
         assert ok.exists()

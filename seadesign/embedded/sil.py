@@ -52,7 +52,7 @@ def compile_library(directory: Path, files: dict[str, str], sources: list[str], 
     return out
 
 
-def build_library(
+def build_controller_library(
     name: str,
     joints: list[DiscreteJoint],
     precision: str,
@@ -74,7 +74,7 @@ class CompiledController:
         self.name = f"c_{precision}"
         self.sample_time = joints[0].sample_time
         self._tmp = tempfile.TemporaryDirectory(prefix="seadesign-sil-")
-        lib = build_library(name, joints, precision, Path(self._tmp.name), source)
+        lib = build_controller_library(name, joints, precision, Path(self._tmp.name), source)
         self._load(lib, name, name, precision, len(joints), STATE_BYTES_PER_JOINT * len(joints))
 
     def _load(

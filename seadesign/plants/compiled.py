@@ -44,7 +44,7 @@ def compiled(f: ca.Function) -> ca.Function:
         source = Path(tmp, name).read_bytes()
     key = hashlib.sha256(source + " ".join(CFLAGS).encode()).hexdigest()[:24]
     lib = cache_dir("plants") / f"{f.name()}_{key}.so"
-    if not build_library(lib, name, source, CFLAGS):
+    if not cached_library(lib, name, source, CFLAGS):
         return f
     try:
         return ca.external(f.name(), str(lib))
@@ -52,7 +52,7 @@ def compiled(f: ca.Function) -> ca.Function:
         return f
 
 
-def build_library(
+def cached_library(
     lib: Path, name: str, source: bytes, flags: Sequence[str], libs: Sequence[str] = ("-lm",)
 ) -> bool:
     """Compile the C ``source`` (file ``name``) to the shared library ``lib`` with ``cc

@@ -19,7 +19,7 @@ Two evaluators of the same IEEE operations in the same order (the same trajector
 * **native** (``native_plugin``): ``mujoco_friction.c``, a MuJoCo engine plugin (passive-force
   capability; its state ``[tau_h0, qJ0, on]`` is part of ``mjData.plugin_state``), compiled
   once with the wheel's own headers and cached like the compiled CasADi step
-  (``compiled.build_library``, ``seadesign.cache``; ``SEADESIGN_COMPILE=0`` or no ``cc``
+  (``compiled.cached_library``, ``seadesign.cache``; ``SEADESIGN_COMPILE=0`` or no ``cc``
   disables it). A period is then one ``mj_step(m, d, nstep)`` without Python in it.
 * **Python** (``PythonPassive``): the law as ``mujoco.set_mjcb_passive`` callback. The callback
   is process-global, and a Python callback breaks ``MjSpec.compile`` (MuJoCo calls it with data
@@ -147,7 +147,7 @@ def native_plugin() -> str | None:
     import mujoco
 
     from seadesign.cache import cache_dir
-    from seadesign.plants.compiled import CFLAGS, build_library, enabled
+    from seadesign.plants.compiled import CFLAGS, cached_library, enabled
 
     if not enabled():
         return None
@@ -165,7 +165,7 @@ def native_plugin() -> str | None:
         lib = cache_dir("mujoco") / f"sea_friction_{key}.so"
         flags = [*CFLAGS, f"-I{include}", f'-DSEA_PLUGIN_NAME="{name}"']
         libs = [str(libmujoco), f"-Wl,-rpath,{libmujoco.parent}", "-lm"]
-        ok = build_library(lib, SOURCE.name, source, flags, libs)
+        ok = cached_library(lib, SOURCE.name, source, flags, libs)
         if ok:
             mujoco.mj_loadPluginLibrary(str(lib))
             ok = _registered(mujoco, name)
