@@ -12,7 +12,12 @@ import pytest
 import yaml
 
 from seadesign.design.arm.coupling import Posture, proposed_linear_map, sampled_check
-from seadesign.design.arm.loop import LinearController, closed_loop, linearised_arm, spectrum
+from seadesign.design.arm.loop import (
+    LinearController,
+    coupled_closed_loop,
+    linearised_arm,
+    spectrum,
+)
 from seadesign.design.controller import ProposedController, discretise
 from seadesign.design.pipeline import Design, design
 from seadesign.design.sampled import split_delay
@@ -41,7 +46,7 @@ def test_one_joint_is_the_single_joint_certified_loop(bench_design: Design) -> N
     As, bs = sampled.plant_matrices(nom)
     vf = impl.velocity_filter if impl.velocity == "difference" else None
     for delay in (0.0, 0.3 * T, T, 1.7 * T):
-        ours = closed_loop(A, B, T, delay, LinearController(Ac, Bc, Cc, Dc), [vf])
+        ours = coupled_closed_loop(A, B, T, delay, LinearController(Ac, Bc, Cc, Dc), [vf])
         ref = sampled.closed_loop(As, bs, T, delay, sampled.ControllerMap.of(joint), impl)
         a, b = np.sort(np.abs(np.linalg.eigvals(ours))), np.sort(np.abs(np.linalg.eigvals(ref)))
         assert a.shape == b.shape
@@ -59,7 +64,7 @@ def test_gravity_stiffness_destabilises_an_upright_link() -> None:
     T = 1e-3
     for G, stable in ((0.0, True), (-80.0, False)):
         A, B = linearised_arm([act], M, np.array([[G]]))
-        z, _ = spectrum(closed_loop(A, B, T, 0.0, ctrl, [None]), T)
+        z, _ = spectrum(coupled_closed_loop(A, B, T, 0.0, ctrl, [None]), T)
         assert (max(abs(z)) < 1.0) == stable, G
         # The continuous link alone: k - |G| < 0 is a negative stiffness, an unstable pole.
         assert (max(np.linalg.eigvals(A).real) < 1e-9) == (-act.stiffness < G)

@@ -115,29 +115,34 @@ class Actuator:
         )
 
 
-def _augmented(A: Array, b: Array) -> Array:
+def _augmented(A: Array, B: Array) -> Array:
+    """``[[A, B], [0, 0]]`` for ``B`` of shape (n,) or (n, m)."""
     n = A.shape[0]
-    M = np.zeros((n + 1, n + 1))
-    M[:n, :n], M[:n, n] = A, b
+    B2 = B.reshape(n, -1)
+    M = np.zeros((n + B2.shape[1], n + B2.shape[1]))
+    M[:n, :n], M[:n, n:] = A, B2
     return M
 
 
 @functools.lru_cache(maxsize=64)
-def _exp_period(key: bytes, n: int, T: float) -> Array:
-    """``exp([[A, b], [0, 0]] T)`` of the plant whose augmented generator has the bytes ``key``
-    (the same for every delay of one plant: computed once)."""
-    M = np.frombuffer(key, dtype=np.float64).reshape(n + 1, n + 1)
+def _exp_period(key: bytes, size: int, T: float) -> Array:
+    """``exp([[A, B], [0, 0]] T)`` of the plant whose augmented generator (``size`` square) has
+    the bytes ``key`` (the same for every delay of one plant: computed once)."""
+    M = np.frombuffer(key, dtype=np.float64).reshape(size, size)
     return np.asarray(scipy.linalg.expm(M * T), dtype=np.float64)
 
 
-def delayed_hold(A: Array, b: Array, T: float, delta: float) -> tuple[Array, Array, Array]:
-    """``(Phi, G_new, G_old)`` of one period with the torque switching at ``delta`` (module
-    docstring), from exponentials of the augmented generator ``[[A, b], [0, 0]]``."""
+def delayed_hold(A: Array, B: Array, T: float, delta: float) -> tuple[Array, Array, Array]:
+    """``(Phi, G_new, G_old)`` of one period with the input switching at ``delta`` (module
+    docstring), from exponentials of the augmented generator ``[[A, B], [0, 0]]``. ``B`` is a
+    vector (one joint's torque: the G are vectors) or an (n, m) matrix (m torques switching
+    together, the coupled arm of ``design.arm.loop``: the G are (n, m))."""
     n = A.shape[0]
-    M = _augmented(A, b)
-    E_T = _exp_period(M.tobytes(), n, T)
+    M = _augmented(A, B)
+    E_T = _exp_period(M.tobytes(), M.shape[0], T)
     E_new = scipy.linalg.expm(M * (T - delta)) if delta > 0.0 else E_T
-    return E_T[:n, :n], E_new[:n, n], E_T[:n, n] - E_new[:n, n]
+    cols = slice(n, None) if B.ndim == 2 else n
+    return E_T[:n, :n], E_new[:n, cols], E_T[:n, cols] - E_new[:n, cols]
 
 
 def split_delay(delay: float, T: float) -> tuple[int, float]:

@@ -393,9 +393,9 @@ def marginal_modes(spec: Spec) -> int:
 def sampled_check(spec: Spec, controller: Any, arm: Arm, p: Posture, delay: float) -> CouplingCheck:
     """The loop that runs at posture ``p`` with actuation ``delay`` (``arm_loop``)."""
     from seadesign.design.arm.loop import (
-        closed_loop,
         contact_stiffness,
         continuous,
+        coupled_closed_loop,
         linearised_arm,
         spectrum,
     )
@@ -420,7 +420,7 @@ def sampled_check(spec: Spec, controller: Any, arm: Arm, p: Posture, delay: floa
         j.implementation.velocity_filter if j.implementation.velocity == "difference" else None
         for j in spec.joints
     ]
-    Acl = closed_loop(A, B, spec.sample_time, delay, controller, filters)
+    Acl = coupled_closed_loop(A, B, spec.sample_time, delay, controller, filters)
     exempt = marginal_modes(spec) if controller.marginal is None else controller.marginal
     z, _ = spectrum(Acl, spec.sample_time, exempt)
     s, damping = continuous(z, spec.sample_time)

@@ -34,10 +34,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
-from seadesign.design.sampled import split_delay
+from seadesign.design.sampled import EXEMPT_TOL, delayed_hold, split_delay
 from seadesign.plants.parameters import Actuator
 
 Array = NDArray[np.float64]
@@ -149,17 +148,7 @@ def contact_stiffness(
     return Kc, Dc
 
 
-def _hold(A: Array, B: Array, T: float, delta: float) -> tuple[Array, Array, Array]:
-    """``(Phi, G_new, G_old)`` of one period, the torques switching at ``delta``."""
-    n, m = B.shape
-    aug = np.zeros((n + m, n + m))
-    aug[:n, :n], aug[:n, n:] = A, B
-    E_T = scipy.linalg.expm(aug * T)
-    E_new = scipy.linalg.expm(aug * (T - delta)) if delta > 0.0 else E_T
-    return E_T[:n, :n], E_new[:n, n:], E_T[:n, n:] - E_new[:n, n:]
-
-
-def closed_loop(
+def coupled_closed_loop(
     A: Array,
     B: Array,
     T: float,
@@ -172,7 +161,7 @@ def closed_loop(
     measured velocity."""
     nx, n = B.shape
     m, delta = split_delay(delay, T)
-    Phi, G_new, G_old = _hold(A, B, T, delta)
+    Phi, G_new, G_old = delayed_hold(A, B, T, delta)
     nd = m + 1
     diff = [i for i, f in enumerate(velocity_filter) if f is not None]
     ne = 4 * len(diff)  # per differenced joint: both previous angles and both estimates
@@ -204,11 +193,6 @@ def closed_loop(
         Acl[target] = Y[source]
     Acl[iS:] = ctrl.A @ eye[iS:] + ctrl.B @ Y
     return Acl
-
-
-#: A reference mode of a force joint's generator sits at z = 1 exactly (within round-off of the
-#: eigenvalue solver; ``design.sampled.EXEMPT_TOL`` for one joint).
-EXEMPT_TOL = 1e-6
 
 
 def spectrum(Acl: Array, T: float, exempt: int = 0) -> tuple[NDArray[np.complex128], int]:
