@@ -81,7 +81,7 @@ def main() -> None:
             out[f"step_ns_{prec}"] = min(runs)
             out[f"step_ns_per_joint_{prec}"] = min(runs) / 3
     # Closed-loop SIL real-time factor: the compiled controller in the loop with the arm plant.
-    from seadesign.design.controller import discretise
+    from seadesign.design.pipeline import discretise
     from seadesign.embedded.sil import CompiledController
     from seadesign.sim.runs import Designs
     from seadesign.sim.simulate import build_plant, simulate

@@ -278,7 +278,7 @@ def test_arm_force_law_holds_the_contact_force_and_is_certified(ball: str) -> No
     (where the per-joint force law is not), the contact force within 1 N of its reference
     after settling, no saturation; its C in the loop agrees with the Python loop."""
     from seadesign.design.arm.coupling import linear_controller, sampled_scan, scenario_postures
-    from seadesign.design.controller import discretise
+    from seadesign.design.pipeline import discretise
     from seadesign.embedded.sil import CompiledArmForceController
     from seadesign.sim.metrics import metrics
     from seadesign.sim.runs import Designs, make_controller

@@ -18,8 +18,8 @@ from seadesign.design.arm.loop import (
     linearised_arm,
     spectrum,
 )
-from seadesign.design.controller import ProposedController, discretise
-from seadesign.design.pipeline import Design, design
+from seadesign.design.controller import ProposedController
+from seadesign.design.pipeline import Design, design, discretise
 from seadesign.design.sampled import split_delay
 from seadesign.plants.parameters import Actuator
 from seadesign.spec.spec import validate_spec

@@ -269,8 +269,7 @@ def test_joints_of_one_shape_share_a_kernel_over_the_structural_terms(tmp_path: 
     """planar3: three position joints, one kernel, three tables; each observer row carries only
     its channel's terms (3 states + deflection and velocity, now and before, + torque for the
     matched channel), not the 15 of a dense row."""
-    from seadesign.design.controller import discretise
-    from seadesign.design.pipeline import design
+    from seadesign.design.pipeline import design, discretise
     from seadesign.embedded.codegen.emit import render, uses_loops
     from seadesign.embedded.codegen.kernels import layout
     from seadesign.embedded.codegen.program import joint_program
@@ -301,8 +300,8 @@ def test_per_joint_flags_name_the_joint_that_saturated() -> None:
     """Only the shoulder's reference is pushed out of reach: the C reports the saturation on
     that joint alone (``<name>_joint_flags``), as the interpreted program does, and
     ``<name>_step`` returns their OR."""
-    from seadesign.design.controller import FLAG_SATURATED, discretise
-    from seadesign.design.pipeline import design
+    from seadesign.design.controller import FLAG_SATURATED
+    from seadesign.design.pipeline import design, discretise
     from seadesign.embedded.codegen.program import ProgramController
     from seadesign.embedded.sil import CompiledController
     from seadesign.spec.modes import spec_for_modes
@@ -332,8 +331,7 @@ def test_observer_channels_share_a_loop_only_in_a_kernel_of_one_joint(
     Phi block they share once (float32); planar3 forced into the loop layout (one kernel for three
     joints, whose float64 Phi blocks differ in the last bits between channels) keeps two
     loops. Both equal the interpreted program bit for bit."""
-    from seadesign.design.controller import discretise
-    from seadesign.design.pipeline import design
+    from seadesign.design.pipeline import design, discretise
     from seadesign.embedded.codegen import emit
     from seadesign.embedded.codegen.program import ProgramController
     from seadesign.embedded.sil import CompiledController

@@ -14,10 +14,9 @@ from seadesign.design.controller import (
     FLAG_NONFINITE,
     FLAG_SATURATED,
     ProposedController,
-    discretise,
     foh_discretise,
 )
-from seadesign.design.pipeline import design_joint
+from seadesign.design.pipeline import design_joint, discretise
 from seadesign.spec.spec import validate_spec
 
 #: On the nominal plant with no disturbance the only estimation error is the curvature of x

@@ -16,8 +16,8 @@ import pytest
 import scipy.integrate
 import scipy.linalg
 
-from seadesign.design.controller import ProposedController, discretise
-from seadesign.design.pipeline import JointDesign, design_joint
+from seadesign.design.controller import ProposedController
+from seadesign.design.pipeline import JointDesign, design_joint, discretise
 from seadesign.design.robust import robust_design, sampled_certificate
 from seadesign.design.sampled import (
     Actuator,

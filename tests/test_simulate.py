@@ -354,8 +354,8 @@ def test_scenario_simulation_applies_the_delay(
 ) -> None:
     """The arm plant (RK4) with the torque arriving ``delay`` after each sample agrees with the
     exactly discretised bench (``sim.bench``) closed around the same controller."""
-    from seadesign.design.controller import ProposedController, discretise
-    from seadesign.design.pipeline import design
+    from seadesign.design.controller import ProposedController
+    from seadesign.design.pipeline import design, discretise
     from seadesign.design.sampled import Actuator
     from seadesign.sim import bench
     from seadesign.sim.simulate import simulate

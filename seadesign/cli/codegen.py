@@ -44,8 +44,8 @@ def codegen(
         if ArmControl.of(spec.data).collocated:
             import warnings
 
-            from seadesign.design.controller import discretise
             from seadesign.design.pipeline import design as design_joints
+            from seadesign.design.pipeline import discretise
             from seadesign.embedded.codegen.arm import render_arm, render_arm_force
             from seadesign.spec.modes import spec_for_modes
             from seadesign.spec.spec import Mode

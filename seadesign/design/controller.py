@@ -45,11 +45,10 @@ from numpy.typing import NDArray
 from seadesign.design.law import N_DHAT, N_REF
 from seadesign.spec.spec import Mode
 
-if TYPE_CHECKING:  # the pipeline imports this module (sampled-loop certificate)
+if TYPE_CHECKING:  # types only: the model imports CasADi, which the discrete law never needs
     from seadesign.design.law import ControlLaw
     from seadesign.design.model import JointModel
     from seadesign.design.observer import StackedObserver
-    from seadesign.design.pipeline import JointDesign
 
 Array = NDArray[np.float64]
 
@@ -139,19 +138,6 @@ class DiscreteJoint:
     @property
     def n_generator(self) -> int:
         return int(self.Phi_g.shape[0])
-
-
-def discretise(jd: JointDesign, sample_time: float, torque_limit: float) -> DiscreteJoint:
-    """The discrete controller of one designed joint at ``sample_time``."""
-    return discretise_parts(
-        jd.spec.name,
-        jd.spec.mode,
-        jd.model,
-        jd.observer_matrices,
-        jd.law,
-        sample_time,
-        torque_limit,
-    )
 
 
 def discretise_parts(

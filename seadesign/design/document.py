@@ -80,7 +80,7 @@ def assumptions(jd: JointDesign) -> list[str]:
 def discrete_document(jd: JointDesign, sample_time: float) -> dict[str, Any]:
     """The discrete controller's fixed matrices (controller.DiscreteJoint) at the spec's period:
     what the exported C code embeds."""
-    from seadesign.design.controller import discretise
+    from seadesign.design.pipeline import discretise
 
     dj = discretise(jd, sample_time, jd.spec.torque_limit)
     return {

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from seadesign.cores import available_cores
 from seadesign.design.analysis import BodeData, LoopModels, Margins, analyse, loop_models
-from seadesign.design.controller import discretise_parts
+from seadesign.design.controller import DiscreteJoint, discretise_parts
 from seadesign.design.law import (
     ControlLaw,
     Regulariser,
@@ -195,6 +195,19 @@ def _analyse_joint(spec: Spec, index: int, part: _Synthesised) -> JointDesign:
         sampled=part.sampled,
         force_bandwidth=part.force_bandwidth,
         torque_noise=part.torque_noise,
+    )
+
+
+def discretise(jd: JointDesign, sample_time: float, torque_limit: float) -> DiscreteJoint:
+    """The discrete controller of one designed joint at ``sample_time``."""
+    return discretise_parts(
+        jd.spec.name,
+        jd.spec.mode,
+        jd.model,
+        jd.observer_matrices,
+        jd.law,
+        sample_time,
+        torque_limit,
     )
 
 

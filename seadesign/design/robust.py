@@ -21,8 +21,7 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from seadesign.design.controller import discretise
-from seadesign.design.pipeline import Design, JointDesign, design, design_joint
+from seadesign.design.pipeline import Design, JointDesign, design, design_joint, discretise
 from seadesign.design.sampled import SampledCertificate, certify
 from seadesign.design.saturation import torque_limit_certificate
 from seadesign.errors import DesignError

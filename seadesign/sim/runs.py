@@ -12,8 +12,8 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any, cast
 
-from seadesign.design.controller import ProposedController, discretise
-from seadesign.design.pipeline import Design, design
+from seadesign.design.controller import ProposedController
+from seadesign.design.pipeline import Design, design, discretise
 from seadesign.results import Controller, SimulationResult
 from seadesign.sim.metrics import metrics
 from seadesign.sim.simulate import build_plant, simulate

@@ -46,7 +46,7 @@ def check_coupled(session: Session, sc: Any) -> Check:
 
 
 def check_closed_loop(session: Session, sc: Any) -> Check:
-    from seadesign.design.controller import discretise
+    from seadesign.design.pipeline import discretise
     from seadesign.embedded.sil import CompiledController
     from seadesign.sim.metrics import metrics
     from seadesign.sim.simulate import simulate

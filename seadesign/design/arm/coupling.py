@@ -364,7 +364,7 @@ def linear_controller(
     """What the coupled check closes around the arm for controller ``name``
     (``spec.modes.primary_controller``): the paper's law (``proposed``: one linear map for every
     posture) or the arm-level law (``arm``: a function of the arm and the posture)."""
-    from seadesign.design.controller import discretise
+    from seadesign.design.pipeline import discretise
     from seadesign.spec.modes import contact_task
 
     if name == "arm" and sc is not None and sc.ball is not None and contact_task(spec, sc):

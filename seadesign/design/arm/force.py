@@ -40,8 +40,8 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.design.controller import FLAG_SATURATED, ProposedController, StepMap, discretise
-from seadesign.design.pipeline import Design
+from seadesign.design.controller import FLAG_SATURATED, ProposedController, StepMap
+from seadesign.design.pipeline import Design, discretise
 from seadesign.spec.spec import Spec
 
 Array = NDArray[np.float64]

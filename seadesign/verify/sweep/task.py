@@ -17,7 +17,8 @@ import warnings
 from dataclasses import dataclass
 from typing import Any
 
-from seadesign.design.controller import DiscreteJoint, discretise
+from seadesign.design.controller import DiscreteJoint
+from seadesign.design.pipeline import discretise
 from seadesign.results import Controller
 from seadesign.sim.metrics import metrics
 from seadesign.sim.runs import Designs
