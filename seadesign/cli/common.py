@@ -41,6 +41,20 @@ def table(headers: list[str], rows: list[list[str]]) -> str:
     return "\n".join(out)
 
 
+def require_plant(plant: str) -> None:
+    """Refuse a ``--plant`` that names no engine of ``plants.engines.PLANTS``, and the MuJoCo
+    engine without its extra (``mujoco_plant.require``): both exit 2."""
+    from seadesign.errors import Problem, SpecError
+    from seadesign.plants.engines import PLANTS
+
+    if plant not in PLANTS:
+        raise SpecError([Problem("--plant", f"must be one of {', '.join(PLANTS)}, got {plant!r}")])
+    if plant == "mujoco":
+        from seadesign.plants.mujoco_plant import require
+
+        require()
+
+
 def single_threaded_blas() -> None:
     """One OpenBLAS thread per process, unless the user set it: the commands' matrices are small
     and their processes already fill the cores (LMI, figure and simulation workers), so a

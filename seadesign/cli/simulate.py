@@ -10,7 +10,7 @@ from typing import Annotated
 
 import typer
 
-from seadesign.cli.common import err, guarded, single_threaded_blas, table
+from seadesign.cli.common import err, guarded, require_plant, single_threaded_blas, table
 
 
 def _progress(label: str, fraction: float) -> None:
@@ -74,17 +74,9 @@ def simulate(
     single_threaded_blas()
     with guarded():
         from seadesign.errors import Problem, SpecError
-        from seadesign.plants.engines import PLANTS
         from seadesign.spec.spec import load_spec
 
-        if plant not in PLANTS:
-            raise SpecError(
-                [Problem("--plant", f"must be one of {', '.join(PLANTS)}, got {plant!r}")]
-            )
-        if plant == "mujoco":
-            from seadesign.plants.mujoco_plant import require
-
-            require()
+        require_plant(plant)
         s = load_spec(spec)
         if sample is not None:  # the spec with the sweep sample's seeds (sim.samples)
             from seadesign.sim.samples import sample_spec, uncertainty

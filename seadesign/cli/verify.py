@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from seadesign.cli.common import err, guarded, single_threaded_blas, table
+from seadesign.cli.common import err, guarded, require_plant, single_threaded_blas, table
 
 
 def verify(
@@ -48,22 +48,12 @@ def verify(
     single_threaded_blas()
     with guarded():
         from seadesign.embedded.codegen.load import load_design
-        from seadesign.errors import Problem, SpecError
         from seadesign.outputs import write_files
-        from seadesign.plants.engines import PLANTS
         from seadesign.verify.formats import as_json
         from seadesign.verify.formats import junit as to_junit
         from seadesign.verify.gate import verify as run_verify
 
-        if plant not in PLANTS:
-            raise SpecError(
-                [Problem("--plant", f"must be one of {', '.join(PLANTS)}, got {plant!r}")]
-            )
-        if plant == "mujoco":
-            from seadesign.plants.mujoco_plant import require
-
-            require()
-
+        require_plant(plant)
         if target.suffix == ".json":
             doc, sha = load_design(target)
         else:
