@@ -6,11 +6,16 @@ import json
 import sys
 import warnings
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from seadesign.cli.common import err, guarded, require_plant, single_threaded_blas, table
+
+if TYPE_CHECKING:  # types only: the spec and the runs load when the command runs
+    from seadesign.sim.runs import Run
+    from seadesign.spec.scenarios import Scenario
+    from seadesign.spec.spec import Spec
 
 
 def _progress(label: str, fraction: float) -> None:
@@ -73,145 +78,180 @@ def simulate(
     position scenarios, else the paper's law per joint) and the baselines, print the metrics."""
     single_threaded_blas()
     with guarded():
-        from seadesign.errors import Problem, SpecError
-        from seadesign.spec.spec import load_spec
-
         require_plant(plant)
-        s = load_spec(spec)
-        if sample is not None:  # the spec with the sweep sample's seeds (sim.samples)
-            from seadesign.sim.samples import sample_spec, uncertainty
-
-            if sample < 0:
-                raise SpecError([Problem("--sample", f"must be >= 0, got {sample}")])
-            uncertainty(s)
-            default = s.actual_seed
-            s = sample_spec(s, seed if seed is not None else default, sample)
-        if not s.scenarios:
-            raise SpecError([Problem("scenarios", "the spec defines no scenarios")], s.source)
-        names = [sc.name for sc in s.scenarios]
-        if all_ or not scenario:
-            chosen = list(s.scenarios) if all_ or len(s.scenarios) == 1 else None
-            if chosen is None:
-                raise SpecError(
-                    [
-                        Problem(
-                            "", f"choose --scenario NAME or --all (scenarios: {', '.join(names)})"
-                        )
-                    ],
-                    s.source,
-                )
-        else:
-            unknown = [n for n in scenario if n not in names]
-            if unknown:
-                raise SpecError(
-                    [
-                        Problem(
-                            "",
-                            f"unknown scenario {', '.join(unknown)} (the spec has: "
-                            f"{', '.join(names)})",
-                        )
-                    ],
-                    s.source,
-                )
-            chosen = [sc for sc in s.scenarios if sc.name in scenario]
-        from seadesign.sim.runs import metrics_document, run_scenarios
+        s = _spec_to_run(spec, sample, seed)
+        chosen = _chosen(s, scenario, all_)
+        from seadesign.sim.runs import run_scenarios
 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             runs = run_scenarios(s, chosen, None, _progress, baselines, plant)
-        rows = []
-        for r in runs:
-            for j, m in r.metrics["joints"].items():
-                rows.append(
-                    [
-                        r.scenario.name,
-                        r.result.controller,
-                        j,
-                        m["unit"],
-                        f"{m['rms_error']:.3g}",
-                        f"{m['max_error']:.3g}",
-                        f"{m['settling_time']:.3g}",
-                        "-" if m["overshoot_percent"] is None else f"{m['overshoot_percent']:.3g}",
-                        f"{m['peak_torque']:.3g}",
-                        f"{m['rms_torque']:.3g}",
-                        f"{m['saturation_time']:.3g}",
-                    ]
-                )
-            cm = r.metrics.get("contact_force")
-            if cm is not None:  # the normal contact force against its reference
-                rows.append(
-                    [
-                        r.scenario.name,
-                        r.result.controller,
-                        "contact",
-                        "N",
-                        f"{cm['contact_force_rms_error']:.3g}",
-                        f"{cm['contact_force_max_error']:.3g}",
-                        *["-"] * 5,
-                    ]
-                )
-        print(
-            table(
+        print(_metrics_table(runs))
+        _notes(runs, plant)
+        _write_outputs(s, runs, json_out, rrd, report)
+
+
+def _spec_to_run(spec: Path, sample: int | None, seed: int | None) -> Spec:
+    """The spec of SPEC, or with ``--sample K`` the one with sweep sample K's plant and noise
+    seeds (``sim.samples.sample_spec``; the sweep's seed: ``--seed``, else actual.seed)."""
+    from seadesign.errors import Problem, SpecError
+    from seadesign.spec.spec import load_spec
+
+    s = load_spec(spec)
+    if sample is not None:  # the spec with the sweep sample's seeds (sim.samples)
+        from seadesign.sim.samples import sample_spec, uncertainty
+
+        if sample < 0:
+            raise SpecError([Problem("--sample", f"must be >= 0, got {sample}")])
+        uncertainty(s)
+        default = s.actual_seed
+        s = sample_spec(s, seed if seed is not None else default, sample)
+    return s
+
+
+def _chosen(s: Spec, scenario: list[str] | None, all_: bool) -> list[Scenario]:
+    """The scenarios to run: every one on ``--all`` (or when the spec has one), else the
+    ``--scenario`` ones; a ``SpecError`` names the spec's scenarios otherwise."""
+    from seadesign.errors import Problem, SpecError
+
+    if not s.scenarios:
+        raise SpecError([Problem("scenarios", "the spec defines no scenarios")], s.source)
+    names = [sc.name for sc in s.scenarios]
+    if all_ or not scenario:
+        chosen = list(s.scenarios) if all_ or len(s.scenarios) == 1 else None
+        if chosen is None:
+            raise SpecError(
+                [Problem("", f"choose --scenario NAME or --all (scenarios: {', '.join(names)})")],
+                s.source,
+            )
+    else:
+        unknown = [n for n in scenario if n not in names]
+        if unknown:
+            raise SpecError(
                 [
-                    "scenario",
-                    "controller",
-                    "joint",
-                    "unit",
-                    "rms err",
-                    "max err",
-                    "settle s",
-                    "overshoot %",
-                    "peak u",
-                    "rms u",
-                    "sat s",
+                    Problem(
+                        "",
+                        f"unknown scenario {', '.join(unknown)} (the spec has: {', '.join(names)})",
+                    )
                 ],
-                rows,
+                s.source,
             )
-        )
-        from seadesign.sim.metrics import demand_notes
+        chosen = [sc for sc in s.scenarios if sc.name in scenario]
+    return chosen
 
-        for note in dict.fromkeys(n for r in runs for n in demand_notes(r.result)):
-            err(f"note: {note}")
-        for r in runs:
-            if r.coupling is not None and not r.coupling.stable:
-                err(
-                    f"warning: {r.scenario.name}: the {r.result.controller} controller is "
-                    f"unstable on the coupled arm as it runs ({r.coupling.summary()}); "
-                    "seadesign verify says more"
-                )
-            if "plant_nonfinite_at" in r.result.info:
-                err(
-                    f"warning: {r.scenario.name}/{r.result.controller}: the plant's state "
-                    f"became non-finite at t = {r.result.info['plant_nonfinite_at']:.4g} s (a "
-                    f"diverging run beyond what {r.result.plant_steps_per_sample} RK4 substeps "
-                    "per sample resolve; raise the scenario's substeps to follow it); its "
-                    "metrics are null"
-                )
+
+def _metric_rows(runs: list[Run]) -> list[list[str]]:
+    """One row per run and joint (its tracking and torque metrics), and one for the contact
+    force against its reference where the run has one."""
+    rows = []
+    for r in runs:
+        for j, m in r.metrics["joints"].items():
+            rows.append(
+                [
+                    r.scenario.name,
+                    r.result.controller,
+                    j,
+                    m["unit"],
+                    f"{m['rms_error']:.3g}",
+                    f"{m['max_error']:.3g}",
+                    f"{m['settling_time']:.3g}",
+                    "-" if m["overshoot_percent"] is None else f"{m['overshoot_percent']:.3g}",
+                    f"{m['peak_torque']:.3g}",
+                    f"{m['rms_torque']:.3g}",
+                    f"{m['saturation_time']:.3g}",
+                ]
+            )
+        cm = r.metrics.get("contact_force")
+        if cm is not None:  # the normal contact force against its reference
+            rows.append(
+                [
+                    r.scenario.name,
+                    r.result.controller,
+                    "contact",
+                    "N",
+                    f"{cm['contact_force_rms_error']:.3g}",
+                    f"{cm['contact_force_max_error']:.3g}",
+                    *["-"] * 5,
+                ]
+            )
+    return rows
+
+
+def _metrics_table(runs: list[Run]) -> str:
+    """The metrics of every run as the table simulate prints."""
+    return table(
+        [
+            "scenario",
+            "controller",
+            "joint",
+            "unit",
+            "rms err",
+            "max err",
+            "settle s",
+            "overshoot %",
+            "peak u",
+            "rms u",
+            "sat s",
+        ],
+        _metric_rows(runs),
+    )
+
+
+def _notes(runs: list[Run], plant: str) -> None:
+    """On stderr: the demand notes (each once), then per run a warning if its controller is
+    unstable on the coupled arm or its plant's state became non-finite, and its timing."""
+    from seadesign.sim.metrics import demand_notes
+
+    for note in dict.fromkeys(n for r in runs for n in demand_notes(r.result)):
+        err(f"note: {note}")
+    for r in runs:
+        if r.coupling is not None and not r.coupling.stable:
             err(
-                f"{r.scenario.name}/{r.result.controller}: {r.result.t[-1]:.3g} s simulated in "
-                f"{r.result.wall_time:.3g} s ({r.result.info['real_time_factor']:.3g}x real "
-                f"time, {r.result.plant_steps_per_sample} {plant} plant steps per sample)"
+                f"warning: {r.scenario.name}: the {r.result.controller} controller is "
+                f"unstable on the coupled arm as it runs ({r.coupling.summary()}); "
+                "seadesign verify says more"
             )
-        from seadesign.outputs import write_files
+        if "plant_nonfinite_at" in r.result.info:
+            err(
+                f"warning: {r.scenario.name}/{r.result.controller}: the plant's state "
+                f"became non-finite at t = {r.result.info['plant_nonfinite_at']:.4g} s (a "
+                f"diverging run beyond what {r.result.plant_steps_per_sample} RK4 substeps "
+                "per sample resolve; raise the scenario's substeps to follow it); its "
+                "metrics are null"
+            )
+        err(
+            f"{r.scenario.name}/{r.result.controller}: {r.result.t[-1]:.3g} s simulated in "
+            f"{r.result.wall_time:.3g} s ({r.result.info['real_time_factor']:.3g}x real "
+            f"time, {r.result.plant_steps_per_sample} {plant} plant steps per sample)"
+        )
 
-        if json_out is not None:
-            doc = json.dumps(metrics_document(runs), indent=1, sort_keys=True, allow_nan=False)
-            doc += "\n"
-            write_files(json_out.parent, {json_out.name: doc.encode()})
-            print(f"wrote {json_out}")
-        if rrd is not None:
-            from seadesign.sim.trace import write_rrd
 
-            for r in runs:
-                path = (
-                    rrd
-                    if len(runs) == 1
-                    else rrd.with_name(f"{rrd.stem}_{r.scenario.name}_{r.result.controller}.rrd")
-                )
-                write_rrd(r.result, path)
-                print(f"wrote {path}")
-        if report is not None:
-            from seadesign.sim.report import report_files
+def _write_outputs(
+    s: Spec, runs: list[Run], json_out: Path | None, rrd: Path | None, report: Path | None
+) -> None:
+    """The files asked for: the metrics as JSON (``--json``), the rerun recordings (``--rrd``:
+    the file itself for one run, else one per scenario and controller) and the report."""
+    from seadesign.outputs import write_files
+    from seadesign.sim.runs import metrics_document
 
-            write_files(report, report_files(s, runs))
-            print(f"wrote {report / 'report.md'}")
+    if json_out is not None:
+        doc = json.dumps(metrics_document(runs), indent=1, sort_keys=True, allow_nan=False)
+        doc += "\n"
+        write_files(json_out.parent, {json_out.name: doc.encode()})
+        print(f"wrote {json_out}")
+    if rrd is not None:
+        from seadesign.sim.trace import write_rrd
+
+        for r in runs:
+            path = (
+                rrd
+                if len(runs) == 1
+                else rrd.with_name(f"{rrd.stem}_{r.scenario.name}_{r.result.controller}.rrd")
+            )
+            write_rrd(r.result, path)
+            print(f"wrote {path}")
+    if report is not None:
+        from seadesign.sim.report import report_files
+
+        write_files(report, report_files(s, runs))
+        print(f"wrote {report / 'report.md'}")
