@@ -9,11 +9,15 @@ import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 from seadesign.cli.common import err, guarded, single_threaded_blas, table
+
+if TYPE_CHECKING:  # types only: the design modules import cvxpy and CasADi
+    from seadesign.design.pipeline import Design
+    from seadesign.design.report import FigureWorkers
 
 
 @contextmanager
@@ -94,7 +98,7 @@ def synth(
 
         check_destination(out)  # refuse a bad destination before the work, not after
         t1 = time.perf_counter()
-        from seadesign.design.document import document, dumps
+        from seadesign.design.document import dumps
         from seadesign.design.pipeline import design
         from seadesign.design.robust import robust_design
         from seadesign.outputs import write_files
@@ -108,38 +112,59 @@ def synth(
             else:  # draw each joint's figures while the others are designed and certified
                 d = robust_design(s, policy, lambda sp: design(sp, on_joint=figures.submit))
         t3 = time.perf_counter()
-        files: dict[str, bytes] = {}
-        # The arm-level law and its certificate, in a thread while the figures are drawn. Not
-        # beside the joints' LMIs: their worker pool forks, and a fork while another thread
-        # runs can leave that thread's locks held in the children.
-        from concurrent.futures import ThreadPoolExecutor
-
-        from seadesign.spec.arm_control import ArmControl
-
-        arm = None
-        with ThreadPoolExecutor(max_workers=1) as pool:  # waited for, also on an error
-            if ArmControl.of(d.spec.data).collocated:
-                from seadesign.design.arm.record import arm_document
-                from seadesign.sim.runs import Designs
-
-                designs = Designs(d.spec)
-                designs.seed(d)
-                arm = pool.submit(arm_document, d.spec, designs)
-            if report:
-                from seadesign.design.report import report_files
-
-                files.update(report_files(d, figures=figures))
-            doc = document(d)
-            if arm is not None:
-                doc["arm_control"] = arm.result()
-                if "report.md" in files:
-                    from seadesign.design.arm.record import arm_report
-
-                    lines = ["", *arm_report(doc["arm_control"])]
-                    files["report.md"] += "\n".join(lines).encode()
+        files, doc = _report_and_document(d, report, figures)
         files["design.json"] = dumps(doc).encode()
         t4 = time.perf_counter()
         write_files(out, files)
+    print(_summary_table(d))
+    _joint_notes(d)
+    print(f"wrote {out / 'design.json'}" + (f" and {out / 'report.md'}" if report else ""))
+    if timings:
+        err(_timing_line(d, t0, t1, t2, t3, t4))
+
+
+def _report_and_document(
+    d: Design, report: bool, figures: FigureWorkers | None
+) -> tuple[dict[str, bytes], dict[str, Any]]:
+    """The report's files (``--report``: report.md and its figures) and the design document,
+    both with the arm-level law and its certificate where robot.control is collocated."""
+    from seadesign.design.document import document
+
+    files: dict[str, bytes] = {}
+    # The arm-level law and its certificate, in a thread while the figures are drawn. Not
+    # beside the joints' LMIs: their worker pool forks, and a fork while another thread
+    # runs can leave that thread's locks held in the children.
+    from concurrent.futures import ThreadPoolExecutor
+
+    from seadesign.spec.arm_control import ArmControl
+
+    arm = None
+    with ThreadPoolExecutor(max_workers=1) as pool:  # waited for, also on an error
+        if ArmControl.of(d.spec.data).collocated:
+            from seadesign.design.arm.record import arm_document
+            from seadesign.sim.runs import Designs
+
+            designs = Designs(d.spec)
+            designs.seed(d)
+            arm = pool.submit(arm_document, d.spec, designs)
+        if report:
+            from seadesign.design.report import report_files
+
+            files.update(report_files(d, figures=figures))
+        doc = document(d)
+        if arm is not None:
+            doc["arm_control"] = arm.result()
+            if "report.md" in files:
+                from seadesign.design.arm.record import arm_report
+
+                lines = ["", *arm_report(doc["arm_control"])]
+                files["report.md"] += "\n".join(lines).encode()
+    return files, doc
+
+
+def _summary_table(d: Design) -> str:
+    """Per joint: its gains, poles, ultimate bound, margins, certificate, sampled loop and
+    torque noise, as the table synth prints."""
     rows = []
     for jd in d.joints:
         syn, mg = jd.synthesis, jd.margins
@@ -158,24 +183,27 @@ def synth(
                 "-" if math.isnan(jd.torque_noise) else f"{jd.torque_noise:.3g}",
             ]
         )
-    print(
-        table(
-            [
-                "joint",
-                "mode",
-                "K",
-                "|pole| max",
-                "ultimate bound",
-                "PM deg",
-                "DM ms",
-                "BW rad/s",
-                "certificate",
-                "sampled loop (decay 1/s, delay margin ms)",
-                "noise N m rms",
-            ],
-            rows,
-        )
+    return table(
+        [
+            "joint",
+            "mode",
+            "K",
+            "|pole| max",
+            "ultimate bound",
+            "PM deg",
+            "DM ms",
+            "BW rad/s",
+            "certificate",
+            "sampled loop (decay 1/s, delay margin ms)",
+            "noise N m rms",
+        ],
+        rows,
     )
+
+
+def _joint_notes(d: Design) -> None:
+    """On stderr, per joint: its design's warnings, what --adjust changed, and a fragile
+    sampled loop written on --allow-fragile."""
     for jd in d.joints:
         for w in jd.warnings:
             err(f"warning: joint {jd.spec.name}: {w}")
@@ -186,18 +214,21 @@ def synth(
                 f"warning: joint {jd.spec.name}: FRAGILE (written on --allow-fragile; verify "
                 f"fails it): {jd.sampled.summary()}"
             )
-    print(f"wrote {out / 'design.json'}" + (f" and {out / 'report.md'}" if report else ""))
-    if timings:
-        err(
-            f"timing: load {t1 - t0:.3f} s, imports {t2 - t1:.3f} s, design {t3 - t2:.3f} s "
-            f"(symbolic model {d.timings['symbolic']:.3f} s; per joint: "
-            + ", ".join(
-                f"{jd.spec.name} model {jd.timings['model']:.3f} lmi {jd.timings['lmi']:.3f} "
-                f"analysis {jd.timings['analysis']:.3f}"
-                for jd in d.joints
-            )
-            + f"), outputs {t4 - t3:.3f} s"
+
+
+def _timing_line(d: Design, t0: float, t1: float, t2: float, t3: float, t4: float) -> str:
+    """--timings' breakdown: load, imports, design (its symbolic model and each joint's model,
+    LMI and analysis) and outputs, from the clock at the start and after each phase."""
+    return (
+        f"timing: load {t1 - t0:.3f} s, imports {t2 - t1:.3f} s, design {t3 - t2:.3f} s "
+        f"(symbolic model {d.timings['symbolic']:.3f} s; per joint: "
+        + ", ".join(
+            f"{jd.spec.name} model {jd.timings['model']:.3f} lmi {jd.timings['lmi']:.3f} "
+            f"analysis {jd.timings['analysis']:.3f}"
+            for jd in d.joints
         )
+        + f"), outputs {t4 - t3:.3f} s"
+    )
 
 
 def _sampled_cell(c: Any) -> str:
