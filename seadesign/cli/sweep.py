@@ -5,11 +5,16 @@ from __future__ import annotations
 import sys
 import time
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
 from seadesign.cli.common import err, guarded, single_threaded_blas, table
+
+if TYPE_CHECKING:  # types only: the spec and the sweep load when the command runs
+    from seadesign.spec.scenarios import Scenario
+    from seadesign.spec.spec import Spec
+    from seadesign.verify.sweep import Campaign
 
 
 class Progress:
@@ -138,80 +143,119 @@ def sweep(
     stream keeps every finished sample)."""
     single_threaded_blas()
     with guarded():
-        from seadesign.errors import Problem, SpecError
-        from seadesign.spec.spec import load_spec
-
-        if samples <= 0:
-            raise SpecError([Problem("--samples", f"must be a positive integer, got {samples}")])
-        if workers is not None and workers <= 0:
-            raise SpecError([Problem("--workers", f"must be a positive integer, got {workers}")])
-        s = load_spec(spec)
-        chosen = select(s, scenario, all_)
-        from seadesign.sim.samples import uncertainty
-
-        uncertainty(s)
-        from seadesign.verify.sweep import campaign
-        from seadesign.verify.sweep.stats import infeasible_failures_text, requirements_of
-
+        s, chosen = _checked_input(spec, samples, workers, scenario, all_)
         seed_ = seed if seed is not None else s.actual_seed
-        bar = Progress(samples, requirements_of(chosen))
-        from seadesign.cores import available_cores
-
-        n_workers = workers if workers is not None else available_cores()
-        t0 = time.perf_counter()
-        c = campaign(
-            s, chosen, samples, seed_, json_out, n_workers, scheduler, bar, bar.resumed, precision
-        )
-        wall = time.perf_counter() - t0
-        doc = c.summary
-        rows = []
-        for y in doc["requirements"]:
-            lo, hi = y["interval"]
-            w = y["worst"]
-            rows.append(
-                [
-                    f"{y['scenario']}.{y['joint']}",
-                    f"{y['passed']}/{y['samples']}",
-                    f"{100 * y['yield']:.1f} %",
-                    f"{100 * lo:.1f}-{100 * hi:.1f} %",
-                    "-" if y["min_yield"] is None else f"{y['min_yield']:g}",
-                    str(w["sample"]),
-                    "diverged" if w["ratio"] is None else f"{w['ratio']:.3g} x {w['limit']}",
-                    infeasible_failures_text(y),
-                ]
-            )
-        if rows:
-            print(
-                table(
-                    [
-                        "requirement",
-                        "passed",
-                        "yield",
-                        "95 % interval",
-                        "min",
-                        "worst",
-                        "at",
-                        "reference infeasible: failed (passed)",
-                    ],
-                    rows,
-                )
-            )
-        else:
-            print("the chosen scenarios have no requirements: no yields (metrics in the stream)")
-        a = doc["all_requirements"]
-        print(
-            f"all requirements: {a['passed']}/{doc['samples']} samples "
-            f"({100 * a['yield']:.1f} %), seed {seed_}"
-        )
-        for y in doc["requirements"]:
-            if "command" in y["worst"]:
-                print(f"worst of {y['scenario']}.{y['joint']}: {y['worst']['command']}")
+        c, wall = _run_campaign(s, chosen, samples, seed_, json_out, workers, scheduler, precision)
+        _print_yields(c.summary, seed_)
         err(f"sweep: {samples} samples x {len(chosen)} scenarios in {wall:.3g} s")
         if report is not None:
             from seadesign.outputs import write_files
             from seadesign.verify.sweep.report import report_files
 
-            write_files(report, report_files(doc, c.records, c.requirements))
+            write_files(report, report_files(c.summary, c.records, c.requirements))
             print(f"wrote {report / 'report.md'}")
         if json_out is not None:
             print(f"samples in {json_out}")
+
+
+def _checked_input(
+    spec: Path, samples: int, workers: int | None, scenario: list[str] | None, all_: bool
+) -> tuple[Spec, list[Scenario]]:
+    """The spec and its chosen scenarios (``select``); a ``SpecError`` (exit 2) on a
+    non-positive --samples or --workers, or a spec without actual.uncertainty."""
+    from seadesign.errors import Problem, SpecError
+    from seadesign.spec.spec import load_spec
+
+    if samples <= 0:
+        raise SpecError([Problem("--samples", f"must be a positive integer, got {samples}")])
+    if workers is not None and workers <= 0:
+        raise SpecError([Problem("--workers", f"must be a positive integer, got {workers}")])
+    s = load_spec(spec)
+    chosen = select(s, scenario, all_)
+    from seadesign.sim.samples import uncertainty
+
+    uncertainty(s)
+    return s, chosen
+
+
+def _run_campaign(
+    s: Spec,
+    chosen: list[Scenario],
+    samples: int,
+    seed: int,
+    json_out: Path | None,
+    workers: int | None,
+    scheduler: str | None,
+    precision: str,
+) -> tuple[Campaign, float]:
+    """The sweep (``verify.sweep.campaign``, on --workers local processes, default one per
+    core, or the --scheduler's) with its progress bar, and its wall time in seconds."""
+    from seadesign.verify.sweep import campaign
+    from seadesign.verify.sweep.stats import requirements_of
+
+    bar = Progress(samples, requirements_of(chosen))
+    from seadesign.cores import available_cores
+
+    n_workers = workers if workers is not None else available_cores()
+    t0 = time.perf_counter()
+    c = campaign(
+        s, chosen, samples, seed, json_out, n_workers, scheduler, bar, bar.resumed, precision
+    )
+    wall = time.perf_counter() - t0
+    return c, wall
+
+
+def _yield_rows(doc: dict[str, Any]) -> list[list[str]]:
+    """One row per requirement of the summary: passed samples, yield and its Wilson interval,
+    min_yield, the worst sample and its metric, and the failures on infeasible references."""
+    from seadesign.verify.sweep.stats import infeasible_failures_text
+
+    rows = []
+    for y in doc["requirements"]:
+        lo, hi = y["interval"]
+        w = y["worst"]
+        rows.append(
+            [
+                f"{y['scenario']}.{y['joint']}",
+                f"{y['passed']}/{y['samples']}",
+                f"{100 * y['yield']:.1f} %",
+                f"{100 * lo:.1f}-{100 * hi:.1f} %",
+                "-" if y["min_yield"] is None else f"{y['min_yield']:g}",
+                str(w["sample"]),
+                "diverged" if w["ratio"] is None else f"{w['ratio']:.3g} x {w['limit']}",
+                infeasible_failures_text(y),
+            ]
+        )
+    return rows
+
+
+def _print_yields(doc: dict[str, Any], seed: int) -> None:
+    """The summary on stdout: the yields' table, the yield of every requirement together (and
+    the seed), and the command that re-runs each requirement's worst sample."""
+    rows = _yield_rows(doc)
+    if rows:
+        print(
+            table(
+                [
+                    "requirement",
+                    "passed",
+                    "yield",
+                    "95 % interval",
+                    "min",
+                    "worst",
+                    "at",
+                    "reference infeasible: failed (passed)",
+                ],
+                rows,
+            )
+        )
+    else:
+        print("the chosen scenarios have no requirements: no yields (metrics in the stream)")
+    a = doc["all_requirements"]
+    print(
+        f"all requirements: {a['passed']}/{doc['samples']} samples "
+        f"({100 * a['yield']:.1f} %), seed {seed}"
+    )
+    for y in doc["requirements"]:
+        if "command" in y["worst"]:
+            print(f"worst of {y['scenario']}.{y['joint']}: {y['worst']['command']}")
