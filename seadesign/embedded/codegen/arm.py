@@ -16,8 +16,8 @@ from __future__ import annotations
 import casadi as ca
 
 from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED
-from seadesign.embedded.codegen.kernels import Target, file_stamp, header_open
 from seadesign.embedded.codegen.straightline import TRIG32, print_function
+from seadesign.embedded.codegen.target import Target, file_stamp, header_open
 from seadesign.spec.spec import Spec
 
 

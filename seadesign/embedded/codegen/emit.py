@@ -37,9 +37,6 @@ from typing import Any
 
 from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED, DiscreteJoint
 from seadesign.embedded.codegen.kernels import (
-    Target,
-    file_stamp,
-    header_open,
     kernel,
     layout,
     observer_function,
@@ -48,6 +45,7 @@ from seadesign.embedded.codegen.kernels import (
 )
 from seadesign.embedded.codegen.program import JointProgram, joint_program
 from seadesign.embedded.codegen.runs import term_kind
+from seadesign.embedded.codegen.target import Target, file_stamp, header_open
 
 #: The flags the exported code must compile under without a warning (and what SIL builds use):
 #: C99, all warnings as errors, no multiply-add contraction (results match the interpreted
@@ -96,8 +94,8 @@ def straight_bytes_per_joint(prog: JointProgram, users: int) -> float:
 def uses_loops(prog: JointProgram, users: int) -> bool:
     """Straight-line code is the fastest (no loop overhead, operands in registers); a kernel
     becomes loops - each run of rows of one shape one loop body, long single sums per array
-    (``_Reader.stage``, ``_Reader.statements``) - only where it would not fit the flash budget
-    per joint straight, which is where too few joints share it (one joint: ~1.4 KiB)."""
+    (``sums.Reader.stage``, ``sums.Reader.statements``) - only where it would not fit the flash
+    budget per joint straight, which is where too few joints share it (one joint: ~1.4 KiB)."""
     return straight_bytes_per_joint(prog, users) > FLASH_BUDGET_PER_JOINT
 
 

@@ -1,4 +1,4 @@
-"""Which terms and rows of a joint program a loop layout groups (``codegen.kernels`` prints
+"""Which terms and rows of a joint program a loop layout groups (``codegen.sums`` prints
 them): the C text of an operand, how a coefficient prints, runs of rows one loop body computes,
 pairs of runs that share a loop, segments of one sum over
 consecutive elements of an array, and sums printed over a gathered copy of their operands.
@@ -41,16 +41,16 @@ def term_kind(c: Any) -> str:
 
 INDEXED = re.compile(r"([a-z]+)(\d+)")
 
-#: A sum ``_Reader.gathered`` prints: at least this many terms (a shorter one costs less as
-#: literals than the copy and the loop). Its copies of a run of one array's elements are a
+#: A sum ``sums.Reader.gathered`` prints: at least this many terms (a shorter one costs less
+#: as literals than the copy and the loop). Its copies of a run of one array's elements are a
 #: loop from ``GATHER_LOOP_MIN`` elements on.
 GATHER_MIN = 8
 GATHER_LOOP_MIN = 3
 
 
 def gathers(terms: Terms) -> bool:
-    """Whether a one-joint loop kernel prints ``terms`` as ``_Reader.gathered``: a long sum
-    that ``statements`` would print all as literals (no run it loops over). Where part of the
+    """Whether a one-joint loop kernel prints ``terms`` as ``sums.Reader.gathered``: a long
+    sum that ``statements`` would print all as literals (no run it loops over). Where part of the
     sum is a loop already, the copies cost more than they save (PIL, -Os: bench_sea's law,
     whose reference terms are a loop, +20 B and +80 instructions gathered; a force joint's,
     all literals, -24 B and +68 instructions)."""

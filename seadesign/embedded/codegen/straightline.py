@@ -20,7 +20,7 @@ from typing import Any
 
 import casadi as ca
 
-from seadesign.embedded.codegen.kernels import Target
+from seadesign.embedded.codegen.target import Target
 
 #: CasADi operation -> C expression over the instruction's operands ``a`` and ``b`` (``{f}`` is
 #: the precision's suffix of the math functions: "" or "f").
