@@ -12,7 +12,7 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from seadesign.embedded.codegen.program import DEFLECTION, JointProgram, Terms, uses
 from seadesign.embedded.codegen.runs import _operand, gathers, term_kind
@@ -138,22 +138,85 @@ def observer_function(prog: JointProgram, fn: str, t: Target, p: str, loops: boo
     ]
 
 
-def kernel(
+class Kernel(NamedTuple):
+    """One kernel's C: its two static functions and the table they read, in reading order."""
+
+    step: list[str]
+    reset: list[str]
+    table: list[Any]
+
+
+def _observer_call(R: Reader, prog: JointProgram, t: Target, loops: bool, fn: str) -> list[str]:
+    """The step's call of the shared observer function ``fn`` (``observer_function``), whose
+    table entries, read in the same order, come first in ``R``'s table."""
+    _observer(R0 := Reader(t, loops), prog, t)
+    R.k, R.table = R0.k, list(R0.table)
+    return [
+        f"    if ({fn}(c, j, y, r, u, d)) {{ /* held */",
+        "        return j->flags;",
+        "    }",
+    ]
+
+
+def _generator(R: Reader, prog: JointProgram, t: Target) -> list[str]:
+    """The force generator's new state (not on the first step), from the stored one."""
+    if not prog.ng:
+        return []
+    lines = ["    if (!j->first) {"]
+    lines += _state_locals(R, "g", prog.gn, t)
+    lines += R.stage("j->g", prog.gn, "        ")
+    lines.append("    }")
+    R.scalars = set()
+    return lines
+
+
+def _law(R: Reader, prog: JointProgram, t: Target, P: str, gather: bool) -> list[str]:
+    """The torque ``raw`` of the law (Eqs. (15)-(16); ``gather``: a one-joint loop kernel,
+    which may print it as ``Reader.gathered``), clipped to the limit, applied and flagged. The
+    limit prints as ``@LIMIT@``: its table entry comes after all the sums' (``kernel``)."""
+    lines = [f"    {{ {t.ctype} raw;"]
+    if gather and gathers(prog.raw):  # Eqs. (15)-(16)
+        lines += R.gathered("raw", prog.raw, "      ")
+    else:
+        lines += R.statements("raw", prog.raw, "      ")
+    if prog.limit is not None:
+        lim = "@LIMIT@"  # the table entry after all the sums' (reset's come later)
+        lines.append(f"      {t.ctype} v = raw > {lim} ? {lim} : (raw < -{lim} ? -{lim} : raw);")
+        lines.append(f"      j->flags = (v != raw) ? {P}_FLAG_SATURATED : 0;")
+    else:
+        lines.append(f"      {t.ctype} v = raw;")
+        lines.append("      j->flags = 0;")
+    lines.append("      *u = v; j->up = v; }")
+    return lines
+
+
+def _step_close(prog: JointProgram) -> list[str]:
+    """The end of a step: the inputs the next step reads kept, the first-step mark cleared."""
+    # The generator's inputs of this step, for the next: only the entries its rows read (a
+    # force generator reads one or two of the eleven); the others keep reset's zeros. The
+    # outputs are the same (nothing reads them), and the copy costs 2 instructions per entry.
+    lines = [f"    j->rp[{c}] = r[{c}];" for c in range(5) if uses(prog.gn, f"rp{c}")]
+    lines += [f"    j->dp[{c}] = d[{c}];" for c in range(6) if uses(prog.gn, f"dp{c}")]
+    lines.append("    for (k = 0; k < 4; ++k) { j->xp[k] = y[k]; }")
+    lines.append("    j->first = 0;")
+    lines.append("    return j->flags;")
+    lines.append("}")
+    return lines
+
+
+def _step(
+    R: Reader,
     prog: JointProgram,
     fn: str,
     t: Target,
     p: str,
-    loops: bool = False,
-    literals: bool = False,
-    observer: str | None = None,
-) -> tuple[list[str], list[str], list[Any]]:
-    """``(step, reset, table)``: the two static functions of one kernel, straight-line code
-    over the program's non-zero coefficients (read from the joint's table ``c``, or in loops:
-    ``loops``; ``literals``: see ``Reader``), and the table they read, in reading order.
-    ``observer``: the name of an ``observer_function`` the step calls for its observer stage
-    (whose table entries, read by that function, come first)."""
-    R = Reader(t, loops, literals)
-    real, ng, P = f"{p}_real", prog.ng, p.upper()
+    literals: bool,
+    observer: str | None,
+) -> list[str]:
+    """``<fn>_step``: the finiteness check and the observer stage (or the call of the shared
+    ``observer``), the generator, the law and the end of the step; the table reads in that
+    order (``R.loops``: loops, ``literals``: see ``Reader``)."""
+    real, P, loops = f"{p}_real", p.upper(), R.loops
     step = [
         f"static int {fn}_step(const {real} *c, {p}_joint_state *j, const {real} *y,",
         f"    const {real} *r, {real} *u)",
@@ -166,39 +229,17 @@ def kernel(
         step += _check(t, P, loops)
         step += _observer(R, prog, t)
     else:  # the shared function reads the table's first entries, in the same order
-        _observer(R0 := Reader(t, loops), prog, t)
-        R.k, R.table = R0.k, list(R0.table)
-        step.append(f"    if ({observer}(c, j, y, r, u, d)) {{ /* held */")
-        step.append("        return j->flags;")
-        step.append("    }")
-    if ng:
-        step.append("    if (!j->first) {")
-        step += _state_locals(R, "g", prog.gn, t)
-        step += R.stage("j->g", prog.gn, "        ")
-        step.append("    }")
-        R.scalars = set()
-    step.append(f"    {{ {t.ctype} raw;")
-    if loops and literals and gathers(prog.raw):  # Eqs. (15)-(16)
-        step += R.gathered("raw", prog.raw, "      ")
-    else:
-        step += R.statements("raw", prog.raw, "      ")
-    if prog.limit is not None:
-        lim = "@LIMIT@"  # the table entry after all the sums' (reset's come later)
-        step.append(f"      {t.ctype} v = raw > {lim} ? {lim} : (raw < -{lim} ? -{lim} : raw);")
-        step.append(f"      j->flags = (v != raw) ? {P}_FLAG_SATURATED : 0;")
-    else:
-        step.append(f"      {t.ctype} v = raw;")
-        step.append("      j->flags = 0;")
-    step.append("      *u = v; j->up = v; }")
-    # The generator's inputs of this step, for the next: only the entries its rows read (a
-    # force generator reads one or two of the eleven); the others keep reset's zeros. The
-    # outputs are the same (nothing reads them), and the copy costs 2 instructions per entry.
-    step += [f"    j->rp[{c}] = r[{c}];" for c in range(5) if uses(prog.gn, f"rp{c}")]
-    step += [f"    j->dp[{c}] = d[{c}];" for c in range(6) if uses(prog.gn, f"dp{c}")]
-    step.append("    for (k = 0; k < 4; ++k) { j->xp[k] = y[k]; }")
-    step.append("    j->first = 0;")
-    step.append("    return j->flags;")
-    step.append("}")
+        step += _observer_call(R, prog, t, loops, observer)
+    step += _generator(R, prog, t)
+    step += _law(R, prog, t, P, loops and literals)
+    step += _step_close(prog)
+    return step
+
+
+def _reset(R: Reader, prog: JointProgram, fn: str, t: Target, p: str) -> list[str]:
+    """``<fn>_reset``: the observer and generator states from the measurement (their table
+    reads after the step's), the kept inputs and torque zero, the first-step mark set."""
+    real = f"{p}_real"
     zero = t.lit(0.0)
     # The measurements the reset sums read, in locals: stores to the state could alias y.
     R.scalars = {f"y{k}" for k in range(4) if uses((*prog.reset_z, *prog.reset_g), f"y{k}")}
@@ -221,7 +262,27 @@ def kernel(
         "    j->first = 1;",
         "}",
     ]
+    return reset
+
+
+def kernel(
+    prog: JointProgram,
+    fn: str,
+    t: Target,
+    p: str,
+    loops: bool = False,
+    literals: bool = False,
+    observer: str | None = None,
+) -> Kernel:
+    """The two static functions of one kernel, straight-line code over the program's non-zero
+    coefficients (read from the joint's table ``c``, or in loops: ``loops``; ``literals``: see
+    ``Reader``), and the table they read, in reading order: the step's sums, the reset's, the
+    limit. ``observer``: the name of an ``observer_function`` the step calls for its observer
+    stage (whose table entries, read by that function, come first)."""
+    R = Reader(t, loops, literals)
+    step = _step(R, prog, fn, t, p, literals, observer)
+    reset = _reset(R, prog, fn, t, p)
     if prog.limit is not None:
         step = [line.replace("@LIMIT@", f"c[{R.k}]") for line in step]
         R.read([prog.limit])
-    return step, reset, R.table
+    return Kernel(step, reset, R.table)
