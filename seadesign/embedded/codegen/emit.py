@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import textwrap
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED, DiscreteJoint
@@ -99,16 +100,12 @@ def uses_loops(prog: JointProgram, users: int) -> bool:
     return straight_bytes_per_joint(prog, users) > FLASH_BUDGET_PER_JOINT
 
 
-def render(
-    name: str, joints: Sequence[DiscreteJoint], precision: str, design_sha: str, spec_sha: str
-) -> tuple[str, str]:
-    """``(<name>.h, <name>.c)`` as text."""
-    t = Target(precision)
-    P, p = name.upper(), name
+def _header(joints: Sequence[DiscreteJoint], t: Target, p: str, stamp: str) -> list[str]:
+    """``<name>.h``: the constants, the real type, the joints' state and the three functions."""
+    P = p.upper()
     n = len(joints)
     ng = max([j.n_generator for j in joints] + [1])
-    stamp = file_stamp(design_sha, spec_sha, precision)
-    h = [
+    return [
         *header_open(P, stamp, "<stdint.h>"),
         f"#define {P}_NUM_JOINTS {n}",
         f"#define {P}_SAMPLE_TIME {t.lit(joints[0].sample_time)}",
@@ -151,14 +148,18 @@ def render(
         f"#endif /* {P}_H */",
         "",
     ]
-    progs = [joint_program(j, precision) for j in joints]
-    layouts = [layout(q) for q in progs]
-    shapes = list(dict.fromkeys(lay.shape for lay in layouts))  # first-use order
-    kernel_of = [shapes.index(lay.shape) for lay in layouts]
-    tables = [list(lay.table) for lay in layouts]
-    kernels: list[str] = []
-    users_of = [[i for i in range(n) if kernel_of[i] == s_i] for s_i in range(len(shapes))]
-    loops_of = [uses_loops(progs[u[0]], len(u)) for u in users_of]
+
+
+def _shared_observers(
+    progs: Sequence[JointProgram],
+    users_of: Sequence[Sequence[int]],
+    loops_of: Sequence[bool],
+    t: Target,
+    p: str,
+) -> tuple[list[str | None], list[str]]:
+    """Per kernel the shared observer function its step calls (None: its own stage), and
+    those functions' C."""
+    lines: list[str] = []
     # Loop-layout kernels (the ones too few joints share) with the same observer stage call
     # one function for it (OBSERVER_SHARED_MIN of them or more: a call costs less than a copy).
     keys = [
@@ -172,41 +173,76 @@ def render(
         # Named <name>_obs<i>_step: PIL counts it with the step and the kernels.
         shared_obs[key] = f"{p}_obs{len(shared_obs)}_step"
         who = ", ".join(str(i) for i in callers)
-        kernels += [f"/* {shared_obs[key]}: the observer stage of kernels {who}. */"]
+        lines += [f"/* {shared_obs[key]}: the observer stage of kernels {who}. */"]
         prog0 = progs[users_of[callers[0]][0]]
-        kernels += [*observer_function(prog0, shared_obs[key], t, p, True), ""]
+        lines += [*observer_function(prog0, shared_obs[key], t, p, True), ""]
+    return [shared_obs.get(k) for k in keys], lines
+
+
+@dataclass(frozen=True)
+class Kernels:
+    """The joints' kernels as C and what each joint passes to its kernel."""
+
+    kernel_of: list[int]  # per joint, its kernel's index
+    tables: list[list[Any]]  # per joint, the coefficients its kernel reads, in reading order
+    code: list[str]  # the shared observer functions and the kernels
+
+
+def _kernels(progs: Sequence[JointProgram], t: Target, p: str) -> Kernels:
+    """Joints of one shape share a kernel (first-use order); each kernel's layout is chosen by
+    size (``uses_loops``), and a one-joint loop kernel's table is the one it prints."""
+    n = len(progs)
+    layouts = [layout(q) for q in progs]
+    shapes = list(dict.fromkeys(lay.shape for lay in layouts))  # first-use order
+    kernel_of = [shapes.index(lay.shape) for lay in layouts]
+    tables = [list(lay.table) for lay in layouts]
+    users_of = [[i for i in range(n) if kernel_of[i] == s_i] for s_i in range(len(shapes))]
+    loops_of = [uses_loops(progs[u[0]], len(u)) for u in users_of]
+    observer_of, kernels = _shared_observers(progs, users_of, loops_of, t, p)
     for s_i in range(len(shapes)):
         users = users_of[s_i]
         first = progs[users[0]]
         loops = loops_of[s_i]
         single = len(users) == 1
-        step, reset, table = kernel(
+        k = kernel(
             first,
             f"{p}_k{s_i}",
             t,
             p,
             loops,
             literals=loops and single,
-            observer=shared_obs.get(keys[s_i]),
+            observer=observer_of[s_i],
         )
         if loops and single:
-            tables[users[0]] = table
+            tables[users[0]] = k.table
         else:
-            assert table == tables[users[0]], "kernel and table disagree on the reading order"
+            assert k.table == tables[users[0]], "kernel and table disagree on the reading order"
         names = ", ".join(progs[i].name for i in users)
         layout_name = "loops" if loops else "straight-line"
         kernels += [f"/* Kernel {s_i} ({first.mode}, {layout_name}): {names}. */"]
-        kernels += [*reset, "", *step, ""]
-    c = [stamp, f'#include "{p}.h"', ""]
-    c.append("/* Per joint, the coefficients its kernel reads, in reading order. */")
+        kernels += [*k.reset, "", *k.step, ""]
+    return Kernels(kernel_of, tables, kernels)
+
+
+def _tables(
+    progs: Sequence[JointProgram], tables: Sequence[Sequence[Any]], t: Target, p: str
+) -> list[str]:
+    """Each joint's coefficient table, ``static const``."""
+    c = ["/* Per joint, the coefficients its kernel reads, in reading order. */"]
     for i, (q, table) in enumerate(zip(progs, tables, strict=True)):
         entries = ", ".join(t.lit(float(v)) for v in table) or t.lit(0.0)
         c.append(f"static const {p}_real {p}_c{i}[{max(len(table), 1)}] = {{ /* {q.name} */")
         c += [f"    {line}" for line in textwrap.wrap(entries, 92)]
         c.append("};")
     c.append("")
-    c += kernels
-    c.append(f"void {p}_reset({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS])")
+    return c
+
+
+def _entry_points(p: str, kernel_of: Sequence[int]) -> list[str]:
+    """``<name>_reset`` and ``<name>_step``, which call each joint's kernel in spec order, and
+    ``<name>_joint_flags``."""
+    P, n = p.upper(), len(kernel_of)
+    c = [f"void {p}_reset({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS])"]
     c.append("{")
     c += [f"    {p}_k{kernel_of[i]}_reset({p}_c{i}, &s->j[{i}], y + {4 * i});" for i in range(n)]
     c.append("}")
@@ -228,4 +264,21 @@ def render(
     c.append(f"    return (joint >= 0 && joint < {P}_NUM_JOINTS) ? (int)s->j[joint].flags : 0;")
     c.append("}")
     c.append("")
+    return c
+
+
+def render(
+    name: str, joints: Sequence[DiscreteJoint], precision: str, design_sha: str, spec_sha: str
+) -> tuple[str, str]:
+    """``(<name>.h, <name>.c)`` as text."""
+    t = Target(precision)
+    p = name
+    stamp = file_stamp(design_sha, spec_sha, precision)
+    h = _header(joints, t, p, stamp)
+    progs = [joint_program(j, precision) for j in joints]
+    ks = _kernels(progs, t, p)
+    c = [stamp, f'#include "{p}.h"', ""]
+    c += _tables(progs, ks.tables, t, p)
+    c += ks.code
+    c += _entry_points(p, ks.kernel_of)
     return "\n".join(h), "\n".join(c)
