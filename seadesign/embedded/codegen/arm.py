@@ -40,23 +40,12 @@ def _finite_sum(P: str) -> list[str]:
     ]
 
 
-def render_arm(
-    name: str, spec: Spec, precision: str, design_sha: str, spec_sha: str
-) -> tuple[str, str]:
-    """``(<name>_arm.h, <name>_arm.c)`` as text."""
-    from seadesign.design.arm.law import collocated_law
-
-    law, slices, reset = collocated_law(spec)
-    s, y, r, first = (ca.SX.sym(v, law.size1_in(i)) for i, v in enumerate(("s", "y", "r", "f")))
-    u, s_next, raw, _ = law(s, y, r, first)
-    step = ca.Function("step", [s, y, r, first], [u, s_next, raw])
-    t = Target(precision)
-    p = f"{name}_arm"
+def _arm_header(p: str, stamp: str, t: Target, spec: Spec, ns: int, lag: int) -> list[str]:
+    """``<name>_arm.h``: the constants, the real type, the law's state (``ns`` values, the last
+    ``lag + 1`` torques among them) and the three functions."""
     P = p.upper()
-    n, ns = len(spec.joints), law.size1_in(0)
-    lag = (slices["u"].stop - slices["u"].start) // n - 1
-    stamp = file_stamp(design_sha, spec_sha, precision)
-    h = [
+    n = len(spec.joints)
+    return [
         *header_open(P, stamp, "<stdint.h>"),
         f"#define {P}_NUM_JOINTS {n}",
         f"#define {P}_NUM_STATES {ns}",
@@ -91,14 +80,15 @@ def render_arm(
         f"#endif /* {P}_H */",
         "",
     ]
-    c, trig = _source_open(p, stamp, precision)
-    io = (["s", "y", "r", "first"], ["u", "s_next", "raw"])
-    c += print_function(step, f"{p}_law", t, *io, trig)
-    c.append("")
-    c += print_function(reset, f"{p}_initial", t, ["y"], ["s"], trig)
+
+
+def _arm_entry_points(p: str, t: Target, u_start: int) -> list[str]:
+    """``<name>_arm_reset``, ``<name>_arm_step`` (the finiteness check, then the law, its state
+    stored and each joint's saturation flagged; the last torques at ``s[u_start:]``) and
+    ``<name>_arm_joint_flags``."""
+    P = p.upper()
     zero, one = t.lit(0.0), t.lit(1.0)
-    c += [
-        "",
+    return [
         f"void {p}_reset({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS])",
         "{",
         "    int i;",
@@ -116,7 +106,7 @@ def render_arm(
         *_finite_sum(P),
         f"    if (!(nf == {zero})) {{",
         f"        for (i = 0; i < {P}_NUM_JOINTS; ++i) {{",
-        f"            u[i] = s->s[{slices['u'].start} + i]; /* hold the last torques */",
+        f"            u[i] = s->s[{u_start} + i]; /* hold the last torques */",
         f"            s->flags[i] = {P}_FLAG_NONFINITE;",
         "        }",
         f"        return {P}_FLAG_NONFINITE;",
@@ -138,6 +128,31 @@ def render_arm(
         "}",
         "",
     ]
+
+
+def render_arm(
+    name: str, spec: Spec, precision: str, design_sha: str, spec_sha: str
+) -> tuple[str, str]:
+    """``(<name>_arm.h, <name>_arm.c)`` as text."""
+    from seadesign.design.arm.law import collocated_law
+
+    law, slices, reset = collocated_law(spec)
+    s, y, r, first = (ca.SX.sym(v, law.size1_in(i)) for i, v in enumerate(("s", "y", "r", "f")))
+    u, s_next, raw, _ = law(s, y, r, first)
+    step = ca.Function("step", [s, y, r, first], [u, s_next, raw])
+    t = Target(precision)
+    p = f"{name}_arm"
+    n, ns = len(spec.joints), law.size1_in(0)
+    lag = (slices["u"].stop - slices["u"].start) // n - 1
+    stamp = file_stamp(design_sha, spec_sha, precision)
+    h = _arm_header(p, stamp, t, spec, ns, lag)
+    c, trig = _source_open(p, stamp, precision)
+    io = (["s", "y", "r", "first"], ["u", "s_next", "raw"])
+    c += print_function(step, f"{p}_law", t, *io, trig)
+    c.append("")
+    c += print_function(reset, f"{p}_initial", t, ["y"], ["s"], trig)
+    c.append("")
+    c += _arm_entry_points(p, t, slices["u"].start)
     return "\n".join(h), "\n".join(c)
 
 
