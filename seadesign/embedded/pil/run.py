@@ -98,16 +98,9 @@ def _support(name: str) -> Path:
         return Path(p)
 
 
-def run_pil(
-    name: str,
-    header: str,
-    source: str,
-    Y: np.ndarray,
-    R: np.ndarray,
-    workdir: Path,
-    timeout: float = 600.0,
-) -> PilResult:
-    """Cross-compile ``source`` (float32 code of spec ``name``) and run the sequence on QEMU."""
+def _build(name: str, header: str, source: str, workdir: Path) -> Path:
+    """Write the controller and the harness to ``workdir``, cross-compile the controller's
+    object (``-fstack-usage``: its frames) and link it with the harness; the ELF."""
     workdir.mkdir(parents=True, exist_ok=True)
     (workdir / f"{name}.h").write_text(header)
     (workdir / f"{name}.c").write_text(source)
@@ -153,54 +146,32 @@ def run_pil(
         capture_output=True,
         text=True,
     )
-    n = Y.shape[1] // 4
-    with (workdir / "in.bin").open("wb") as fh:
+    return elf
+
+
+def _write_inputs(path: Path, Y: np.ndarray, R: np.ndarray) -> None:
+    """The harness's input file: the number of steps, then per step y and r in float32."""
+    with path.open("wb") as fh:
         fh.write(np.int32(Y.shape[0]).tobytes())
         for k in range(Y.shape[0]):
             fh.write(Y[k].astype(np.float32).tobytes())
             fh.write(R[k].astype(np.float32).tobytes())
-    plugin = _build_counter(workdir)
-    symbols = _symbols(elf)
-    extra: list[str] = []
-    if plugin is not None:
-        # The step function and the kernels it calls (static: local symbols of the object).
-        # GCC may emit clones of a kernel (.isra.0, .constprop.0, .part.0): counted too.
-        # The arm-level law's step calls its straight-line law (codegen.arm), its sine and
-        # cosine (codegen.straightline.TRIG32) and the C library's fmin/fmax.
-        counted = re.compile(
-            rf"({re.escape(name)}((_k\d+|_obs\d+)?_step|_law|_sin|_cos|_poly|_reduce)"
-            r"|fminf?|fmaxf?)(\.\w+)*"
-        )
-        args = []
-        for sym, (addr, length, kind) in symbols.items():
-            if kind in "tT" and counted.fullmatch(sym):
-                lo = addr & ~1  # Thumb: clear the interworking bit
-                args.append(f"range={lo:#x}:{lo + length:#x}")
-                if sym == f"{name}_step":
-                    args.append(f"entry={lo:#x}")
-        ranges = sum(a.startswith("range=") for a in args)
-        if ranges > MAX_COUNTED_RANGES:
-            raise RuntimeError(
-                f"{ranges} functions to count, the plugin takes {MAX_COUNTED_RANGES} (MAX_RANGES)"
-            )
-        if any(a.startswith("entry=") for a in args):
-            extra = ["-plugin", ",".join([str(plugin), *args]), "-d", "plugin"]
-    res = subprocess.run(
-        [*QEMU, *extra, "-kernel", str(elf)],
-        cwd=workdir,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        check=False,
-    )
-    if res.returncode != 0:
-        raise RuntimeError(f"QEMU run failed ({res.returncode}): {res.stderr[-500:]}")
-    raw = np.frombuffer((workdir / "out.bin").read_bytes(), dtype=np.uint8)
-    rec = raw.reshape(Y.shape[0], 4 * n + 4)
+
+
+def _read_outputs(path: Path, steps: int, n: int) -> tuple[NDArray[np.float32], NDArray[np.int32]]:
+    """The harness's output file: per step the ``n`` torques and the flags."""
+    raw = np.frombuffer(path.read_bytes(), dtype=np.uint8)
+    rec = raw.reshape(steps, 4 * n + 4)
     u = rec[:, : 4 * n].copy().view(np.float32)
     flags = rec[:, 4 * n :].copy().view(np.int32)[:, 0]
+    return u, flags
+
+
+def _memory(obj: Path) -> tuple[int, int]:
+    """``(flash, ram)`` of the controller object: .text + .rodata + .data and .data + .bss
+    (``arm-none-eabi-size -A``)."""
     size = subprocess.run(
-        ["arm-none-eabi-size", "-A", str(workdir / f"{name}.o")],
+        ["arm-none-eabi-size", "-A", str(obj)],
         capture_output=True,
         text=True,
         check=True,
@@ -212,16 +183,54 @@ def run_pil(
             sections[parts[0]] = int(parts[1])
     text = sum(v for k, v in sections.items() if k.startswith((".text", ".rodata", ".data")))
     ram = sum(v for k, v in sections.items() if k.startswith((".data", ".bss")))
-    stack = _stack_depth(name, workdir / f"{name}.su")
-    if "pil_state" not in symbols:
-        raise RuntimeError(f"pil_state not found in {elf.name}")
-    state = symbols["pil_state"][1]
+    return text, ram
+
+
+def _instructions_per_step(output: str) -> float | None:
+    """Instructions per call of the step, from the counting plugin's ``insns=... calls=...``
+    line in QEMU's output (None without one, or without a call)."""
     per_step = None
-    for line in (res.stdout + res.stderr).splitlines():
+    for line in output.splitlines():
         if line.startswith("insns="):
             fields = dict(f.split("=") for f in line.split())
             if int(fields["calls"]) > 0:
                 per_step = int(fields["insns"]) / int(fields["calls"])
+    return per_step
+
+
+def run_pil(
+    name: str,
+    header: str,
+    source: str,
+    Y: np.ndarray,
+    R: np.ndarray,
+    workdir: Path,
+    timeout: float = 600.0,
+) -> PilResult:
+    """Cross-compile ``source`` (float32 code of spec ``name``) and run the sequence on QEMU."""
+    elf = _build(name, header, source, workdir)
+    n = Y.shape[1] // 4
+    _write_inputs(workdir / "in.bin", Y, R)
+    plugin = _build_counter(workdir)
+    symbols = _symbols(elf)
+    extra = _counter_options(name, plugin, symbols) if plugin is not None else []
+    res = subprocess.run(
+        [*QEMU, *extra, "-kernel", str(elf)],
+        cwd=workdir,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+    )
+    if res.returncode != 0:
+        raise RuntimeError(f"QEMU run failed ({res.returncode}): {res.stderr[-500:]}")
+    u, flags = _read_outputs(workdir / "out.bin", Y.shape[0], n)
+    text, ram = _memory(workdir / f"{name}.o")
+    stack = _stack_depth(name, workdir / f"{name}.su")
+    if "pil_state" not in symbols:
+        raise RuntimeError(f"pil_state not found in {elf.name}")
+    state = symbols["pil_state"][1]
+    per_step = _instructions_per_step(res.stdout + res.stderr)
     return PilResult(
         u=u,
         flags=flags,
@@ -235,6 +244,36 @@ def run_pil(
 
 #: Address ranges the counting plugin accepts (``MAX_RANGES`` in count_plugin.c).
 MAX_COUNTED_RANGES = 16
+
+
+def _counter_options(
+    name: str, plugin: Path, symbols: dict[str, tuple[int, int, str]]
+) -> list[str]:
+    """QEMU's options loading the counting ``plugin`` over the functions a step runs (none if
+    the ELF has no ``<name>_step``)."""
+    # The step function and the kernels it calls (static: local symbols of the object).
+    # GCC may emit clones of a kernel (.isra.0, .constprop.0, .part.0): counted too.
+    # The arm-level law's step calls its straight-line law (codegen.arm), its sine and
+    # cosine (codegen.straightline.TRIG32) and the C library's fmin/fmax.
+    counted = re.compile(
+        rf"({re.escape(name)}((_k\d+|_obs\d+)?_step|_law|_sin|_cos|_poly|_reduce)"
+        r"|fminf?|fmaxf?)(\.\w+)*"
+    )
+    args = []
+    for sym, (addr, length, kind) in symbols.items():
+        if kind in "tT" and counted.fullmatch(sym):
+            lo = addr & ~1  # Thumb: clear the interworking bit
+            args.append(f"range={lo:#x}:{lo + length:#x}")
+            if sym == f"{name}_step":
+                args.append(f"entry={lo:#x}")
+    ranges = sum(a.startswith("range=") for a in args)
+    if ranges > MAX_COUNTED_RANGES:
+        raise RuntimeError(
+            f"{ranges} functions to count, the plugin takes {MAX_COUNTED_RANGES} (MAX_RANGES)"
+        )
+    if any(a.startswith("entry=") for a in args):
+        return ["-plugin", ",".join([str(plugin), *args]), "-d", "plugin"]
+    return []
 
 
 def _symbols(elf: Path) -> dict[str, tuple[int, int, str]]:
