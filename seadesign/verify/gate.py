@@ -47,6 +47,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+from seadesign.design.controller import DiscreteJoint
 from seadesign.embedded.codegen.emit import render
 from seadesign.embedded.codegen.load import discrete_joints
 from seadesign.spec.spec import validate_spec
@@ -69,33 +70,28 @@ from seadesign.verify.loop_checks import (
 from seadesign.verify.running_checks import check_running, check_sampled
 
 
-def verify(
-    doc: dict[str, Any],
-    design_sha: str,
-    out: Path | None = None,
-    require_pil: bool = False,
-    plant: str = "casadi",
-) -> list[Check]:
-    """Run every check on a design document; generated code goes to ``out`` (or a temp dir).
-    ``plant``: the engine of the closed loops (``closed_loop[...]``, ``requirements[...]``,
-    ``closed_loop[arm/float32]``); the coupled checks linearise the CasADi model."""
-    warnings.simplefilter("ignore")
-    spec = validate_spec(doc["spec"], "design.json", doc.get("robot_urdf"))
-    name = spec.name
+def _design_checks(doc: dict[str, Any], session: Session) -> list[Check]:
+    """Per joint the design's numbers re-checked: the bound, the certificate and the law."""
+    spec = session.spec
     checks: list[Check] = []
-    session = Session(spec, plant)
     for i in range(len(spec.joints)):
         checks.append(timed(f"bound[{i}]", lambda i=i: check_bound(session, i)))
         checks.append(timed(f"certificate[{i}]", lambda i=i: check_certificate(doc, i, spec)))
         checks.append(timed(f"law[{i}]", lambda i=i: check_law(doc, i, spec.sample_time)))
-    joints = discrete_joints(doc)
-    for i, joint in enumerate(joints):
-        checks.append(
-            timed(f"sampled[{i}]", lambda i=i, joint=joint: check_sampled(doc, i, session, joint))
-        )
-    tmp = tempfile.TemporaryDirectory(prefix="seadesign-verify-")
-    root = out if out is not None else Path(tmp.name)
-    has_cc = shutil.which("gcc") is not None
+    return checks
+
+
+def _compile_checks(
+    doc: dict[str, Any],
+    name: str,
+    joints: list[DiscreteJoint],
+    design_sha: str,
+    root: Path,
+    has_cc: bool,
+) -> list[Check]:
+    """The C of both precisions written to ``root/<precision>`` and compiled strictly (a
+    failed check per precision without a C compiler)."""
+    checks: list[Check] = []
     for prec in ("float32", "float64"):
         d = root / prec
         d.mkdir(parents=True, exist_ok=True)
@@ -109,59 +105,119 @@ def verify(
         checks.append(
             timed(f"compile[{prec}]", lambda d=d, prec=prec: check_compile(d, name, prec))
         )
+    return checks
+
+
+def _code_checks(
+    session: Session,
+    name: str,
+    joints: list[DiscreteJoint],
+    root: Path,
+    require_pil: bool,
+) -> list[Check]:
+    """The written C's symbols, its sanitizer run, back to back against the interpreted
+    program in both precisions, and on the Cortex-M4F (skipped, and failed only with
+    ``require_pil``, without the toolchain)."""
+    from seadesign.embedded.pil.run import available
+
+    spec = session.spec
+    checks = [
+        timed("symbols", lambda: check_symbols(root / "float32", name)),
+        timed("sanitizers", lambda: check_sanitizers(root / "float64", name)),
+    ]
+    Y, R = trajectory(spec, len(joints), session)
+    for prec in ("float64", "float32"):
+        checks.append(
+            timed(
+                f"back_to_back[{prec}]",
+                lambda prec=prec: check_back_to_back(
+                    name, joints, spec, prec, Y, R, (root / prec / f"{name}.c").read_text()
+                ),
+            )
+        )
+    if available():
+        checks.append(timed("pil[float32]", lambda: check_pil(name, joints, Y, R, root)))
+    else:
+        checks.append(
+            Check(
+                "pil[float32]",
+                not require_pil,
+                None,
+                None,
+                "SKIPPED: no arm-none-eabi-gcc / qemu-system-arm (install them, "
+                "see scripts/setup.sh)",
+            )
+        )
+    return checks
+
+
+def _loop_checks(
+    doc: dict[str, Any],
+    session: Session,
+    name: str,
+    joints: list[DiscreteJoint],
+    root: Path,
+    require_pil: bool,
+) -> list[Check]:
+    """The compiled controllers in their loops: the arm-level law's own C and the energy
+    certificate (collocated arms), each joint on its bench, and per scenario the coupled arm,
+    the closed loop and the requirements."""
+    from seadesign.embedded.pil.run import available
+    from seadesign.spec.arm_control import ArmControl
+
+    spec = session.spec
+    checks: list[Check] = []
+    if ArmControl.of(spec.data).collocated:  # the arm-level law's own C (arm_checks)
+        from seadesign.verify.arm_checks import arm_checks
+
+        checks += arm_checks(session, name, root, available(), require_pil)
+        checks.append(timed("energy[arm]", lambda: check_energy(doc, session)))
+    for i, joint in enumerate(joints):
+        checks.append(
+            timed(
+                f"running[{i}]",
+                lambda i=i, joint=joint: check_running(i, session, joint, name),
+            )
+        )
+    for sc in spec.scenarios:
+        if spec.data.get("robot") is not None and len(spec.joints) > 1:
+            checks.append(timed(f"coupled[{sc.name}]", lambda sc=sc: check_coupled(session, sc)))
+        checks.append(
+            timed(f"closed_loop[{sc.name}]", lambda sc=sc: check_closed_loop(session, sc))
+        )
+        if sc.requirements:
+            checks.append(
+                timed(f"requirements[{sc.name}]", lambda sc=sc: check_requirements(session, sc))
+            )
+    return checks
+
+
+def verify(
+    doc: dict[str, Any],
+    design_sha: str,
+    out: Path | None = None,
+    require_pil: bool = False,
+    plant: str = "casadi",
+) -> list[Check]:
+    """Run every check on a design document; generated code goes to ``out`` (or a temp dir).
+    ``plant``: the engine of the closed loops (``closed_loop[...]``, ``requirements[...]``,
+    ``closed_loop[arm/float32]``); the coupled checks linearise the CasADi model."""
+    warnings.simplefilter("ignore")
+    spec = validate_spec(doc["spec"], "design.json", doc.get("robot_urdf"))
+    name = spec.name
+    session = Session(spec, plant)
+    checks = _design_checks(doc, session)
+    joints = discrete_joints(doc)
+    for i, joint in enumerate(joints):
+        checks.append(
+            timed(f"sampled[{i}]", lambda i=i, joint=joint: check_sampled(doc, i, session, joint))
+        )
+    tmp = tempfile.TemporaryDirectory(prefix="seadesign-verify-")
+    root = out if out is not None else Path(tmp.name)
+    has_cc = shutil.which("gcc") is not None
+    checks += _compile_checks(doc, name, joints, design_sha, root, has_cc)
     if has_cc:
-        checks.append(timed("symbols", lambda: check_symbols(root / "float32", name)))
-        checks.append(timed("sanitizers", lambda: check_sanitizers(root / "float64", name)))
-        Y, R = trajectory(spec, len(joints), session)
-        for prec in ("float64", "float32"):
-            checks.append(
-                timed(
-                    f"back_to_back[{prec}]",
-                    lambda prec=prec: check_back_to_back(
-                        name, joints, spec, prec, Y, R, (root / prec / f"{name}.c").read_text()
-                    ),
-                )
-            )
-        from seadesign.embedded.pil.run import available
-
-        if available():
-            checks.append(timed("pil[float32]", lambda: check_pil(name, joints, Y, R, root)))
-        else:
-            checks.append(
-                Check(
-                    "pil[float32]",
-                    not require_pil,
-                    None,
-                    None,
-                    "SKIPPED: no arm-none-eabi-gcc / qemu-system-arm (install them, "
-                    "see scripts/setup.sh)",
-                )
-            )
-        from seadesign.spec.arm_control import ArmControl
-
-        if ArmControl.of(spec.data).collocated:  # the arm-level law's own C (arm_checks)
-            from seadesign.verify.arm_checks import arm_checks
-
-            checks += arm_checks(session, name, root, available(), require_pil)
-            checks.append(timed("energy[arm]", lambda: check_energy(doc, session)))
-        for i, joint in enumerate(joints):
-            checks.append(
-                timed(
-                    f"running[{i}]",
-                    lambda i=i, joint=joint: check_running(i, session, joint, name),
-                )
-            )
-        for sc in spec.scenarios:
-            if spec.data.get("robot") is not None and len(spec.joints) > 1:
-                checks.append(
-                    timed(f"coupled[{sc.name}]", lambda sc=sc: check_coupled(session, sc))
-                )
-            checks.append(
-                timed(f"closed_loop[{sc.name}]", lambda sc=sc: check_closed_loop(session, sc))
-            )
-            if sc.requirements:
-                checks.append(
-                    timed(f"requirements[{sc.name}]", lambda sc=sc: check_requirements(session, sc))
-                )
+        checks += _code_checks(session, name, joints, root, require_pil)
+        checks += _loop_checks(doc, session, name, joints, root, require_pil)
     tmp.cleanup()
     return checks
