@@ -29,12 +29,19 @@ from typing import Any
 
 from seadesign.errors import Problem, SpecError
 from seadesign.spec.loading import read_text
+from seadesign.spec.urdf_frames import (
+    IDENTITY,
+    Pose,
+    Vec3,
+    compose,
+    parse_origin,
+    parse_vec3,
+    rotate,
+    unit,
+)
 
 #: URDF joint types an SEA can drive (``continuous`` is a revolute joint without limits).
 REVOLUTE_TYPES = ("revolute", "continuous")
-
-Vec3 = tuple[float, float, float]
-Mat3 = tuple[Vec3, Vec3, Vec3]
 
 
 @dataclass(frozen=True)
@@ -101,64 +108,10 @@ class UrdfRobot:
         for joint in root.findall("joint"):
             axis = joint.find("axis")
             if axis is not None:
-                a = _vector(axis.get("xyz"), (1.0, 0.0, 0.0))
+                a = parse_vec3(axis.get("xyz"), (1.0, 0.0, 0.0))
                 norm = math.sqrt(sum(c * c for c in a))
                 axis.set("xyz", " ".join(repr(float(c / norm)) for c in a))
         return ET.tostring(root, encoding="unicode")
-
-
-def _vector(text: str | None, default: Vec3) -> Vec3:
-    if text is None:
-        return default
-    parts = [float(x) for x in text.split()]
-    if len(parts) != 3 or not all(math.isfinite(x) for x in parts):
-        raise ValueError(f"expected three finite numbers, got {text!r}")
-    return (parts[0], parts[1], parts[2])
-
-
-def _unit(a: Vec3) -> Vec3:
-    norm = math.sqrt(sum(c * c for c in a))
-    return (a[0] / norm, a[1] / norm, a[2] / norm)
-
-
-def _rpy(r: float, p: float, y: float) -> Mat3:
-    """URDF's fixed-axis roll-pitch-yaw: R = Rz(y) Ry(p) Rx(r)."""
-    cr, sr, cp, sp, cy, sy = (
-        math.cos(r),
-        math.sin(r),
-        math.cos(p),
-        math.sin(p),
-        math.cos(y),
-        math.sin(y),
-    )
-    return (
-        (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
-        (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
-        (-sp, cp * sr, cp * cr),
-    )
-
-
-def _apply(R: Mat3, v: Vec3) -> Vec3:
-    return (
-        R[0][0] * v[0] + R[0][1] * v[1] + R[0][2] * v[2],
-        R[1][0] * v[0] + R[1][1] * v[1] + R[1][2] * v[2],
-        R[2][0] * v[0] + R[2][1] * v[1] + R[2][2] * v[2],
-    )
-
-
-def _mul(A: Mat3, B: Mat3) -> Mat3:
-    rows = [tuple(sum(A[i][k] * B[k][j] for k in range(3)) for j in range(3)) for i in range(3)]
-    return (rows[0], rows[1], rows[2])  # type: ignore[return-value]
-
-
-_IDENTITY: Mat3 = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
-
-#: A rigid transform (rotation, translation): x_parent = R x_child + t.
-Pose = tuple[Mat3, Vec3]
-
-
-def _compose(a: Pose, b: Pose) -> Pose:
-    return (_mul(a[0], b[0]), tuple(x + y for x, y in zip(_apply(a[0], b[1]), a[1], strict=True)))  # type: ignore[return-value]
 
 
 @dataclass
@@ -169,14 +122,6 @@ class _Joint:
     child: str
     origin: Pose
     axis: Vec3
-
-
-def _origin(el: ET.Element | None) -> Pose:
-    if el is None:
-        return (_IDENTITY, (0.0, 0.0, 0.0))
-    xyz = _vector(el.get("xyz"), (0.0, 0.0, 0.0))
-    rpy = _vector(el.get("rpy"), (0.0, 0.0, 0.0))
-    return (_rpy(*rpy), xyz)
 
 
 def check_robot_keys(robot: dict[str, Any], problems: list[Problem]) -> None:
@@ -246,9 +191,9 @@ def load_urdf_robot(
             )
             continue
         try:
-            origin = _origin(el.find("origin"))
+            origin = parse_origin(el.find("origin"))
             axis_el = el.find("axis")
-            axis = _vector(axis_el.get("xyz") if axis_el is not None else None, (1.0, 0.0, 0.0))
+            axis = parse_vec3(axis_el.get("xyz") if axis_el is not None else None, (1.0, 0.0, 0.0))
         except ValueError as err:
             problems.append(Problem(where, f"{name}: joint {jn!r}: {err}"))
             continue
@@ -365,12 +310,12 @@ def load_urdf_robot(
             return carried[ln]
         j = parent_joint.get(ln)
         if j is None:
-            out = (-1, (_IDENTITY, (0.0, 0.0, 0.0)))
+            out = (-1, (IDENTITY, (0.0, 0.0, 0.0)))
         elif j.name in index:
-            out = (index[j.name], (_IDENTITY, (0.0, 0.0, 0.0)))
+            out = (index[j.name], (IDENTITY, (0.0, 0.0, 0.0)))
         else:
             k, pose = carrier(j.parent)
-            out = (k, _compose(pose, j.origin))
+            out = (k, compose(pose, j.origin))
         carried[ln] = out
         return out
 
@@ -385,7 +330,7 @@ def load_urdf_robot(
         mass_el = inertial.find("mass")
         try:
             m = float(mass_el.get("value", "nan")) if mass_el is not None else math.nan
-            com_local = _origin(inertial.find("origin"))[1]
+            com_local = parse_origin(inertial.find("origin"))[1]
             inertia_el = inertial.find("inertia")
             diag = [
                 float(inertia_el.get(key, "nan")) if inertia_el is not None else 0.0
@@ -415,7 +360,7 @@ def load_urdf_robot(
                 )
             )
             continue
-        cw = _apply(pose[0], com_local)
+        cw = rotate(pose[0], com_local)
         cw = (cw[0] + pose[1][0], cw[1] + pose[1][1], cw[2] + pose[1][2])
         masses[k] += m
         single[k].append(cw)
@@ -438,7 +383,7 @@ def load_urdf_robot(
         end = moving[k + 1].parent if k + 1 < len(moving) else tip
         kk, pose = carrier(end)
         if k + 1 < len(moving):
-            pose = _compose(pose, moving[k + 1].origin)
+            pose = compose(pose, moving[k + 1].origin)
         assert kk == k
         segments.append(pose[1])
     for k, s in enumerate(segments):
@@ -460,7 +405,7 @@ def load_urdf_robot(
         tip_link=tip,
         joints=tuple(j.name for j in moving),
         child_links=tuple(j.child for j in moving),
-        axes=tuple(_unit(j.axis) for j in moving),
+        axes=tuple(unit(j.axis) for j in moving),
         segments=tuple(segments),
         bodies=tuple(
             LinkBody(m, one[0] if len(one) == 1 else (mo[0] / m, mo[1] / m, mo[2] / m))
