@@ -16,7 +16,9 @@ moves in that plane (every joint axis along y) the ball is the disc of the plana
 other arm the tip's position is projected onto x-z, i.e. the ball acts as a cylinder along y.
 
 Only the standard library's XML parser is used here (the dynamics come from adam-robotics, in
-``seadesign.plants.urdf_dynamics``); every problem is reported with its field path.
+``seadesign.plants.urdf_dynamics``); every problem is reported with its field path. The file is
+read as a tree in ``urdf_tree``, its frames are ``urdf_frames``' poses, and what each joint of
+the chain moves is summed in ``urdf_bodies``; this module finds the chain and checks its joints.
 """
 
 from __future__ import annotations
@@ -27,30 +29,20 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from seadesign.errors import Problem, SpecError
-from seadesign.spec.loading import read_text
-from seadesign.spec.urdf_frames import (
-    IDENTITY,
-    Pose,
-    Vec3,
-    compose,
-    parse_origin,
-    parse_vec3,
-    rotate,
-    unit,
+from seadesign.errors import Problem
+from seadesign.spec.urdf_bodies import LinkBody, carriers, moved_bodies, segments
+from seadesign.spec.urdf_frames import Vec3, parse_vec3, unit
+from seadesign.spec.urdf_tree import (
+    URDF_FIELD,
+    Joint,
+    Tree,
+    parse_robot,
+    read_tree,
+    read_urdf,
 )
 
 #: URDF joint types an SEA can drive (``continuous`` is a revolute joint without limits).
 REVOLUTE_TYPES = ("revolute", "continuous")
-
-
-@dataclass(frozen=True)
-class LinkBody:
-    """The rigid body moved by one chain joint: its mass (kg) and centre of mass in the joint's
-    (child link's) frame, summed over the links rigidly attached to it."""
-
-    mass: float
-    com: Vec3
 
 
 @dataclass(frozen=True)
@@ -114,16 +106,6 @@ class UrdfRobot:
         return ET.tostring(root, encoding="unicode")
 
 
-@dataclass
-class _Joint:
-    name: str
-    type: str
-    parent: str
-    child: str
-    origin: Pose
-    axis: Vec3
-
-
 def check_robot_keys(robot: dict[str, Any], problems: list[Problem]) -> None:
     """``base_link`` and ``tip_link`` come with ``urdf``, and only with it."""
     for key in ("base_link", "tip_link"):
@@ -143,82 +125,79 @@ def load_urdf_robot(
     """Read and check the URDF of a validated ``robot`` section; None (with problems) if bad.
 
     ``spec_source`` is the spec file's path (the URDF path is relative to its directory);
-    ``text`` (optional) is the URDF's content when it travels with a design document."""
+    ``text`` (optional) is the URDF's content when it travels with a design document. The steps:
+    read and parse the file (``urdf_tree``), find the chain from ``base_link`` to ``tip_link``
+    and check its joints against the spec's, then sum what each joint moves (``urdf_bodies``);
+    each step runs only on a file that passed the ones before."""
     before = len(problems)
     base_dir = Path(spec_source).parent if spec_source else Path(".")
     path = base_dir / robot["urdf"]
-    where = "robot.urdf"
-    if text is None:
-        try:
-            text = read_text(path)
-        except SpecError as err:
-            problems.append(Problem(where, f"{robot['urdf']} ({path}): {err.problems[0].message}"))
-            return None
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as err:
-        line, col = err.position
-        problems.append(
-            Problem(where, f"{robot['urdf']}: not valid XML at line {line}, column {col + 1}")
-        )
-        return None
-    if root.tag != "robot":
-        problems.append(
-            Problem(where, f"{robot['urdf']}: the root element is <{root.tag}>, expected <robot>")
-        )
-        return None
     name = robot["urdf"]
-    links: dict[str, ET.Element] = {}
-    for el in root.findall("link"):
-        ln = el.get("name")
-        if not ln:
-            problems.append(Problem(where, f"{name}: a <link> without a name"))
-            continue
-        links[ln] = el
-    joints: dict[str, _Joint] = {}
-    parent_joint: dict[str, _Joint] = {}
-    for el in root.findall("joint"):
-        jn = el.get("name") or "?"
-        parent, child = el.find("parent"), el.find("child")
-        p = parent.get("link") if parent is not None else None
-        c = child.get("link") if child is not None else None
-        if not p or not c or p not in links or c not in links:
-            problems.append(
-                Problem(
-                    where,
-                    f"{name}: joint {jn!r} needs a parent and a child link defined in the file",
-                )
-            )
-            continue
-        try:
-            origin = parse_origin(el.find("origin"))
-            axis_el = el.find("axis")
-            axis = parse_vec3(axis_el.get("xyz") if axis_el is not None else None, (1.0, 0.0, 0.0))
-        except ValueError as err:
-            problems.append(Problem(where, f"{name}: joint {jn!r}: {err}"))
-            continue
-        j = _Joint(jn, el.get("type", ""), p, c, origin, axis)
-        if c in parent_joint:
-            problems.append(Problem(where, f"{name}: link {c!r} is the child of two joints"))
-            continue
-        joints[jn] = j
-        parent_joint[c] = j
+    if text is None:
+        text = read_urdf(path, name, problems)
+        if text is None:
+            return None
+    root = parse_robot(text, name, problems)
+    if root is None:
+        return None
+    tree = read_tree(root, name, problems)
     if len(problems) > before:
         return None
 
     base, tip = robot["base_link"], robot["tip_link"]
-    known = ", ".join(sorted(links))
-    for key, ln in (("base_link", base), ("tip_link", tip)):
-        if ln not in links:
-            problems.append(Problem(f"robot.{key}", f"no link {ln!r} in {name} (links: {known})"))
+    _check_ends(tree, base, tip, name, problems)
     if len(problems) > before:
         return None
-    # The chain: up from the tip to the base.
-    chain: list[_Joint] = []
+    chain = _chain(tree, base, tip, name, problems)
+    if chain is None:
+        return None
+    _check_fixed_base(tree, base, problems)
+    moving = [j for j in chain if j.type != "fixed"]
+    _check_sea_joints(moving, tree, joint_names, base, tip, name, problems)
+    _check_axes(moving, name, problems)
+    if len(problems) > before:
+        return None
+
+    carried = carriers(tree.links, tree.parent_joint, moving)
+    bodies = moved_bodies(tree.links, carried, moving, name, problems)
+    if bodies is None:
+        return None
+    segs = segments(moving, carried, tip, name, problems)
+    if segs is None:
+        return None
+    return UrdfRobot(
+        path=str(path),
+        text=text,
+        base_link=base,
+        tip_link=tip,
+        joints=tuple(j.name for j in moving),
+        child_links=tuple(j.child for j in moving),
+        axes=tuple(unit(j.axis) for j in moving),
+        segments=segs,
+        bodies=bodies,
+        owner=tuple(sorted((ln, carried[ln][0]) for ln in tree.links)),
+        gravity=robot["gravity"],
+    )
+
+
+def _check_ends(tree: Tree, base: str, tip: str, name: str, problems: list[Problem]) -> None:
+    """``base_link`` and ``tip_link`` are links of the file."""
+    known = ", ".join(sorted(tree.links))
+    for key, ln in (("base_link", base), ("tip_link", tip)):
+        if ln not in tree.links:
+            problems.append(Problem(f"robot.{key}", f"no link {ln!r} in {name} (links: {known})"))
+
+
+def _chain(
+    tree: Tree, base: str, tip: str, name: str, problems: list[Problem]
+) -> list[Joint] | None:
+    """The joints from ``base`` to ``tip``, base first (up from the tip, parent joint by parent
+    joint); None (with a problem) if the tip does not hang below the base."""
+    chain: list[Joint] = []
     at = tip
     seen: set[str] = set()
     while at != base:
-        if at in seen or at not in parent_joint:
+        if at in seen or at not in tree.parent_joint:
             problems.append(
                 Problem(
                     "robot.tip_link",
@@ -227,13 +206,17 @@ def load_urdf_robot(
             )
             return None
         seen.add(at)
-        chain.append(parent_joint[at])
-        at = parent_joint[at].parent
+        chain.append(tree.parent_joint[at])
+        at = tree.parent_joint[at].parent
     chain.reverse()
-    # Above the base: fixed joints only (the base is the world).
+    return chain
+
+
+def _check_fixed_base(tree: Tree, base: str, problems: list[Problem]) -> None:
+    """Above the base: fixed joints only (the base is the world)."""
     at = base
-    while at in parent_joint:
-        j = parent_joint[at]
+    while at in tree.parent_joint:
+        j = tree.parent_joint[at]
         if j.type != "fixed":
             problems.append(
                 Problem(
@@ -245,17 +228,31 @@ def load_urdf_robot(
         at = j.parent
         if at == base:
             break
-    moving = [j for j in chain if j.type != "fixed"]
+
+
+def _check_sea_joints(
+    moving: list[Joint],
+    tree: Tree,
+    joint_names: list[str],
+    base: str,
+    tip: str,
+    name: str,
+    problems: list[Problem],
+) -> None:
+    """The spec's joints are the chain's revolute joints, in order from the base (one SEA
+    each); a moving joint of another type on the chain is refused."""
+    start = len(problems)
     revolute = [j.name for j in moving if j.type in REVOLUTE_TYPES]
     for j in moving:
         if j.type not in REVOLUTE_TYPES and j.name not in joint_names:
             problems.append(
                 Problem(
-                    where,
+                    URDF_FIELD,
                     f"{name}: joint {j.name!r} on the chain is {j.type}: only revolute joints "
                     "(each with an SEA) and fixed joints are supported",
                 )
             )
+    joints = tree.joints
     for i, jn in enumerate(joint_names):
         jp = f"joints[{i}].name"
         if jn in joints and joints[jn].type not in REVOLUTE_TYPES:
@@ -284,7 +281,7 @@ def load_urdf_robot(
                 )
             )
     if len(revolute) != len(joint_names) and not any(
-        p.path.startswith("joints[") for p in problems[before:]
+        p.path.startswith("joints[") for p in problems[start:]
     ):
         problems.append(
             Problem(
@@ -294,123 +291,11 @@ def load_urdf_robot(
                 f"{len(joint_names)}: one SEA per joint",
             )
         )
+
+
+def _check_axes(moving: list[Joint], name: str, problems: list[Problem]) -> None:
+    """Every moving joint has a non-zero axis."""
     for j in moving:
         norm = math.sqrt(sum(c * c for c in j.axis))
         if not norm > 1e-9:
-            problems.append(Problem(where, f"{name}: joint {j.name!r} has a zero axis"))
-    if len(problems) > before:
-        return None
-
-    # Which moving joint carries each link (-1: fixed to the world), and its pose in that frame.
-    index = {j.name: i for i, j in enumerate(moving)}
-    carried: dict[str, tuple[int, Pose]] = {}
-
-    def carrier(ln: str) -> tuple[int, Pose]:
-        if ln in carried:
-            return carried[ln]
-        j = parent_joint.get(ln)
-        if j is None:
-            out = (-1, (IDENTITY, (0.0, 0.0, 0.0)))
-        elif j.name in index:
-            out = (index[j.name], (IDENTITY, (0.0, 0.0, 0.0)))
-        else:
-            k, pose = carrier(j.parent)
-            out = (k, compose(pose, j.origin))
-        carried[ln] = out
-        return out
-
-    masses = [0.0] * len(moving)
-    moments = [[0.0, 0.0, 0.0] for _ in moving]
-    single: list[list[Vec3]] = [[] for _ in moving]  # a lone body's centre, kept exact
-    for ln, el in links.items():
-        k, pose = carrier(ln)
-        inertial = el.find("inertial")
-        if inertial is None:
-            continue
-        mass_el = inertial.find("mass")
-        try:
-            m = float(mass_el.get("value", "nan")) if mass_el is not None else math.nan
-            com_local = parse_origin(inertial.find("origin"))[1]
-            inertia_el = inertial.find("inertia")
-            diag = [
-                float(inertia_el.get(key, "nan")) if inertia_el is not None else 0.0
-                for key in ("ixx", "iyy", "izz")
-            ]
-        except ValueError as err:
-            problems.append(Problem(where, f"{name}: link {ln!r}: {err}"))
-            continue
-        if k < 0:
-            continue
-        if not math.isfinite(m) or m <= 0.0:
-            given = mass_el.get("value") if mass_el is not None else "none"
-            problems.append(
-                Problem(
-                    where,
-                    f"{name}: link {ln!r} (moved by joint {moving[k].name!r}): mass must be "
-                    f"finite and > 0, got {given}",
-                )
-            )
-            continue
-        if not all(math.isfinite(d) and d >= 0.0 for d in diag):
-            problems.append(
-                Problem(
-                    where,
-                    f"{name}: link {ln!r}: inertia ixx, iyy, izz must be finite and >= 0, got "
-                    f"{diag}",
-                )
-            )
-            continue
-        cw = rotate(pose[0], com_local)
-        cw = (cw[0] + pose[1][0], cw[1] + pose[1][1], cw[2] + pose[1][2])
-        masses[k] += m
-        single[k].append(cw)
-        for a in range(3):
-            moments[k][a] += m * cw[a]
-    for k, j in enumerate(moving):
-        if masses[k] <= 0.0 and not any(p.path == where for p in problems[before:]):
-            problems.append(
-                Problem(
-                    where,
-                    f"{name}: nothing moved by joint {j.name!r} has mass (link {j.child!r}): its "
-                    "inertia would be zero",
-                )
-            )
-    if len(problems) > before:
-        return None
-
-    segments: list[Vec3] = []
-    for k in range(len(moving)):
-        end = moving[k + 1].parent if k + 1 < len(moving) else tip
-        kk, pose = carrier(end)
-        if k + 1 < len(moving):
-            pose = compose(pose, moving[k + 1].origin)
-        assert kk == k
-        segments.append(pose[1])
-    for k, s in enumerate(segments):
-        if not math.sqrt(sum(c * c for c in s)) > 0.0:
-            nxt = moving[k + 1].name if k + 1 < len(moving) else f"tip_link {tip!r}"
-            problems.append(
-                Problem(
-                    where,
-                    f"{name}: joint {moving[k].name!r} and {nxt} are at the same point: the link "
-                    "has no length to measure payload positions along",
-                )
-            )
-    if len(problems) > before:
-        return None
-    return UrdfRobot(
-        path=str(path),
-        text=text,
-        base_link=base,
-        tip_link=tip,
-        joints=tuple(j.name for j in moving),
-        child_links=tuple(j.child for j in moving),
-        axes=tuple(unit(j.axis) for j in moving),
-        segments=tuple(segments),
-        bodies=tuple(
-            LinkBody(m, one[0] if len(one) == 1 else (mo[0] / m, mo[1] / m, mo[2] / m))
-            for m, mo, one in zip(masses, moments, single, strict=True)
-        ),
-        owner=tuple(sorted((ln, carrier(ln)[0]) for ln in links)),
-        gravity=robot["gravity"],
-    )
+            problems.append(Problem(URDF_FIELD, f"{name}: joint {j.name!r} has a zero axis"))

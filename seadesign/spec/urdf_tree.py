@@ -1,0 +1,122 @@
+"""A URDF file read as a tree: its named links and the joints between them (type, parent and
+child link, origin pose, axis). Every problem of the file is reported at ``robot.urdf``, the
+spec field that names it; which chain of the tree the SEAs drive is ``seadesign.spec.urdf``'s."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+from seadesign.errors import Problem, SpecError
+from seadesign.spec.loading import read_text
+from seadesign.spec.urdf_frames import Pose, Vec3, parse_origin, parse_vec3
+
+#: The spec field that names the URDF file: where the file's own problems are reported.
+URDF_FIELD = "robot.urdf"
+
+
+@dataclass(frozen=True)
+class Joint:
+    """A ``<joint>``: its pose in the parent link's frame is ``origin``; ``axis`` (as written,
+    not normalised) is in the child link's frame."""
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    origin: Pose
+    axis: Vec3
+
+
+@dataclass(frozen=True)
+class Tree:
+    """The file's ``<link>`` elements by name, its joints by name, and for each link the joint
+    it is the child of (the root link has none)."""
+
+    links: dict[str, ET.Element]
+    joints: dict[str, Joint]
+    parent_joint: dict[str, Joint]
+
+
+def read_urdf(path: Path, name: str, problems: list[Problem]) -> str | None:
+    """The text of the URDF at ``path`` (``name`` as the spec gives it); None (with a problem)
+    if it cannot be read."""
+    try:
+        return read_text(path)
+    except SpecError as err:
+        problems.append(Problem(URDF_FIELD, f"{name} ({path}): {err.problems[0].message}"))
+        return None
+
+
+def parse_robot(text: str, name: str, problems: list[Problem]) -> ET.Element | None:
+    """The ``<robot>`` root element of the XML ``text``; None (with a problem) if the text is
+    not XML or its root is another element."""
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as err:
+        line, col = err.position
+        problems.append(
+            Problem(URDF_FIELD, f"{name}: not valid XML at line {line}, column {col + 1}")
+        )
+        return None
+    if root.tag != "robot":
+        problems.append(
+            Problem(URDF_FIELD, f"{name}: the root element is <{root.tag}>, expected <robot>")
+        )
+        return None
+    return root
+
+
+def read_tree(root: ET.Element, name: str, problems: list[Problem]) -> Tree:
+    """The links and joints of ``root``; every link without a name and every joint without
+    defined parent and child links, with bad numbers or with a child that already has a parent
+    joint is a problem (and left out)."""
+    links: dict[str, ET.Element] = {}
+    for el in root.findall("link"):
+        ln = el.get("name")
+        if not ln:
+            problems.append(Problem(URDF_FIELD, f"{name}: a <link> without a name"))
+            continue
+        links[ln] = el
+    joints: dict[str, Joint] = {}
+    parent_joint: dict[str, Joint] = {}
+    for el in root.findall("joint"):
+        j = _joint(el, links, name, problems)
+        if j is None:
+            continue
+        if j.child in parent_joint:
+            problems.append(
+                Problem(URDF_FIELD, f"{name}: link {j.child!r} is the child of two joints")
+            )
+            continue
+        joints[j.name] = j
+        parent_joint[j.child] = j
+    return Tree(links, joints, parent_joint)
+
+
+def _joint(
+    el: ET.Element, links: dict[str, ET.Element], name: str, problems: list[Problem]
+) -> Joint | None:
+    """One ``<joint>`` element; None (with a problem) if its parent or child link is missing
+    or its origin or axis has bad numbers."""
+    jn = el.get("name") or "?"
+    parent, child = el.find("parent"), el.find("child")
+    p = parent.get("link") if parent is not None else None
+    c = child.get("link") if child is not None else None
+    if not p or not c or p not in links or c not in links:
+        problems.append(
+            Problem(
+                URDF_FIELD,
+                f"{name}: joint {jn!r} needs a parent and a child link defined in the file",
+            )
+        )
+        return None
+    try:
+        origin = parse_origin(el.find("origin"))
+        axis_el = el.find("axis")
+        axis = parse_vec3(axis_el.get("xyz") if axis_el is not None else None, (1.0, 0.0, 0.0))
+    except ValueError as err:
+        problems.append(Problem(URDF_FIELD, f"{name}: joint {jn!r}: {err}"))
+        return None
+    return Joint(jn, el.get("type", ""), p, c, origin, axis)
