@@ -29,10 +29,10 @@ from seadesign.spec.spec import (
     Mode,
     Spec,
     canonical_json,
-    json_schema,
     load_spec,
     validate_spec,
 )
+from seadesign.spec.spec_format import json_schema
 
 BENCH = Path(__file__).resolve().parents[1] / "specs" / "bench_sea.yaml"
 J0: tuple[str | int, ...] = ("joints", 0)
