@@ -24,8 +24,9 @@ from typing import Any
 from seadesign.errors import Problem, SpecError
 from seadesign.spec.implementation import Implementation, check_implementation, resolve
 from seadesign.spec.loading import parse_yaml, read_text
-from seadesign.spec.scenarios import Scenario, check_simulation, scenario
+from seadesign.spec.scenarios import Scenario, scenario
 from seadesign.spec.schema import INVALID, Number, check_unique, join
+from seadesign.spec.simulation_checks import check_simulation
 from seadesign.spec.spec_format import JOINT_FORMAT, SPEC_FORMAT
 from seadesign.spec.urdf import UrdfRobot, load_urdf_robot
 
