@@ -33,7 +33,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from seadesign.spec.schema import Boolean, Choice, Identifier, Number, Record, Seq
+from seadesign.spec.identifiers import Identifier
+from seadesign.spec.schema import Boolean, Choice, Number, Record, Seq
 
 UNCERTAIN_KEYS = (
     "motor_inertia",

@@ -6,10 +6,11 @@ from __future__ import annotations
 
 from typing import Any
 
+from seadesign.spec.identifiers import Identifier
 from seadesign.spec.implementation import IMPLEMENTATION_FORMAT, JOINT_IMPLEMENTATION_FORMAT
 from seadesign.spec.robot import ROBOT_FORMAT
 from seadesign.spec.scenarios import ACTUAL_FORMAT, SCENARIO_FORMAT
-from seadesign.spec.schema import Choice, Const, Either, Identifier, Number, Record, Seq, Text
+from seadesign.spec.schema import Choice, Const, Either, Number, Record, Seq, Text
 
 SPEC_FORMAT_VERSION = 1
 
