@@ -25,7 +25,7 @@ from seadesign.plants import (
     Link,
     PayloadSlot,
 )
-from seadesign.plants.symbolic import _bodies
+from seadesign.plants.link_side import _bodies
 
 #: Energy of the undamped, unforced arm over 2 s (4000 periods of 4 RK4 substeps): RK4 loses
 #: ~(h w)^6 / 72 of an undamped mode's energy per step; the fastest mode here is ~630 rad/s, so

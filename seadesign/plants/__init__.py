@@ -4,9 +4,9 @@
 elastic actuator at every joint, optional friction, gearbox hysteresis, a ball to push against
 and payload masses attachable at run time. Its parameters are the frozen dataclasses of
 ``seadesign.plants.parameters``; its equations are derived once with CasADi in
-``seadesign.plants.symbolic``, its period compiled to C (``compiled``), read from a URDF
-(``urdf_dynamics``), or in MuJoCo (``mujoco_model``, ``mujoco_plant``, ``mujoco_friction``),
-chosen by ``engines``.
+``seadesign.plants.symbolic`` (the link side's in ``link_side``), its period compiled to C
+(``compiled``), read from a URDF (``urdf_dynamics``), or in MuJoCo (``mujoco_model``,
+``mujoco_plant``, ``mujoco_friction``), chosen by ``engines``.
 
 May import: ``seadesign.spec`` and the shared top-level modules.
 """

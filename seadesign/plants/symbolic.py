@@ -12,9 +12,10 @@ over the bodies b (link centres of mass and payloads) and ``V = g sum_b m_b y_b`
 
     M qm'' + C qm' + g(qm) = tau_s - bm qm' - f_link(qm') + J_tip^T F,
 
-which ``_chain`` evaluates by O(n) recursions (see there; ``tests/test_plants.py`` holds the
-literal derivation by automatic differentiation of T and V, kept to check it). M is positive
-definite and solved by an unrolled Cholesky factorisation. Motor side, spring and gearbox:
+which ``seadesign.plants.link_side.chain`` evaluates by O(n) recursions (see there;
+``tests/test_plants.py`` holds the literal derivation by automatic differentiation of T and V,
+kept to check it). M is positive definite and solved by an unrolled Cholesky factorisation.
+Motor side, spring and gearbox:
 
     J qJ'' = u - tau_s - bJ qJ' - f_motor(qJ') - tau_h,   tau_s = k (qJ - qm),
     tau_h' = sigma (qJ' - |qJ'| tau_h / tau_h_max)                           (Dahl; 0 if none).
@@ -50,14 +51,13 @@ from typing import Any
 
 import casadi as ca
 
-from seadesign.plants import urdf_dynamics
+from seadesign.plants import link_side
+from seadesign.plants.link_side import Pose, Vec
 from seadesign.plants.parameters import ArmParameters, Friction
 
 #: Smallest tip-to-centre distance used to form the contact normal, m. Only reached with the tip
 #: at the ball's centre (a penetration of R + r, physically meaningless); it keeps n finite.
 NORMAL_MIN_DISTANCE = 1e-12
-
-Vec = tuple[ca.SX, ca.SX]
 
 
 @dataclass(frozen=True)
@@ -74,7 +74,7 @@ class ArmSymbolic:
     * ``linearisation(q) -> A`` (5n, 5n): d x'/d x of the contact-free ODE at its static
       equilibrium at ``q`` (no payload, zero velocities, spring deflection holding gravity);
     * ``coriolis(q, v, w) -> C(q, v) v`` (n): the Coriolis and centrifugal torques, ``h - g``
-      of ``_chain`` at velocity ``v``;
+      of ``link_side.chain`` at velocity ``v``;
     * ``gravity_stiffness(q, w) -> dg/dq`` (n, n): symmetric, the stiffness gravity adds to the
       linearised link side (``M dq'' + G dq = ...``; negative definite directions destabilise).
     """
@@ -122,181 +122,16 @@ def cholesky_solve(M: ca.SX, b: ca.SX) -> ca.SX:
     return ca.vertcat(*z)
 
 
-@dataclass(frozen=True)
-class _Body:
-    """A point mass with rotational inertia ``inertia`` about itself, fixed on link ``link`` at
-    ``distance`` from its joint; ``mass`` is a number (link) or a symbol (payload). Numbers stay
-    Python floats so that sums of constants fold before they reach the expression graph."""
-
-    mass: ca.SX | float
-    link: int
-    distance: float
-    inertia: float
-
-
-def _bodies(p: ArmParameters, w: ca.SX) -> list[_Body]:
-    out: list[_Body] = [_Body(lk.mass, i, lk.com, lk.inertia) for i, lk in enumerate(p.links)]
-    out += [_Body(w[s], sl.link, sl.distance, 0.0) for s, sl in enumerate(p.payload_slots)]
-    return out
-
-
-def _cross(a: Vec, b: Vec) -> ca.SX:
-    """Planar cross product ``a_x b_y - a_y b_x``."""
-    return a[0] * b[1] - a[1] * b[0]
-
-
-@dataclass(frozen=True)
-class _Pose:
-    """Directions ``e_i``, absolute rates ``theta_i'``, joint points ``o_0..o_n`` (base to
-    tip) and the tip velocity, at ``(q, v)``."""
-
-    directions: list[Vec]
-    rates: list[ca.SX]
-    points: list[Vec]
-    tip_velocity: Vec
-    q: ca.SX | None = None  # URDF arms: the coordinates (their kinematics are adam's)
-    v: ca.SX | None = None
-
-
-def _pose(p: ArmParameters, q: ca.SX, v: ca.SX) -> _Pose:
-    if p.urdf is not None:
-        corners, rate, tip_velocity = urdf_dynamics.pose(p, q, v)
-        return _Pose([], [rate], corners, tip_velocity, q, v)
-    zero = ca.SX(0.0)
-    theta, rates = [q[0]], [v[0]]
-    for i in range(1, p.n_joints):
-        theta.append(theta[-1] + q[i])
-        rates.append(rates[-1] + v[i])
-    e = [(ca.cos(t), ca.sin(t)) for t in theta]
-    points: list[Vec] = [(zero, zero)]
-    vel: Vec = (zero, zero)
-    for i, link in enumerate(p.links):
-        (c, s), o = e[i], points[-1]
-        points.append((o[0] + link.length * c, o[1] + link.length * s))
-        r = rates[i] * link.length
-        vel = (vel[0] - r * s, vel[1] + r * c)
-    return _Pose(e, rates, points, vel)
-
-
-def _chain(
-    p: ArmParameters,
-    pose: _Pose,
-    w: ca.SX,
-    tip_force: Vec,
-    tip_moment: ca.SX | None = None,
-) -> tuple[ca.SX, ca.SX]:
-    """``(M, h)`` with ``M q'' + h = tau``: Lagrange's equations of the chain by O(n) recursions.
-
-    ``tip_moment`` (optional) is a moment on the last link (absolute, about any point): it
-    enters every joint's ``h_i`` as ``-tip_moment``.
-
-    For point masses ``m_b`` at ``p_b`` and link rotations ``theta_i`` (a scalar in the plane,
-    so there is no gyroscopic term), Lagrange's equations with the T and V of the module docstring
-    are ``M q'' + h = tau`` with
-
-        M = sum_b m_b Jv_b^T Jv_b + sum_i I_i Jw_i^T Jw_i,
-        h = C q' + g - J_tip^T F_tip = sum_b Jv_b^T f_b - J_tip^T F_tip,
-        f_b = m_b (a_b + g e_y),
-
-    where ``a_b = Jv_b' q'`` is the velocity-product acceleration, for a planar chain ``a_b =
-    -sum_{j < i} theta_j'^2 l_j e_j - theta_i'^2 d_b e_i``, and column j of ``Jv_b`` is
-    ``perp(p_b - o_j)``, so ``Jv_bj . f = (p_b - o_j) x f``. Backward over the links, with the
-    force ``F_i`` acting beyond joint i (``F_n = -F_tip`` at the tip) and, about joint i, the
-    mass ``S_i``, first moment ``R_i = sum m_b (p_b - o_i)`` and inertia ``Q_i = sum m_b |p_b -
-    o_i|^2 + sum_{j >= i} I_j`` of everything beyond it:
-
-        h_i = h_{i+1} + e_i x (l_i F_{i+1} + sum_{b on i} d_b f_b),  F_i = F_{i+1} + sum f_b,
-        Q_i = Q_{i+1} + 2 l_i e_i . R_{i+1} + l_i^2 S_{i+1} + sum_{b on i} (m_b d_b^2 + I_b),
-        R_i = R_{i+1} + (S_{i+1} l_i + sum_{b on i} m_b d_b) e_i,   S_i = S_{i+1} + sum m_b,
-        M_ii = Q_i,   M_ji = M_ij = Q_i + (o_i - o_j) . R_i   (j < i).
-
-    A URDF arm's ``(M, h)`` are adam-robotics' (``urdf_dynamics.chain``).
-    """
-    if p.urdf is not None:
-        assert pose.q is not None and pose.v is not None
-        return urdf_dynamics.chain(p, pose.q, pose.v, w, tip_force, tip_moment)
-    n = p.n_joints
-    e, rates = pose.directions, pose.rates
-    bodies = _bodies(p, w)
-    on_link = [[b for b in bodies if b.link == i] for i in range(n)]
-    zero = ca.SX(0.0)
-
-    # Forward: velocity-product accelerations of the joints, and the bodies' forces f_b.
-    ao: Vec = (zero, zero)
-    forces: list[list[Vec]] = []
-    for i, link in enumerate(p.links):
-        w2 = rates[i] ** 2
-        fs = []
-        for b in on_link[i]:
-            c = w2 * b.distance
-            fs.append((b.mass * (ao[0] - c * e[i][0]), b.mass * (ao[1] - c * e[i][1] + p.gravity)))
-        forces.append(fs)
-        c = w2 * link.length
-        ao = (ao[0] - c * e[i][0], ao[1] - c * e[i][1])
-
-    # Backward: bias torques and the composite-inertia terms.
-    F: Vec = (-tip_force[0], -tip_force[1])
-    h: list[ca.SX] = [zero] * n
-    Q: list[ca.SX] = [zero] * n
-    R: list[Vec] = [(zero, zero)] * n
-    h_next, Q_next, R_next = zero, zero, (zero, zero)
-    if tip_moment is not None:
-        h_next = -tip_moment
-    S: ca.SX | float = 0.0
-    for i in reversed(range(n)):
-        link, ei = p.links[i], e[i]
-        lever = (link.length * F[0], link.length * F[1])
-        for b, f in zip(on_link[i], forces[i], strict=True):
-            lever = (lever[0] + b.distance * f[0], lever[1] + b.distance * f[1])
-            F = (F[0] + f[0], F[1] + f[1])
-        h[i] = h_next + _cross(ei, lever)
-        own_inertia = sum((b.mass * b.distance**2 + b.inertia for b in on_link[i]), 0.0)
-        Q[i] = (
-            Q_next
-            + 2.0 * link.length * (ei[0] * R_next[0] + ei[1] * R_next[1])
-            + (link.length**2 * S + own_inertia)
-        )
-        coeff = S * link.length + sum((b.mass * b.distance for b in on_link[i]), 0.0)
-        R[i] = (R_next[0] + coeff * ei[0], R_next[1] + coeff * ei[1])
-        S = S + sum((b.mass for b in on_link[i]), 0.0)
-        h_next, Q_next, R_next = h[i], Q[i], R[i]
-
-    M = ca.SX.zeros(n, n)
-    for i in range(n):
-        M[i, i] = Q[i]
-        d: Vec = (zero, zero)  # o_i - o_j, grown for j = i-1 down to 0
-        for j in reversed(range(i)):
-            lj = p.links[j].length
-            d = (d[0] + lj * e[j][0], d[1] + lj * e[j][1])
-            M[j, i] = Q[i] + d[0] * R[i][0] + d[1] * R[i][1]
-            M[i, j] = M[j, i]
-    return M, ca.vertcat(*h)
-
-
-def _potential(p: ArmParameters, pose: _Pose, w: ca.SX) -> ca.SX:
-    """Gravity potential ``g sum_b m_b y_b`` (zero at the base height)."""
-    if p.urdf is not None:
-        assert pose.q is not None
-        return urdf_dynamics.potential(p, pose.q, w)
-    return p.gravity * sum(
-        (
-            b.mass * (pose.points[b.link][1] + b.distance * pose.directions[b.link][1])
-            for b in _bodies(p, w)
-        ),
-        ca.SX(0.0),
-    )
-
-
 @lru_cache(maxsize=16)
 def gravity_stiffness(p: ArmParameters) -> ca.Function:
     """``(q, w) -> dg/dq``, the Hessian of the potential, alone: what the energy certificate
     evaluates on a grid, without deriving the arm's other Functions (``build_arm``)."""
     q, w = ca.SX.sym("q", p.n_joints), ca.SX.sym("w", p.n_payloads)
-    V = _potential(p, _pose(p, q, ca.SX.zeros(p.n_joints)), w)
+    V = link_side.potential(p, link_side.pose(p, q, ca.SX.zeros(p.n_joints)), w)
     return ca.Function("arm_G", [q, w], [ca.hessian(V, q)[0]], ["q", "w"], ["G"])
 
 
-def _contact_force(p: ArmParameters, pose: _Pose) -> tuple[Vec, ca.SX | None]:
+def _contact_force(p: ArmParameters, pose: Pose) -> tuple[Vec, ca.SX | None]:
     """Force of the ball on the tip (Kelvin-Voigt along the outward normal, pushing only, plus
     regularised Coulomb friction along the tangent) and the friction's moment on the last link
     about the tip's centre (None without friction or without a tip radius)."""
@@ -334,7 +169,7 @@ class _Dynamics:
     motor_acc: ca.SX
     link_acc: ca.SX
     tau_s: ca.SX
-    pose: _Pose
+    pose: Pose
     M: ca.SX
     force: Vec
 
@@ -342,10 +177,10 @@ class _Dynamics:
 def _dynamics(p: ArmParameters, x: ca.SX, u: ca.SX, w: ca.SX, contact: bool) -> _Dynamics:
     n = p.n_joints
     qJ, vJ, qm, vm, th = _split(x, n)
-    pose = _pose(p, qm, vm)
+    pose = link_side.pose(p, qm, vm)
     zero = ca.SX(0.0)
     force, moment = _contact_force(p, pose) if contact else ((zero, zero), None)
-    M, h = _chain(p, pose, w, force, moment)
+    M, h = link_side.chain(p, pose, w, force, moment)
     tau_s = [a.stiffness * (qJ[i] - qm[i]) for i, a in enumerate(p.actuators)]
     aJ, rhs, th_rate = [], [], []
     for i, a in enumerate(p.actuators):
@@ -395,7 +230,7 @@ def build_arm(p: ArmParameters) -> ArmSymbolic:
     energy = (
         0.5 * sum(a.motor_inertia * vJ[i] ** 2 for i, a in enumerate(p.actuators))
         + 0.5 * ca.dot(vm, dyn.M @ vm)
-        + _potential(p, dyn.pose, w)
+        + link_side.potential(p, dyn.pose, w)
         + 0.5 * sum(a.stiffness * spring[i] ** 2 for i, a in enumerate(p.actuators))
     )
     ode = fn("arm_ode", [x, u, w], [dyn.xdot], xw, ["xdot"])
@@ -416,11 +251,11 @@ def build_arm(p: ArmParameters) -> ArmSymbolic:
         ["motor_acc", "link_acc", "tau_s", "points", "tip_velocity", "force", "energy", "tau_h"],
     )
 
-    pose = _pose(p, q, zeros)
+    pose = link_side.pose(p, q, zeros)
     no_force = (ca.SX(0.0), ca.SX(0.0))
-    M, g = _chain(p, pose, w, no_force)
+    M, g = link_side.chain(p, pose, w, no_force)
     rest_force, rest_moment = _contact_force(p, pose)  # at rest: no friction (v_s = 0)
-    _, load = _chain(p, pose, w, rest_force, rest_moment)
+    _, load = link_side.chain(p, pose, w, rest_force, rest_moment)
     tip = ca.vertcat(*pose.points[-1])
     mass_matrix = fn("arm_M", [q, w], [M], ["q", "w"], ["M"])
     gravity = fn("arm_g", [q, w], [g], ["q", "w"], ["g"])
@@ -440,7 +275,7 @@ def build_arm(p: ArmParameters) -> ArmSymbolic:
     A = ca.substitute(ca.jacobian(free, x), ca.vertcat(x, u), ca.vertcat(rest, g0))
     linearisation = fn("arm_linearisation", [q], [A], ["q"], ["A"])
     v = ca.SX.sym("v", n)
-    _, bias = _chain(p, _pose(p, q, v), w, no_force)
+    _, bias = link_side.chain(p, link_side.pose(p, q, v), w, no_force)
     coriolis = fn("arm_c", [q, v, w], [bias - g], ["q", "v", "w"], ["c"])
     G = ca.jacobian(g, q)
     gravity_stiffness = fn("arm_G", [q, w], [G], ["q", "w"], ["G"])
@@ -462,9 +297,10 @@ def build_arm(p: ArmParameters) -> ArmSymbolic:
 def inverse_dynamics_jets(p: ArmParameters) -> ca.Function:
     """``(r, w) -> (tau, tau', tau'', g(q_r), dg/dw(q_r))`` of the link side along a reference
     jet: ``r`` holds, per joint, ``[q, q', q'', q''', q'''']`` (joint-major, 5n), ``tau = M(q)
-    q'' + C(q, q') q' + g(q)`` (``_chain``, no contact) and its first two time derivatives, exact
-    (the jet as a Taylor polynomial in ``s``, differentiated at ``s = 0``), with payload masses
-    ``w``. What an arm-level controller's feedforward needs (``seadesign.design.arm.law``)."""
+    q'' + C(q, q') q' + g(q)`` (``link_side.chain``, no contact) and its first two time
+    derivatives, exact (the jet as a Taylor polynomial in ``s``, differentiated at ``s = 0``),
+    with payload masses ``w``. What an arm-level controller's feedforward needs
+    (``seadesign.design.arm.law``)."""
     n, P = p.n_joints, p.n_payloads
     r, w, s = ca.SX.sym("r", 5 * n), ca.SX.sym("w", P), ca.SX.sym("s")
     jet = ca.reshape(r, 5, n).T  # n x 5
@@ -472,11 +308,11 @@ def inverse_dynamics_jets(p: ArmParameters) -> ca.Function:
     v = ca.jacobian(q, s)
     a = ca.jacobian(v, s)
     no_force = (ca.SX(0.0), ca.SX(0.0))
-    M, h = _chain(p, _pose(p, q, v), w, no_force)
+    M, h = link_side.chain(p, link_side.pose(p, q, v), w, no_force)
     tau = M @ a + h
     d1 = ca.jacobian(tau, s)
     d2 = ca.jacobian(d1, s)
-    _, g = _chain(p, _pose(p, q, ca.SX.zeros(n)), w, no_force)
+    _, g = link_side.chain(p, link_side.pose(p, q, ca.SX.zeros(n)), w, no_force)
     outs = [ca.substitute(e, s, 0.0) for e in (tau, d1, d2, g, ca.jacobian(g, w))]
     return ca.Function(
         "arm_inverse_dynamics_jets",
