@@ -45,9 +45,10 @@ friction, no hysteresis, no ball) cost no operations in the simulation's hot pat
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any
+from typing import Any, NamedTuple
 
 import casadi as ca
 
@@ -208,22 +209,27 @@ def _matrix(points: list[Vec]) -> ca.SX:
     return ca.vertcat(*[ca.horzcat(x, y) for x, y in points])
 
 
-@lru_cache(maxsize=16)
-def build_arm(p: ArmParameters) -> ArmSymbolic:
-    """Derive and compile the Functions of ``p`` (cached per parameter set)."""
-    n, P = p.n_joints, p.n_payloads
-    x, u, w = ca.SX.sym("x", 5 * n), ca.SX.sym("u", n), ca.SX.sym("w", P)
-    q = ca.SX.sym("q", n)
-    zeros = ca.SX.zeros(n)
-    xw = ["x", "u", "w"]
-    # adam's graphs repeat subexpressions (each frame's kinematics is built anew): merged.
+def _maker(p: ArmParameters) -> Callable[..., Any]:
+    """``ca.Function`` with the options of ``p``'s Functions: adam's graphs repeat
+    subexpressions (each frame's kinematics is built anew), merged for a URDF arm."""
     opts = {"cse": True} if p.urdf is not None else {}
 
     make: Any = ca.Function
 
     def fn(*args: object) -> Any:
+        """``ca.Function(*args, opts)``."""
         return make(*args, opts)
 
+    return fn
+
+
+def _state_functions(
+    p: ArmParameters, fn: Callable[..., Any], x: ca.SX, u: ca.SX, w: ca.SX
+) -> tuple[ca.Function, ca.Function]:
+    """``ode`` and ``outputs`` of ``ArmSymbolic``, with contact; the energy is ``1/2 sum J
+    qJ'^2 + 1/2 qm'^T M qm' + V + 1/2 sum k (qJ - qm)^2``."""
+    n = p.n_joints
+    xw = ["x", "u", "w"]
     dyn = _dynamics(p, x, u, w, contact=True)
     _, vJ, qm, vm, th = _split(x, n)
     spring = x[0:n] - qm
@@ -250,34 +256,71 @@ def build_arm(p: ArmParameters) -> ArmSymbolic:
         xw,
         ["motor_acc", "link_acc", "tau_s", "points", "tip_velocity", "force", "energy", "tau_h"],
     )
+    return ode, outputs
 
+
+class _AtRest(NamedTuple):
+    """The link side at ``q`` at rest: its pose, ``M(q)``, ``g(q)`` and the static load ``g(q)
+    - J_tip^T F(q, 0)`` (contact included; at rest the friction is zero, ``v_s = 0``)."""
+
+    pose: Pose
+    M: ca.SX
+    g: ca.SX
+    load: ca.SX
+
+
+def _at_rest(p: ArmParameters, q: ca.SX, w: ca.SX) -> _AtRest:
+    """The link side's terms at rest at ``q`` (payload masses ``w``)."""
+    zeros = ca.SX.zeros(p.n_joints)
     pose = link_side.pose(p, q, zeros)
     no_force = (ca.SX(0.0), ca.SX(0.0))
     M, g = link_side.chain(p, pose, w, no_force)
     rest_force, rest_moment = _contact_force(p, pose)  # at rest: no friction (v_s = 0)
     _, load = link_side.chain(p, pose, w, rest_force, rest_moment)
-    tip = ca.vertcat(*pose.points[-1])
-    mass_matrix = fn("arm_M", [q, w], [M], ["q", "w"], ["M"])
-    gravity = fn("arm_g", [q, w], [g], ["q", "w"], ["g"])
-    kinematics = fn(
-        "arm_kinematics",
-        [q],
-        [_matrix(pose.points), ca.jacobian(tip, q)],
-        ["q"],
-        ["points", "J_tip"],
-    )
-    static_load = fn("arm_static_load", [q, w], [load], ["q", "w"], ["tau"])
+    return _AtRest(pose, M, g, load)
 
+
+def _linearisation(p: ArmParameters, x: ca.SX, u: ca.SX, q: ca.SX, w: ca.SX, g: ca.SX) -> ca.SX:
+    """``A = d x'/d x`` of the contact-free ODE without payload at its static equilibrium at
+    ``q``: zero velocities, ``u = g0(q)`` and the springs deflected by ``g0 / k``."""
+    n, P = p.n_joints, p.n_payloads
+    zeros = ca.SX.zeros(n)
     free = _dynamics(p, x, u, ca.SX.zeros(P), contact=False).xdot
     g0 = ca.substitute(g, w, ca.SX.zeros(P))
     k = ca.DM([a.stiffness for a in p.actuators])
     rest = ca.vertcat(q + g0 / k, zeros, q, zeros, zeros)
-    A = ca.substitute(ca.jacobian(free, x), ca.vertcat(x, u), ca.vertcat(rest, g0))
+    return ca.substitute(ca.jacobian(free, x), ca.vertcat(x, u), ca.vertcat(rest, g0))
+
+
+@lru_cache(maxsize=16)
+def build_arm(p: ArmParameters) -> ArmSymbolic:
+    """Derive and compile the Functions of ``p`` (cached per parameter set)."""
+    n, P = p.n_joints, p.n_payloads
+    x, u, w = ca.SX.sym("x", 5 * n), ca.SX.sym("u", n), ca.SX.sym("w", P)
+    q = ca.SX.sym("q", n)
+    fn = _maker(p)
+    ode, outputs = _state_functions(p, fn, x, u, w)
+
+    rest = _at_rest(p, q, w)
+    tip = ca.vertcat(*rest.pose.points[-1])
+    mass_matrix = fn("arm_M", [q, w], [rest.M], ["q", "w"], ["M"])
+    gravity = fn("arm_g", [q, w], [rest.g], ["q", "w"], ["g"])
+    kinematics = fn(
+        "arm_kinematics",
+        [q],
+        [_matrix(rest.pose.points), ca.jacobian(tip, q)],
+        ["q"],
+        ["points", "J_tip"],
+    )
+    static_load = fn("arm_static_load", [q, w], [rest.load], ["q", "w"], ["tau"])
+
+    A = _linearisation(p, x, u, q, w, rest.g)
     linearisation = fn("arm_linearisation", [q], [A], ["q"], ["A"])
     v = ca.SX.sym("v", n)
+    no_force = (ca.SX(0.0), ca.SX(0.0))
     _, bias = link_side.chain(p, link_side.pose(p, q, v), w, no_force)
-    coriolis = fn("arm_c", [q, v, w], [bias - g], ["q", "v", "w"], ["c"])
-    G = ca.jacobian(g, q)
+    coriolis = fn("arm_c", [q, v, w], [bias - rest.g], ["q", "v", "w"], ["c"])
+    G = ca.jacobian(rest.g, q)
     gravity_stiffness = fn("arm_G", [q, w], [G], ["q", "w"], ["G"])
     return ArmSymbolic(
         n,
