@@ -150,6 +150,19 @@ def test_tip_not_below_base(tmp_path: Path) -> None:
     assert problem.startswith("robot.tip_link:") and "does not hang below" in problem
 
 
+def test_a_loop_of_links_is_refused(tmp_path: Path) -> None:
+    """Two links that are each other's parents, not attached to the robot: a problem of the
+    file, not a crash while walking up the tree."""
+    loop = """
+  <link name="ring_a"/><link name="ring_b"/>
+  <joint name="ab" type="fixed"><parent link="ring_a"/><child link="ring_b"/></joint>
+  <joint name="ba" type="fixed"><parent link="ring_b"/><child link="ring_a"/></joint>
+</robot>"""
+    problems = refused(tmp_path, spec_dict(), URDF.replace("</robot>", loop))
+    assert any("closes a loop of links" in p and "must form a tree" in p for p in problems)
+    assert all(p.startswith("robot.urdf:") for p in problems if "loop" in p)
+
+
 def test_joint_not_in_chain(tmp_path: Path) -> None:
     data = spec_dict()
     data["joints"][1]["name"] = "knee"

@@ -92,7 +92,35 @@ def read_tree(root: ET.Element, name: str, problems: list[Problem]) -> Tree:
             continue
         joints[j.name] = j
         parent_joint[j.child] = j
+    for j in _loop_closers(parent_joint):
+        problems.append(
+            Problem(
+                URDF_FIELD,
+                f"{name}: joint {j.name!r} closes a loop of links (its child {j.child!r} is "
+                "above its parent): a URDF's links must form a tree",
+            )
+        )
+        del joints[j.name], parent_joint[j.child]
     return Tree(links, joints, parent_joint)
+
+
+def _loop_closers(parent_joint: dict[str, Joint]) -> list[Joint]:
+    """One joint of every loop of links (following each link's parent joint up the tree comes
+    back to the link), so that the rest of the loader only ever walks up to a root."""
+    closers: list[Joint] = []
+    done: set[str] = set()
+    for start in parent_joint:
+        path: list[str] = []
+        link: str | None = start
+        while link is not None and link not in done and link not in path:
+            path.append(link)
+            j = parent_joint.get(link)
+            link = j.parent if j is not None else None
+        if link is not None and link in path:  # back at a link of this walk: a loop
+            closer = parent_joint[link]
+            closers.append(closer)
+        done.update(path)
+    return closers
 
 
 def _joint(
