@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -109,7 +109,137 @@ class CollocatedGains:
         )
 
 
-def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], ca.Function]:
+@dataclass(frozen=True)
+class CollocatedLaw:
+    """``collocated_law``'s CasADi definition: one step, its state's layout and its reset."""
+
+    step: ca.Function  # (s, y, r, first) -> (u, s_next, raw, shown)
+    slices: dict[str, slice]  # the parts of the state s (``collocated_law``)
+    reset: ca.Function  # y -> s
+
+
+def _state_layout(n: int, lag: int, lagged_error: bool) -> tuple[dict[str, slice], int]:
+    """The slices of the law's state ``s`` (``tI, z, u, yp, m, rf`` and, with the lag, ``ef``)
+    and its size."""
+    sizes = {"tI": n, "z": 3 * n, "u": n * (lag + 1), "yp": 4 * n, "m": 1, "rf": n}
+    if lagged_error:
+        sizes["ef"] = n
+    sl: dict[str, slice] = {}
+    o = 0
+    for key, size in sizes.items():
+        sl[key] = slice(o, o + size)
+        o += size
+    return sl, o
+
+
+class _Observers(NamedTuple):
+    """The matched observers' part of the law: their next state, their reset map ``Lx`` (one
+    3 x 4 block per joint) and the matched estimate ``dhat_m`` in torque units."""
+
+    z_next: ca.SX
+    z0: Array
+    dm: ca.SX
+
+
+def _matched_observers(
+    spec: Spec, s: ca.SX, y: ca.SX, first: ca.SX, sl: dict[str, slice], lag: int, J: ca.DM
+) -> _Observers:
+    """Per joint ``z+ = Phi z + G0 y_prev + G1 y + Gu u_applied`` (FOH, the first three
+    observer states: the matched channel), held on the first step; ``dhat_m = J (z - Lx y)_0``,
+    ``u_applied`` the torque that reached the motor over the last period."""
+    n = len(spec.joints)
+    T = spec.sample_time
+    parts, yp = [], s[sl["yp"]]
+    z0 = np.zeros((3 * n, 4 * n))
+    dm = ca.SX.zeros(n)
+    applied = s[sl["u"]][lag * n : (lag + 1) * n]  # the torque that reached the motor
+    for i, (j, md) in enumerate(zip(spec.joints, models_of(spec), strict=True)):
+        om = stacked(design_observer(j.observer.poles), md.A, md.b)
+        z0[3 * i : 3 * i + 3, 4 * i : 4 * i + 4] = om.Lx[:3]
+        Phi, G0, G1, Gu = foh_discretise(om.Az[:3, :3], om.Bzx[:3], T, om.Bzu[:3, None])
+        zi = s[sl["z"]][3 * i : 3 * i + 3]
+        yi, ypi = y[4 * i : 4 * i + 4], yp[4 * i : 4 * i + 4]
+        upd = ca.DM(Phi) @ zi + ca.DM(G0) @ ypi + ca.DM(G1) @ yi + ca.DM(Gu[:, 0]) * applied[i]
+        zi = ca.if_else(first > 0.5, zi, upd)
+        parts.append(zi)
+        dm[i] = (zi - ca.DM(om.Lx[:3]) @ yi)[0] * float(J[i])
+    return _Observers(ca.vertcat(*parts), z0, dm)
+
+
+def _payload_estimate(
+    model: ca.Function,
+    s: ca.SX,
+    sl: dict[str, slice],
+    q: ca.SX,
+    m: ca.SX,
+    residual_terms: tuple[ca.SX, ca.SX, ca.SX],
+    g: CollocatedGains,
+    T: float,
+) -> tuple[ca.SX, ca.SX]:
+    """``(m+, rho_f+)``: ``rho = tau_s - (tau_d - g0(q_d) + g0(q))`` (``residual_terms`` are
+    ``tau_s, tau_d, g0(q_d)``), ``rho_f+ = a rho_f + (1 - a) rho``, ``a = exp(-w_f T)``, and
+    ``m+ = m + T gamma phi^T rho_f+ / max(phi^T phi, 1e-12)``, ``phi = dg0/dm (q)``."""
+    n = q.shape[0]
+    tau_s, tau, g_d = residual_terms
+    jet_q = ca.SX.zeros(5 * n)
+    jet_q[0::5] = q
+    _, _, _, g_q, phi = model(jet_q, m)
+    rho = tau_s - (tau - g_d + g_q)
+    a_f = math.exp(-g.payload_filter * T)
+    rf_next = a_f * s[sl["rf"]] + (1.0 - a_f) * rho
+    m_next = m + T * g.payload_gain * ca.dot(phi, rf_next) / ca.fmax(ca.dot(phi, phi), 1e-12)
+    return m_next, rf_next
+
+
+def _rayleigh_damping(
+    spec: Spec, y: ca.SX, q: ca.SX, m: ca.SX, dqd: ca.SX, dthd: ca.SX, g: CollocatedGains
+) -> ca.SX:
+    """``J (alpha v + beta M0(q; m)^-1 (k v))`` of the module docstring, ``v = th' - q' -
+    (th_d' - q_d')``: what the motors subtract to damp the links."""
+    from seadesign.plants.symbolic import build_arm
+
+    k = ca.DM([j.nominal.stiffness for j in spec.joints])
+    J = ca.DM([j.nominal.motor_inertia for j in spec.joints])
+    dth = y[1::4]
+    # the springs' deflection rate, tau_s' / k, against the one the reference plans
+    # (tau_d' / k): the feedforward's own winding of the springs is not damped
+    v = dth - y[3::4] - (dthd - dqd)
+    M0 = build_arm(nominal_arm(spec)).mass_matrix(q, m)
+    return J * (g.alpha * v + g.beta * ca.solve(M0, k * v))
+
+
+def _clipped(raw: ca.SX, limits: list[float]) -> tuple[ca.SX, ca.SX]:
+    """``(u, clipping)``: each joint's torque clipped to its limit and whether it clips (a joint
+    without a limit is not clipped and never clips)."""
+    u = ca.vertcat(
+        *[
+            ca.fmin(ca.fmax(raw[i], -lim), lim) if math.isfinite(lim) else raw[i]
+            for i, lim in enumerate(limits)
+        ]
+    )
+    clipping = ca.vertcat(
+        *[ca.fabs(raw[i]) > lim if math.isfinite(lim) else 0 for i, lim in enumerate(limits)]
+    )
+    return u, clipping
+
+
+def _reset_function(y: ca.SX, k: ca.DM, z0: Array, lag: int, lagged_error: bool) -> ca.Function:
+    """``y -> s``: the link integral zero, the observers at ``z = z0 y`` (no disturbance
+    estimated), the torque history at the springs' torque (the static load), the last
+    measurement ``y``, the payload estimate, the residual and the lagged error zero."""
+    n = y.shape[0] // 4
+    held = k * (y[0::4] - y[2::4])  # the springs' torque: the static load
+    s_reset = ca.vertcat(
+        ca.SX.zeros(n),
+        ca.DM(z0) @ y,
+        ca.repmat(held, lag + 1, 1),
+        y,
+        ca.SX.zeros(1 + n + (n if lagged_error else 0)),  # the lag starts at the error (``first``)
+    )
+    return ca.Function("collocated_reset", [y], [s_reset], ["y"], ["s"])
+
+
+def collocated_law(spec: Spec) -> CollocatedLaw:
     """The law of the module docstring as one CasADi Function ``(s, y, r, first) -> (u, s_next,
     raw, shown)`` and the layout of its state ``s``: ``tI`` the link integral, ``z`` the matched
     observers (3 per joint), ``u`` the last ``lag + 1`` torques (newest first), ``yp`` the last
@@ -117,9 +247,9 @@ def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], ca.Functi
     the first step after a reset) keeps the observers where the reset put them. ``shown``:
     ``[th_d, tau_L, dhat_m, tau_I, m]`` per joint (``CollocatedController.internals``). One
     symbolic definition serves the simulation (compiled), the exact linearisation of the coupled
-    check and the exported C. Third: the reset, a Function ``y -> s`` (the observers at
-    ``z = Lx y``, no disturbance estimated; the torque history at the springs' torque, the
-    static load; the rest zero), so that Python and C reset alike."""
+    check and the exported C. ``reset``: a Function ``y -> s`` (the observers at ``z = Lx y``,
+    no disturbance estimated; the torque history at the springs' torque, the static load; the
+    rest zero), so that Python and C reset alike."""
     from seadesign.plants.symbolic import inverse_dynamics_jets
 
     n, T = len(spec.joints), spec.sample_time
@@ -129,14 +259,7 @@ def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], ca.Functi
     bJ = ca.DM([j.nominal.motor_damping for j in spec.joints])
     limits = [j.torque_limit for j in spec.joints]
     lag = max(round(j.implementation.max_delay / T) for j in spec.joints)
-    sizes = {"tI": n, "z": 3 * n, "u": n * (lag + 1), "yp": 4 * n, "m": 1, "rf": n}
-    if g.lag_frequency > 0.0:
-        sizes["ef"] = n
-    sl: dict[str, slice] = {}
-    o = 0
-    for key, size in sizes.items():
-        sl[key] = slice(o, o + size)
-        o += size
+    sl, o = _state_layout(n, lag, g.lag_frequency > 0.0)
     s, y, r, first = (
         ca.SX.sym("s", o),
         ca.SX.sym("y", 4 * n),
@@ -148,32 +271,14 @@ def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], ca.Functi
     m = s[sl["m"]][0]
     tau, d1, d2, g_d, _ = model(r, m)
     tau_s = k * (th - q)
-    z_next = s[sl["z"]]
-    z0 = np.zeros((3 * n, 4 * n))
-    dm = ca.SX.zeros(n)
-    if g.observer:
-        parts, yp = [], s[sl["yp"]]
-        applied = s[sl["u"]][lag * n : (lag + 1) * n]  # the torque that reached the motor
-        for i, (j, md) in enumerate(zip(spec.joints, models_of(spec), strict=True)):
-            om = stacked(design_observer(j.observer.poles), md.A, md.b)
-            z0[3 * i : 3 * i + 3, 4 * i : 4 * i + 4] = om.Lx[:3]
-            Phi, G0, G1, Gu = foh_discretise(om.Az[:3, :3], om.Bzx[:3], T, om.Bzu[:3, None])
-            zi = s[sl["z"]][3 * i : 3 * i + 3]
-            yi, ypi = y[4 * i : 4 * i + 4], yp[4 * i : 4 * i + 4]
-            upd = ca.DM(Phi) @ zi + ca.DM(G0) @ ypi + ca.DM(G1) @ yi + ca.DM(Gu[:, 0]) * applied[i]
-            zi = ca.if_else(first > 0.5, zi, upd)
-            parts.append(zi)
-            dm[i] = (zi - ca.DM(om.Lx[:3]) @ yi)[0] * float(J[i])
-        z_next = ca.vertcat(*parts)
+    obs = (
+        _matched_observers(spec, s, y, first, sl, lag, J)
+        if g.observer
+        else _Observers(s[sl["z"]], np.zeros((3 * n, 4 * n)), ca.SX.zeros(n))
+    )
     m_next, rf_next = s[sl["m"]], s[sl["rf"]]
     if g.payload_gain > 0.0:
-        jet_q = ca.SX.zeros(5 * n)
-        jet_q[0::5] = q
-        _, _, _, g_q, phi = model(jet_q, m)
-        rho = tau_s - (tau - g_d + g_q)
-        a_f = math.exp(-g.payload_filter * T)
-        rf_next = a_f * s[sl["rf"]] + (1.0 - a_f) * rho
-        m_next = m + T * g.payload_gain * ca.dot(phi, rf_next) / ca.fmax(ca.dot(phi, phi), 1e-12)
+        m_next, rf_next = _payload_estimate(model, s, sl, q, m, (tau_s, tau, g_d), g, T)
     tI = s[sl["tI"]]
     tau_L = tau + tI
     qd, dqd, ddqd = r[0::5], r[1::5], r[2::5]
@@ -188,40 +293,18 @@ def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], ca.Functi
         extra.append(ef_next)
     u0 = tau_L + stiff + ca.DM(g.Kd) * (dthd - dth)
     u0 = u0 + J / (1.0 + g.Kt) * ddthd + bJ * dthd
-    raw = (1.0 + g.Kt) * u0 - g.Kt * tau_s + dm
+    raw = (1.0 + g.Kt) * u0 - g.Kt * tau_s + obs.dm
     if g.alpha > 0.0 or g.beta > 0.0:  # Rayleigh link damping through the motors
-        from seadesign.plants.symbolic import build_arm
-
-        # the springs' deflection rate, tau_s' / k, against the one the reference plans
-        # (tau_d' / k): the feedforward's own winding of the springs is not damped
-        v = dth - y[3::4] - (dthd - dqd)
-        M0 = build_arm(nominal_arm(spec)).mass_matrix(q, m)
-        raw = raw - J * (g.alpha * v + g.beta * ca.solve(M0, k * v))
+        raw = raw - _rayleigh_damping(spec, y, q, m, dqd, dthd, g)
     # Clipped to each joint's limit (a joint without one is not clipped, and its integral is
     # never held); the integral holds while its joint clips.
-    u = ca.vertcat(
-        *[
-            ca.fmin(ca.fmax(raw[i], -lim), lim) if math.isfinite(lim) else raw[i]
-            for i, lim in enumerate(limits)
-        ]
-    )
-    clipping = ca.vertcat(
-        *[ca.fabs(raw[i]) > lim if math.isfinite(lim) else 0 for i, lim in enumerate(limits)]
-    )
+    u, clipping = _clipped(raw, limits)
     tI_next = ca.if_else(clipping, tI, tI + T * ca.DM(g.Ki) * (qd - q))
     hist = s[sl["u"]]
     hist_next = ca.vertcat(u, hist[: lag * n]) if lag else u
-    s_next = ca.vertcat(tI_next, z_next, hist_next, y, m_next, rf_next, *extra)
-    shown = ca.vertcat(thd, tau_L, dm, tI, ca.repmat(m, n, 1))
-    held = k * (y[0::4] - y[2::4])  # the springs' torque: the static load
-    s_reset = ca.vertcat(
-        ca.SX.zeros(n),
-        ca.DM(z0) @ y,
-        ca.repmat(held, lag + 1, 1),
-        y,
-        ca.SX.zeros(1 + n + (n if extra else 0)),  # the lag starts at the error (``first``)
-    )
-    reset = ca.Function("collocated_reset", [y], [s_reset], ["y"], ["s"])
+    s_next = ca.vertcat(tI_next, obs.z_next, hist_next, y, m_next, rf_next, *extra)
+    shown = ca.vertcat(thd, tau_L, obs.dm, tI, ca.repmat(m, n, 1))
+    reset = _reset_function(y, k, obs.z0, lag, bool(extra))
     f = ca.Function(
         "collocated_step",
         [s, y, r, first],
@@ -229,7 +312,7 @@ def collocated_law(spec: Spec) -> tuple[ca.Function, dict[str, slice], ca.Functi
         ["s", "y", "r", "first"],
         ["u", "s_next", "raw", "shown"],
     )
-    return f, sl, reset
+    return CollocatedLaw(f, sl, reset)
 
 
 class CollocatedController:
@@ -245,7 +328,8 @@ class CollocatedController:
         n = self.n_joints = len(spec.joints)
         self.sample_time = spec.sample_time
         self.gains = CollocatedGains.of(spec, ArmControl.of(spec.data))
-        self._law, self.slices, self._reset = collocated_law(spec)
+        law = collocated_law(spec)
+        self._law, self.slices, self._reset = law.step, law.slices, law.reset
         self._step_fn = compiled(self._law)
         ns = self._law.size1_in(0)
         self.state = np.zeros(ns)

@@ -136,7 +136,8 @@ def render_arm(
     """``(<name>_arm.h, <name>_arm.c)`` as text."""
     from seadesign.design.arm.law import collocated_law
 
-    law, slices, reset = collocated_law(spec)
+    colloc = collocated_law(spec)
+    law, slices, reset = colloc.step, colloc.slices, colloc.reset
     s, y, r, first = (ca.SX.sym(v, law.size1_in(i)) for i, v in enumerate(("s", "y", "r", "f")))
     u, s_next, raw, _ = law(s, y, r, first)
     step = ca.Function("step", [s, y, r, first], [u, s_next, raw])
