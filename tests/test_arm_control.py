@@ -54,7 +54,7 @@ def test_robot_control_is_validated_with_paths() -> None:
 def test_linear_map_is_the_jacobian_of_the_step() -> None:
     """The exact Jacobians (CasADi) against central differences of the compiled step, at a
     posture with the state a reset leaves plus a payload estimate."""
-    from seadesign.design.arm.law import CollocatedController
+    from seadesign.design.arm.collocated_controller import CollocatedController
 
     spec = load_spec(SPECS / "planar3.yaml")
     ctrl = CollocatedController(spec)
@@ -116,7 +116,7 @@ def test_arm_law_meets_the_position_targets_on_other_draws(
 ) -> None:
     """Both position scenarios with both payloads, on the bundled draw (the requirements) and on
     two other draws of the actual plant and the sensor noise (the issue's 15 mrad)."""
-    from seadesign.design.arm.law import CollocatedController
+    from seadesign.design.arm.collocated_controller import CollocatedController
     from seadesign.sim.metrics import metrics
     from seadesign.sim.simulate import simulate
 
@@ -174,7 +174,7 @@ def test_arm_c_is_strict_reproducible_and_the_law_bit_for_bit(tmp_path: Any) -> 
     held and flagged; float32 host equal to the Cortex-M4F (when the toolchain is there)."""
     import shutil
 
-    from seadesign.design.arm.law import CollocatedController
+    from seadesign.design.arm.collocated_controller import CollocatedController
     from seadesign.design.controller import FLAG_NONFINITE
     from seadesign.embedded.codegen.arm import render_arm
     from seadesign.embedded.sil import CompiledArmController

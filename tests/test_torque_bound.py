@@ -52,7 +52,7 @@ def test_the_bound_is_zero_where_the_reference_is_feasible() -> None:
 
 
 def test_the_arm_law_is_at_the_no_preview_bound_on_the_worst_draw(worst_draw: object) -> None:
-    from seadesign.design.arm.law import CollocatedController
+    from seadesign.design.arm.collocated_controller import CollocatedController
     from seadesign.sim.simulate import simulate
     from seadesign.sim.torque_bound import torque_bound
 
@@ -101,7 +101,7 @@ def test_the_demand_drives_the_plant_exactly_along_the_reference() -> None:
 
 
 def test_a_run_reports_where_the_reference_is_infeasible() -> None:
-    from seadesign.design.arm.law import CollocatedController
+    from seadesign.design.arm.collocated_controller import CollocatedController
     from seadesign.sim.metrics import demand_notes, metrics
     from seadesign.sim.simulate import simulate
 

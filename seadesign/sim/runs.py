@@ -95,7 +95,7 @@ def make_controller(name: str, d: Design, sc: Scenario | None = None) -> Control
             from seadesign.design.arm.force import ArmForceController
 
             return ArmForceController(d.spec, d, (sc.ball.x, sc.ball.y))
-        from seadesign.design.arm.law import CollocatedController
+        from seadesign.design.arm.collocated_controller import CollocatedController
 
         return CollocatedController(d.spec)
     if name == "proposed":

@@ -96,7 +96,7 @@ def _replay(ctrl: Any, Y: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.nda
 
 
 def _back_to_back(spec: Any, name: str, Y: np.ndarray, R: np.ndarray) -> Check:
-    from seadesign.design.arm.law import CollocatedController
+    from seadesign.design.arm.collocated_controller import CollocatedController
     from seadesign.embedded.sil import CompiledArmController
 
     Yn = Y.copy()

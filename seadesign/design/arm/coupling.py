@@ -342,10 +342,10 @@ def proposed_linear_map(joints: list[Any]) -> Any:
 
 
 def arm_linear_map(controller: Any, arm: Arm, p: Posture) -> Any:
-    """An arm-level controller (``arm_control.CollocatedController``) linearised at rest at
-    posture ``p``: measurement of the arm held there, reference jet at the posture, its state
-    as a reset there leaves it with the payload estimate at the attached payloads' total (the
-    law is affine in its states at rest; the payload enters through the model's gravity)."""
+    """An arm-level controller (``collocated_controller.CollocatedController``) linearised at
+    rest at posture ``p``: measurement of the arm held there, reference jet at the posture, its
+    state as a reset there leaves it with the payload estimate at the attached payloads' total
+    (the law is affine in its states at rest; the payload enters through the model's gravity)."""
     from seadesign.design.arm.loop import LinearController, without_idle_states
 
     w = p.payload if arm.n_payloads else None
@@ -373,7 +373,7 @@ def linear_controller(
         force = ArmForceController(spec, d, (sc.ball.x, sc.ball.y))
         return lambda arm, p: arm_force_linear_map(force, arm, p)
     if name == "arm":
-        from seadesign.design.arm.law import CollocatedController
+        from seadesign.design.arm.collocated_controller import CollocatedController
 
         ctrl = CollocatedController(spec)
         return lambda arm, p: arm_linear_map(ctrl, arm, p)
