@@ -109,13 +109,10 @@ DISCRETE_FIELDS = (
 )
 
 
-def joint_document(jd: JointDesign) -> dict[str, Any]:
-    m, syn, obs, law, mg = jd.model, jd.synthesis, jd.observer, jd.law, jd.margins
-    cert = syn.certificate
-    om = jd.observer_matrices
+def model_document(jd: JointDesign) -> dict[str, Any]:
+    """The joint model of Eq. (7) and its Brunovsky form (Eqs. 13-14)."""
+    m = jd.model
     return {
-        "name": jd.spec.name,
-        "mode": jd.spec.mode.value,
         "A": _arr(m.A),
         "b": _arr(m.b),
         "controllability": _arr(m.ctrb),
@@ -130,6 +127,13 @@ def joint_document(jd: JointDesign) -> dict[str, Any]:
             "controllability_scaled": _num(m.ctrb_condition),
             "T_scaled": _num(m.T_condition),
         },
+    }
+
+
+def observer_document(jd: JointDesign) -> dict[str, Any]:
+    """The disturbance observer (Eqs. 9-12) and its estimation-error bounds."""
+    obs, om = jd.observer, jd.observer_matrices
+    return {
         "observer_gains": _arr(obs.L),
         "observer_poles": _poles(obs.poles),
         "observer": {
@@ -148,38 +152,79 @@ def joint_document(jd: JointDesign) -> dict[str, Any]:
             "mismatched": _arr(jd.estimation_bounds.mismatched),
             "units": ["N m", "N m/s", "N m/s^2"],
         },
+    }
+
+
+def certificate_document(jd: JointDesign) -> dict[str, Any]:
+    """The independent re-check of the synthesis (``certificate.recheck``)."""
+    cert = jd.synthesis.certificate
+    return {
+        "passed": cert.passed,
+        "failures": list(cert.failures),
+        "threshold": _num(cert.threshold),
+        "P_min_eig_scaled": _num(cert.P_min_eig),
+        "Q_min_eig_scaled": _num(cert.Q_min_eig),
+        "decay_lmi_max_eig": _num(cert.decay_max_eig),
+        "disk_lmi_max_eig": _num(cert.disk_max_eig),
+        "sector_lmi_max_eig": _num(cert.sector_max_eig),
+        "ellipsoid_lmi_max_eig": _num(cert.ellipsoid_max_eig),
+        "pole_decay_margin": _num(cert.pole_decay_margin),
+        "pole_frequency_margin": _num(cert.pole_frequency_margin),
+        "pole_damping_margin": _num(cert.pole_damping_margin),
+        "pole_coordinate_agreement": _num(cert.poles_agree),
+    }
+
+
+def bound_document(jd: JointDesign) -> dict[str, Any]:
+    """The ultimate bound on the controlled output and what it rests on."""
+    syn = jd.synthesis
+    return {
+        "output": jd.output_name,
+        "unit": jd.output_unit,
+        "value": _num(syn.output_bound),
+        "output_row": _arr(syn.output),
+        "brunovsky_error_bounds": _arr(syn.component_bounds),
+        "feedback_torque_bound": _num(syn.feedback_bound),
+        "error_input_map": _arr(jd.error_map),
+        "multiplier_a": _num(syn.multiplier),
+        "multipliers_mu": _arr(syn.multipliers),
+        "assumptions": assumptions(jd),
+    }
+
+
+def margins_document(jd: JointDesign) -> dict[str, Any]:
+    """The margins of the continuous nominal loop (``analysis``)."""
+    mg = jd.margins
+    return {
+        "gain_margin_db": _num(mg.gain_margin_db),
+        "gain_margin_frequency": _num(mg.gain_margin_frequency),
+        "gain_reduction_margin_db": _num(mg.gain_reduction_margin_db),
+        "gain_reduction_frequency": _num(mg.gain_reduction_frequency),
+        "phase_margin_deg": _num(mg.phase_margin_deg),
+        "gain_crossover": _num(mg.gain_crossover),
+        "delay_margin": _num(mg.delay_margin),
+        "stability_margin": _num(mg.stability_margin),
+        "bandwidth": _num(mg.bandwidth),
+        "bandwidth_output": mg.bandwidth_output,
+        "analysis_closed_loop_poles": _poles(jd.loops.closed_poles),
+    }
+
+
+def joint_document(jd: JointDesign) -> dict[str, Any]:
+    """One joint's part of ``design.json``: every matrix of its design with its certificates."""
+    syn, law = jd.synthesis, jd.law
+    return {
+        "name": jd.spec.name,
+        "mode": jd.spec.mode.value,
+        **model_document(jd),
+        **observer_document(jd),
         "K": _arr(syn.K),
         "P": _arr(syn.P),
         "Q": _arr(syn.Q),
         "X": _arr(syn.X),
         "closed_loop_poles": _poles(syn.closed_loop_poles),
-        "certificate": {
-            "passed": cert.passed,
-            "failures": list(cert.failures),
-            "threshold": _num(cert.threshold),
-            "P_min_eig_scaled": _num(cert.P_min_eig),
-            "Q_min_eig_scaled": _num(cert.Q_min_eig),
-            "decay_lmi_max_eig": _num(cert.decay_max_eig),
-            "disk_lmi_max_eig": _num(cert.disk_max_eig),
-            "sector_lmi_max_eig": _num(cert.sector_max_eig),
-            "ellipsoid_lmi_max_eig": _num(cert.ellipsoid_max_eig),
-            "pole_decay_margin": _num(cert.pole_decay_margin),
-            "pole_frequency_margin": _num(cert.pole_frequency_margin),
-            "pole_damping_margin": _num(cert.pole_damping_margin),
-            "pole_coordinate_agreement": _num(cert.poles_agree),
-        },
-        "ultimate_bound": {
-            "output": jd.output_name,
-            "unit": jd.output_unit,
-            "value": _num(syn.output_bound),
-            "output_row": _arr(syn.output),
-            "brunovsky_error_bounds": _arr(syn.component_bounds),
-            "feedback_torque_bound": _num(syn.feedback_bound),
-            "error_input_map": _arr(jd.error_map),
-            "multiplier_a": _num(syn.multiplier),
-            "multipliers_mu": _arr(syn.multipliers),
-            "assumptions": assumptions(jd),
-        },
+        "certificate": certificate_document(jd),
+        "ultimate_bound": bound_document(jd),
         "control_law": {
             "Fx": _arr(law.Fx),
             "Fr": _arr(law.Fr),
@@ -189,19 +234,7 @@ def joint_document(jd: JointDesign) -> dict[str, Any]:
             "Bgr": _arr(law.Bgr),
             "Bgd": _arr(law.Bgd),
         },
-        "margins": {
-            "gain_margin_db": _num(mg.gain_margin_db),
-            "gain_margin_frequency": _num(mg.gain_margin_frequency),
-            "gain_reduction_margin_db": _num(mg.gain_reduction_margin_db),
-            "gain_reduction_frequency": _num(mg.gain_reduction_frequency),
-            "phase_margin_deg": _num(mg.phase_margin_deg),
-            "gain_crossover": _num(mg.gain_crossover),
-            "delay_margin": _num(mg.delay_margin),
-            "stability_margin": _num(mg.stability_margin),
-            "bandwidth": _num(mg.bandwidth),
-            "bandwidth_output": mg.bandwidth_output,
-            "analysis_closed_loop_poles": _poles(jd.loops.closed_poles),
-        },
+        "margins": margins_document(jd),
         "solver": {"solves": syn.solves, "statuses": list(syn.solver_status)},
         "warnings": list(jd.warnings),
         "implementation": jd.spec.implementation.as_dict(),
