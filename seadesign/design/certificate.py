@@ -9,8 +9,8 @@ arrays here, cvxpy expressions in the synthesis).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, replace
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -68,9 +68,71 @@ def _max_eig(M: Array) -> float:
     return float(np.max(np.linalg.eigvalsh(0.5 * (M + M.T))))
 
 
+class Recheck(NamedTuple):
+    """What ``recheck`` returns: the certificate, P and Q (original coordinates) and the
+    closed-loop poles."""
+
+    certificate: Certificate
+    P: Array
+    Q: Array
+    poles: tuple[complex, ...]
+
+
+def _ellipsoid_max_eig(Ws: Array, Xn: Array, D: Array, s: Array, mu: Array, w: float) -> float:
+    """Largest eigenvalue of the invariant-ellipsoid LMI ``[[W + W^T + a X, D], [D^T, -diag(mu)]]``
+    in the re-check's coordinates (a negative multiplier counts as its own violation; no
+    disturbance: -inf, nothing to bound)."""
+    if float(np.linalg.norm(D)) > 0:
+        Ds = D / s[:, None] / w
+        block = np.block([[Ws + Ws.T + float(np.sum(mu)) / w * Xn, Ds], [Ds.T, -np.diag(mu / w)]])
+        ellipsoid = _max_eig(block)
+        if np.any(mu < 0):
+            ellipsoid = max(ellipsoid, float(-np.min(mu)))
+    else:
+        ellipsoid = -math.inf
+    return ellipsoid
+
+
+def _failures(c: Certificate, P: Array, tol: float) -> tuple[str, ...]:
+    """The checks the residuals of ``c`` fail (its ``passed`` and ``failures`` are not read):
+    LMIs below ``-threshold``, P and Q positive definite, the poles inside the region to ``tol``
+    (rad/s) and agreeing between coordinates, P Cholesky-factorisable."""
+    threshold = c.threshold
+    failures = []
+    for name, v in (
+        ("decay LMI", c.decay_max_eig),
+        ("disk LMI", c.disk_max_eig),
+        ("sector LMI", c.sector_max_eig),
+        ("invariant-ellipsoid LMI", c.ellipsoid_max_eig),
+    ):
+        if not v < -threshold:
+            failures.append(f"{name}: max eigenvalue {v:.3g} not below {-threshold:.3g}")
+    if not c.P_min_eig > 0:
+        failures.append(f"P not positive definite (min eigenvalue {c.P_min_eig:.3g})")
+    if not c.Q_min_eig > 0:
+        failures.append(f"Q of Eq. (18) not positive definite (min eigenvalue {c.Q_min_eig:.3g})")
+    if c.pole_decay_margin < -tol:
+        failures.append(
+            f"a closed-loop pole is slower than the decay rate by {-c.pole_decay_margin:.3g}"
+        )
+    if c.pole_frequency_margin < -tol:
+        failures.append(
+            f"a closed-loop pole is faster than allowed by {-c.pole_frequency_margin:.3g} rad/s"
+        )
+    if c.pole_damping_margin < -EIG_TOL:
+        failures.append(f"a closed-loop pole is under-damped by {-c.pole_damping_margin:.3g}")
+    if c.poles_agree > POLE_AGREEMENT_TOL:
+        failures.append(f"closed-loop poles disagree between coordinates by {c.poles_agree:.3g}")
+    try:
+        np.linalg.cholesky(P)
+    except np.linalg.LinAlgError:
+        failures.append("P fails a Cholesky factorisation in original coordinates")
+    return tuple(failures)
+
+
 def recheck(
     Lambda: Array, beta: Array, K: Array, X: Array, D: Array, mu: Array, region: DesignRegion
-) -> tuple[Certificate, Array, Array, tuple[complex, ...]]:
+) -> Recheck:
     """Re-check every certificate of a gain K, ellipsoid X and multipliers mu with numpy alone.
 
     All quantities are physical: ``D`` the disturbance map, ``mu`` the S-procedure multipliers
@@ -88,14 +150,7 @@ def recheck(
     Ws = As @ Xn
     lmis = region_lmis(Ws, Xn, region.decay_rate / w, math.acos(region.min_damping), np.block)
     decay, disk, sector = (_max_eig(lmis[k]) for k in ("decay", "disk", "sector"))
-    if float(np.linalg.norm(D)) > 0:
-        Ds = D / s[:, None] / w
-        block = np.block([[Ws + Ws.T + float(np.sum(mu)) / w * Xn, Ds], [Ds.T, -np.diag(mu / w)]])
-        ellipsoid = _max_eig(block)
-        if np.any(mu < 0):
-            ellipsoid = max(ellipsoid, float(-np.min(mu)))
-    else:
-        ellipsoid = -math.inf
+    ellipsoid = _ellipsoid_max_eig(Ws, Xn, D, s, mu, w)
     Ps = np.linalg.inv(Xn)
     Qs = -(As.T @ Ps + Ps @ As)
     P_min = float(np.min(np.linalg.eigvalsh(0.5 * (Ps + Ps.T))))
@@ -108,51 +163,22 @@ def recheck(
     poles_s = np.linalg.eigvals(As) * w
     poles_o = np.linalg.eigvals(Acl)
     agree = float(np.max(np.abs(np.sort_complex(poles_s) - np.sort_complex(poles_o))) / w)
-    decay_margin = float(np.min(-poles_s.real) - region.decay_rate)
-    freq_margin = float(w - np.max(np.abs(poles_s)))
     damping = -poles_s.real / np.abs(poles_s)
-    damping_margin = float(np.min(damping) - region.min_damping)
-    tol = EIG_TOL * w
-    threshold = RECHECK_TOL * float(np.linalg.norm(Xn, 2))
-    failures = []
-    for name, v in (
-        ("decay LMI", decay),
-        ("disk LMI", disk),
-        ("sector LMI", sector),
-        ("invariant-ellipsoid LMI", ellipsoid),
-    ):
-        if not v < -threshold:
-            failures.append(f"{name}: max eigenvalue {v:.3g} not below {-threshold:.3g}")
-    if not P_min > 0:
-        failures.append(f"P not positive definite (min eigenvalue {P_min:.3g})")
-    if not Q_min > 0:
-        failures.append(f"Q of Eq. (18) not positive definite (min eigenvalue {Q_min:.3g})")
-    if decay_margin < -tol:
-        failures.append(f"a closed-loop pole is slower than the decay rate by {-decay_margin:.3g}")
-    if freq_margin < -tol:
-        failures.append(f"a closed-loop pole is faster than allowed by {-freq_margin:.3g} rad/s")
-    if damping_margin < -EIG_TOL:
-        failures.append(f"a closed-loop pole is under-damped by {-damping_margin:.3g}")
-    if agree > POLE_AGREEMENT_TOL:
-        failures.append(f"closed-loop poles disagree between coordinates by {agree:.3g}")
-    try:
-        np.linalg.cholesky(P)
-    except np.linalg.LinAlgError:
-        failures.append("P fails a Cholesky factorisation in original coordinates")
-    cert = Certificate(
+    measured = Certificate(
         P_min_eig=P_min,
         Q_min_eig=Q_min,
         decay_max_eig=decay,
         disk_max_eig=disk,
         sector_max_eig=sector,
         ellipsoid_max_eig=ellipsoid,
-        pole_decay_margin=decay_margin,
-        pole_frequency_margin=freq_margin,
-        pole_damping_margin=damping_margin,
+        pole_decay_margin=float(np.min(-poles_s.real) - region.decay_rate),
+        pole_frequency_margin=float(w - np.max(np.abs(poles_s))),
+        pole_damping_margin=float(np.min(damping) - region.min_damping),
         poles_agree=agree,
-        threshold=threshold,
-        passed=not failures,
-        failures=tuple(failures),
+        threshold=RECHECK_TOL * float(np.linalg.norm(Xn, 2)),
+        passed=False,  # until judged, from these residuals:
     )
+    failures = _failures(measured, P, EIG_TOL * w)
+    cert = replace(measured, passed=not failures, failures=failures)
     poles = tuple(complex(p) for p in sorted(poles_s, key=lambda z: (z.real, z.imag)))
-    return cert, P, Q, poles
+    return Recheck(cert, P, Q, poles)
