@@ -40,11 +40,11 @@ def _without_collector() -> Iterator[None]:
 @contextmanager
 def _figure_workers(report: bool) -> Iterator[Any]:
     """The report's figure processes, forked now so that they import matplotlib while this
-    process imports cvxpy and solves (``report.FigureWorkers``); stopped on the way out."""
+    process imports cvxpy and solves (``figure_workers.FigureWorkers``); stopped on the way out."""
     if not report:
         yield None
         return
-    from seadesign.design.report import FigureWorkers
+    from seadesign.design.figure_workers import FigureWorkers
 
     figures = FigureWorkers.start()
     try:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from seadesign.design.report import _png, _pyplot
+from seadesign.design.figures import _png, _pyplot
 from seadesign.sim.metrics import demand_notes
 from seadesign.sim.runs import Run
 from seadesign.spec.spec import Spec

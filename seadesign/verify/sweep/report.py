@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from seadesign.design.report import _png, _pyplot
+from seadesign.design.figures import _png, _pyplot
 from seadesign.spec.spec import Spec
 from seadesign.verify.sweep.stats import (
     LEVEL,
