@@ -14,8 +14,8 @@ from seadesign.design.controller import (
     FLAG_NONFINITE,
     FLAG_SATURATED,
     ProposedController,
-    foh_discretise,
 )
+from seadesign.design.discretisation import foh_discretise
 from seadesign.design.pipeline import design_joint, discretise
 from seadesign.spec.spec import validate_spec
 

@@ -34,7 +34,7 @@ act on the *measured* rate, so nothing is differentiated numerically.
   leaves the static error ``tau_mmtc / Kp`` on the link angle.
 
 Discretisation at the sample time ``T``: the PID integrator by backward Euler (above); the DOb's
-filter exactly, as the proposed controller's DOb (``controller.foh_discretise``: measured state
+filter exactly, as the proposed controller's DOb (``discretisation.foh_discretise``: measured state
 linear between samples, applied torque held), so that the comparison isolates the structure of
 the observer, not the quality of its discretisation. Non-finite input: as ``ProposedController``,
 a joint whose measurement or reference is not finite keeps its state, holds its last output and
@@ -51,7 +51,8 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED, foh_discretise
+from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED
+from seadesign.design.discretisation import foh_discretise
 from seadesign.design.pipeline import JointDesign
 from seadesign.sim.baseline_tuning import (
     Array,

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from seadesign.design.controller import foh_discretise
+from seadesign.design.discretisation import foh_discretise
 from seadesign.design.saturation import torque_limit_certificate
 from seadesign.spec.spec import DesignRegion, Spec
 from seadesign.verify.check import Check, Session, relative_error

@@ -62,7 +62,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.design.controller import foh_discretise
+from seadesign.design.discretisation import foh_discretise
 from seadesign.design.model import models_of
 from seadesign.design.observer import design_observer, stacked
 from seadesign.plants.nominal import nominal_arm
