@@ -22,11 +22,11 @@ from seadesign.design.robust import robust_design, sampled_certificate
 from seadesign.design.sampled import (
     Actuator,
     ControllerMap,
-    certify,
     sampled_loop,
     slow_targets,
     spectral_radius,
 )
+from seadesign.design.sampled_certificate import certify
 from seadesign.design.saturation import torque_limit_certificate, worst_direction
 from seadesign.errors import DesignError
 from seadesign.spec.implementation import Implementation

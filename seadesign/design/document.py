@@ -265,7 +265,7 @@ def torque_document(jd: JointDesign) -> dict[str, Any]:
 
 
 def sampled_document(jd: JointDesign) -> dict[str, Any] | None:
-    """The sampled-loop certificate (``seadesign.design.sampled``), if the joint was certified."""
+    """The sampled-loop certificate (``seadesign.design.sampled_certificate``), if certified."""
     c = jd.sampled
     if c is None:
         return None

@@ -28,7 +28,7 @@ from seadesign.design.law import (
 from seadesign.design.loop_figures import force_bandwidth, torque_noise
 from seadesign.design.model import JointModel, model_of, models_of, symbolic_model
 from seadesign.design.observer import ObserverDesign, StackedObserver, design_observer, stacked
-from seadesign.design.sampled import SampledCertificate, certify
+from seadesign.design.sampled_certificate import SampledCertificate, certify
 from seadesign.design.synthesis import Synthesis, synthesise
 from seadesign.errors import DesignError, Problem, SpecError
 from seadesign.spec.spec import JointSpec, Mode, Spec
@@ -79,7 +79,7 @@ class JointDesign:
     #: Written although the sampled loop does not hold (``synth --allow-fragile``).
     fragile: bool = False
     #: Force joints: spring-torque tracking bandwidth of the sampled loop against a rigid
-    #: environment (Hz, ``seadesign.design.sampled.force_bandwidth``); nan otherwise.
+    #: environment (Hz, ``seadesign.design.loop_figures.force_bandwidth``); nan otherwise.
     force_bandwidth: float = math.nan
     #: RMS torque the angle measurements' errors command in the sampled loop
     #: (N m, ``seadesign.design.loop_figures.torque_noise``; a force joint against a rigid
@@ -153,9 +153,10 @@ def _synthesise_joint(spec: Spec, index: int) -> _Synthesised:
 def _running_figures(
     spec: Spec, index: int, model: JointModel, obs_m: StackedObserver, law: ControlLaw
 ) -> tuple[SampledCertificate, float, float]:
-    """The loop that runs (``seadesign.design.sampled``): the sampled-loop certificate under the
-    joint's implementation assumptions, for force joints the force tracking bandwidth, for
-    position joints the torque the measurement errors command (``loop_figures``)."""
+    """The loop that runs (``seadesign.design.sampled``): the sampled-loop certificate under
+    the joint's implementation assumptions (``sampled_certificate``), for force joints the force
+    tracking bandwidth, for position joints the torque the measurement errors command
+    (``loop_figures``)."""
     j = spec.joints[index]
     dj = discretise_parts(j.name, j.mode, model, obs_m, law, spec.sample_time, j.torque_limit)
     cert = certify(dj, j.nominal, j.implementation)

@@ -22,7 +22,7 @@ from collections.abc import Callable
 from typing import Any
 
 from seadesign.design.pipeline import Design, JointDesign, design, design_joint, discretise
-from seadesign.design.sampled import SampledCertificate, certify
+from seadesign.design.sampled_certificate import SampledCertificate, certify
 from seadesign.design.saturation import torque_limit_certificate
 from seadesign.errors import DesignError
 from seadesign.spec.implementation import Implementation, Tolerance, describe_implementation

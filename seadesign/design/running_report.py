@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 from seadesign.design.pipeline import JointDesign
-from seadesign.design.sampled import DELAY_MARGIN_SAMPLES
+from seadesign.design.sampled_certificate import DELAY_MARGIN_SAMPLES
 from seadesign.design.saturation import torque_limit_certificate
 from seadesign.spec.implementation import describe_implementation
 

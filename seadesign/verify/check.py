@@ -53,7 +53,7 @@ class Session:
 
     def sampled(self, i: int, joint: Any) -> Any:
         """The sampled-loop certificate of joint ``i`` from its exported matrices (once)."""
-        from seadesign.design.sampled import certify
+        from seadesign.design.sampled_certificate import certify
 
         if i not in self._sampled:
             j = self.spec.joints[i]
