@@ -13,7 +13,7 @@ import warnings
 import cvxpy as cp  # noqa: TID251 (an analysis script, outside the package)
 import numpy as np
 
-from seadesign.design.arm.coupling import scenario_postures
+from seadesign.design.arm.postures import scenario_postures
 from seadesign.sim.simulate import build_plant
 from seadesign.spec.spec import load_spec
 

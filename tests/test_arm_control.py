@@ -91,7 +91,8 @@ def test_linear_map_is_the_jacobian_of_the_step() -> None:
 def test_coupled_check_certifies_the_arm_law_where_the_papers_law_fails() -> None:
     """planar3, regulation: the arm-level law closed around the arm at every posture, payloads,
     gravity's stiffness and the delays: stable; its slowest mode the ~22 rad/s coupled mode."""
-    from seadesign.design.arm.coupling import linear_controller, sampled_scan, scenario_postures
+    from seadesign.design.arm.postures import scenario_postures
+    from seadesign.design.arm.sampled_scan import linear_controller, sampled_scan
     from seadesign.sim.runs import Designs
     from seadesign.sim.simulate import build_plant
     from seadesign.spec.modes import primary_controller
@@ -277,7 +278,8 @@ def test_arm_force_law_holds_the_contact_force_and_is_certified(ball: str) -> No
     """The contact-force law on both balls: the coupled check with the pressed contact stable
     (where the per-joint force law is not), the contact force within 1 N of its reference
     after settling, no saturation; its C in the loop agrees with the Python loop."""
-    from seadesign.design.arm.coupling import linear_controller, sampled_scan, scenario_postures
+    from seadesign.design.arm.postures import scenario_postures
+    from seadesign.design.arm.sampled_scan import linear_controller, sampled_scan
     from seadesign.design.pipeline import discretise
     from seadesign.embedded.sil import CompiledArmForceController
     from seadesign.sim.metrics import metrics
@@ -320,7 +322,8 @@ def test_switched_off_features_leave_no_false_marginal_mode(off: dict[str, Any])
     """A feature switched off leaves states that keep their value and touch nothing; the
     coupled check drops them (``arm_loop.without_idle_states``) instead of failing on their
     eigenvalue 1, and still judges everything else with no exemption."""
-    from seadesign.design.arm.coupling import linear_controller, sampled_check, scenario_postures
+    from seadesign.design.arm.postures import scenario_postures
+    from seadesign.design.arm.sampled_scan import linear_controller, sampled_check
     from seadesign.sim.runs import Designs
     from seadesign.sim.simulate import build_plant
 

@@ -94,8 +94,9 @@ def test_a_rejected_potential_is_a_saddle_of_the_sampled_loop() -> None:
     (no integral, payload estimate, DOb, lag or injected damping, which the certificate does
     not cover) has an
     unstable real mode, while the bundled PD's loop at the same posture is stable."""
-    from seadesign.design.arm.coupling import Posture, linear_controller, sampled_check
     from seadesign.design.arm.energy import spec_energy_certificate
+    from seadesign.design.arm.postures import Posture
+    from seadesign.design.arm.sampled_scan import linear_controller, sampled_check
     from seadesign.sim.runs import Designs
 
     pd_only = dict(

@@ -11,13 +11,14 @@ import numpy as np
 import pytest
 import yaml
 
-from seadesign.design.arm.coupling import Posture, proposed_linear_map, sampled_check
 from seadesign.design.arm.loop import (
     LinearController,
     coupled_closed_loop,
     linearised_arm,
     spectrum,
 )
+from seadesign.design.arm.postures import Posture
+from seadesign.design.arm.sampled_scan import proposed_linear_map, sampled_check
 from seadesign.design.controller import ProposedController
 from seadesign.design.pipeline import Design, design, discretise
 from seadesign.design.sampled import split_delay

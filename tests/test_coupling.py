@@ -17,9 +17,9 @@ from seadesign.design.arm.coupling import (
     inertia_ratios,
     link_inertia_tolerance,
     scan,
-    scenario_postures,
     single_joint_stable,
 )
+from seadesign.design.arm.postures import scenario_postures
 from seadesign.design.pipeline import Design
 
 from .conftest import SPECS

@@ -308,7 +308,8 @@ def test_simulate_cli(tmp_path: Path) -> None:
 def test_coupled_arm_check_flags_the_planar3_design_unstable() -> None:
     """A recorded finding: the paper's decentralised law is unstable on the coupled 3-link arm,
     and the linear check says so before the (diverging, saturating) simulation shows it."""
-    from seadesign.design.arm.coupling import linear_controller, sampled_scan, scenario_postures
+    from seadesign.design.arm.postures import scenario_postures
+    from seadesign.design.arm.sampled_scan import linear_controller, sampled_scan
     from seadesign.sim.runs import Designs
     from seadesign.sim.simulate import build_plant
     from seadesign.spec.spec import load_spec

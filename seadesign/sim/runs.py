@@ -38,7 +38,7 @@ class Run:
     scenario: Scenario
     result: SimulationResult
     metrics: dict[str, Any]
-    coupling: Any = None  # coupling.SampledScan of this controller on the arm (arm scenarios)
+    coupling: Any = None  # sampled_scan.SampledScan of this controller on the arm (arm scenarios)
 
 
 class _OnDemand:
@@ -120,7 +120,7 @@ def run_scenarios(
     """Simulate every scenario with every controller (the plant is built once per scenario);
     ``controllers`` None: each scenario's ``scenario_controllers``. The primary controller's
     run, and the paper's law's where it runs beside an arm-level law, carry the coupled check
-    of the arm (``coupling.sampled_scan``). ``plant``: the engine that integrates the arm
+    of the arm (``sampled_scan.sampled_scan``). ``plant``: the engine that integrates the arm
     (``simulate.PLANTS``); the coupled check linearises the CasADi model either way."""
     designs = Designs(spec)
     runs = []
@@ -131,11 +131,8 @@ def run_scenarios(
         names = scenario_controllers(spec, sc, baselines) if controllers is None else controllers
         checks: dict[str, Any] = {}  # the coupled check of the primary and of the paper's law
         if len(built.arms) == 1 and len(d.joints) > 1:
-            from seadesign.design.arm.coupling import (
-                linear_controller,
-                sampled_scan,
-                scenario_postures,
-            )
+            from seadesign.design.arm.postures import scenario_postures
+            from seadesign.design.arm.sampled_scan import linear_controller, sampled_scan
 
             postures = scenario_postures(d.spec, sc, payload_range=True)
             for name in dict.fromkeys((primary, "proposed")):

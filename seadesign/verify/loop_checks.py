@@ -21,12 +21,9 @@ def check_coupled(session: Session, sc: Any) -> Check:
     the scenario. A failing detail adds why for the paper's law: the spread of ``eig(m_n^-1
     M)`` against the link inertia the joints tolerate alone (continuous ``scan``). With
     ``robot.control.min_damping`` every mode's damping ratio must also reach it."""
-    from seadesign.design.arm.coupling import (
-        linear_controller,
-        sampled_scan,
-        scan,
-        scenario_postures,
-    )
+    from seadesign.design.arm.coupling import scan
+    from seadesign.design.arm.postures import scenario_postures
+    from seadesign.design.arm.sampled_scan import linear_controller, sampled_scan
     from seadesign.spec.arm_control import ArmControl
     from seadesign.spec.modes import primary_controller
 

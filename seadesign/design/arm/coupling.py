@@ -1,10 +1,10 @@
 """Stability of the controllers on the coupled arm, linearised at a posture.
 
-``sampled_scan`` is the check that gates: the loop that runs (``arm_loop``: sampling, the
+The check that gates is ``sampled_scan``: the loop that runs (``loop``: sampling, the
 actuation delay over ``[0, max_delay]``, the velocity estimators, gravity's stiffness, the
 payloads) at every posture a scenario visits, for any controller given as its linear map. The
-continuous ``coupled_check`` below is the paper's law alone and serves the diagnosis (the link
-inertia a joint tolerates, ``link_inertia_tolerance``).
+continuous ``coupled_check`` here is the paper's law alone and serves the diagnosis (the link
+inertia a joint tolerates, ``link_inertia_tolerance``); ``CouplingCheck`` is what both report.
 
 Each joint's controller is designed for the nominal single-joint model of Eq. (7); on an arm
 the links are coupled through the inertia matrix M(q) (relative joint angles make the distal
@@ -21,19 +21,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from types import SimpleNamespace
-from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from seadesign.design.arm.postures import Posture
 from seadesign.design.law import continuous_controller
 from seadesign.design.pipeline import Design
 from seadesign.plants import Arm
 from seadesign.plants.parameters import Actuator
-from seadesign.spec.spec import Mode, Spec
-
-if TYPE_CHECKING:
-    from seadesign.spec.scenarios import Scenario
+from seadesign.spec.spec import Mode
 
 Array = NDArray[np.float64]
 
@@ -122,9 +119,6 @@ def coupled_check(d: Design, arm: Arm, q0: Array, payload: Array | None = None) 
     )
 
 
-#: Postures sampled per scenario by ``scan`` (uniform in time, plus both sides of every payload
-#: attachment): the reference moves smoothly, and M(q) with it, over seconds.
-POSTURE_SAMPLES = 41
 #: Search range of ``link_inertia_tolerance`` (ratio actual/nominal): an edge reported at a
 #: bound means none was found inside it.
 TOLERANCE_RANGE = (1e-3, 1e3)
@@ -132,14 +126,6 @@ TOLERANCE_RANGE = (1e-3, 1e3)
 #: 4.7 %, can be missed), then bisections between the last stable and first unstable point.
 TOLERANCE_STEPS_PER_DECADE = 50
 TOLERANCE_BISECTIONS = 20
-
-
-@dataclass(frozen=True)
-class Posture:
-    time: float
-    q: Array  # link angles
-    payload: Array  # payload masses attached at this time (kg)
-    normal_force: float | None = None  # the tip presses on the ball with this (N); None: free
 
 
 @dataclass(frozen=True)
@@ -171,57 +157,6 @@ class CouplingScan:
             f"rightmost eigenvalue {z.real:.4g}{z.imag:+.4g}j 1/s{zeros} at t = {self.time:.3g} s "
             f"({self.n_postures} sampled postures); eig(m_n^-1 M) spans {a:.3g}-{b:.3g}, {alone}"
         )
-
-
-def scenario_postures(
-    spec: Spec, sc: Scenario, samples: int = POSTURE_SAMPLES, payload_range: bool = False
-) -> list[Posture]:
-    """Where a scenario takes the arm: position joints at their reference (which the
-    controller tracks to millimetres when it works), force joints at the initial posture (a
-    contact holds them near it); payloads attached from their time on, or with
-    ``payload_range`` at every posture with each of ``PAYLOAD_FRACTIONS`` of the declared
-    masses: the payload range the spec declares, at any time."""
-    from seadesign.spec.modes import contact_task, scenario_modes
-    from seadesign.spec.references import sample
-
-    n = len(spec.joints)
-    q0 = np.array(sc.initial if sc.initial is not None else [0.0] * n, dtype=np.float64)
-    masses = np.array([p.mass for p in sc.payloads], dtype=np.float64)
-    attach = np.array([p.time for p in sc.payloads], dtype=np.float64)
-    eps = 1e-6 * sc.duration
-    times = np.linspace(0.0, sc.duration, samples)
-    extra = [t for a in attach for t in (a - eps, a + eps) if 0.0 <= t <= sc.duration]
-    times = np.unique(np.concatenate([times, np.array(extra, dtype=np.float64)]))
-    Q = np.tile(q0, (times.size, 1))
-    for i, (ref, mode) in enumerate(zip(sc.references, scenario_modes(spec, sc), strict=True)):
-        if mode is Mode.POSITION:
-            Q[:, i] = sample(ref, times, float(q0[i]))[:, 0]
-    # A force scenario presses the tip on its ball with the intended contact force (or holds
-    # it touching, with no force given): its postures are in contact.
-    pressed: list[float | None] = [None] * times.size
-    if sc.ball is not None and contact_task(spec, sc):
-        f = (
-            sample(sc.contact_force, times, 0.0)[:, 0]
-            if sc.contact_force is not None
-            else np.zeros(times.size)
-        )
-        pressed = [max(float(v), 0.0) for v in f]
-    if not payload_range or masses.size == 0:
-        return [
-            Posture(float(t), Q[k], np.where(attach <= t, masses, 0.0), pressed[k])
-            for k, t in enumerate(times)
-        ]
-    return [
-        Posture(float(t), Q[k], f * masses, pressed[k])
-        for k, t in enumerate(times)
-        for f in PAYLOAD_FRACTIONS
-    ]
-
-
-#: ``scenario_postures(payload_range=True)``: the scenario's payloads, together, at these
-#: fractions of their declared masses at every posture (none, half, all: a payload lighter than
-#: declared, or one that lands earlier or later than the scenario says).
-PAYLOAD_FRACTIONS = (0.0, 0.5, 1.0)
 
 
 def inertia_ratios(d: Design, M: Array) -> Array:
@@ -324,169 +259,3 @@ def scan(d: Design, arm: Arm, postures: list[Posture]) -> CouplingScan:
         if unstable_alone
         else (max(t[0] for t in tol), min(t[1] for t in tol)),
     )
-
-
-#: Delays ``sampled_scan`` closes the loop with, as fractions of the largest ``max_delay`` of
-#: the joints (the ends, where the single-joint certificates find the worst case, and the middle).
-DELAY_FRACTIONS = (0.0, 0.5, 1.0)
-
-
-def proposed_linear_map(joints: list[Any]) -> Any:
-    """The paper's law of every joint as one ``arm_loop.LinearController``: the matrix the
-    exported step multiplies (``ProposedController.linear_map``), references at zero."""
-    from seadesign.design.arm.loop import LinearController
-    from seadesign.design.controller import ProposedController
-
-    Ac, Bc, _, Cc, Dc, _ = ProposedController(joints).linear_map()
-    return LinearController(Ac, Bc, Cc, Dc)
-
-
-def arm_linear_map(controller: Any, arm: Arm, p: Posture) -> Any:
-    """An arm-level controller (``collocated_controller.CollocatedController``) linearised at
-    rest at posture ``p``: measurement of the arm held there, reference jet at the posture, its
-    state as a reset there leaves it with the payload estimate at the attached payloads' total
-    (the law is affine in its states at rest; the payload enters through the model's gravity)."""
-    from seadesign.design.arm.loop import LinearController, without_idle_states
-
-    w = p.payload if arm.n_payloads else None
-    y0 = arm.measurement(arm.rest_state(p.q, w))
-    r0 = np.zeros(5 * len(p.q))
-    r0[0::5] = p.q
-    controller.reset(y0)
-    s0 = controller.state.copy()
-    s0[controller.slices["m"]] = float(np.sum(p.payload))
-    return without_idle_states(LinearController(*controller.linear_map(s0, y0, r0)))
-
-
-def linear_controller(
-    spec: Spec, d: Design, name: str = "proposed", sc: Scenario | None = None
-) -> Any:
-    """What the coupled check closes around the arm for controller ``name``
-    (``spec.modes.primary_controller``): the paper's law (``proposed``: one linear map for every
-    posture) or the arm-level law (``arm``: a function of the arm and the posture)."""
-    from seadesign.design.pipeline import discretise
-    from seadesign.spec.modes import contact_task
-
-    if name == "arm" and sc is not None and sc.ball is not None and contact_task(spec, sc):
-        from seadesign.design.arm.force import ArmForceController, arm_force_linear_map
-
-        force = ArmForceController(spec, d, (sc.ball.x, sc.ball.y))
-        return lambda arm, p: arm_force_linear_map(force, arm, p)
-    if name == "arm":
-        from seadesign.design.arm.collocated_controller import CollocatedController
-
-        ctrl = CollocatedController(spec)
-        return lambda arm, p: arm_linear_map(ctrl, arm, p)
-    joints = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
-    return proposed_linear_map(joints)
-
-
-def marginal_modes(spec: Spec) -> int:
-    """Reference modes of force joints at z = 1 (the generator's anchor and, without a
-    regulariser spring, its link angle), which no check counts."""
-    return sum(
-        0 if j.mode is Mode.POSITION else (1 if j.force_regulariser[0] > 0 else 2)
-        for j in spec.joints
-    )
-
-
-def sampled_check(spec: Spec, controller: Any, arm: Arm, p: Posture, delay: float) -> CouplingCheck:
-    """The loop that runs at posture ``p`` with actuation ``delay`` (``arm_loop``)."""
-    from seadesign.design.arm.loop import (
-        contact_stiffness,
-        continuous,
-        coupled_closed_loop,
-        linearised_arm,
-        spectrum,
-    )
-
-    w = p.payload if arm.n_payloads else None
-    G, D = arm.gravity_stiffness(p.q, w), None
-    ball = arm.params.ball
-    if p.normal_force is not None and ball is not None:
-        Kc, D = contact_stiffness(
-            arm.tip_jacobian(p.q),
-            arm.points(p.q)[-1],
-            np.array([ball.x, ball.y]),
-            ball.stiffness,
-            ball.damping,
-            p.normal_force,
-            ball.friction * p.normal_force / ball.slip_velocity if ball.has_friction else 0.0,
-            arm.params.tip_radius,
-        )
-        G = G + Kc
-    A, B = linearised_arm(arm.params.actuators, arm.mass_matrix(p.q, w), G, D)
-    filters = [
-        j.implementation.velocity_filter if j.implementation.velocity == "difference" else None
-        for j in spec.joints
-    ]
-    Acl = coupled_closed_loop(A, B, spec.sample_time, delay, controller, filters)
-    exempt = marginal_modes(spec) if controller.marginal is None else controller.marginal
-    z, _ = spectrum(Acl, spec.sample_time, exempt)
-    s, damping = continuous(z, spec.sample_time)
-    slow = s[np.isfinite(s.real)]
-    return CouplingCheck(
-        posture=tuple(float(x) for x in p.q),
-        eigenvalues=tuple(complex(v) for v in slow[:4]),
-        stable=bool(np.abs(z).max() < 1.0 - STABLE_RADIUS_MARGIN) if z.size else True,
-        damping=float(damping.min()) if z.size else 1.0,
-        delay=delay,
-    )
-
-
-#: A loop is stable when its spectral radius is below 1 by at least this (round-off of the
-#: eigenvalue solver on ~60-state loops: ~1e-12; a real decay rate of 2e-9 / T is not stability
-#: anyone can use).
-STABLE_RADIUS_MARGIN = 1e-9
-
-
-@dataclass(frozen=True)
-class SampledScan:
-    """``sampled_check`` over a scenario's postures and the delays ``DELAY_FRACTIONS``."""
-
-    worst: CouplingCheck  # the slowest-decaying loop
-    least_damped: CouplingCheck  # the loop with the smallest damping ratio
-    time: float  # when the scenario reaches the worst posture
-    n_loops: int
-
-    @property
-    def stable(self) -> bool:
-        return self.worst.stable
-
-    def summary(self) -> str:
-        z, d = self.worst.worst, self.least_damped
-        return (
-            f"sampled loop (delay {1e3 * self.worst.delay:.3g} ms, gravity stiffness, "
-            f"{self.n_loops} loops over postures, payloads and delays): slowest mode "
-            f"{z.real:.4g}{z.imag:+.4g}j 1/s at "
-            f"t = {self.time:.3g} s; least damping {d.damping:.3g}"
-        )
-
-
-def sampled_scan(spec: Spec, controller: Any, arm: Arm, postures: list[Posture]) -> SampledScan:
-    """``sampled_check`` at every posture and delay; the slowest and the least damped loop.
-    ``controller``: an ``arm_loop.LinearController``, or a function of the arm and the posture
-    giving one (a controller whose linearisation depends on where the arm is)."""
-    max_delay = max(j.implementation.max_delay for j in spec.joints)
-    worst: CouplingCheck | None = None
-    least: CouplingCheck | None = None
-    worst_t, count = 0.0, 0
-    seen: set[tuple[bytes, bytes, float | None]] = set()
-    for p in postures:
-        key = (p.q.tobytes(), np.asarray(p.payload).tobytes(), p.normal_force)
-        if key in seen:  # a held reference revisits its posture: the same loops
-            continue
-        seen.add(key)
-        ctrl = controller(arm, p) if callable(controller) else controller
-        for f in DELAY_FRACTIONS if max_delay > 0 else (0.0,):
-            chk = sampled_check(spec, ctrl, arm, p, f * max_delay)
-            count += 1
-            if worst is None or (chk.worst.real, not chk.stable) > (
-                worst.worst.real,
-                not worst.stable,
-            ):
-                worst, worst_t = chk, p.time
-            if least is None or chk.damping < least.damping:
-                least = chk
-    assert worst is not None and least is not None, "no postures"
-    return SampledScan(worst=worst, least_damped=least, time=worst_t, n_loops=count)

@@ -62,7 +62,7 @@ not dominate gravity everywhere, over the box the scenarios visit, widened by
 What it does not cover, and where that is checked instead: sampling, the actuation delay, the
 velocity estimators, the DOb's dynamics, the lag, the link integral, the payload estimate and
 the Rayleigh damping injected through the motors (the
-sampled loop of ``coupling.sampled_scan``, at frozen postures), and tracking (a moving
+sampled loop of ``sampled_scan``, at frozen postures), and tracking (a moving
 reference: the scenarios).
 """
 
@@ -275,8 +275,8 @@ def spec_energy_certificate(spec: Any, Kp: Array) -> EnergyCertificate:
     """``energy_certificate`` for a collocated spec under motor PD stiffness ``Kp`` (the
     design's): the nominal arm, the tolerances of ``actual.uncertainty`` (stiffness, link
     mass), every payload any scenario declares (each between 0 and its largest declared mass)
-    and the box of every scenario's postures (``coupling.scenario_postures``)."""
-    from seadesign.design.arm.coupling import scenario_postures
+    and the box of every scenario's postures (``postures.scenario_postures``)."""
+    from seadesign.design.arm.postures import scenario_postures
     from seadesign.plants.nominal import nominal_arm
 
     unc = (spec.data.get("actual") or {}).get("uncertainty") or {}

@@ -53,7 +53,7 @@ class LinearController:
     C: Array
     D: Array
     #: Eigenvalues at z = 1 that are reference modes by construction; None: what the spec's
-    #: joints imply for the paper's law (``coupling.marginal_modes``).
+    #: joints imply for the paper's law (``sampled_scan.marginal_modes``).
     marginal: int | None = None
 
     def __post_init__(self) -> None:

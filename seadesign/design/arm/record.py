@@ -1,7 +1,7 @@
 """The arm-level design as synth records it (``design.json``'s ``arm_control``): the gains of
 the collocated law and its coupled certificate on the nominal arm - the spec's links with the
 nominal actuators - at every posture of every position scenario, with the scenario's payloads,
-gravity's stiffness and the delays (``coupling.sampled_scan``). verify repeats the check on
+gravity's stiffness and the delays (``sampled_scan``). verify repeats the check on
 the actual plant of each scenario (``coupled[scenario]``), contact scenarios included (their
 force-mode designs cost another round of LMIs, which synth leaves to verify)."""
 
@@ -18,9 +18,10 @@ from seadesign.spec.spec import Spec
 
 def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
     """``None`` unless ``robot.control.mode`` is collocated. ``designs``: a ``runs.Designs``."""
-    from seadesign.design.arm.coupling import linear_controller, sampled_scan, scenario_postures
     from seadesign.design.arm.energy import spec_energy_certificate
     from seadesign.design.arm.law import CollocatedGains
+    from seadesign.design.arm.postures import scenario_postures
+    from seadesign.design.arm.sampled_scan import linear_controller, sampled_scan
     from seadesign.plants import Arm, PayloadSlot
     from seadesign.plants.nominal import nominal_arm
     from seadesign.spec.arm_control import ArmControl
