@@ -100,7 +100,7 @@ def make_controller(name: str, d: Design, sc: Scenario | None = None) -> Control
         return CollocatedController(d.spec)
     if name == "proposed":
         return ProposedController([discretise(jd, T, jd.spec.torque_limit) for jd in d.joints])
-    from seadesign.sim.baselines import DobPdController, PidController
+    from seadesign.sim.baselines.controllers import DobPdController, PidController
 
     if name == "pid":
         return PidController(list(d.joints), T)

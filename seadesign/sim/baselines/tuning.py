@@ -1,4 +1,4 @@
-"""Tuning of the baseline controllers (``seadesign.sim.baselines``) to the proposed
+"""Tuning of the baseline controllers (``seadesign.sim.baselines.controllers``) to the proposed
 controller's feedback bandwidth, per joint, on the nominal continuous model; how it works is
 written out on ``BaselineTuning``. The search uses exact polynomial arithmetic; the numbers
 recorded are then recomputed on state-space models with python-control (``nominal_loops``).

@@ -41,7 +41,7 @@ a joint whose measurement or reference is not finite keeps its state, holds its 
 is flagged ``FLAG_NONFINITE``; a clipped output is flagged ``FLAG_SATURATED``.
 
 Tuning ("comparable closed-loop bandwidth"), per joint, on the nominal continuous model: see
-``seadesign.sim.baseline_tuning`` (``BaselineTuning`` and ``tune``).
+``seadesign.sim.baselines.tuning`` (``BaselineTuning`` and ``tune``).
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ from numpy.typing import NDArray
 from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED
 from seadesign.design.discretisation import foh_discretise
 from seadesign.design.pipeline import JointDesign
-from seadesign.sim.baseline_tuning import (
+from seadesign.sim.baselines.tuning import (
     Array,
     BaselineTuning,
     Kind,
