@@ -22,14 +22,8 @@ import scipy.linalg
 from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED
 from seadesign.design.pipeline import JointDesign, design_joint
 from seadesign.sim.baselines.controllers import DobPdController, PidController
-from seadesign.sim.baselines.tuning import (
-    MIN_DELAY_MARGIN_SAMPLES,
-    MIN_PHASE_MARGIN_DEG,
-    BaselineTuning,
-    Kind,
-    observer_bandwidth,
-    tune,
-)
+from seadesign.sim.baselines.family import MIN_DELAY_MARGIN_SAMPLES, MIN_PHASE_MARGIN_DEG, Kind
+from seadesign.sim.baselines.tuning import BaselineTuning, observer_bandwidth, tune
 from seadesign.spec.spec import Mode, load_spec, validate_spec
 
 from .conftest import SPECS

@@ -54,10 +54,10 @@ from numpy.typing import NDArray
 from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED
 from seadesign.design.discretisation import foh_discretise
 from seadesign.design.pipeline import JointDesign
+from seadesign.sim.baselines.family import Kind
 from seadesign.sim.baselines.tuning import (
     Array,
     BaselineTuning,
-    Kind,
     dob_rows,
     output_rows,
     tune,
