@@ -217,6 +217,121 @@ def _segment_arms(plant: Plant, act: Actuation, T: float) -> list[tuple[Arm, ...
     return out
 
 
+def _rest_state(plant: Plant, q0: Array, w: Array) -> Array:
+    """The arms at rest at ``q0``, springs holding the posture (payloads ``w`` attached)."""
+    return np.concatenate(
+        [
+            a.rest_state(q0[list(js)], w if a.n_payloads else None)
+            for a, js in zip(plant.arms, plant.joint_of_arm, strict=True)
+        ]
+    )
+
+
+class _Drives:
+    """The plant over one period with the torques as the drives apply them (``Actuation``): at
+    once, or from a ring of the last torques (row ``(head - i) % depth`` holds ``u_{k-i}``;
+    before the first sample the drives hold the static load), each segment of the period
+    integrated with the torque its joints see, their ``u_{k-m-1}`` or ``u_{k-m}`` (a segment in
+    which every joint sees the same lag reads one row of the ring). ``w``: the payloads attached,
+    an array the run updates in place."""
+
+    def __init__(self, spec: Spec, plant: Plant, q0: Array, w: Array) -> None:
+        T = spec.sample_time
+        arms, groups = plant.arms, [list(js) for js in plant.joint_of_arm]
+        self.arms, self.groups = arms, groups
+        self.bounds = np.cumsum([0] + [a.n_states for a in arms])
+        act = Actuation.of([j.implementation.max_delay for j in spec.joints], T)
+        self.seg_arms = _segment_arms(plant, act, T)
+        # Torques u_{k-i} (rows); before the first sample the drives hold the static load.
+        held = np.concatenate(
+            [
+                a.holding_torque(q0[js], w if a.n_payloads else None)
+                for a, js in zip(arms, groups, strict=True)
+            ]
+        )
+        # A ring of the last torques: row (head - i) % depth holds u_{k-i}.
+        self.history = np.tile(held, (int(act.whole.max()) + 2, 1)) if not act.immediate else None
+        self.depth = 0 if self.history is None else self.history.shape[0]
+        self.head = 0
+        # Per segment, the torque each joint sees: its u_{k-m-1} (on_old) or u_{k-m}; a segment
+        # in which every joint sees the same lag reads one row of the ring.
+        self.lags = [np.where(on_old, act.whole + 1, act.whole) for _, on_old in act.segments]
+        self.uniform = [
+            int(lag[0]) if lag.size and np.all(lag == lag[0]) else None for lag in self.lags
+        ]
+        self.joint_index = np.arange(len(spec.joints))
+        self.single = len(arms) == 1
+        self.w = w if arms[0].n_payloads else None
+
+    def period(self, state: Array, u: Array) -> Array:
+        """The plant state one period after ``state``, ``u`` the torques computed at its start."""
+        history = self.history
+        if history is None:
+            return _advance(state, u, self.arms, self.groups, self.bounds, self.w, self.single)
+        depth = self.depth
+        self.head = head = (self.head + 1) % depth
+        history[head] = u
+        for lag, same, seg in zip(self.lags, self.uniform, self.seg_arms, strict=True):
+            applied = (
+                history[(head - same) % depth]
+                if same is not None
+                else history[(head - lag) % depth, self.joint_index]
+            )
+            state = _advance(state, applied, seg, self.groups, self.bounds, self.w, self.single)
+        return state
+
+
+def _references(spec: Spec, sc: Scenario, modes: tuple[Mode, ...], t: Array, y: Array) -> Array:
+    """The scenario's references at the instants ``t`` (N, 5 n), starting where the robot is:
+    the link angle, or the measured spring torque (force joints: its jet to the second
+    derivative)."""
+    n = len(spec.joints)
+    R = np.zeros((t.size, 5 * n))
+    for i, ref in enumerate(sc.references):
+        rest = (
+            y[4 * i + 2]
+            if modes[i] is Mode.POSITION
+            else spec.joints[i].nominal.stiffness * (y[4 * i] - y[4 * i + 2])
+        )
+        vals = sample(ref, t, float(rest))
+        if modes[i] is Mode.FORCE:
+            vals[:, 3:] = 0.0
+        R[:, 5 * i : 5 * i + 5] = vals
+    return R
+
+
+class _Log:
+    """What a run records per sample ``k``: the true plant state ``X``, the measurement ``Y``,
+    the torque ``U``, the controller's flags and estimates ``E`` (if it has them) and its
+    internals, named, ``(N, n)`` each (``shown``)."""
+
+    def __init__(self, N: int, n: int, controller: Controller) -> None:
+        self.N, self.n = N, n
+        self.X = np.empty((N, 4 * n))
+        self.Y = np.empty((N, 4 * n))
+        self.U = np.empty((N, n))
+        self.flags = np.zeros((N, n), dtype=np.int32)
+        self.E = np.empty((N, 6 * n)) if controller.estimates() is not None else None
+        self.shown: dict[str, Array] = {}  # the controller's internals, named, (N, n)
+        self.has_flags = hasattr(controller, "flags")
+
+    def record(self, k: int, x_true: Array, y: Array, u: Array, controller: Controller) -> None:
+        """Sample ``k``: the state and measurement the controller stepped on, its torque."""
+        self.X[k] = x_true
+        self.Y[k] = y
+        self.U[k] = u
+        if self.has_flags:
+            self.flags[k] = controller.flags  # type: ignore[attr-defined]
+        if self.E is not None:
+            self.E[k] = controller.estimates()
+        inside = internals(controller)
+        if inside:
+            for name, value in inside.items():
+                if name not in self.shown:
+                    self.shown[name] = np.full((self.N, self.n), np.nan)
+                self.shown[name][k] = value
+
+
 def simulate(
     spec: Spec,
     sc: Scenario,
@@ -236,62 +351,19 @@ def simulate(
     attach_at = np.array([p.time for p in sc.payloads])
     # At rest at t = 0, springs holding the initial posture (payloads attached at t <= 0 too).
     w = np.where(attach_at <= 0.0, masses, 0.0)
-    arms, groups = plant.arms, [list(js) for js in plant.joint_of_arm]
-    bounds = np.cumsum([0] + [a.n_states for a in arms])
-    state = np.concatenate(
-        [
-            a.rest_state(q0[js], w if a.n_payloads else None)
-            for a, js in zip(arms, groups, strict=True)
-        ]
-    )
+    state = _rest_state(plant, q0, w)
     perm = _permutation(plant, n)
-    act = Actuation.of([j.implementation.max_delay for j in spec.joints], T)
-    seg_arms = _segment_arms(plant, act, T)
-    # Torques u_{k-i} (rows); before the first sample the drives hold the static load.
-    held = np.concatenate(
-        [
-            a.holding_torque(q0[js], w if a.n_payloads else None)
-            for a, js in zip(arms, groups, strict=True)
-        ]
-    )
-    # A ring of the last torques: row (head - i) % depth holds u_{k-i}.
-    history = np.tile(held, (int(act.whole.max()) + 2, 1)) if not act.immediate else None
-    depth = 0 if history is None else history.shape[0]
-    head = 0
-    # Per segment, the torque each joint sees: its u_{k-m-1} (on_old) or u_{k-m}; a segment in
-    # which every joint sees the same lag reads one row of the ring.
-    lags = [np.where(on_old, act.whole + 1, act.whole) for _, on_old in act.segments]
-    uniform = [int(lag[0]) if lag.size and np.all(lag == lag[0]) else None for lag in lags]
-    joint_index = np.arange(n)
+    drives = _Drives(spec, plant, q0, w)
     sensors = Sensors(SensorModel.of([j.implementation for j in spec.joints]), n, T, N)
     y = sensors.reset(state[perm])
     # References start where the robot is: the link angle, or the measured spring torque.
-    R = np.zeros((N, 5 * n))
-    for i, ref in enumerate(sc.references):
-        rest = (
-            y[4 * i + 2]
-            if modes[i] is Mode.POSITION
-            else spec.joints[i].nominal.stiffness * (y[4 * i] - y[4 * i + 2])
-        )
-        vals = sample(ref, t, float(rest))
-        if modes[i] is Mode.FORCE:
-            vals[:, 3:] = 0.0
-        R[:, 5 * i : 5 * i + 5] = vals
+    R = _references(spec, sc, modes, t, y)
     controller.reset(y)
-    X = np.empty((N, 4 * n))
-    Y = np.empty((N, 4 * n))
-    U = np.empty((N, n))
-    flags = np.zeros((N, n), dtype=np.int32)
-    E = np.empty((N, 6 * n)) if controller.estimates() is not None else None
-    shown: dict[str, Array] = {}  # the controller's internals, named, (N, n)
+    log = _Log(N, n, controller)
     events: dict[int, list[int]] = {}
     for idx, k in enumerate(np.searchsorted(t, attach_at - 1e-12)):
         events.setdefault(int(k), []).append(idx)
     every = max(1, N // 100)
-    single = len(arms) == 1
-    arm0 = arms[0]
-    w_arg = w if arm0.n_payloads else None
-    has_flags = hasattr(controller, "flags")
     x_true = state[perm]
     t_start = time.perf_counter()
     for k in range(N):
@@ -299,31 +371,8 @@ def simulate(
             for idx in events[k]:
                 w[idx] = masses[idx]
         u = controller.step(y, R[k])
-        X[k] = x_true
-        Y[k] = y
-        U[k] = u
-        if has_flags:
-            flags[k] = controller.flags  # type: ignore[attr-defined]
-        if E is not None:
-            E[k] = controller.estimates()
-        inside = internals(controller)
-        if inside:
-            for name, value in inside.items():
-                if name not in shown:
-                    shown[name] = np.full((N, n), np.nan)
-                shown[name][k] = value
-        if history is None:
-            state = _advance(state, u, arms, groups, bounds, w_arg, single)
-        else:
-            head = (head + 1) % depth
-            history[head] = u
-            for lag, same, seg in zip(lags, uniform, seg_arms, strict=True):
-                applied = (
-                    history[(head - same) % depth]
-                    if same is not None
-                    else history[(head - lag) % depth, joint_index]
-                )
-                state = _advance(state, applied, seg, groups, bounds, w_arg, single)
+        log.record(k, x_true, y, u, controller)
+        state = drives.period(state, u)
         x_true = state[perm]
         y = sensors.measure(x_true)
         if progress is not None and k % every == 0:
@@ -331,8 +380,8 @@ def simulate(
     wall = time.perf_counter() - t_start
     if progress is not None:
         progress(1.0)
-    res = _result(spec, sc, controller, plant, modes, t, R, X, Y, U, flags, E, wall)
-    return dataclasses.replace(res, internals=shown) if shown else res
+    res = _result(spec, sc, controller, plant, modes, t, R, log, wall)
+    return dataclasses.replace(res, internals=log.shown) if log.shown else res
 
 
 def _advance(
@@ -360,15 +409,14 @@ def _result(
     modes: tuple[Mode, ...],
     t: Array,
     R: Array,
-    X: Array,
-    Y: Array,
-    U: Array,
-    flags: NDArray[np.int32],
-    E: Array | None,
+    log: _Log,
     wall: float,
 ) -> SimulationResult:
+    """The run's ``SimulationResult`` from what it recorded (the module docstring's true
+    disturbances, the geometry, the contact and its normal force)."""
     from seadesign.design.controller import FLAG_SATURATED
 
+    X, Y, U, flags, E = log.X, log.Y, log.U, log.flags, log.E
     n = len(spec.joints)
     T = spec.sample_time
     nom = [j.nominal for j in spec.joints]
