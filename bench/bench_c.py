@@ -83,8 +83,9 @@ def main() -> None:
     # Closed-loop SIL real-time factor: the compiled controller in the loop with the arm plant.
     from seadesign.design.pipeline import discretise
     from seadesign.embedded.sil import CompiledController
+    from seadesign.sim.actual_plant import build_plant
     from seadesign.sim.runs import Designs
-    from seadesign.sim.simulate import build_plant, simulate
+    from seadesign.sim.simulate import simulate
 
     spec = load_spec(ROOT / "specs" / "planar3.yaml")
     sc = spec.scenarios[0]

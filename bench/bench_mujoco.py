@@ -18,8 +18,9 @@ import numpy as np
 from results import write_results
 
 from seadesign.plants.mujoco_plant import available
+from seadesign.sim.actual_plant import build_plant
 from seadesign.sim.runs import Designs, make_controller
-from seadesign.sim.simulate import build_plant, simulate
+from seadesign.sim.simulate import simulate
 from seadesign.spec.modes import primary_controller
 from seadesign.spec.spec import load_spec
 

@@ -17,8 +17,9 @@ import numpy as np
 from results import write_results
 from scipy.integrate import solve_ivp
 
+from seadesign.sim.actual_plant import build_plant
 from seadesign.sim.runs import Designs, make_controller
-from seadesign.sim.simulate import build_plant, simulate
+from seadesign.sim.simulate import simulate
 from seadesign.spec.spec import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -14,7 +14,7 @@ import cvxpy as cp  # noqa: TID251 (an analysis script, outside the package)
 import numpy as np
 
 from seadesign.design.arm.postures import scenario_postures
-from seadesign.sim.simulate import build_plant
+from seadesign.sim.actual_plant import build_plant
 from seadesign.spec.spec import load_spec
 
 warnings.simplefilter("ignore")

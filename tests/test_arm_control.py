@@ -93,8 +93,8 @@ def test_coupled_check_certifies_the_arm_law_where_the_papers_law_fails() -> Non
     gravity's stiffness and the delays: stable; its slowest mode the ~22 rad/s coupled mode."""
     from seadesign.design.arm.postures import scenario_postures
     from seadesign.design.arm.sampled_scan import linear_controller, sampled_scan
+    from seadesign.sim.actual_plant import build_plant
     from seadesign.sim.runs import Designs
-    from seadesign.sim.simulate import build_plant
     from seadesign.spec.modes import primary_controller
 
     spec = load_spec(SPECS / "planar3.yaml")
@@ -282,9 +282,10 @@ def test_arm_force_law_holds_the_contact_force_and_is_certified(ball: str) -> No
     from seadesign.design.arm.sampled_scan import linear_controller, sampled_scan
     from seadesign.design.pipeline import discretise
     from seadesign.embedded.sil import CompiledArmForceController
+    from seadesign.sim.actual_plant import build_plant
     from seadesign.sim.metrics import metrics
     from seadesign.sim.runs import Designs, make_controller
-    from seadesign.sim.simulate import build_plant, simulate
+    from seadesign.sim.simulate import simulate
 
     spec = load_spec(SPECS / "planar3.yaml")
     sc = next(s for s in spec.scenarios if s.name == ball)
@@ -324,8 +325,8 @@ def test_switched_off_features_leave_no_false_marginal_mode(off: dict[str, Any])
     eigenvalue 1, and still judges everything else with no exemption."""
     from seadesign.design.arm.postures import scenario_postures
     from seadesign.design.arm.sampled_scan import linear_controller, sampled_check
+    from seadesign.sim.actual_plant import build_plant
     from seadesign.sim.runs import Designs
-    from seadesign.sim.simulate import build_plant
 
     data = spec_data("planar3")
     data["robot"]["control"].update(off)

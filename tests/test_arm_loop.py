@@ -79,7 +79,7 @@ def _stiff(max_delay: float) -> tuple[Any, Any, Design]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         d = design(spec, workers=1)
-    from seadesign.sim.simulate import build_plant
+    from seadesign.sim.actual_plant import build_plant
 
     return spec, build_plant(spec, spec.scenarios[0]).arms[0], d
 
@@ -169,7 +169,7 @@ def test_contact_linearisation_matches_the_plant() -> None:
 
     from seadesign.design.arm.loop import contact_stiffness
     from seadesign.plants import Arm
-    from seadesign.sim.simulate import build_plant
+    from seadesign.sim.actual_plant import build_plant
     from seadesign.spec.spec import load_spec
 
     spec = load_spec(SPECS / "planar3.yaml")

@@ -229,9 +229,10 @@ def test_closed_loop_sil_matches_the_python_closed_loop(
     """The compiled controller in the loop with the bench plant: metrics match the Python
     controller's (float32's rounding is corrected by the loop, unlike in an open replay)."""
     from seadesign.embedded.sil import CompiledController
+    from seadesign.sim.actual_plant import build_plant
     from seadesign.sim.metrics import metrics
     from seadesign.sim.runs import Designs, make_controller
-    from seadesign.sim.simulate import build_plant, simulate
+    from seadesign.sim.simulate import simulate
     from seadesign.spec.spec import load_spec
 
     spec = load_spec(SPECS / "bench_scenarios.yaml")

@@ -63,8 +63,9 @@ def test_compiled_force_step_is_the_reference_law_to_round_off(contact: tuple[An
     state and flags as ``ProposedController`` computes them on the outer map's reference."""
     from seadesign.design.arm.force import ArmForceController
     from seadesign.design.controller import ProposedController
+    from seadesign.sim.actual_plant import build_plant
     from seadesign.sim.runs import make_controller
-    from seadesign.sim.simulate import build_plant, simulate
+    from seadesign.sim.simulate import simulate
 
     spec, d = contact
     sc = dataclasses.replace(_scenario(spec, "force_soft"), duration=1.0)
@@ -122,8 +123,9 @@ def test_ball_scenarios_agree_with_four_times_the_substeps(
     """Both balls: one period's error along the run (the integrator's own), and the closed
     loop's contact force and link angles (what the reports show) against the reference run."""
     from seadesign.plants import Arm
+    from seadesign.sim.actual_plant import build_plant
     from seadesign.sim.runs import make_controller
-    from seadesign.sim.simulate import build_plant, simulate
+    from seadesign.sim.simulate import simulate
 
     spec, d = contact
     sc = _scenario(spec, ball)

@@ -63,8 +63,8 @@ def test_inertia_ratios_are_the_generalised_eigenvalues(bench_design: Design) ->
 
 @pytest.fixture(scope="module")
 def planar3() -> Any:
+    from seadesign.sim.actual_plant import build_plant
     from seadesign.sim.runs import Designs
-    from seadesign.sim.simulate import build_plant
     from seadesign.spec.spec import load_spec
 
     spec = load_spec(SPECS / "planar3.yaml")
@@ -99,8 +99,8 @@ def test_planar3_scan_finds_the_light_direction_unstable(planar3: Any) -> None:
 def test_stiff_arm_ratios_lie_inside_the_tolerance() -> None:
     """planar3_stiff: every eigenvalue of diag(m_n)^-1 M over the scenarios is inside what the
     joints tolerate alone, and the coupled loop is stable, as the reduction predicts."""
+    from seadesign.sim.actual_plant import build_plant
     from seadesign.sim.runs import Designs
-    from seadesign.sim.simulate import build_plant
     from seadesign.spec.spec import load_spec
 
     spec = load_spec(SPECS / "planar3_stiff.yaml")

@@ -70,8 +70,9 @@ def _planar3(robot: str) -> Spec:
 
 
 def _runs(name: str, duration: float, robot: str = "urdf") -> tuple[object, object]:
+    from seadesign.sim.actual_plant import build_plant
     from seadesign.sim.runs import Designs, make_controller
-    from seadesign.sim.simulate import build_plant, simulate
+    from seadesign.sim.simulate import simulate
     from seadesign.spec.modes import primary_controller
 
     spec = _planar3(robot)
@@ -238,7 +239,7 @@ def test_verify_runs_the_compiled_controller_on_the_mujoco_plant() -> None:
 def _planar3_actual() -> object:
     """planar3's simulated arm (Stribeck friction on both sides and Dahl hysteresis at every
     joint), without a ball."""
-    from seadesign.sim.simulate import actual_parameters
+    from seadesign.sim.actual_plant import actual_parameters
 
     return actual_parameters(load_spec(SPECS / "planar3.yaml"), None, ())[0]
 

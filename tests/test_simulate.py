@@ -310,8 +310,8 @@ def test_coupled_arm_check_flags_the_planar3_design_unstable() -> None:
     and the linear check says so before the (diverging, saturating) simulation shows it."""
     from seadesign.design.arm.postures import scenario_postures
     from seadesign.design.arm.sampled_scan import linear_controller, sampled_scan
+    from seadesign.sim.actual_plant import build_plant
     from seadesign.sim.runs import Designs
-    from seadesign.sim.simulate import build_plant
     from seadesign.spec.spec import load_spec
 
     s = load_spec(SPECS / "planar3.yaml")

@@ -77,8 +77,8 @@ def test_the_demand_drives_the_plant_exactly_along_the_reference() -> None:
     from dataclasses import replace
 
     from seadesign.plants import Arm
+    from seadesign.sim.actual_plant import build_plant
     from seadesign.sim.demand import drive_demand
-    from seadesign.sim.simulate import build_plant
     from seadesign.spec.references import sample
 
     spec = load_spec(SPECS / "planar3.yaml")
@@ -133,8 +133,8 @@ def test_the_demand_inverts_the_plant_with_friction_and_payloads() -> None:
     import casadi as ca
 
     from seadesign.plants.symbolic import build_arm, friction_torque, inverse_dynamics_jets
+    from seadesign.sim.actual_plant import build_plant
     from seadesign.sim.demand import drive_demand
-    from seadesign.sim.simulate import build_plant
 
     spec = load_spec(SPECS / "planar3.yaml")
     sc = next(s for s in spec.scenarios if s.name == "regulation")

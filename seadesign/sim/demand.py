@@ -71,7 +71,7 @@ def reference_demand(
     gave the controller, the payloads attached from the sample at their time on (as
     ``simulate`` attaches them); NaN for the joints of other arms, and for every joint in a
     scenario with a ball (the contact force is not modelled here). ``cache``: the plant's store
-    of earlier results (``simulate.Plant.demands``), so that the controllers run on one plant
+    of earlier results (``actual_plant.Plant.demands``), so that the controllers run on one plant
     (``--baselines``) share one evaluation of the same reference."""
     key = hashlib.sha256(repr((sc.name, modes)).encode() + t.tobytes() + R.tobytes()).digest()
     if cache is not None and key in cache:

@@ -15,8 +15,9 @@ from typing import Any, cast
 from seadesign.design.controller import ProposedController
 from seadesign.design.pipeline import Design, design, discretise
 from seadesign.results import Controller, SimulationResult
+from seadesign.sim.actual_plant import build_plant
 from seadesign.sim.metrics import metrics
-from seadesign.sim.simulate import build_plant, simulate
+from seadesign.sim.simulate import simulate
 from seadesign.spec.modes import contact_task, primary_controller, scenario_modes, spec_for_modes
 from seadesign.spec.scenarios import Scenario
 from seadesign.spec.spec import Mode, Spec
@@ -121,7 +122,7 @@ def run_scenarios(
     ``controllers`` None: each scenario's ``scenario_controllers``. The primary controller's
     run, and the paper's law's where it runs beside an arm-level law, carry the coupled check
     of the arm (``sampled_scan.sampled_scan``). ``plant``: the engine that integrates the arm
-    (``simulate.PLANTS``); the coupled check linearises the CasADi model either way."""
+    (``plants.engines.PLANTS``); the coupled check linearises the CasADi model either way."""
     designs = Designs(spec)
     runs = []
     for sc in scenarios:

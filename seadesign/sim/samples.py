@@ -1,7 +1,7 @@
 """Samples of a spec's actual plant for robustness campaigns (``seadesign sweep``).
 
 Sample ``k`` of a campaign with seed ``s`` is the spec with two seeds replaced: ``actual.seed``
-(the draw of the uncertain parameters, ``simulate.actual_parameters``: uniform, relative, one
+(the draw of the uncertain parameters, ``actual_plant.actual_parameters``: uniform, relative, one
 draw per joint and key) and ``implementation.seed`` (the sensor noise). Both come from numpy's
 ``SeedSequence([s, k])``, so each sample is independent of the others and of how many samples
 a campaign has, and re-running sample ``k`` alone (``seadesign simulate SPEC --sample K``)
@@ -18,7 +18,7 @@ import numpy as np
 
 from seadesign.errors import Problem, SpecError
 from seadesign.plants import ArmParameters
-from seadesign.sim.simulate import actual_parameters
+from seadesign.sim.actual_plant import actual_parameters
 from seadesign.spec.scenarios import UNCERTAIN_KEYS
 from seadesign.spec.spec import Spec, validate_spec
 

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.sim.simulate import build_plant
+from seadesign.sim.actual_plant import build_plant
 from seadesign.spec.references import sample
 from seadesign.spec.spec import Spec
 

@@ -42,7 +42,7 @@ class Session:
     def setup(self, sc: Any, model: bool = False) -> tuple[Any, Any]:
         """(design, plant) of a scenario: the session's engine, or (``model``) the CasADi
         plant whatever the engine (for the checks that linearise it)."""
-        from seadesign.sim.simulate import build_plant
+        from seadesign.sim.actual_plant import build_plant
 
         key = sc.name if not model or self.plant == "casadi" else f"{sc.name}/casadi"
         if key not in self._setup:

@@ -20,10 +20,11 @@ from typing import Any
 from seadesign.design.controller import DiscreteJoint
 from seadesign.design.pipeline import discretise
 from seadesign.results import Controller
+from seadesign.sim.actual_plant import build_plant
 from seadesign.sim.metrics import metrics
 from seadesign.sim.runs import Designs
 from seadesign.sim.samples import drawn_parameters, sample_seeds, sample_spec
-from seadesign.sim.simulate import build_plant, simulate
+from seadesign.sim.simulate import simulate
 from seadesign.spec.modes import contact_task, primary_controller
 from seadesign.spec.scenarios import Scenario
 from seadesign.spec.spec import Spec
