@@ -38,13 +38,18 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
+from seadesign.plants import Arm
 from seadesign.sim.actual_plant import build_plant
 from seadesign.spec.references import sample
 from seadesign.spec.spec import Spec
+
+if TYPE_CHECKING:
+    from seadesign.spec.scenarios import Scenario
 
 Array = NDArray[np.float64]
 
@@ -62,36 +67,46 @@ class TorqueBound:
     max_error: dict[float, float]  # lead H (s) -> smallest max |e|, rad
 
 
-def torque_bound(
-    spec: Spec,
-    scenario: str,
-    joint: str,
-    window: tuple[float, float],
-    previews: Sequence[float] = (math.inf,),
-) -> TorqueBound:
-    """The LP of the module docstring on the spec's actual plant (a sweep's sample is a spec:
-    ``samples.sample_spec``) for the position scenario ``scenario`` of an arm."""
-    import cvxpy as cp
+@dataclass(frozen=True)
+class _JointWindow:
+    """One joint over the window as the LP sees it (module docstring): the instants ``t``, the
+    reference ``r``, the link torque it needs ``tau_r`` and the link inertia ``m`` along it, the
+    actual spring ``k``, motor inertia, damping and Coulomb friction ``fc``, the torque limit,
+    and exact tracking: ``th_r``, its backward difference ``dth_r``, the friction's sign and the
+    torque ``u_r`` that keeps ``e = 0``."""
 
-    from seadesign.spec.modes import scenario_modes
-    from seadesign.spec.spec import Mode
+    t: Array
+    r: Array
+    tau_r: Array
+    m: Array
+    k: float
+    inertia: float
+    damping: float
+    fc: float
+    limit: float
+    T: float
+    th_r: Array
+    dth_r: Array
+    sign: Array
+    u_r: Array
 
-    sc = next(s for s in spec.scenarios if s.name == scenario)
-    if not all(m is Mode.POSITION for m in scenario_modes(spec, sc)) or sc.ball is not None:
-        raise ValueError(f"scenario {scenario!r}: the bound needs every joint in position mode")
-    names = [jt.name for jt in spec.joints]
-    j = names.index(joint)
-    arm = build_plant(spec, sc).arms[0]
-    T = spec.sample_time
-    t = np.arange(window[0], window[1], T)
-    start = sc.initial if sc.initial is not None else [0.0] * len(names)  # where runs start
+
+class _LinkDemand(NamedTuple):
+    """What joint ``j``'s link meets along the references (``_link_demand``)."""
+
+    r: Array  # its reference (rad)
+    tau_r: Array  # the link torque it needs (N m)
+    m: Array  # its link inertia M_jj(q_r) (kg m^2)
+
+
+def _link_demand(spec: Spec, sc: Scenario, arm: Arm, j: int, t: Array) -> _LinkDemand:
+    """Joint ``j`` at the instants ``t``: its reference, the link torque ``(M q_r'' + C q_r' +
+    g)_j`` of the actual arm along every joint's reference and ``m = M_jj(q_r)``, the scenario's
+    payloads attached as ``simulate`` attaches them."""
+    start = sc.initial if sc.initial is not None else [0.0] * len(spec.joints)  # where runs start
     Q = np.stack([sample(r, t, float(q0)) for r, q0 in zip(sc.references, start, strict=True)], 1)
     attach = np.array([p.time for p in sc.payloads])
     masses = np.array([p.mass for p in sc.payloads])
-    act = arm.params.actuators[j]
-    inertia, damping, k = act.motor_inertia, act.motor_damping, act.stiffness
-    fc = arm.params.motor_friction[j].coulomb if arm.params.motor_friction else 0.0
-    limit = spec.joints[j].torque_limit
     n = t.size
     tau_r, m = np.zeros(n), np.zeros(n)
     for i in range(n):
@@ -100,7 +115,19 @@ def torque_bound(
         M = arm.mass_matrix(q, w)
         tau_r[i] = (M @ ddq + arm.coriolis(q, dq, w) + arm.gravity_torque(q, w))[j]
         m[i] = M[j, j]
-    r = Q[:, j, 0]
+    return _LinkDemand(Q[:, j, 0], tau_r, m)
+
+
+def _joint_window(spec: Spec, sc: Scenario, j: int, window: tuple[float, float]) -> _JointWindow:
+    """Joint ``j`` of the spec's actual arm over ``window`` (``_JointWindow``)."""
+    arm = build_plant(spec, sc).arms[0]
+    T = spec.sample_time
+    t = np.arange(window[0], window[1], T)
+    r, tau_r, m = _link_demand(spec, sc, arm, j, t)
+    act = arm.params.actuators[j]
+    inertia, damping, k = act.motor_inertia, act.motor_damping, act.stiffness
+    fc = arm.params.motor_friction[j].coulomb if arm.params.motor_friction else 0.0
+    n = t.size
     th_r = r + tau_r / k
     # Exact tracking in the recursion below: e = 0 holds the spring at tau_r, so th = th_r and
     # th' its backward difference (started at rest in acceleration); u_r is what keeps it there.
@@ -111,65 +138,82 @@ def torque_bound(
     u_r = np.empty(n)
     u_r[:-1] = inertia * np.diff(dth_r) / T + damping * dth_r[:-1] + tau_r[:-1] + fc * sign[:-1]
     u_r[-1] = u_r[-2]
-    over = np.nonzero(np.abs(u_r) > limit)[0]
+    limit = spec.joints[j].torque_limit
+    return _JointWindow(t, r, tau_r, m, k, inertia, damping, fc, limit, T, th_r, dth_r, sign, u_r)
+
+
+def _least_max_error(jw: _JointWindow, H: float, t_c: float) -> float:
+    """The LP with lead ``H`` (``t_c`` the first instant over the limit), its optimal torque
+    history re-checked: replayed through the model, not the solver's value."""
+    import cvxpy as cp
+
+    n, T, k, limit = jw.t.size, jw.T, jw.k, jw.limit
+    r, tau_r, m, sign = jw.r, jw.tau_r, jw.m, jw.sign
+    e, de, th, dth = (cp.Variable(n) for _ in range(4))
+    u, worst = cp.Variable(n - 1), cp.Variable()
+    spring = k * (th[:-1] - r[:-1] - e[:-1])
+    cons = [
+        e[0] == 0,
+        de[0] == 0,
+        th[0] == jw.th_r[0],
+        dth[0] == jw.dth_r[0],
+        cp.abs(e) <= worst,
+        de[1:] == de[:-1] + T * cp.multiply(1.0 / m[:-1], spring - tau_r[:-1]),
+        e[1:] == e[:-1] + T * de[1:],
+        dth[1:]
+        == dth[:-1] + T / jw.inertia * (u - spring - jw.damping * dth[:-1] - jw.fc * sign[:-1]),
+        th[1:] == th[:-1] + T * dth[1:],
+    ]
+    if math.isfinite(limit):
+        cons.append(cp.abs(u) <= limit)
+    # before the law can see the demand coming (none for an unrestricted bound)
+    blind = np.nonzero(jw.t[:-1] < t_c - H)[0] if math.isfinite(H) else np.zeros(0, int)
+    if blind.size:
+        cons.append(u[blind] == np.clip(jw.u_r[blind], -limit, limit))
+    problem = cp.Problem(cp.Minimize(worst), cons)
+    problem.solve(solver=cp.CLARABEL)
+    if problem.status != cp.OPTIMAL:
+        raise RuntimeError(f"torque bound LP for lead {H:g} s: {problem.status}")
+    return _replayed_max_error(np.asarray(u.value), jw)
+
+
+def torque_bound(
+    spec: Spec,
+    scenario: str,
+    joint: str,
+    window: tuple[float, float],
+    previews: Sequence[float] = (math.inf,),
+) -> TorqueBound:
+    """The LP of the module docstring on the spec's actual plant (a sweep's sample is a spec:
+    ``samples.sample_spec``) for the position scenario ``scenario`` of an arm."""
+    from seadesign.spec.modes import scenario_modes
+    from seadesign.spec.spec import Mode
+
+    sc = next(s for s in spec.scenarios if s.name == scenario)
+    if not all(m is Mode.POSITION for m in scenario_modes(spec, sc)) or sc.ball is not None:
+        raise ValueError(f"scenario {scenario!r}: the bound needs every joint in position mode")
+    names = [jt.name for jt in spec.joints]
+    jw = _joint_window(spec, sc, names.index(joint), window)
+    t, u_r = jw.t, jw.u_r
+    over = np.nonzero(np.abs(u_r) > jw.limit)[0]
     t_c = float(t[over[0]]) if over.size else math.inf
-    out: dict[float, float] = {}
-    for H in previews:
-        e, de, th, dth = (cp.Variable(n) for _ in range(4))
-        u, worst = cp.Variable(n - 1), cp.Variable()
-        spring = k * (th[:-1] - r[:-1] - e[:-1])
-        cons = [
-            e[0] == 0,
-            de[0] == 0,
-            th[0] == th_r[0],
-            dth[0] == dth_r[0],
-            cp.abs(e) <= worst,
-            de[1:] == de[:-1] + T * cp.multiply(1.0 / m[:-1], spring - tau_r[:-1]),
-            e[1:] == e[:-1] + T * de[1:],
-            dth[1:] == dth[:-1] + T / inertia * (u - spring - damping * dth[:-1] - fc * sign[:-1]),
-            th[1:] == th[:-1] + T * dth[1:],
-        ]
-        if math.isfinite(limit):
-            cons.append(cp.abs(u) <= limit)
-        # before the law can see the demand coming (none for an unrestricted bound)
-        blind = np.nonzero(t[:-1] < t_c - H)[0] if math.isfinite(H) else np.zeros(0, int)
-        if blind.size:
-            cons.append(u[blind] == np.clip(u_r[blind], -limit, limit))
-        problem = cp.Problem(cp.Minimize(worst), cons)
-        problem.solve(solver=cp.CLARABEL)
-        if problem.status != cp.OPTIMAL:
-            raise RuntimeError(f"torque bound LP for lead {H:g} s: {problem.status}")
-        # Re-checked: the returned history replayed through the model, not the solver's value.
-        out[H] = _replayed_max_error(
-            np.asarray(u.value), r, tau_r, m, th_r[0], dth_r[0], k, inertia, damping, fc, sign, T
-        )
+    out: dict[float, float] = {H: _least_max_error(jw, H, t_c) for H in previews}
     return TorqueBound(
         joint,
         (float(window[0]), float(window[1])),
-        float(limit),
+        float(jw.limit),
         float(np.abs(u_r).max()),
         (float(t[over[0]]), float(t[over[-1]])) if over.size else None,
         out,
     )
 
 
-def _replayed_max_error(
-    u: Array,
-    r: Array,
-    tau_r: Array,
-    m: Array,
-    th0: float,
-    dth0: float,
-    k: float,
-    inertia: float,
-    damping: float,
-    fc: float,
-    sign: Array,
-    T: float,
-) -> float:
+def _replayed_max_error(u: Array, jw: _JointWindow) -> float:
     """max |e| of the torque history ``u`` simulated through the LP's own recursion."""
+    r, tau_r, m, k, T, sign = jw.r, jw.tau_r, jw.m, jw.k, jw.T, jw.sign
+    inertia, damping, fc = jw.inertia, jw.damping, jw.fc
     e = de = 0.0
-    th, dth = th0, dth0
+    th, dth = jw.th_r[0], jw.dth_r[0]
     worst = 0.0
     for i in range(u.size):
         spring = k * (th - r[i] - e)
