@@ -88,7 +88,114 @@ def _fmt(x: Any) -> str:
     return "-" if x is None else f"{x:.3g}"
 
 
+def _coupling_lines(group: list[Run]) -> list[str]:
+    """Each run's coupled check of the arm as it runs, where it has one."""
+    lines: list[str] = []
+    for r in group:
+        chk = r.coupling
+        if chk is None:
+            continue
+        verdict = "stable" if chk.stable else "UNSTABLE"
+        lines += [
+            f"`{r.result.controller}` on the coupled arm as it runs (linearised along the "
+            f"scenario's postures): **{verdict}**; {chk.summary()}.",
+            "",
+        ]
+    return lines
+
+
+def _metrics_lines(name: str, group: list[Run]) -> list[str]:
+    """The scenario's figure, its metrics table per controller and joint, and the demand's
+    notes."""
+    lines = [
+        f"![{name}]({name}.png)",
+        "",
+        "| controller | joint | rms error | max error | settling s | overshoot % "
+        "| peak torque | rms torque | saturated s |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in group:
+        for j, m in r.metrics["joints"].items():
+            lines.append(
+                f"| {r.result.controller} | {j} | {_fmt(m['rms_error'])} {m['unit']} | "
+                f"{_fmt(m['max_error'])} | {_fmt(m['settling_time'])} | "
+                f"{_fmt(m['overshoot_percent'])} | {_fmt(m['peak_torque'])} | "
+                f"{_fmt(m['rms_torque'])} | {_fmt(m['saturation_time'])} |"
+            )
+    notes = list(dict.fromkeys(n for r in group for n in demand_notes(r.result)))
+    if notes:
+        lines += ["", *(f"Note: {n}." for n in notes)]
+    return lines
+
+
+def _contact_lines(name: str, group: list[Run]) -> list[str]:
+    """The contact-force figure and table, for a scenario with a contact-force reference."""
+    if not _has_contact_reference(group):
+        return []
+    lines = [
+        "",
+        f"![{name} contact force]({name}_contact.png)",
+        "",
+        "Normal contact force (along the ball's outward normal at the tip) against the "
+        "scenario's contact-force reference, after the settling window:",
+        "",
+        "| controller | rms error N | max error N | mean normal force N |",
+        "|---|---|---|---|",
+    ]
+    for r in group:
+        cm = r.metrics.get("contact_force")
+        if cm is not None:
+            lines.append(
+                f"| {r.result.controller} | {_fmt(cm['contact_force_rms_error'])} | "
+                f"{_fmt(cm['contact_force_max_error'])} | "
+                f"{_fmt(cm['mean_normal_force'])} |"
+            )
+    return lines
+
+
+def _ratio_lines(group: list[Run]) -> list[str]:
+    """Each baseline's rms error over the proposed controller's, per joint (where both ran)."""
+    proposed = next((r for r in group if r.result.controller == "proposed"), None)
+    others = [r for r in group if r.result.controller != "proposed"]
+    if proposed is None or not others:
+        return []
+    lines = [
+        "",
+        "RMS error of each baseline divided by the proposed controller's:",
+        "",
+        "| joint | " + " | ".join(r.result.controller for r in others) + " |",
+        "|---|" + "---|" * len(others),
+    ]
+    for j, m in proposed.metrics["joints"].items():
+        ratios = []
+        for r in others:
+            base = r.metrics["joints"][j]["rms_error"]
+            ratios.append(f"{base / m['rms_error']:.3g}" if m["rms_error"] > 0 else "inf")
+        lines.append(f"| {j} | " + " | ".join(ratios) + " |")
+    return lines
+
+
+def _runtime_lines(group: list[Run]) -> list[str]:
+    """The runs' real-time factors, and every run whose plant state became non-finite."""
+    rtf = ", ".join(
+        f"{r.result.controller} {r.result.info['real_time_factor']:.3g}x" for r in group
+    )
+    lines = ["", f"Real-time factor: {rtf}.", ""]
+    for r in group:
+        if "plant_nonfinite_at" in r.result.info:
+            lines += [
+                f"**{r.result.controller}: the plant's state became non-finite at t = "
+                f"{r.result.info['plant_nonfinite_at']:.4g} s** (a diverging run beyond what "
+                f"{r.result.plant_steps_per_sample} RK4 substeps per sample resolve); its "
+                "metrics are null.",
+                "",
+            ]
+    return lines
+
+
 def markdown(spec: Spec, runs: list[Run]) -> str:
+    """``report.md``: per scenario its coupled checks, figures, metrics, contact force,
+    baseline ratios and real-time factors."""
     lines = [
         f"# Simulation report: `{spec.name}`",
         "",
@@ -103,82 +210,11 @@ def markdown(spec: Spec, runs: list[Run]) -> str:
         by_scenario.setdefault(r.scenario.name, []).append(r)
     for name, group in by_scenario.items():
         lines += [f"## Scenario `{name}`", ""]
-        for r in group:
-            chk = r.coupling
-            if chk is None:
-                continue
-            verdict = "stable" if chk.stable else "UNSTABLE"
-            lines += [
-                f"`{r.result.controller}` on the coupled arm as it runs (linearised along the "
-                f"scenario's postures): **{verdict}**; {chk.summary()}.",
-                "",
-            ]
-        lines += [
-            f"![{name}]({name}.png)",
-            "",
-            "| controller | joint | rms error | max error | settling s | overshoot % "
-            "| peak torque | rms torque | saturated s |",
-            "|---|---|---|---|---|---|---|---|---|",
-        ]
-        for r in group:
-            for j, m in r.metrics["joints"].items():
-                lines.append(
-                    f"| {r.result.controller} | {j} | {_fmt(m['rms_error'])} {m['unit']} | "
-                    f"{_fmt(m['max_error'])} | {_fmt(m['settling_time'])} | "
-                    f"{_fmt(m['overshoot_percent'])} | {_fmt(m['peak_torque'])} | "
-                    f"{_fmt(m['rms_torque'])} | {_fmt(m['saturation_time'])} |"
-                )
-        notes = list(dict.fromkeys(n for r in group for n in demand_notes(r.result)))
-        if notes:
-            lines += ["", *(f"Note: {n}." for n in notes)]
-        if _has_contact_reference(group):
-            lines += [
-                "",
-                f"![{name} contact force]({name}_contact.png)",
-                "",
-                "Normal contact force (along the ball's outward normal at the tip) against the "
-                "scenario's contact-force reference, after the settling window:",
-                "",
-                "| controller | rms error N | max error N | mean normal force N |",
-                "|---|---|---|---|",
-            ]
-            for r in group:
-                cm = r.metrics.get("contact_force")
-                if cm is not None:
-                    lines.append(
-                        f"| {r.result.controller} | {_fmt(cm['contact_force_rms_error'])} | "
-                        f"{_fmt(cm['contact_force_max_error'])} | "
-                        f"{_fmt(cm['mean_normal_force'])} |"
-                    )
-        proposed = next((r for r in group if r.result.controller == "proposed"), None)
-        others = [r for r in group if r.result.controller != "proposed"]
-        if proposed is not None and others:
-            lines += [
-                "",
-                "RMS error of each baseline divided by the proposed controller's:",
-                "",
-                "| joint | " + " | ".join(r.result.controller for r in others) + " |",
-                "|---|" + "---|" * len(others),
-            ]
-            for j, m in proposed.metrics["joints"].items():
-                ratios = []
-                for r in others:
-                    base = r.metrics["joints"][j]["rms_error"]
-                    ratios.append(f"{base / m['rms_error']:.3g}" if m["rms_error"] > 0 else "inf")
-                lines.append(f"| {j} | " + " | ".join(ratios) + " |")
-        rtf = ", ".join(
-            f"{r.result.controller} {r.result.info['real_time_factor']:.3g}x" for r in group
-        )
-        lines += ["", f"Real-time factor: {rtf}.", ""]
-        for r in group:
-            if "plant_nonfinite_at" in r.result.info:
-                lines += [
-                    f"**{r.result.controller}: the plant's state became non-finite at t = "
-                    f"{r.result.info['plant_nonfinite_at']:.4g} s** (a diverging run beyond what "
-                    f"{r.result.plant_steps_per_sample} RK4 substeps per sample resolve); its "
-                    "metrics are null.",
-                    "",
-                ]
+        lines += _coupling_lines(group)
+        lines += _metrics_lines(name, group)
+        lines += _contact_lines(name, group)
+        lines += _ratio_lines(group)
+        lines += _runtime_lines(group)
     return "\n".join(lines) + "\n"
 
 
