@@ -1,6 +1,7 @@
-"""The loop that runs on the coupled arm (``arm_loop``, ``coupling.sampled_scan``): equal to the
-single-joint certified loop for one joint, gravity's stiffness in it, and its verdict against
-the nonlinear arm in closed loop (a loop it certifies stays bounded, one it rejects diverges)."""
+"""The loop that runs on the coupled arm (``design.arm.loop``, ``design.arm.sampled_scan``):
+equal to the single-joint certified loop for one joint, gravity's stiffness in it, and its
+verdict against the nonlinear arm in closed loop (a loop it certifies stays bounded, one it
+rejects diverges)."""
 
 from __future__ import annotations
 

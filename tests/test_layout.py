@@ -16,7 +16,11 @@ STAGES = ("spec", "plants", "design", "sim", "embedded", "verify", "cli")
 SHARED = ("cache", "cores", "errors", "outputs", "results")
 
 #: Longest module, in lines, before it is split along its concerns.
-MAX_MODULE_LINES = 500
+MAX_MODULE_LINES = 400
+#: Longest function, in lines (decorators and docstring included), before it is split into steps.
+MAX_FUNCTION_LINES = 80
+#: Functions allowed to be longer, each with the reason its docstring gives.
+LONG_FUNCTIONS: dict[str, str] = {}
 
 
 def stage_of(module: str) -> int:
@@ -199,3 +203,37 @@ def test_no_module_over_the_line_limit() -> None:
         if (n := len(path.read_text().splitlines())) > MAX_MODULE_LINES
     ]
     assert not long, f"split along their concerns (limit {MAX_MODULE_LINES}): {long}"
+
+
+def function_lengths(source: str) -> list[tuple[str, int]]:
+    """Every function of ``source`` (nested ones too, methods as ``Class.name``) and its length
+    in lines, decorators included."""
+    out = []
+
+    def walk(node: ast.AST, prefix: str) -> None:
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                first = min([child.lineno] + [d.lineno for d in child.decorator_list])
+                assert child.end_lineno is not None
+                out.append((prefix + child.name, child.end_lineno - first + 1))
+                walk(child, prefix + child.name + ".")
+            elif isinstance(child, ast.ClassDef):
+                walk(child, prefix + child.name + ".")
+            else:
+                walk(child, prefix)
+
+    walk(ast.parse(source), "")
+    return out
+
+
+def test_no_function_outgrows_one_screen() -> None:
+    long = []
+    for path in modules():
+        rel = str(path.relative_to(PACKAGE))
+        for name, n in function_lengths(path.read_text()):
+            if n > MAX_FUNCTION_LINES and f"{rel}:{name}" not in LONG_FUNCTIONS:
+                long.append(f"{rel}:{name} ({n} lines)")
+    assert not long, f"split into steps (limit {MAX_FUNCTION_LINES} lines): {long}"
+    # ... and the check can fail.
+    body = "\n".join(f"    x{i} = {i}" for i in range(MAX_FUNCTION_LINES))
+    assert function_lengths(f"def f():\n{body}\n") == [("f", MAX_FUNCTION_LINES + 1)]

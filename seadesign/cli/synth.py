@@ -16,8 +16,8 @@ import typer
 from seadesign.cli.common import err, guarded, single_threaded_blas, table
 
 if TYPE_CHECKING:  # types only: the design modules import cvxpy and CasADi
+    from seadesign.design.figure_workers import FigureWorkers
     from seadesign.design.pipeline import Design
-    from seadesign.design.report import FigureWorkers
 
 
 @contextmanager

@@ -20,9 +20,9 @@ Checks (each with a measured value and the limit it is held to):
    gravity's stiffness, the payloads and, in a force scenario, the pressed contact (normal
    spring and damper, the normal's rotation, the friction's sticking slope at the intended
    contact force; ``arm_loop.contact_stiffness``) - must be stable at postures sampled
-   along the scenario (``coupling.scenario_postures``: 41 times plus both sides of every
-   payload attachment; ``coupling.sampled_scan``); the detail gives the slowest and the least
-   damped mode, and for a failure the continuous check's comparison of the spread of
+   along the scenario (``design.arm.postures.scenario_postures``: 41 times plus both sides of
+   every payload attachment; ``design.arm.sampled_scan``); the detail gives the slowest and the
+   least damped mode, and for a failure the continuous check's comparison of the spread of
    ``eig(m_n^-1 M)`` with the link inertia ratio each joint tolerates alone.
    With ``robot.control.mode: collocated`` also ``energy[arm]``: the energy certificate of the
    nonlinear arm under the design's motor PD (``arm_energy``: the potential of springs, PD and
