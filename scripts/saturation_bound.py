@@ -11,7 +11,7 @@ import argparse
 import math
 import warnings
 
-from seadesign.sim.samples import sample_spec
+from seadesign.sim.sweep_samples import sample_spec
 from seadesign.sim.torque_bound import torque_bound
 from seadesign.spec.spec import load_spec
 

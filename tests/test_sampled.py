@@ -16,12 +16,12 @@ import pytest
 import scipy.integrate
 import scipy.linalg
 
+from seadesign.design.adjustment import robust_design, sampled_certificate
 from seadesign.design.controller import ProposedController
 from seadesign.design.pipeline import JointDesign, design_joint, discretise
-from seadesign.design.robust import robust_design, sampled_certificate
 from seadesign.design.sampled import (
-    Actuator,
     ControllerMap,
+    LinearSEA,
     sampled_loop,
     slow_targets,
     spectral_radius,
@@ -138,7 +138,7 @@ def test_loop_model_matches_an_independent_simulation(
     X, _, _, _, s1 = _simulate(slow_joint, impl, delay, STEPS, np.array([1e-3, 0, 0, 0.0]))
     dj = discretise(slow_joint, T, math.inf)
     loop = sampled_loop(
-        Actuator.free(slow_joint.spec.nominal), T, delay, ControllerMap.of(dj), impl
+        LinearSEA.free(slow_joint.spec.nominal), T, delay, ControllerMap.of(dj), impl
     )
     assert loop.A.shape[0] == s1.size
     s = s1.copy()
@@ -167,7 +167,9 @@ def test_quarter_sample_of_delay_breaks_the_fast_design(fast_joint: JointDesign)
     assert np.max(np.abs(X25[-100:])) > 100 * np.max(np.abs(X25[:100]))
     # Eigenvalues vs the simulated growth: the envelope grows by the spectral radius per sample.
     slow = slow_targets(dj, base.min_decay_rate, fast_joint.spec.nominal)
-    A25 = sampled_loop(Actuator.free(fast_joint.spec.nominal), T, T / 4, ControllerMap.of(dj), base)
+    A25 = sampled_loop(
+        LinearSEA.free(fast_joint.spec.nominal), T, T / 4, ControllerMap.of(dj), base
+    )
     rho = spectral_radius(A25.A, slow)
     env = [np.max(np.abs(X25[k : k + 100, 0])) for k in (900, 1300)]
     measured = (env[1] / env[0]) ** (1 / 400)
@@ -246,7 +248,7 @@ def test_a_sine_starting_at_rest_saturates_briefly_and_recovers(slow_joint: Join
     w = 2 * math.pi * 1.0
     for d in range(5):
         R[:, d] = 0.05 * w**d * np.sin(w * t + d * math.pi / 2)
-    run = bench.run(ctrl, Actuator.free(slow_joint.spec.nominal), impl, T, T, R, np.eye(4)[2])
+    run = bench.run(ctrl, LinearSEA.free(slow_joint.spec.nominal), impl, T, T, R, np.eye(4)[2])
     assert np.max(np.abs(run.u)) == pytest.approx(limit)  # it does clip, at the limit
     clipped = np.flatnonzero(np.abs(run.u) >= limit)
     assert clipped.size < 100 and clipped[-1] < 200  # a few samples at the start
@@ -258,7 +260,7 @@ def test_torque_noise_prediction_matches_a_noisy_simulation(slow_joint: JointDes
     """The stationary torque variance the sampled loop predicts for white angle noise equals
     the one a long simulation with that noise shows (32-bit encoders: the quantum is
     negligible; 20000 samples: the rms estimate is good to ~1 %)."""
-    from seadesign.design.loop_figures import torque_noise
+    from seadesign.design.loop_performance import torque_noise
     from seadesign.sim import bench
 
     T = 0.0005
@@ -274,7 +276,7 @@ def test_torque_noise_prediction_matches_a_noisy_simulation(slow_joint: JointDes
     R = np.zeros((20000, 5))
     run = bench.run(
         ProposedController([dj]),
-        Actuator.free(slow_joint.spec.nominal),
+        LinearSEA.free(slow_joint.spec.nominal),
         impl,
         impl.max_delay,
         T,
@@ -335,9 +337,9 @@ def test_force_joint_torque_noise_matches_a_noisy_simulation() -> None:
     its reference modes, so the stationary torque variance exists, and a long noisy run shows
     it. bench_force's force joint commands ~144 N m rms from its default encoders (it has no
     torque limit; with one it would saturate on noise, as the running check now says)."""
-    from seadesign.design.loop_figures import torque_noise
+    from seadesign.design.loop_performance import torque_noise
     from seadesign.design.pipeline import design
-    from seadesign.design.sampled import Actuator
+    from seadesign.design.sampled import LinearSEA
     from seadesign.sim import bench
     from seadesign.spec.spec import Mode, load_spec
 
@@ -353,7 +355,7 @@ def test_force_joint_torque_noise_matches_a_noisy_simulation() -> None:
     )
     dj = discretise(jd, T, math.inf)
     predicted = torque_noise(dj, jd.spec.nominal, impl)
-    act = Actuator.locked(jd.spec.nominal)
+    act = LinearSEA.locked(jd.spec.nominal)
     run = bench.run(
         ProposedController([dj]), act, impl, impl.max_delay, T, np.zeros((20000, 5)), act.torque
     )

@@ -357,7 +357,7 @@ def test_scenario_simulation_applies_the_delay(
     exactly discretised bench (``sim.bench``) closed around the same controller."""
     from seadesign.design.controller import ProposedController
     from seadesign.design.pipeline import design, discretise
-    from seadesign.design.sampled import Actuator
+    from seadesign.design.sampled import LinearSEA
     from seadesign.sim import bench
     from seadesign.sim.simulate import simulate
 
@@ -379,7 +379,7 @@ def test_scenario_simulation_applies_the_delay(
     j = spec.joints[0]
     ref = bench.run(
         ProposedController(dj),
-        Actuator.free(j.nominal),
+        LinearSEA.free(j.nominal),
         j.implementation,
         j.implementation.max_delay,
         T,

@@ -128,7 +128,7 @@ def test_spearman_is_a_rank_correlation() -> None:
 
 
 def test_a_sample_changes_only_the_seeds(short: Spec) -> None:
-    from seadesign.sim.samples import drawn_parameters, sample_seeds, sample_spec
+    from seadesign.sim.sweep_samples import drawn_parameters, sample_seeds, sample_spec
 
     a, b = sample_spec(short, SEED, 3), sample_spec(short, SEED, 3)
     assert a.sha256 == b.sha256
@@ -405,7 +405,7 @@ def test_job_pickles(short: Spec) -> None:
 def test_drawn_parameters_of_a_urdf_arm() -> None:
     """planar3's arm comes from a URDF: a sample lists its bodies' drawn masses (kg) and the
     factors on their inertia tensors, besides the actuators' values."""
-    from seadesign.sim.samples import drawn_parameters, sample_spec
+    from seadesign.sim.sweep_samples import drawn_parameters, sample_spec
     from seadesign.spec.spec import load_spec
 
     from .conftest import SPECS

@@ -35,7 +35,7 @@ WINDOW = (6.9, 7.8)  # the wrist's last reference step in regulation
 @pytest.fixture(scope="module")
 def worst_draw() -> object:
     """Sample 5 of the campaign with seed 7 (``seadesign sweep specs/planar3.yaml``)."""
-    from seadesign.sim.samples import sample_spec
+    from seadesign.sim.sweep_samples import sample_spec
 
     return sample_spec(load_spec(SPECS / "planar3.yaml"), 7, 5)
 

@@ -93,13 +93,13 @@ def simulate(
 
 def _spec_to_run(spec: Path, sample: int | None, seed: int | None) -> Spec:
     """The spec of SPEC, or with ``--sample K`` the one with sweep sample K's plant and noise
-    seeds (``sim.samples.sample_spec``; the sweep's seed: ``--seed``, else actual.seed)."""
+    seeds (``sim.sweep_samples.sample_spec``; the sweep's seed: ``--seed``, else actual.seed)."""
     from seadesign.errors import Problem, SpecError
     from seadesign.spec.spec import load_spec
 
     s = load_spec(spec)
-    if sample is not None:  # the spec with the sweep sample's seeds (sim.samples)
-        from seadesign.sim.samples import sample_spec, uncertainty
+    if sample is not None:  # the spec with the sweep sample's seeds (sim.sweep_samples)
+        from seadesign.sim.sweep_samples import sample_spec, uncertainty
 
         if sample < 0:
             raise SpecError([Problem("--sample", f"must be >= 0, got {sample}")])

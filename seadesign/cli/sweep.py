@@ -172,7 +172,7 @@ def _checked_input(
         raise SpecError([Problem("--workers", f"must be a positive integer, got {workers}")])
     s = load_spec(spec)
     chosen = select(s, scenario, all_)
-    from seadesign.sim.samples import uncertainty
+    from seadesign.sim.sweep_samples import uncertainty
 
     uncertainty(s)
     return s, chosen

@@ -98,9 +98,9 @@ def synth(
 
         check_destination(out)  # refuse a bad destination before the work, not after
         t1 = time.perf_counter()
+        from seadesign.design.adjustment import robust_design
         from seadesign.design.document import dumps
         from seadesign.design.pipeline import design
-        from seadesign.design.robust import robust_design
         from seadesign.outputs import write_files
 
         t2 = time.perf_counter()

@@ -78,8 +78,8 @@ def _design_document(target: Path) -> tuple[dict[str, Any], str]:
     else:
         import hashlib
 
+        from seadesign.design.adjustment import robust_design
         from seadesign.design.document import document, dumps
-        from seadesign.design.robust import robust_design
         from seadesign.spec.spec import load_spec
 
         with warnings.catch_warnings():

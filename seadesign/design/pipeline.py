@@ -25,7 +25,7 @@ from seadesign.design.law import (
     error_input_map,
     output_row,
 )
-from seadesign.design.loop_figures import force_bandwidth, torque_noise
+from seadesign.design.loop_performance import force_bandwidth, torque_noise
 from seadesign.design.model import JointModel, model_of, models_of, symbolic_model
 from seadesign.design.observer import ObserverDesign, StackedObserver, design_observer, stacked
 from seadesign.design.sampled_certificate import SampledCertificate, certify
@@ -72,17 +72,17 @@ class JointDesign:
     bode: BodeData  # the frequency responses the margins were computed from (for the plots)
     warnings: tuple[str, ...] = ()
     timings: dict[str, float] = field(default_factory=dict, compare=False)
-    #: The sampled-loop certificate (``seadesign.design.robust``); None until certified.
+    #: The sampled-loop certificate (``seadesign.design.adjustment``); None until certified.
     sampled: SampledCertificate | None = None
     #: What was changed to make the sampled loop hold ("" if nothing).
     adjustment: str = ""
     #: Written although the sampled loop does not hold (``synth --allow-fragile``).
     fragile: bool = False
     #: Force joints: spring-torque tracking bandwidth of the sampled loop against a rigid
-    #: environment (Hz, ``seadesign.design.loop_figures.force_bandwidth``); nan otherwise.
+    #: environment (Hz, ``seadesign.design.loop_performance.force_bandwidth``); nan otherwise.
     force_bandwidth: float = math.nan
     #: RMS torque the angle measurements' errors command in the sampled loop
-    #: (N m, ``seadesign.design.loop_figures.torque_noise``; a force joint against a rigid
+    #: (N m, ``seadesign.design.loop_performance.torque_noise``; a force joint against a rigid
     #: environment).
     torque_noise: float = math.nan
 
@@ -156,7 +156,7 @@ def _running_figures(
     """The loop that runs (``seadesign.design.sampled``): the sampled-loop certificate under
     the joint's implementation assumptions (``sampled_certificate``), for force joints the force
     tracking bandwidth, for position joints the torque the measurement errors command
-    (``loop_figures``)."""
+    (``loop_performance``)."""
     j = spec.joints[index]
     dj = discretise_parts(j.name, j.mode, model, obs_m, law, spec.sample_time, j.torque_limit)
     cert = certify(dj, j.nominal, j.implementation)

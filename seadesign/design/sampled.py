@@ -61,7 +61,7 @@ def plant_matrices(p: NominalParameters) -> tuple[Array, Array]:
 
 
 @dataclass(frozen=True)
-class Actuator:
+class LinearSEA:
     """A linear SEA the loop is closed around: ``x' = A x + b u`` with the angles
     ``[qJ, qm] = angles @ x``, the velocities ``[qJ', qm'] = rates @ x`` and the spring torque
     ``tau_s = torque @ x``."""
@@ -73,14 +73,14 @@ class Actuator:
     torque: Array
 
     @classmethod
-    def free(cls, p: NominalParameters) -> Actuator:
+    def free(cls, p: NominalParameters) -> LinearSEA:
         """The joint on its own: the link free (Eq. 7)."""
         A, b = plant_matrices(p)
         sel = np.eye(4)
         return cls(A, b, sel[[0, 2]], sel[[1, 3]], p.stiffness * (sel[0] - sel[2]))
 
     @classmethod
-    def locked(cls, p: NominalParameters) -> Actuator:
+    def locked(cls, p: NominalParameters) -> LinearSEA:
         """The link against a rigid environment (``qm = 0``): motor and spring, ``x = [qJ, qJ']``;
         the environment's reaction is the mismatched disturbance the observer estimates."""
         J, bJ, k = p.motor_inertia, p.motor_damping, p.stiffness
@@ -168,14 +168,14 @@ class SampledLoop:
     Un: Array
 
     def output(self, row: Array) -> Array:
-        """A row of the plant state (e.g. ``Actuator.torque``) as a row of the loop state."""
+        """A row of the plant state (e.g. ``LinearSEA.torque``) as a row of the loop state."""
         out = np.zeros(self.A.shape[0])
         out[: self.plant_states] = row
         return out
 
 
 def sampled_loop(
-    act: Actuator, T: float, delay: float, ctrl: ControllerMap, impl: Implementation
+    act: LinearSEA, T: float, delay: float, ctrl: ControllerMap, impl: Implementation
 ) -> SampledLoop:
     """The exact discrete closed loop of the module docstring."""
     m, delta = split_delay(delay, T)
@@ -234,7 +234,7 @@ def closed_loop(
 ) -> Array:
     """The closed-loop matrix of the free joint with plant matrices ``A``, ``b`` (Eq. 7)."""
     sel = np.eye(4)
-    act = Actuator(A, b, sel[[0, 2]], sel[[1, 3]], np.zeros(4))
+    act = LinearSEA(A, b, sel[[0, 2]], sel[[1, 3]], np.zeros(4))
     return sampled_loop(act, T, delay, ctrl, impl).A
 
 

@@ -23,8 +23,8 @@ from numpy.typing import NDArray
 
 from seadesign.design.controller import DiscreteJoint
 from seadesign.design.sampled import (
-    Actuator,
     ControllerMap,
+    LinearSEA,
     sampled_loop,
     slow_targets,
     spectral_radius,
@@ -112,8 +112,8 @@ class SampledCertificate:
         )
 
 
-def _actuator(p: NominalParameters, kind: str) -> Actuator:
-    return Actuator.free(p) if kind == "free" else Actuator.locked(p)
+def _actuator(p: NominalParameters, kind: str) -> LinearSEA:
+    return LinearSEA.free(p) if kind == "free" else LinearSEA.locked(p)
 
 
 def _rho_of(
@@ -209,7 +209,7 @@ def certify(
         r, d = _refine(_rho_of(worst[2], worst[4], T, ctrl, impl, slow(worst[2], worst[4])), lo, hi)
         if r > worst[0]:
             worst = (r, d, worst[2], i, worst[4])
-    free0 = sampled_loop(Actuator.free(nominal), T, 0.0, ctrl, impl).A
+    free0 = sampled_loop(LinearSEA.free(nominal), T, 0.0, ctrl, impl).A
     r0 = spectral_radius(free0, slow(nominal, "free"))
     margin = min(delay_margin(nominal, k, T, ctrl, impl, slow(nominal, k)) for k in kinds)
     return SampledCertificate(

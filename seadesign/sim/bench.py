@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.design.sampled import Actuator, delayed_hold, split_delay
+from seadesign.design.sampled import LinearSEA, delayed_hold, split_delay
 from seadesign.results import Controller
 from seadesign.sim.sensors import SensorModel, Sensors
 from seadesign.spec.implementation import Implementation
@@ -49,7 +49,7 @@ FORCE_AMPLITUDE = 10.0
 #: which drove a drive with a torque limit into saturation it did not leave).
 FORCE_RAMP_PERIODS = 2.0
 #: The sampled loop is linear (no torque limit): each sine's amplitude is capped so that the
-#: torque the loop predicts for it (``loop_figures.torque_response``) is at most this share of
+#: torque the loop predicts for it (``loop_performance.torque_response``) is at most this share of
 #: the limit. Against a locked link a spring-torque sine of amplitude A needs about
 #: ``A |J w^2 / k - 1|`` of motor torque: 340 N m at 40 Hz for 10 N m on planar3's shoulder.
 FORCE_TORQUE_SHARE = 1.0 / 3.0
@@ -153,7 +153,7 @@ def force_references(
 
 def run(
     controller: Controller,
-    act: Actuator,
+    act: LinearSEA,
     impl: Implementation,
     delay: float,
     T: float,

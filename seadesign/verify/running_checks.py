@@ -13,7 +13,7 @@
   environment, faded in and out, each sized so that the sampled loop needs at most a share of
   the torque limit for it); its figures are held to the certificate: no divergence; position:
   the error at the end of each phase (after the time the certified decay rate allows) within
-  ``SETTLED_FRACTION``, and the torque the measurement errors command (``loop_figures``)
+  ``SETTLED_FRACTION``, and the torque the measurement errors command (``loop_performance``)
   within a third of the torque limit; force: the measured gain within
   ``RESPONSE_AGREEMENT_DB`` of the sampled loop's prediction.
 """
@@ -75,9 +75,9 @@ class _Bench:
 
 
 def _measurement_noise(joint: DiscreteJoint, j: JointSpec) -> tuple[float, bool]:
-    """The torque the measurement errors alone command (rms, ``loop_figures.torque_noise``)
+    """The torque the measurement errors alone command (rms, ``loop_performance.torque_noise``)
     and whether ``NOISE_SIGMAS`` of it exceed the torque limit (the drive saturates on noise)."""
-    from seadesign.design.loop_figures import torque_noise
+    from seadesign.design.loop_performance import torque_noise
     from seadesign.design.pipeline import NOISE_SIGMAS
 
     noise = torque_noise(joint, j.nominal, j.implementation)
@@ -103,11 +103,11 @@ def _running_position(s: _Bench, joint: DiscreteJoint) -> Check:
     ``SETTLED_FRACTION`` of the step plus ``QUANTUM_COUNTS`` encoder counts."""
     import numpy as np
 
-    from seadesign.design.sampled import Actuator
+    from seadesign.design.sampled import LinearSEA
     from seadesign.sim import bench
 
     j, impl, T = s.j, s.j.implementation, s.T
-    act = Actuator.free(s.p)
+    act = LinearSEA.free(s.p)
     t, R, ends = bench.position_references(T, impl)
     run = bench.run(s.ctrl, act, impl, s.delay, T, R, np.eye(4)[2])
     e = R[:, 0] - run.output
@@ -158,16 +158,16 @@ def _running_force(s: _Bench, joint: DiscreteJoint) -> Check:
     within ``RESPONSE_AGREEMENT_DB`` of the sampled loop's prediction below its bandwidth."""
     import numpy as np
 
-    from seadesign.design.loop_figures import (
+    from seadesign.design.loop_performance import (
         frequency_response,
         torque_response,
         tracking_bandwidth,
     )
-    from seadesign.design.sampled import Actuator, ControllerMap, sampled_loop
+    from seadesign.design.sampled import ControllerMap, LinearSEA, sampled_loop
     from seadesign.sim import bench
 
     j, impl, T = s.j, s.j.implementation, s.T
-    act = Actuator.locked(s.p)
+    act = LinearSEA.locked(s.p)
     loop = sampled_loop(act, T, s.delay, ControllerMap.of(joint), impl)
     hz = np.array(bench.FORCE_FREQUENCIES)
     # The prediction is the linear loop: the sines are sized so that it needs no more than a

@@ -45,7 +45,7 @@ from seadesign.embedded.codegen.kernels import (
     program_rows,
 )
 from seadesign.embedded.codegen.program import JointProgram, joint_program
-from seadesign.embedded.codegen.runs import term_kind
+from seadesign.embedded.codegen.row_runs import term_kind
 from seadesign.embedded.codegen.target import Target, file_stamp, header_open
 
 #: The flags the exported code must compile under without a warning (and what SIL builds use):

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from seadesign.embedded.codegen.program import DEFLECTION, JointProgram, Terms, uses
-from seadesign.embedded.codegen.runs import _operand, gathers, term_kind
+from seadesign.embedded.codegen.row_runs import _operand, gathers, term_kind
 from seadesign.embedded.codegen.sums import Reader
 from seadesign.embedded.codegen.target import Target
 

@@ -1,5 +1,5 @@
 """The sums of a kernel printed as C (``codegen.kernels`` assembles them into the step and the
-reset): each sum in the program's order, as one expression, as loops over the rows ``runs``
+reset): each sum in the program's order, as one expression, as loops over the rows ``row_runs``
 groups, or as statements adding left to right, while numbering the coefficient-table entries
 they read.
 """
@@ -10,7 +10,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from seadesign.embedded.codegen.program import Terms
-from seadesign.embedded.codegen.runs import (
+from seadesign.embedded.codegen.row_runs import (
     GATHER_LOOP_MIN,
     INDEXED,
     SEGMENT_MIN,
@@ -68,7 +68,7 @@ class Reader:
 
     def stage(self, out: str, rows: Sequence[Terms], indent: str) -> list[str]:
         """``out[i] = <sum of row i>`` for every row, a loop over each run of rows that
-        ``runs`` groups (one row's code, the table read through ``q``); in a kernel of one
+        ``row_runs`` groups (one row's code, the table read through ``q``); in a kernel of one
         joint (``literals``), two runs that ``paired`` matches share one loop, the second's
         coefficients equal to the first's read once (the observer's two channels: one Phi
         block; PIL -Os: -52 B and -13 instructions for bench_sea)."""

@@ -1,5 +1,5 @@
 """Robustness campaigns (``seadesign sweep``, ``verify --sweep``): N actual plants drawn from the
-spec's uncertainty (``sim.samples``), each closed around the compiled C controller on the
+spec's uncertainty (``sim.sweep_samples``), each closed around the compiled C controller on the
 selected scenarios (``task``), run here, on a process pool or on a Dask cluster and streamed
 to a resumable file (``engine``), summarised as yields, worst samples and sensitivities
 (``stats``, ``report``)."""
@@ -39,7 +39,7 @@ def campaign(
 ) -> Campaign:
     """Run (or resume from ``stream``) a sweep of ``samples`` plants; ``on_start(already)``
     is told how many samples the stream held."""
-    from seadesign.sim.samples import uncertainty
+    from seadesign.sim.sweep_samples import uncertainty
     from seadesign.verify.sweep import engine, report, stats, task
 
     if samples <= 0:

@@ -1,4 +1,4 @@
-"""One sample of a sweep: its spec (``sim.samples``), each selected scenario closed around the
+"""One sample of a sweep: its spec (``sim.sweep_samples``), each selected scenario closed around the
 compiled C controller (closed-loop SIL, as ``loop_checks.check_closed_loop`` builds it), the
 metrics. This module is what a process pool or a Dask worker imports.
 
@@ -23,8 +23,8 @@ from seadesign.results import Controller
 from seadesign.sim.actual_plant import build_plant
 from seadesign.sim.metrics import metrics
 from seadesign.sim.runs import Designs
-from seadesign.sim.samples import drawn_parameters, sample_seeds, sample_spec
 from seadesign.sim.simulate import simulate
+from seadesign.sim.sweep_samples import drawn_parameters, sample_seeds, sample_spec
 from seadesign.spec.modes import contact_task, primary_controller
 from seadesign.spec.scenarios import Scenario
 from seadesign.spec.spec import Spec

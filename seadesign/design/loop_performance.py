@@ -12,8 +12,8 @@ from numpy.typing import NDArray
 
 from seadesign.design.controller import DiscreteJoint
 from seadesign.design.sampled import (
-    Actuator,
     ControllerMap,
+    LinearSEA,
     SampledLoop,
     sampled_loop,
     slow_targets,
@@ -98,7 +98,7 @@ def force_bandwidth(
     that loop is unstable); with
     the frequency grid and the response."""
     T = joint.sample_time
-    act = Actuator.locked(nominal)
+    act = LinearSEA.locked(nominal)
     loop = sampled_loop(act, T, impl.max_delay, ControllerMap.of(joint), impl)
     if spectral_radius(loop.A, slow_targets(joint, impl.min_decay_rate, nominal, free=False)) >= 1:
         hz0 = np.zeros(0)
@@ -140,7 +140,7 @@ def torque_noise(joint: DiscreteJoint, nominal: NominalParameters, impl: Impleme
     reference mode is driven after all (the response has not decayed) the torque random-walks
     and the result is inf, as it is for an unstable loop."""
     force = joint.mode.value != "position"
-    act = Actuator.locked(nominal) if force else Actuator.free(nominal)
+    act = LinearSEA.locked(nominal) if force else LinearSEA.free(nominal)
     loop = sampled_loop(act, joint.sample_time, impl.max_delay, ControllerMap.of(joint), impl)
     slow = slow_targets(joint, impl.min_decay_rate, nominal, free=False) if force else ()
     rho = spectral_radius(loop.A, np.asarray(slow))
