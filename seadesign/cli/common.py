@@ -5,10 +5,15 @@ from __future__ import annotations
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import TYPE_CHECKING
 
 import typer
 
 from seadesign.errors import SeadesignError
+
+if TYPE_CHECKING:
+    from seadesign.spec.scenarios import Scenario
+    from seadesign.spec.spec import Spec
 
 
 def err(text: str) -> None:
@@ -53,6 +58,32 @@ def require_plant(plant: str) -> None:
         from seadesign.plants.mujoco_plant import require
 
         require()
+
+
+def select_scenarios(spec: Spec, scenario: list[str] | None, all_: bool) -> list[Scenario]:
+    """The scenarios a command runs, in the spec's order: ``--all``, the ``--scenario`` ones,
+    or the spec's only one. Both options at once, an unknown name, or neither with several
+    scenarios to choose from are refused (exit 2), each naming the option and the spec's
+    scenarios; so is a spec without scenarios. (simulate and sweep share this rule.)"""
+    from seadesign.errors import Problem, SpecError
+
+    names = [sc.name for sc in spec.scenarios]
+    if not names:
+        raise SpecError([Problem("scenarios", "the spec defines no scenarios")], spec.source)
+    listed = ", ".join(names)
+    if scenario and all_:
+        message = f"give --scenario NAME or --all, not both (scenarios: {listed})"
+        raise SpecError([Problem("--scenario", message)], spec.source)
+    if scenario:
+        unknown = [n for n in scenario if n not in names]
+        if unknown:
+            message = f"unknown scenario {', '.join(unknown)} (the spec has: {listed})"
+            raise SpecError([Problem("--scenario", message)], spec.source)
+        return [sc for sc in spec.scenarios if sc.name in scenario]
+    if all_ or len(names) == 1:
+        return list(spec.scenarios)
+    message = f"choose --scenario NAME or --all (scenarios: {listed})"
+    raise SpecError([Problem("--scenario", message)], spec.source)
 
 
 def single_threaded_blas() -> None:

@@ -10,11 +10,17 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from seadesign.cli.common import err, guarded, require_plant, single_threaded_blas, table
+from seadesign.cli.common import (
+    err,
+    guarded,
+    require_plant,
+    select_scenarios,
+    single_threaded_blas,
+    table,
+)
 
 if TYPE_CHECKING:  # types only: the spec and the runs load when the command runs
     from seadesign.sim.runs import Run
-    from seadesign.spec.scenarios import Scenario
     from seadesign.spec.spec import Spec
 
 
@@ -80,7 +86,7 @@ def simulate(
     with guarded():
         require_plant(plant)
         s = _spec_to_run(spec, sample, seed)
-        chosen = _chosen(s, scenario, all_)
+        chosen = select_scenarios(s, scenario, all_)
         from seadesign.sim.runs import run_scenarios
 
         with warnings.catch_warnings():
@@ -107,37 +113,6 @@ def _spec_to_run(spec: Path, sample: int | None, seed: int | None) -> Spec:
         default = s.actual_seed
         s = sample_spec(s, seed if seed is not None else default, sample)
     return s
-
-
-def _chosen(s: Spec, scenario: list[str] | None, all_: bool) -> list[Scenario]:
-    """The scenarios to run: every one on ``--all`` (or when the spec has one), else the
-    ``--scenario`` ones; a ``SpecError`` names the spec's scenarios otherwise."""
-    from seadesign.errors import Problem, SpecError
-
-    if not s.scenarios:
-        raise SpecError([Problem("scenarios", "the spec defines no scenarios")], s.source)
-    names = [sc.name for sc in s.scenarios]
-    if all_ or not scenario:
-        chosen = list(s.scenarios) if all_ or len(s.scenarios) == 1 else None
-        if chosen is None:
-            raise SpecError(
-                [Problem("", f"choose --scenario NAME or --all (scenarios: {', '.join(names)})")],
-                s.source,
-            )
-    else:
-        unknown = [n for n in scenario if n not in names]
-        if unknown:
-            raise SpecError(
-                [
-                    Problem(
-                        "",
-                        f"unknown scenario {', '.join(unknown)} (the spec has: {', '.join(names)})",
-                    )
-                ],
-                s.source,
-            )
-        chosen = [sc for sc in s.scenarios if sc.name in scenario]
-    return chosen
 
 
 def _metric_rows(runs: list[Run]) -> list[list[str]]:

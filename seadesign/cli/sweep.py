@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from seadesign.cli.common import err, guarded, single_threaded_blas, table
+from seadesign.cli.common import err, guarded, select_scenarios, single_threaded_blas, table
 
 if TYPE_CHECKING:  # types only: the spec and the sweep load when the command runs
     from seadesign.spec.scenarios import Scenario
@@ -58,34 +58,6 @@ class Progress:
         elif (tenth := 10 * done // self.total) != self._last_tenth:
             self._last_tenth = tenth
             err(text)
-
-
-def select(spec: Any, scenario: list[str] | None, all_: bool) -> list[Any]:
-    """The scenarios a command runs: ``--all``, the named ones, or the only one."""
-    from seadesign.errors import Problem, SpecError
-
-    names = [sc.name for sc in spec.scenarios]
-    if not names:
-        raise SpecError([Problem("scenarios", "the spec defines no scenarios")], spec.source)
-    if scenario:
-        unknown = [n for n in scenario if n not in names]
-        if unknown:
-            raise SpecError(
-                [
-                    Problem(
-                        "--scenario",
-                        f"unknown scenario {', '.join(unknown)} (the spec has: {', '.join(names)})",
-                    )
-                ],
-                spec.source,
-            )
-        return [sc for sc in spec.scenarios if sc.name in scenario]
-    if all_ or len(names) == 1:
-        return list(spec.scenarios)
-    raise SpecError(
-        [Problem("--scenario", f"choose --scenario NAME or --all (scenarios: {', '.join(names)})")],
-        spec.source,
-    )
 
 
 def sweep(
@@ -171,7 +143,7 @@ def _checked_input(
     if workers is not None and workers <= 0:
         raise SpecError([Problem("--workers", f"must be a positive integer, got {workers}")])
     s = load_spec(spec)
-    chosen = select(s, scenario, all_)
+    chosen = select_scenarios(s, scenario, all_)
     from seadesign.sim.sweep_samples import uncertainty
 
     uncertainty(s)
