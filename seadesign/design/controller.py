@@ -43,6 +43,7 @@ from numpy.typing import NDArray
 
 from seadesign.design.discretisation import foh_discretise
 from seadesign.design.law import N_DHAT, N_REF
+from seadesign.spec.modes import PAPER_LAW
 from seadesign.spec.spec import Mode
 
 if TYPE_CHECKING:  # types only: the model imports CasADi, which the discrete law never needs
@@ -172,7 +173,7 @@ class ProposedController:
     composition of block-diagonal maps).
     """
 
-    name = "proposed"
+    name = PAPER_LAW
 
     def __init__(self, joints: list[DiscreteJoint]) -> None:
         self.joints = tuple(joints)

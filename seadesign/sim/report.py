@@ -10,6 +10,7 @@ from typing import Any
 from seadesign.design.figures import _png, _pyplot
 from seadesign.sim.metrics import demand_notes
 from seadesign.sim.runs import Run
+from seadesign.spec.modes import ARM_LAW, DOB_PD, PAPER_LAW, PID
 from seadesign.spec.spec import Spec
 
 #: Where the error axis turns from linear to logarithmic, per joint mode (rad, N m).
@@ -17,7 +18,7 @@ ERROR_LINEAR_RANGE = {"position": 1e-3, "force": 1e-2}
 #: The same for the contact force's error (N): a tenth of a newton shows, a bounce too.
 CONTACT_ERROR_LINEAR_RANGE = 0.1
 
-COLORS = {"arm": "tab:purple", "proposed": "tab:red", "pid": "tab:blue", "dob": "tab:green"}
+COLORS = {ARM_LAW: "tab:purple", PAPER_LAW: "tab:red", PID: "tab:blue", DOB_PD: "tab:green"}
 
 
 def scenario_figure(runs: list[Run]) -> bytes:
@@ -155,8 +156,8 @@ def _contact_lines(name: str, group: list[Run]) -> list[str]:
 
 def _ratio_lines(group: list[Run]) -> list[str]:
     """Each baseline's rms error over the proposed controller's, per joint (where both ran)."""
-    proposed = next((r for r in group if r.result.controller == "proposed"), None)
-    others = [r for r in group if r.result.controller != "proposed"]
+    proposed = next((r for r in group if r.result.controller == PAPER_LAW), None)
+    others = [r for r in group if r.result.controller != PAPER_LAW]
     if proposed is None or not others:
         return []
     lines = [

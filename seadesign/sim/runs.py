@@ -18,11 +18,19 @@ from seadesign.results import Controller, SimulationResult
 from seadesign.sim.actual_plant import build_plant
 from seadesign.sim.metrics import metrics
 from seadesign.sim.simulate import simulate
-from seadesign.spec.modes import contact_task, primary_controller, scenario_modes, spec_for_modes
+from seadesign.spec.modes import (
+    ARM_LAW,
+    CONTROLLERS,
+    DOB_PD,
+    PAPER_LAW,
+    PID,
+    contact_task,
+    primary_controller,
+    scenario_modes,
+    spec_for_modes,
+)
 from seadesign.spec.scenarios import Scenario
 from seadesign.spec.spec import Mode, Spec
-
-CONTROLLERS = ("arm", "proposed", "pid", "dob")
 
 
 def scenario_controllers(spec: Spec, sc: Scenario, baselines: bool) -> tuple[str, ...]:
@@ -87,27 +95,50 @@ class Designs:
         return self.for_modes(scenario_modes(self.spec, sc))
 
 
-def make_controller(name: str, d: Design, sc: Scenario | None = None) -> Controller:
-    """A fresh controller of the given kind for a design (all joints); ``arm`` in a force
-    scenario needs the scenario (its ball)."""
+def _arm_law(d: Design, sc: Scenario | None) -> Controller:
+    """The arm-level law: the contact-force law in a contact task (it needs the scenario's
+    ball), else the collocated position law."""
+    if sc is not None and sc.ball is not None and contact_task(d.spec, sc):
+        from seadesign.design.arm.force import ArmForceController
+
+        return ArmForceController(d.spec, d, (sc.ball.x, sc.ball.y))
+    from seadesign.design.arm.collocated_controller import CollocatedController
+
+    return CollocatedController(d.spec)
+
+
+def _paper_law(d: Design, sc: Scenario | None) -> Controller:
     T = d.spec.sample_time
-    if name == "arm":
-        if sc is not None and sc.ball is not None and contact_task(d.spec, sc):
-            from seadesign.design.arm.force import ArmForceController
+    return ProposedController([discretise(jd, T, jd.spec.torque_limit) for jd in d.joints])
 
-            return ArmForceController(d.spec, d, (sc.ball.x, sc.ball.y))
-        from seadesign.design.arm.collocated_controller import CollocatedController
 
-        return CollocatedController(d.spec)
-    if name == "proposed":
-        return ProposedController([discretise(jd, T, jd.spec.torque_limit) for jd in d.joints])
-    from seadesign.sim.baselines.controllers import DobPdController, PidController
+def _pid(d: Design, sc: Scenario | None) -> Controller:
+    from seadesign.sim.baselines.controllers import PidController
 
-    if name == "pid":
-        return PidController(list(d.joints), T)
-    if name == "dob":
-        return DobPdController(list(d.joints), T)
-    raise ValueError(f"unknown controller {name!r} (expected one of {', '.join(CONTROLLERS)})")
+    return PidController(list(d.joints), d.spec.sample_time)
+
+
+def _dob_pd(d: Design, sc: Scenario | None) -> Controller:
+    from seadesign.sim.baselines.controllers import DobPdController
+
+    return DobPdController(list(d.joints), d.spec.sample_time)
+
+
+#: Every controller by its name (``spec.modes``): how to make a fresh one for a design.
+BUILDERS: dict[str, Callable[[Design, Scenario | None], Controller]] = {
+    ARM_LAW: _arm_law,
+    PAPER_LAW: _paper_law,
+    PID: _pid,
+    DOB_PD: _dob_pd,
+}
+
+
+def make_controller(name: str, d: Design, sc: Scenario | None = None) -> Controller:
+    """A fresh controller of the given kind for a design (all joints); the arm-level law in a
+    force scenario needs the scenario (its ball)."""
+    if name not in BUILDERS:
+        raise ValueError(f"unknown controller {name!r} (expected one of {', '.join(CONTROLLERS)})")
+    return BUILDERS[name](d, sc)
 
 
 def run_scenarios(
@@ -136,7 +167,7 @@ def run_scenarios(
             from seadesign.design.arm.sampled_scan import linear_controller, sampled_scan
 
             postures = scenario_postures(d.spec, sc, payload_range=True)
-            for name in dict.fromkeys((primary, "proposed")):
+            for name in dict.fromkeys((primary, PAPER_LAW)):
                 if name == primary or name in names:
                     ctrl = linear_controller(d.spec, d, name, sc)
                     model = built if plant == "casadi" else build_plant(d.spec, sc)

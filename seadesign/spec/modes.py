@@ -13,6 +13,18 @@ from dataclasses import replace
 from seadesign.spec.scenarios import Scenario
 from seadesign.spec.spec import Mode, Spec
 
+#: The controllers' names: the keys of metrics files, reports and traces, and the ``name`` of
+#: each controller class. One definition, so that a report's word for a law is the law's own.
+#: The paper's law, one joint at a time (Eqs. 15-16 with the DOb of Eqs. 9-12).
+PAPER_LAW = "proposed"
+#: The arm-level law: the collocated position law, or the contact-force law in a contact task.
+ARM_LAW = "arm"
+#: The baselines: a PID on the link angle (or spring torque), and a conventional DOb with PD.
+PID = "pid"
+DOB_PD = "dob"
+#: Every controller, in the order a run with baselines runs them.
+CONTROLLERS = (ARM_LAW, PAPER_LAW, PID, DOB_PD)
+
 
 def scenario_modes(spec: Spec, sc: Scenario) -> tuple[Mode, ...]:
     return tuple(Mode(sc.mode) if sc.mode else j.mode for j in spec.joints)
@@ -45,6 +57,6 @@ def primary_controller(spec: Spec, sc: Scenario) -> str:
     from seadesign.spec.arm_control import ArmControl
 
     if not ArmControl.of(spec.data).collocated:
-        return "proposed"
+        return PAPER_LAW
     position = set(scenario_modes(spec, sc)) == {Mode.POSITION}
-    return "arm" if position or contact_task(spec, sc) else "proposed"
+    return ARM_LAW if position or contact_task(spec, sc) else PAPER_LAW

@@ -42,7 +42,7 @@ def arm_checks(
 ) -> list[Check]:
     """Every check of the module docstring; the sources go to ``root / "arm" / precision``."""
     from seadesign.embedded.codegen.arm import render_arm
-    from seadesign.spec.modes import primary_controller
+    from seadesign.spec.modes import ARM_LAW, primary_controller
 
     spec = session.spec
     arm = f"{name}_arm"
@@ -65,7 +65,7 @@ def arm_checks(
         (
             s
             for s in spec.scenarios
-            if primary_controller(spec, s) == "arm"
+            if primary_controller(spec, s) == ARM_LAW
             and set(scenario_modes(spec, s)) == {Mode.POSITION}
         ),
         None,

@@ -25,7 +25,7 @@ def check_coupled(session: Session, sc: Any) -> Check:
     from seadesign.design.arm.postures import scenario_postures
     from seadesign.design.arm.sampled_scan import linear_controller, sampled_scan
     from seadesign.spec.arm_control import ArmControl
-    from seadesign.spec.modes import primary_controller
+    from seadesign.spec.modes import PAPER_LAW, primary_controller
 
     d, plant = session.setup(sc, model=True)
     spec = d.spec
@@ -33,7 +33,7 @@ def check_coupled(session: Session, sc: Any) -> Check:
     primary = primary_controller(session.spec, sc)
     res = sampled_scan(spec, linear_controller(spec, d, primary, sc), plant.arms[0], postures)
     detail = f"{primary}: {res.summary()}"
-    if not res.stable and primary == "proposed":
+    if not res.stable and primary == PAPER_LAW:
         detail += f"; continuous, without delay: {scan(d, plant.arms[0], postures).summary()}"
     required = ArmControl.of(spec.data).min_damping
     damped = res.least_damped.damping >= required
@@ -47,14 +47,14 @@ def check_closed_loop(session: Session, sc: Any) -> Check:
     from seadesign.embedded.sil import CompiledController
     from seadesign.sim.metrics import metrics
     from seadesign.sim.simulate import simulate
-    from seadesign.spec.modes import primary_controller
+    from seadesign.spec.modes import ARM_LAW, primary_controller
 
     spec = session.spec
     d, plant = session.setup(sc)
     py = metrics(session.python_run(sc))
     from seadesign.spec.modes import contact_task
 
-    arm = primary_controller(spec, sc) == "arm"
+    arm = primary_controller(spec, sc) == ARM_LAW
     if arm and sc.ball is not None and contact_task(spec, sc):
         from seadesign.embedded.sil import CompiledArmForceController
 

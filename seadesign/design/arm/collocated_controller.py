@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from seadesign.design.arm.law import CollocatedGains, collocated_law
 from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED
 from seadesign.spec.arm_control import ArmControl
+from seadesign.spec.modes import ARM_LAW
 from seadesign.spec.spec import Spec
 
 Array = NDArray[np.float64]
@@ -23,7 +24,7 @@ class CollocatedController:
     ``collocated_law``. Its whole state is one vector (``state``), so that the coupled check can
     linearise it exactly where the arm is (``linear_map``)."""
 
-    name = "arm"
+    name = ARM_LAW
 
     def __init__(self, spec: Spec) -> None:
         from seadesign.plants.compiled import compiled

@@ -16,6 +16,7 @@ from seadesign.design.arm.coupling import CouplingCheck
 from seadesign.design.arm.postures import Posture
 from seadesign.design.pipeline import Design
 from seadesign.plants import Arm
+from seadesign.spec.modes import ARM_LAW, PAPER_LAW
 from seadesign.spec.spec import Mode, Spec
 
 if TYPE_CHECKING:
@@ -55,7 +56,7 @@ def arm_linear_map(controller: Any, arm: Arm, p: Posture) -> Any:
 
 
 def linear_controller(
-    spec: Spec, d: Design, name: str = "proposed", sc: Scenario | None = None
+    spec: Spec, d: Design, name: str = PAPER_LAW, sc: Scenario | None = None
 ) -> Any:
     """What the coupled check closes around the arm for controller ``name``
     (``spec.modes.primary_controller``): the paper's law (``proposed``: one linear map for every
@@ -63,12 +64,12 @@ def linear_controller(
     from seadesign.design.pipeline import discretise
     from seadesign.spec.modes import contact_task
 
-    if name == "arm" and sc is not None and sc.ball is not None and contact_task(spec, sc):
+    if name == ARM_LAW and sc is not None and sc.ball is not None and contact_task(spec, sc):
         from seadesign.design.arm.force import ArmForceController, arm_force_linear_map
 
         force = ArmForceController(spec, d, (sc.ball.x, sc.ball.y))
         return lambda arm, p: arm_force_linear_map(force, arm, p)
-    if name == "arm":
+    if name == ARM_LAW:
         from seadesign.design.arm.collocated_controller import CollocatedController
 
         ctrl = CollocatedController(spec)

@@ -62,6 +62,7 @@ from seadesign.sim.baselines.tuning import (
     output_rows,
     tune,
 )
+from seadesign.spec.modes import DOB_PD, PID
 
 # ---------------------------------------------------------------------------------------------
 # Discrete controllers
@@ -152,7 +153,7 @@ class PidController(_Baseline):
     ``tunings``: one ``BaselineTuning`` per joint (computed by ``tune`` unless given).
     """
 
-    name = "pid"
+    name = PID
     kind: Kind = "pid"
 
     def __init__(
@@ -207,7 +208,7 @@ class DobPdController(_Baseline):
     estimated nor compensated).
     """
 
-    name = "dob"
+    name = DOB_PD
     kind: Kind = "dob"
 
     def __init__(

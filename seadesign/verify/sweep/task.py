@@ -25,7 +25,7 @@ from seadesign.sim.metrics import metrics
 from seadesign.sim.runs import Designs
 from seadesign.sim.simulate import simulate
 from seadesign.sim.sweep_samples import drawn_parameters, sample_seeds, sample_spec
-from seadesign.spec.modes import contact_task, primary_controller
+from seadesign.spec.modes import ARM_LAW, contact_task, primary_controller
 from seadesign.spec.scenarios import Scenario
 from seadesign.spec.spec import Spec
 
@@ -67,7 +67,7 @@ def prepare(spec: Spec, scenarios: list[Scenario], seed: int, precision: str = "
         warnings.simplefilter("ignore")
         for sc in scenarios:
             d = designs.for_scenario(sc)
-            arm = primary_controller(spec, sc) == "arm"
+            arm = primary_controller(spec, sc) == ARM_LAW
             force = arm and sc.ball is not None and contact_task(spec, sc)
             kind = "arm_force" if force else ("arm" if arm else "joints")
             cj: tuple[DiscreteJoint, ...] = ()
