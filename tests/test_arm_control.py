@@ -99,14 +99,14 @@ def test_coupled_check_certifies_the_arm_law_where_the_papers_law_fails() -> Non
 
     spec = load_spec(SPECS / "planar3.yaml")
     sc = spec.scenarios[0]
-    assert primary_controller(spec, sc) == "arm"
-    assert primary_controller(spec, spec.scenarios[2]) == "arm"  # force: arm_force
+    assert primary_controller(spec, sc) == "arm-collocated"
+    assert primary_controller(spec, spec.scenarios[2]) == "arm-contact"  # force against the ball
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         d = Designs(spec).for_scenario(sc)
     arm = build_plant(d.spec, sc).arms[0]
     res = sampled_scan(
-        d.spec, linear_controller(d.spec, d, "arm"), arm, scenario_postures(d.spec, sc)
+        d.spec, linear_controller(d.spec, d, "arm-collocated"), arm, scenario_postures(d.spec, sc)
     )
     assert res.stable and res.worst.worst.real < -0.5, res.summary()
 
@@ -161,8 +161,11 @@ def test_simulate_runs_the_arm_law_and_the_papers_law_beside_it(tmp_path: Any) -
     import json
 
     doc = json.loads(out.read_text())["scenarios"]["tracking"]
-    assert set(doc["controllers"]) == {"arm", "proposed", "pid", "dob"}
-    arm, paper = doc["controllers"]["arm"]["joints"], doc["controllers"]["proposed"]["joints"]
+    assert set(doc["controllers"]) == {"arm-collocated", "paper-per-joint", "pid", "dob-pd"}
+    arm, paper = (
+        doc["controllers"]["arm-collocated"]["joints"],
+        doc["controllers"]["paper-per-joint"]["joints"],
+    )
     for j in arm:  # the paper's law diverges on this arm; the arm law holds millimetres
         assert arm[j]["rms_error"] < 0.01
         assert paper[j]["rms_error"] is None or paper[j]["rms_error"] > 10 * arm[j]["rms_error"]
@@ -283,8 +286,9 @@ def test_arm_force_law_holds_the_contact_force_and_is_certified(ball: str) -> No
     from seadesign.design.pipeline import discretise
     from seadesign.embedded.sil import CompiledArmForceController
     from seadesign.sim.actual_plant import build_plant
+    from seadesign.sim.controllers import make_controller
     from seadesign.sim.metrics import metrics
-    from seadesign.sim.runs import Designs, make_controller
+    from seadesign.sim.runs import Designs
     from seadesign.sim.simulate import simulate
 
     spec = load_spec(SPECS / "planar3.yaml")
@@ -294,11 +298,15 @@ def test_arm_force_law_holds_the_contact_force_and_is_certified(ball: str) -> No
         d = Designs(spec).for_scenario(sc)
     plant = build_plant(d.spec, sc)
     postures = scenario_postures(d.spec, sc)
-    arm = sampled_scan(d.spec, linear_controller(d.spec, d, "arm", sc), plant.arms[0], postures)
-    paper = sampled_scan(d.spec, linear_controller(d.spec, d, "proposed"), plant.arms[0], postures)
+    arm = sampled_scan(
+        d.spec, linear_controller(d.spec, d, "arm-contact", sc), plant.arms[0], postures
+    )
+    paper = sampled_scan(
+        d.spec, linear_controller(d.spec, d, "paper-per-joint"), plant.arms[0], postures
+    )
     assert arm.stable and arm.least_damped.damping > 0.1, arm.summary()
     assert not paper.stable
-    py = metrics(simulate(d.spec, sc, make_controller("arm", d, sc), plant))
+    py = metrics(simulate(d.spec, sc, make_controller("arm-contact", d, sc), plant))
     assert py["contact_force"]["contact_force_max_error"] <= 1.0, py["contact_force"]
     assert all(j["saturation_time"] == 0.0 for j in py["joints"].values())
     joints = [discretise(jd, d.spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
@@ -336,7 +344,7 @@ def test_switched_off_features_leave_no_false_marginal_mode(off: dict[str, Any])
         warnings.simplefilter("ignore")
         d = Designs(spec).for_scenario(sc)
     arm = build_plant(d.spec, sc).arms[0]
-    ctrl = linear_controller(d.spec, d, "arm", sc)
+    ctrl = linear_controller(d.spec, d, "arm-collocated", sc)
     p = scenario_postures(d.spec, sc)[10]
     lin = ctrl(arm, p)
     assert lin.marginal == 0

@@ -120,7 +120,9 @@ def test_a_rejected_potential_is_a_saddle_of_the_sampled_loop() -> None:
     for spec, stable in ((soft, False), (_spec(**pd_only), True)):
         sc = spec.scenarios[0]
         d = Designs(spec).for_scenario(sc)
-        chk = sampled_check(spec, linear_controller(spec, d, "arm", sc)(arm, p), arm, p, 0.0)
+        chk = sampled_check(
+            spec, linear_controller(spec, d, "arm-collocated", sc)(arm, p), arm, p, 0.0
+        )
         assert chk.stable is stable
         if not stable:
             z = chk.worst

@@ -86,7 +86,7 @@ def joints(position_joint: JointDesign, force_joint: JointDesign) -> dict[str, J
 
 @pytest.fixture(scope="module")
 def tunings(joints: dict[str, JointDesign]) -> dict[tuple[str, str], BaselineTuning]:
-    kinds: tuple[Kind, ...] = ("pid", "dob")
+    kinds: tuple[Kind, ...] = ("pid", "dob-pd")
     return {(m, k): tune(jd, k, T) for m, jd in joints.items() for k in kinds}
 
 
@@ -258,9 +258,9 @@ def _admissible(jd: JointDesign, t: BaselineTuning) -> bool:
 #: Kp bm / (bJ + bm + Kp bm) < 1/sqrt(2), i.e. bandwidth 0 by the unit-referenced definition.
 BENCH_REACHED = {
     ("position", "pid"): False,
-    ("position", "dob"): False,
+    ("position", "dob-pd"): False,
     ("force", "pid"): True,
-    ("force", "dob"): False,
+    ("force", "dob-pd"): False,
 }
 
 
@@ -299,7 +299,7 @@ def test_tuned_nominal_loop_is_admissible_and_meets_or_reports_the_bandwidth(
 def test_force_pd_dob_static_gain_is_the_structural_one(
     force_joint: JointDesign, tunings: dict[tuple[str, str], BaselineTuning]
 ) -> None:
-    t = tunings[("force", "dob")]
+    t = tunings[("force", "dob-pd")]
     _, bJ, _, _, bm = force_joint.model.parameters.as_tuple()
     assert t.static_gain == pytest.approx(t.kp * bm / (bJ + bm + t.kp * bm), rel=1e-9)
     assert t.static_gain < 1 / math.sqrt(2) and t.bandwidth == 0.0
@@ -307,8 +307,8 @@ def test_force_pd_dob_static_gain_is_the_structural_one(
 
 def test_tuning_is_deterministic(position_joint: JointDesign) -> None:
     a = tune(position_joint, "pid", T)
-    b = tune(position_joint, "dob", T)
-    assert a == tune(position_joint, "pid", T) and b == tune(position_joint, "dob", T)
+    b = tune(position_joint, "dob-pd", T)
+    assert a == tune(position_joint, "pid", T) and b == tune(position_joint, "dob-pd", T)
 
 
 def test_observer_bandwidth_of_explicit_poles_is_the_smallest_magnitude() -> None:
@@ -390,7 +390,7 @@ def test_dob_rejects_a_matched_but_not_a_mismatched_constant_disturbance(
     mismatched = _run(_controller(DobPdController, jd, tunings), jd, hold, 4.0, (0.0, 5.0))
     # Static: the spring holds the link load, the motor side sees nothing to estimate, and
     # the PD alone supplies it: qm = -tau_mmtc / Kp (still settling: 1 % after 4 s).
-    kp = tunings[("position", "dob")].kp
+    kp = tunings[("position", "dob-pd")].kp
     assert mismatched["err"][-1] == pytest.approx(-5.0 / kp, rel=2e-2)
     assert abs(mismatched["est"][-1]) < 1e-2
 

@@ -100,7 +100,7 @@ def _trajectory(built: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, Any]:
     spec = load_spec(SPECS / "bench_scenarios.yaml")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        run = run_scenarios(spec, [spec.scenarios[0]], ("proposed",))[0]
+        run = run_scenarios(spec, [spec.scenarios[0]], ("paper-per-joint",))[0]
     res = run.result
     R = np.zeros((res.t.size, 5))
     from seadesign.spec.references import sample
@@ -230,8 +230,9 @@ def test_closed_loop_sil_matches_the_python_closed_loop(
     controller's (float32's rounding is corrected by the loop, unlike in an open replay)."""
     from seadesign.embedded.sil import CompiledController
     from seadesign.sim.actual_plant import build_plant
+    from seadesign.sim.controllers import make_controller
     from seadesign.sim.metrics import metrics
-    from seadesign.sim.runs import Designs, make_controller
+    from seadesign.sim.runs import Designs
     from seadesign.sim.simulate import simulate
     from seadesign.spec.spec import load_spec
 
@@ -241,7 +242,7 @@ def test_closed_loop_sil_matches_the_python_closed_loop(
         warnings.simplefilter("ignore")
         d = Designs(spec).for_scenario(sc)
         plant = build_plant(d.spec, sc)
-        py = metrics(simulate(d.spec, sc, make_controller("proposed", d), plant))
+        py = metrics(simulate(d.spec, sc, make_controller("paper-per-joint", d), plant))
         doc, _ = load_design(built["design"])
         c = CompiledController("bench_scen", discrete_joints(doc), prec)
         cm = metrics(simulate(d.spec, sc, c, plant))

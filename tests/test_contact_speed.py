@@ -64,12 +64,12 @@ def test_compiled_force_step_is_the_reference_law_to_round_off(contact: tuple[An
     from seadesign.design.arm.force import ArmForceController
     from seadesign.design.controller import ProposedController
     from seadesign.sim.actual_plant import build_plant
-    from seadesign.sim.runs import make_controller
+    from seadesign.sim.controllers import make_controller
     from seadesign.sim.simulate import simulate
 
     spec, d = contact
     sc = dataclasses.replace(_scenario(spec, "force_soft"), duration=1.0)
-    run = simulate(d.spec, sc, make_controller("arm", d, sc), build_plant(d.spec, sc))
+    run = simulate(d.spec, sc, make_controller("arm-contact", d, sc), build_plant(d.spec, sc))
     ball = sc.ball
     assert ball is not None
     ctrl = ArmForceController(d.spec, d, (ball.x, ball.y))
@@ -124,7 +124,7 @@ def test_ball_scenarios_agree_with_four_times_the_substeps(
     loop's contact force and link angles (what the reports show) against the reference run."""
     from seadesign.plants import Arm
     from seadesign.sim.actual_plant import build_plant
-    from seadesign.sim.runs import make_controller
+    from seadesign.sim.controllers import make_controller
     from seadesign.sim.simulate import simulate
 
     spec, d = contact
@@ -133,9 +133,9 @@ def test_ball_scenarios_agree_with_four_times_the_substeps(
     arm = plant.arms[0]
     fine_sc = dataclasses.replace(sc, substeps=REFERENCE_FACTOR * arm.substeps)
     fine = build_plant(d.spec, fine_sc).arms[0]
-    run = simulate(d.spec, sc, make_controller("arm", d, sc), plant)
+    run = simulate(d.spec, sc, make_controller("arm-contact", d, sc), plant)
     ref = simulate(
-        d.spec, fine_sc, make_controller("arm", d, fine_sc), build_plant(d.spec, fine_sc)
+        d.spec, fine_sc, make_controller("arm-contact", d, fine_sc), build_plant(d.spec, fine_sc)
     )
     assert isinstance(fine, Arm) and fine.substeps == REFERENCE_FACTOR * arm.substeps
 

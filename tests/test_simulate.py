@@ -90,7 +90,7 @@ def test_nominal_plant_ideal_sensors_tracks_tightly(scen_data: dict[str, Any]) -
     data = copy.deepcopy(scen_data)
     data.pop("actual")
     data["implementation"] = {"encoder_bits": 32, "velocity": "measured", "max_delay": 0.0}
-    run = _runs(data, ["tracking"], ("proposed",))[0]
+    run = _runs(data, ["tracking"], ("paper-per-joint",))[0]
     assert run.metrics["joints"]["joint1"]["max_error"] < NOMINAL_TRACKING_TOL
     # The DOb sees (almost) nothing on the nominal plant.
     assert np.max(np.abs(run.result.estimate[run.result.t > 1.0][:, [0, 3]])) < 1.0
@@ -100,15 +100,16 @@ def test_proposed_beats_both_baselines_on_tracking_with_mismatch(
     scen_data: dict[str, Any],
 ) -> None:
     runs = {
-        r.result.controller: r for r in _runs(scen_data, ["tracking"], ("proposed", "pid", "dob"))
+        r.result.controller: r
+        for r in _runs(scen_data, ["tracking"], ("paper-per-joint", "pid", "dob-pd"))
     }
-    prop = runs["proposed"].metrics["joints"]["joint1"]["rms_error"]
-    for name in ("pid", "dob"):
+    prop = runs["paper-per-joint"].metrics["joints"]["joint1"]["rms_error"]
+    for name in ("pid", "dob-pd"):
         assert runs[name].metrics["joints"]["joint1"]["rms_error"] > MIN_BASELINE_RATIO * prop
 
 
 def test_force_regulation_on_a_ball(scen_data: dict[str, Any]) -> None:
-    run = _runs(scen_data, ["force_stiff"], ("proposed",))[0]
+    run = _runs(scen_data, ["force_stiff"], ("paper-per-joint",))[0]
     m = run.metrics["joints"]["joint1"]
     # 5 % stiffness uncertainty of an 8 N m target bounds what any controller can do with a
     # nominal-stiffness torque measurement.
@@ -119,7 +120,7 @@ def test_force_regulation_on_a_ball(scen_data: dict[str, Any]) -> None:
 def test_rrd_trace_reads_back(scen_data: dict[str, Any], tmp_path: Path) -> None:
     from seadesign.sim.trace import read_scalars, write_rrd
 
-    run = _runs(scen_data, ["regulation"], ("proposed",))[0]
+    run = _runs(scen_data, ["regulation"], ("paper-per-joint",))[0]
     path = tmp_path / "reg.rrd"
     write_rrd(run.result, path)
     series = read_scalars(path)
@@ -287,7 +288,7 @@ def test_simulate_cli(tmp_path: Path) -> None:
     import json
 
     doc = json.loads(out.read_text())
-    joint = doc["scenarios"]["regulation"]["controllers"]["proposed"]["joints"]["joint1"]
+    joint = doc["scenarios"]["regulation"]["controllers"]["paper-per-joint"]["joints"]["joint1"]
     assert {
         "rms_error",
         "max_error",
@@ -318,12 +319,12 @@ def test_coupled_arm_check_flags_the_planar3_design_unstable() -> None:
     sc = s.scenarios[0]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        run = run_scenarios(s, [sc], ("proposed",))[0]
+        run = run_scenarios(s, [sc], ("paper-per-joint",))[0]
         d = Designs(s).for_scenario(sc)
     plant = build_plant(d.spec, sc)
     chk = sampled_scan(
         d.spec,
-        linear_controller(d.spec, d, "proposed"),
+        linear_controller(d.spec, d, "paper-per-joint"),
         plant.arms[0],
         scenario_postures(d.spec, sc),
     )
@@ -403,7 +404,7 @@ def _hand_result(normal: np.ndarray, reference: np.ndarray, settle: float) -> An
     force = np.stack([normal, 3.0 * np.ones(N)], axis=1)  # tangential 3 N: not counted
     return SimulationResult(
         scenario="s",
-        controller="proposed",
+        controller="paper-per-joint",
         joint_names=("j",),
         modes=("force",),
         t=t,
@@ -458,7 +459,7 @@ def test_contact_force_reference_in_a_force_scenario(scen_data: dict[str, Any]) 
         "transition": 0.3,
     }
     sc["ball"]["friction"] = {"coefficient": 0.5}
-    run = _runs(data, ["force_stiff"], ("proposed",))[0]
+    run = _runs(data, ["force_stiff"], ("paper-per-joint",))[0]
     res = run.result
     assert res.contact_force_reference is not None and res.contact_normal_force is not None
     assert res.contact_force_reference[-1] == pytest.approx(res.contact_normal_force[0] + 20.0)

@@ -288,7 +288,7 @@ def test_simulate_sample_reruns_the_sweeps_plant(
         "--json", out,
     )  # fmt: skip
     assert r.exit_code == 0, r.stderr
-    python = json.loads(out.read_text())["scenarios"]["tracking"]["controllers"]["proposed"]
+    python = json.loads(out.read_text())["scenarios"]["tracking"]["controllers"]["paper-per-joint"]
     swept = local_records[2]["scenarios"]["tracking"]["joints"]["joint1"]
     # The sweep runs the compiled C, simulate the Python reference: closed_loop[...]'s tolerance.
     assert python["joints"]["joint1"]["rms_error"] == pytest.approx(

@@ -8,9 +8,10 @@ from __future__ import annotations
 from typing import Any
 
 from seadesign.design.figures import _png, _pyplot
+from seadesign.sim.controllers import REGISTRY
 from seadesign.sim.metrics import demand_notes
 from seadesign.sim.runs import Run
-from seadesign.spec.modes import ARM_LAW, DOB_PD, PAPER_LAW, PID
+from seadesign.spec.modes import PAPER_LAW
 from seadesign.spec.spec import Spec
 
 #: Where the error axis turns from linear to logarithmic, per joint mode (rad, N m).
@@ -18,7 +19,12 @@ ERROR_LINEAR_RANGE = {"position": 1e-3, "force": 1e-2}
 #: The same for the contact force's error (N): a tenth of a newton shows, a bounce too.
 CONTACT_ERROR_LINEAR_RANGE = 0.1
 
-COLORS = {ARM_LAW: "tab:purple", PAPER_LAW: "tab:red", PID: "tab:blue", DOB_PD: "tab:green"}
+
+def _colour(controller: str) -> str | None:
+    """A controller's line colour (``sim.controllers.REGISTRY``); None (the next in matplotlib's
+    cycle) for a controller outside it, such as a compiled one."""
+    kind = REGISTRY.get(controller)
+    return kind.colour if kind is not None else None
 
 
 def scenario_figure(runs: list[Run]) -> bytes:
@@ -33,7 +39,7 @@ def scenario_figure(runs: list[Run]) -> bytes:
         a.plot(first.t, first.reference[:, i], color="k", lw=1.0, ls="--", label="reference")
         for r in runs:
             res = r.result
-            c = COLORS.get(res.controller)
+            c = _colour(res.controller)
             a.plot(res.t, res.controlled[:, i], color=c, lw=0.9, label=res.controller)
             b.plot(res.t, res.error[:, i], color=c, lw=0.9, label=res.controller)
         a.set_ylabel(f"{name} [{unit}]")
@@ -65,7 +71,7 @@ def contact_figure(runs: list[Run]) -> bytes:
         res = r.result
         if res.contact_normal_force is None or res.contact_force_reference is None:
             continue
-        c = COLORS.get(res.controller)
+        c = _colour(res.controller)
         a.plot(res.t, res.contact_normal_force, color=c, lw=0.9, label=res.controller)
         b.plot(res.t, res.contact_normal_force - res.contact_force_reference, color=c, lw=0.9)
     a.set_ylabel("normal contact force [N]")
@@ -155,19 +161,19 @@ def _contact_lines(name: str, group: list[Run]) -> list[str]:
 
 
 def _ratio_lines(group: list[Run]) -> list[str]:
-    """Each baseline's rms error over the proposed controller's, per joint (where both ran)."""
-    proposed = next((r for r in group if r.result.controller == PAPER_LAW), None)
+    """Each other controller's rms error over the paper's law's, per joint (where both ran)."""
+    paper = next((r for r in group if r.result.controller == PAPER_LAW), None)
     others = [r for r in group if r.result.controller != PAPER_LAW]
-    if proposed is None or not others:
+    if paper is None or not others:
         return []
     lines = [
         "",
-        "RMS error of each baseline divided by the proposed controller's:",
+        f"RMS error of each controller divided by `{PAPER_LAW}`'s ({REGISTRY[PAPER_LAW].title}):",
         "",
         "| joint | " + " | ".join(r.result.controller for r in others) + " |",
         "|---|" + "---|" * len(others),
     ]
-    for j, m in proposed.metrics["joints"].items():
+    for j, m in paper.metrics["joints"].items():
         ratios = []
         for r in others:
             base = r.metrics["joints"][j]["rms_error"]

@@ -2,7 +2,8 @@
 
 A scenario may control every joint in force or in position mode whatever the joint's default
 (the paper runs position and force experiments on one robot), so designs are made per set of
-modes and cached. The same designs feed the proposed controller and the baselines.
+modes and cached. The same designs feed the paper's law, the arm-level laws and the baselines
+(``sim.controllers``).
 """
 
 from __future__ import annotations
@@ -12,19 +13,16 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any, cast
 
-from seadesign.design.controller import ProposedController
-from seadesign.design.pipeline import Design, design, discretise
-from seadesign.results import Controller, SimulationResult
+from seadesign.design.pipeline import Design, design
+from seadesign.results import SimulationResult
 from seadesign.sim.actual_plant import build_plant
+from seadesign.sim.controllers import make_controller
 from seadesign.sim.metrics import metrics
 from seadesign.sim.simulate import simulate
 from seadesign.spec.modes import (
-    ARM_LAW,
+    ARM_LAWS,
     CONTROLLERS,
-    DOB_PD,
     PAPER_LAW,
-    PID,
-    contact_task,
     primary_controller,
     scenario_modes,
     spec_for_modes,
@@ -39,7 +37,7 @@ def scenario_controllers(spec: Spec, sc: Scenario, baselines: bool) -> tuple[str
     first = primary_controller(spec, sc)
     if not baselines:
         return (first,)
-    return (first, *(c for c in CONTROLLERS[1:] if c != first))
+    return (first, *(c for c in CONTROLLERS if c != first and c not in ARM_LAWS))
 
 
 @dataclass(frozen=True)
@@ -93,52 +91,6 @@ class Designs:
 
     def for_scenario(self, sc: Scenario) -> Design:
         return self.for_modes(scenario_modes(self.spec, sc))
-
-
-def _arm_law(d: Design, sc: Scenario | None) -> Controller:
-    """The arm-level law: the contact-force law in a contact task (it needs the scenario's
-    ball), else the collocated position law."""
-    if sc is not None and sc.ball is not None and contact_task(d.spec, sc):
-        from seadesign.design.arm.force import ArmForceController
-
-        return ArmForceController(d.spec, d, (sc.ball.x, sc.ball.y))
-    from seadesign.design.arm.collocated_controller import CollocatedController
-
-    return CollocatedController(d.spec)
-
-
-def _paper_law(d: Design, sc: Scenario | None) -> Controller:
-    T = d.spec.sample_time
-    return ProposedController([discretise(jd, T, jd.spec.torque_limit) for jd in d.joints])
-
-
-def _pid(d: Design, sc: Scenario | None) -> Controller:
-    from seadesign.sim.baselines.controllers import PidController
-
-    return PidController(list(d.joints), d.spec.sample_time)
-
-
-def _dob_pd(d: Design, sc: Scenario | None) -> Controller:
-    from seadesign.sim.baselines.controllers import DobPdController
-
-    return DobPdController(list(d.joints), d.spec.sample_time)
-
-
-#: Every controller by its name (``spec.modes``): how to make a fresh one for a design.
-BUILDERS: dict[str, Callable[[Design, Scenario | None], Controller]] = {
-    ARM_LAW: _arm_law,
-    PAPER_LAW: _paper_law,
-    PID: _pid,
-    DOB_PD: _dob_pd,
-}
-
-
-def make_controller(name: str, d: Design, sc: Scenario | None = None) -> Controller:
-    """A fresh controller of the given kind for a design (all joints); the arm-level law in a
-    force scenario needs the scenario (its ball)."""
-    if name not in BUILDERS:
-        raise ValueError(f"unknown controller {name!r} (expected one of {', '.join(CONTROLLERS)})")
-    return BUILDERS[name](d, sc)
 
 
 def run_scenarios(

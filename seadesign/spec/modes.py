@@ -14,16 +14,33 @@ from seadesign.spec.scenarios import Scenario
 from seadesign.spec.spec import Mode, Spec
 
 #: The controllers' names: the keys of metrics files, reports and traces, and the ``name`` of
-#: each controller class. One definition, so that a report's word for a law is the law's own.
+#: each controller class. One definition, so that a report's word for a law is the law's own
+#: (``sim.controllers.REGISTRY`` binds each name to its builder, title and colour).
 #: The paper's law, one joint at a time (Eqs. 15-16 with the DOb of Eqs. 9-12).
-PAPER_LAW = "proposed"
-#: The arm-level law: the collocated position law, or the contact-force law in a contact task.
-ARM_LAW = "arm"
+PAPER_LAW = "paper-per-joint"
+#: The arm-level laws: the collocated position law, and the contact-force law of a contact task.
+ARM_COLLOCATED = "arm-collocated"
+ARM_CONTACT = "arm-contact"
 #: The baselines: a PID on the link angle (or spring torque), and a conventional DOb with PD.
 PID = "pid"
-DOB_PD = "dob"
-#: Every controller, in the order a run with baselines runs them.
-CONTROLLERS = (ARM_LAW, PAPER_LAW, PID, DOB_PD)
+DOB_PD = "dob-pd"
+#: The arm-level laws, and every controller in the order a run with baselines runs them.
+ARM_LAWS = (ARM_COLLOCATED, ARM_CONTACT)
+CONTROLLERS = (*ARM_LAWS, PAPER_LAW, PID, DOB_PD)
+#: The names metrics files and traces had before 2026-12 (``arm`` named both arm-level laws:
+#: the contact law in a contact task, else the collocated law).
+LEGACY_NAMES = {"proposed": PAPER_LAW, "arm": ARM_COLLOCATED, "pid": PID, "dob": DOB_PD}
+
+
+def controller_name(name: str, contact: bool = False) -> str:
+    """Today's name of a controller named ``name`` in a metrics file of any version:
+    ``contact``, the scenario is a contact task (where the old ``arm`` was the contact law).
+    Raises ``ValueError`` for a name no version used."""
+    if name in CONTROLLERS:
+        return name
+    if name not in LEGACY_NAMES:
+        raise ValueError(f"unknown controller {name!r} (expected one of {', '.join(CONTROLLERS)})")
+    return ARM_CONTACT if contact and name == "arm" else LEGACY_NAMES[name]
 
 
 def scenario_modes(spec: Spec, sc: Scenario) -> tuple[Mode, ...]:
@@ -52,11 +69,12 @@ def spec_for_modes(spec: Spec, modes: tuple[Mode, ...]) -> Spec:
 
 def primary_controller(spec: Spec, sc: Scenario) -> str:
     """The controller a scenario is run and checked with: for a spec whose ``robot.control``
-    is ``collocated``, the arm-level law (``arm``: ``arm_control`` in a position scenario,
-    ``arm_force`` in a force scenario against a ball); else the paper's law per joint."""
+    is ``collocated``, an arm-level law (``arm-collocated`` in a position scenario,
+    ``arm-contact`` in a force scenario against a ball); else the paper's law per joint."""
     from seadesign.spec.arm_control import ArmControl
 
     if not ArmControl.of(spec.data).collocated:
         return PAPER_LAW
-    position = set(scenario_modes(spec, sc)) == {Mode.POSITION}
-    return ARM_LAW if position or contact_task(spec, sc) else PAPER_LAW
+    if contact_task(spec, sc):
+        return ARM_CONTACT
+    return ARM_COLLOCATED if set(scenario_modes(spec, sc)) == {Mode.POSITION} else PAPER_LAW

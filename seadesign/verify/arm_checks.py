@@ -42,7 +42,7 @@ def arm_checks(
 ) -> list[Check]:
     """Every check of the module docstring; the sources go to ``root / "arm" / precision``."""
     from seadesign.embedded.codegen.arm import render_arm
-    from seadesign.spec.modes import ARM_LAW, primary_controller
+    from seadesign.spec.modes import ARM_COLLOCATED, primary_controller
 
     spec = session.spec
     arm = f"{name}_arm"
@@ -58,18 +58,7 @@ def arm_checks(
         out.append(_renamed(check_compile(d, arm, prec), f"compile[arm/{prec}]"))
     out.append(_renamed(check_symbols(dirs["float32"], arm), "symbols[arm]"))
     out.append(_renamed(check_sanitizers(dirs["float64"], arm), "sanitizers[arm]"))
-    from seadesign.spec.modes import scenario_modes
-    from seadesign.spec.spec import Mode
-
-    sc = next(
-        (
-            s
-            for s in spec.scenarios
-            if primary_controller(spec, s) == ARM_LAW
-            and set(scenario_modes(spec, s)) == {Mode.POSITION}
-        ),
-        None,
-    )
+    sc = next((s for s in spec.scenarios if primary_controller(spec, s) == ARM_COLLOCATED), None)
     if sc is None:
         return out
     run = session.python_run(sc)

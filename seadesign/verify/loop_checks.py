@@ -47,22 +47,20 @@ def check_closed_loop(session: Session, sc: Any) -> Check:
     from seadesign.embedded.sil import CompiledController
     from seadesign.sim.metrics import metrics
     from seadesign.sim.simulate import simulate
-    from seadesign.spec.modes import ARM_LAW, primary_controller
+    from seadesign.spec.modes import ARM_COLLOCATED, ARM_CONTACT, primary_controller
 
     spec = session.spec
     d, plant = session.setup(sc)
     py = metrics(session.python_run(sc))
-    from seadesign.spec.modes import contact_task
-
-    arm = primary_controller(spec, sc) == ARM_LAW
-    if arm and sc.ball is not None and contact_task(spec, sc):
+    primary = primary_controller(spec, sc)
+    if primary == ARM_CONTACT and sc.ball is not None:
         from seadesign.embedded.sil import CompiledArmForceController
 
         cj = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
         compiled: Any = CompiledArmForceController(
             spec.name, d.spec, cj, (sc.ball.x, sc.ball.y), "float64"
         )
-    elif arm:  # the arm-level law's exported C (codegen.arm)
+    elif primary == ARM_COLLOCATED:  # the arm-level law's exported C (codegen.arm)
         from seadesign.embedded.sil import CompiledArmController
 
         compiled = CompiledArmController(spec.name, spec, "float64")

@@ -13,7 +13,7 @@ from numpy.typing import NDArray
 from seadesign.design.arm.law import CollocatedGains, collocated_law
 from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED
 from seadesign.spec.arm_control import ArmControl
-from seadesign.spec.modes import ARM_LAW
+from seadesign.spec.modes import ARM_COLLOCATED
 from seadesign.spec.spec import Spec
 
 Array = NDArray[np.float64]
@@ -24,7 +24,7 @@ class CollocatedController:
     ``collocated_law``. Its whole state is one vector (``state``), so that the coupled check can
     linearise it exactly where the arm is (``linear_map``)."""
 
-    name = ARM_LAW
+    name = ARM_COLLOCATED
 
     def __init__(self, spec: Spec) -> None:
         from seadesign.plants.compiled import compiled

@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 
 from seadesign.design.controller import FLAG_SATURATED, ProposedController, StepMap
 from seadesign.design.pipeline import Design, discretise
-from seadesign.spec.modes import ARM_LAW
+from seadesign.spec.modes import ARM_CONTACT
 from seadesign.spec.spec import Spec
 
 Array = NDArray[np.float64]
@@ -136,7 +136,7 @@ class ArmForceController:
     """The module's law as a ``results.Controller`` (``d``: the joints designed in force mode;
     ``centre``: the contact surface's centre of curvature, the scenario's ball)."""
 
-    name = ARM_LAW
+    name = ARM_CONTACT
 
     def __reduce__(self) -> tuple[Any, ...]:
         raise TypeError("ArmForceController holds CasADi buffers; build one per process")

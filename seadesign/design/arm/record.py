@@ -25,8 +25,7 @@ def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
     from seadesign.plants import Arm, PayloadSlot
     from seadesign.plants.nominal import nominal_arm
     from seadesign.spec.arm_control import ArmControl
-    from seadesign.spec.modes import ARM_LAW, primary_controller, scenario_modes
-    from seadesign.spec.spec import Mode
+    from seadesign.spec.modes import ARM_COLLOCATED, primary_controller
 
     control = ArmControl.of(spec.data)
     if not control.collocated:
@@ -35,15 +34,14 @@ def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
     checks = {}
     laws: dict[int, Any] = {}  # one linearised law per design (scenarios of the same modes)
     for sc in spec.scenarios:
-        position = all(m is Mode.POSITION for m in scenario_modes(spec, sc))
-        if primary_controller(spec, sc) != ARM_LAW or not position:
+        if primary_controller(spec, sc) != ARM_COLLOCATED:
             continue  # contact scenarios: verify's coupled[...] (their force-mode designs)
         d: Design = designs.for_scenario(sc)
         slots = tuple(PayloadSlot(p.link, p.position) for p in sc.payloads)
         arm = Arm(dataclasses.replace(nominal_arm(spec), payload_slots=slots), spec.sample_time)
         postures = scenario_postures(d.spec, sc, payload_range=True)
         if id(d) not in laws:
-            laws[id(d)] = linear_controller(d.spec, d, ARM_LAW)
+            laws[id(d)] = linear_controller(d.spec, d, ARM_COLLOCATED)
         law = laws[id(d)]
         res = sampled_scan(d.spec, law, arm, postures)
         z = res.worst.worst

@@ -16,7 +16,7 @@ from seadesign.design.arm.coupling import CouplingCheck
 from seadesign.design.arm.postures import Posture
 from seadesign.design.pipeline import Design
 from seadesign.plants import Arm
-from seadesign.spec.modes import ARM_LAW, PAPER_LAW
+from seadesign.spec.modes import ARM_COLLOCATED, ARM_CONTACT, PAPER_LAW
 from seadesign.spec.spec import Mode, Spec
 
 if TYPE_CHECKING:
@@ -59,21 +59,25 @@ def linear_controller(
     spec: Spec, d: Design, name: str = PAPER_LAW, sc: Scenario | None = None
 ) -> Any:
     """What the coupled check closes around the arm for controller ``name``
-    (``spec.modes.primary_controller``): the paper's law (``proposed``: one linear map for every
-    posture) or the arm-level law (``arm``: a function of the arm and the posture)."""
+    (``spec.modes.primary_controller``): the paper's law (one linear map for every posture) or
+    an arm-level law (a function of the arm and the posture; the contact law needs the
+    scenario's ball)."""
     from seadesign.design.pipeline import discretise
-    from seadesign.spec.modes import contact_task
 
-    if name == ARM_LAW and sc is not None and sc.ball is not None and contact_task(spec, sc):
+    if name == ARM_CONTACT:
+        if sc is None or sc.ball is None:
+            raise ValueError(f"{ARM_CONTACT} needs a contact task: a force scenario against a ball")
         from seadesign.design.arm.force import ArmForceController, arm_force_linear_map
 
         force = ArmForceController(spec, d, (sc.ball.x, sc.ball.y))
         return lambda arm, p: arm_force_linear_map(force, arm, p)
-    if name == ARM_LAW:
+    if name == ARM_COLLOCATED:
         from seadesign.design.arm.collocated_controller import CollocatedController
 
         ctrl = CollocatedController(spec)
         return lambda arm, p: arm_linear_map(ctrl, arm, p)
+    if name != PAPER_LAW:
+        raise ValueError(f"no linear map of controller {name!r} for the coupled check")
     joints = [discretise(jd, spec.sample_time, jd.spec.torque_limit) for jd in d.joints]
     return proposed_linear_map(joints)
 

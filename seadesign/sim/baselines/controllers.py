@@ -6,7 +6,7 @@ or the spring torque ``tau_s = k_n (qJ - qm)`` and ``tau_s' = k_n (qJ' - qm')`` 
 N m); ``e = r0 - y`` with ``r0, r1`` the reference and its first derivative. Derivative terms
 act on the *measured* rate, so nothing is differentiated numerically.
 
-* ``PidController`` (``"pid"``)::
+* ``PidController`` (``"pid"``, ``spec.modes.PID``)::
 
       u = sat(Kp e + Ki int(e) dt + Kd (r1 - y'))
 
@@ -16,8 +16,8 @@ act on the *measured* rate, so nothing is differentiated numerically.
   limit). ``reset`` presets the integral term to the spring torque ``k_n (qJ - qm)`` the motor
   must supply to hold the measured deflection, so a controller switched on at rest does not jump.
 
-* ``DobPdController`` (``"dob"``): a first-order DOb on the motor side only (the matched
-  channel) cancelling its estimate, plus a PD::
+* ``DobPdController`` (``"dob-pd"``, ``spec.modes.DOB_PD``): a first-order DOb on the motor
+  side only (the matched channel) cancelling its estimate, plus a PD::
 
       u = sat(Kp e + Kd (r1 - y') + tau_hat),
       tau_hat = Q(s) [u - J_n qJ'' - b_Jn qJ' - tau_s],   Q(s) = g / (s + g),
@@ -209,7 +209,7 @@ class DobPdController(_Baseline):
     """
 
     name = DOB_PD
-    kind: Kind = "dob"
+    kind: Kind = "dob-pd"
 
     def __init__(
         self,

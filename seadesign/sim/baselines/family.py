@@ -20,7 +20,7 @@ from seadesign.design.pipeline import JointDesign
 from seadesign.spec.spec import Mode
 
 Array = NDArray[np.float64]
-Kind = Literal["pid", "dob"]
+Kind = Literal["pid", "dob-pd"]
 
 #: Admissible loops keep at least this phase margin at the plant input (the smallest over all
 #: gain crossovers, as ``analysis.margins`` reports it).
@@ -134,7 +134,7 @@ def _polys(kind: Kind, plant: NominalPlant, g: float, gains: tuple[float, float,
         nc, dc, nr = np.array([kp, kd]), np.array([1.0]), np.array([kp])
     nl, dl = _mul(nc, plant.num), _mul(dc, plant.den)
     char = _add(dl, nl)
-    if kind == "dob":
+    if kind == "dob-pd":
         nl, dl = _add(g * dl, _mul([g, 1.0], nl)), _mul([0.0, 1.0], dl)
     return _Polys(nl, dl, char, _mul(nr, plant.num))
 

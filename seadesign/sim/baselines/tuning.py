@@ -116,7 +116,7 @@ class BaselineTuning:
 
     joint: str
     mode: Mode
-    controller: str  # "pid" | "dob"
+    controller: str  # "pid" | "dob-pd"
     kp: float
     ki: float  # 0 for the DOb baseline
     kd: float
@@ -202,7 +202,7 @@ def tune(jd: JointDesign, kind: Kind, sample_time: float) -> BaselineTuning:
     if not (math.isfinite(target) and target > 0.0):
         raise ValueError(f"joint {jd.spec.name}: no finite target bandwidth ({target})")
     plant = nominal_plant(jd)
-    g = observer_bandwidth(jd.spec.observer) if kind == "dob" else math.nan
+    g = observer_bandwidth(jd.spec.observer) if kind == "dob-pd" else math.nan
     w = _frequencies(jd, target)
     ev = Evaluator(kind, plant, g, w)
     results = [_search_family(ev, a, target, sample_time) for a in DERIVATIVE_WEIGHTS]

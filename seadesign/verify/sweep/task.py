@@ -25,7 +25,7 @@ from seadesign.sim.metrics import metrics
 from seadesign.sim.runs import Designs
 from seadesign.sim.simulate import simulate
 from seadesign.sim.sweep_samples import drawn_parameters, sample_seeds, sample_spec
-from seadesign.spec.modes import ARM_LAW, contact_task, primary_controller
+from seadesign.spec.modes import ARM_COLLOCATED, ARM_CONTACT, primary_controller
 from seadesign.spec.scenarios import Scenario
 from seadesign.spec.spec import Spec
 
@@ -59,6 +59,10 @@ class Job:
     precision: str = "float64"
 
 
+#: How a scenario's controller is compiled, by its primary controller's name.
+_KINDS = {ARM_COLLOCATED: "arm", ARM_CONTACT: "arm_force"}
+
+
 def prepare(spec: Spec, scenarios: list[Scenario], seed: int, precision: str = "float64") -> Job:
     """The designs of the selected scenarios (once), as a picklable job."""
     designs = Designs(spec)
@@ -67,9 +71,7 @@ def prepare(spec: Spec, scenarios: list[Scenario], seed: int, precision: str = "
         warnings.simplefilter("ignore")
         for sc in scenarios:
             d = designs.for_scenario(sc)
-            arm = primary_controller(spec, sc) == ARM_LAW
-            force = arm and sc.ball is not None and contact_task(spec, sc)
-            kind = "arm_force" if force else ("arm" if arm else "joints")
+            kind = _KINDS.get(primary_controller(spec, sc), "joints")
             cj: tuple[DiscreteJoint, ...] = ()
             if kind != "arm":
                 T = spec.sample_time
