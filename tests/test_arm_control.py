@@ -286,8 +286,8 @@ def test_arm_force_law_holds_the_contact_force_and_is_certified(ball: str) -> No
     from seadesign.design.pipeline import discretise
     from seadesign.embedded.sil import CompiledArmForceController
     from seadesign.sim.actual_plant import build_plant
-    from seadesign.sim.controllers import make_controller
     from seadesign.sim.metrics import metrics
+    from seadesign.sim.registry import make_controller
     from seadesign.sim.runs import Designs
     from seadesign.sim.simulate import simulate
 

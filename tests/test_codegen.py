@@ -230,8 +230,8 @@ def test_closed_loop_sil_matches_the_python_closed_loop(
     controller's (float32's rounding is corrected by the loop, unlike in an open replay)."""
     from seadesign.embedded.sil import CompiledController
     from seadesign.sim.actual_plant import build_plant
-    from seadesign.sim.controllers import make_controller
     from seadesign.sim.metrics import metrics
+    from seadesign.sim.registry import make_controller
     from seadesign.sim.runs import Designs
     from seadesign.sim.simulate import simulate
     from seadesign.spec.spec import load_spec

@@ -64,7 +64,7 @@ def test_compiled_force_step_is_the_reference_law_to_round_off(contact: tuple[An
     from seadesign.design.arm.force import ArmForceController
     from seadesign.design.controller import ProposedController
     from seadesign.sim.actual_plant import build_plant
-    from seadesign.sim.controllers import make_controller
+    from seadesign.sim.registry import make_controller
     from seadesign.sim.simulate import simulate
 
     spec, d = contact
@@ -124,7 +124,7 @@ def test_ball_scenarios_agree_with_four_times_the_substeps(
     loop's contact force and link angles (what the reports show) against the reference run."""
     from seadesign.plants import Arm
     from seadesign.sim.actual_plant import build_plant
-    from seadesign.sim.controllers import make_controller
+    from seadesign.sim.registry import make_controller
     from seadesign.sim.simulate import simulate
 
     spec, d = contact

@@ -71,7 +71,7 @@ def _planar3(robot: str) -> Spec:
 
 def _runs(name: str, duration: float, robot: str = "urdf") -> tuple[object, object]:
     from seadesign.sim.actual_plant import build_plant
-    from seadesign.sim.controllers import make_controller
+    from seadesign.sim.registry import make_controller
     from seadesign.sim.runs import Designs
     from seadesign.sim.simulate import simulate
     from seadesign.spec.modes import primary_controller

@@ -8,8 +8,8 @@ from __future__ import annotations
 from typing import Any
 
 from seadesign.design.figures import _png, _pyplot
-from seadesign.sim.controllers import REGISTRY
 from seadesign.sim.metrics import demand_notes
+from seadesign.sim.registry import REGISTRY
 from seadesign.sim.runs import Run
 from seadesign.spec.modes import PAPER_LAW
 from seadesign.spec.spec import Spec
@@ -21,7 +21,7 @@ CONTACT_ERROR_LINEAR_RANGE = 0.1
 
 
 def _colour(controller: str) -> str | None:
-    """A controller's line colour (``sim.controllers.REGISTRY``); None (the next in matplotlib's
+    """A controller's line colour (``sim.registry.REGISTRY``); None (the next in matplotlib's
     cycle) for a controller outside it, such as a compiled one."""
     kind = REGISTRY.get(controller)
     return kind.colour if kind is not None else None

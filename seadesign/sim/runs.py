@@ -3,7 +3,7 @@
 A scenario may control every joint in force or in position mode whatever the joint's default
 (the paper runs position and force experiments on one robot), so designs are made per set of
 modes and cached. The same designs feed the paper's law, the arm-level laws and the baselines
-(``sim.controllers``).
+(``sim.registry``).
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ from typing import Any, cast
 from seadesign.design.pipeline import Design, design
 from seadesign.results import SimulationResult
 from seadesign.sim.actual_plant import build_plant
-from seadesign.sim.controllers import make_controller
 from seadesign.sim.metrics import metrics
+from seadesign.sim.registry import make_controller
 from seadesign.sim.simulate import simulate
 from seadesign.spec.modes import (
     ARM_LAWS,

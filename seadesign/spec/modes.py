@@ -15,7 +15,7 @@ from seadesign.spec.spec import Mode, Spec
 
 #: The controllers' names: the keys of metrics files, reports and traces, and the ``name`` of
 #: each controller class. One definition, so that a report's word for a law is the law's own
-#: (``sim.controllers.REGISTRY`` binds each name to its builder, title and colour).
+#: (``sim.registry.REGISTRY`` binds each name to its builder, title and colour).
 #: The paper's law, one joint at a time (Eqs. 15-16 with the DOb of Eqs. 9-12).
 PAPER_LAW = "paper-per-joint"
 #: The arm-level laws: the collocated position law, and the contact-force law of a contact task.
@@ -27,20 +27,6 @@ DOB_PD = "dob-pd"
 #: The arm-level laws, and every controller in the order a run with baselines runs them.
 ARM_LAWS = (ARM_COLLOCATED, ARM_CONTACT)
 CONTROLLERS = (*ARM_LAWS, PAPER_LAW, PID, DOB_PD)
-#: The names metrics files and traces had before 2026-12 (``arm`` named both arm-level laws:
-#: the contact law in a contact task, else the collocated law).
-LEGACY_NAMES = {"proposed": PAPER_LAW, "arm": ARM_COLLOCATED, "pid": PID, "dob": DOB_PD}
-
-
-def controller_name(name: str, contact: bool = False) -> str:
-    """Today's name of a controller named ``name`` in a metrics file of any version:
-    ``contact``, the scenario is a contact task (where the old ``arm`` was the contact law).
-    Raises ``ValueError`` for a name no version used."""
-    if name in CONTROLLERS:
-        return name
-    if name not in LEGACY_NAMES:
-        raise ValueError(f"unknown controller {name!r} (expected one of {', '.join(CONTROLLERS)})")
-    return ARM_CONTACT if contact and name == "arm" else LEGACY_NAMES[name]
 
 
 def scenario_modes(spec: Spec, sc: Scenario) -> tuple[Mode, ...]:

@@ -63,7 +63,7 @@ class Session:
     def python_run(self, sc: Any) -> Any:
         """The Python reference controller's closed loop of a scenario (its primary
         controller: ``spec.modes.primary_controller``)."""
-        from seadesign.sim.controllers import make_controller
+        from seadesign.sim.registry import make_controller
         from seadesign.sim.simulate import simulate
         from seadesign.spec.modes import primary_controller
 

@@ -1,6 +1,5 @@
 """The controllers' one namespace: every name of ``spec.modes`` has one registry entry whose
-builder makes a controller of that name, laws refuse scenarios they do not apply to, and old
-metrics files' names map to today's."""
+builder makes a controller of that name, and laws refuse scenarios they do not apply to."""
 
 from __future__ import annotations
 
@@ -10,16 +9,14 @@ from pathlib import Path
 
 import pytest
 
-from seadesign.sim.controllers import REGISTRY, make_controller
+from seadesign.sim.registry import REGISTRY, make_controller
 from seadesign.spec.modes import (
     ARM_COLLOCATED,
     ARM_CONTACT,
     CONTROLLERS,
     DOB_PD,
-    LEGACY_NAMES,
     PAPER_LAW,
     PID,
-    controller_name,
     primary_controller,
 )
 from seadesign.spec.spec import load_spec
@@ -66,16 +63,5 @@ def test_arm_laws_by_scenario_and_their_refusals() -> None:
             make_controller(ARM_CONTACT, dc, dataclasses.replace(contact, ball=None))
         with pytest.raises(ValueError, match="position mode"):
             make_controller(ARM_COLLOCATED, dc, contact)
-    with pytest.raises(ValueError, match="unknown controller 'proposed'.*paper-per-joint"):
+    with pytest.raises(ValueError, match=r"unknown controller 'proposed'.*paper-per-joint"):
         make_controller("proposed", dp, position)
-
-
-def test_legacy_names_map_to_todays() -> None:
-    assert controller_name("proposed") == PAPER_LAW
-    assert controller_name("dob") == DOB_PD
-    assert controller_name("arm") == ARM_COLLOCATED
-    assert controller_name("arm", contact=True) == ARM_CONTACT
-    assert all(controller_name(n) == n for n in CONTROLLERS)
-    assert set(LEGACY_NAMES.values()) <= set(CONTROLLERS)
-    with pytest.raises(ValueError, match="unknown controller 'lqr'"):
-        controller_name("lqr")
