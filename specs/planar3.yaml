@@ -80,8 +80,11 @@ robot:                   # links 0.40/0.35/0.30 m, 2.0/1.5/1.0 kg, centres of ma
   control:               # arm-level: the decentralised law above diverges on this arm (each
     mode: collocated     # joint is designed for its own link inertia, the arm's spans 0.05-17x
                          # of it); position scenarios run the motor-side law of
-                         # seadesign/sim/arm_control.py, force scenarios the paper's law per joint
-    damping: 0.69
+                         # seadesign/design/arm/law.py, contact scenarios the force law
+    motor_stiffness: 3.0 # motor PD 3 k at DC; these gains were set by hand for this arm
+    damping: 0.69        # (leave any out and synth designs it: seadesign/design/arm/gains.py)
+    integral_rate: 1.0
+    payload_gain: 3.0
     lag_stiffness: 1.3   # motor PD 1.3 k above 2 rad/s, 3 k at DC: damps the ~20 rad/s mode of
     lag_frequency: 2.05  # spring and PD in series (0.045 -> 0.11) at +1.5 mrad payload error
     rayleigh_alpha: 24.5     # link damping alpha M0 + beta K through the motors: every coupled

@@ -42,6 +42,10 @@ def codegen(
 
         spec = validate_spec(doc["spec"], str(design), doc.get("robot_urdf"))
         if ArmControl.of(spec.data).collocated:
+            from seadesign.design.arm.gains import spec_with_control
+
+            # the gains synth designed (design.json), not designed again
+            spec = spec_with_control(spec, doc["arm_control"]["settings"])
             import warnings
 
             from seadesign.design.pipeline import design as design_joints

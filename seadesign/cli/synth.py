@@ -118,6 +118,7 @@ def synth(
         write_files(out, files)
     print(_summary_table(d))
     _joint_notes(d)
+    _arm_notes(doc)
     print(f"wrote {out / 'design.json'}" + (f" and {out / 'report.md'}" if report else ""))
     if timings:
         err(_timing_line(d, t0, t1, t2, t3, t4))
@@ -160,6 +161,23 @@ def _report_and_document(
                 lines = ["", *arm_report(doc["arm_control"])]
                 files["report.md"] += "\n".join(lines).encode()
     return files, doc
+
+
+def _arm_notes(doc: dict[str, Any]) -> None:
+    """The arm-level gains synth designed (each with its value), the constraint that binds,
+    and any warning (on stderr)."""
+    designed = (doc.get("arm_control") or {}).get("designed")
+    if not designed:
+        return
+    from seadesign.design.arm.gains import GainDesign
+
+    fields: dict[str, Any] = {
+        k: tuple(v) if isinstance(v, list) else v for k, v in designed.items()
+    }
+    g = GainDesign(**fields)
+    print(f"arm-level law (robot.control): {g.summary()}")
+    for w in g.warnings:
+        err(f"warning: {w}")
 
 
 def _summary_table(d: Design) -> str:

@@ -14,6 +14,9 @@ through the motors (``rayleigh_alpha``/``rayleigh_beta``: damping ratio ``alpha 
 / 2`` on a link mode at ``w``). ``min_damping`` makes the least damped mode of the coupled
 sampled loop a requirement of verify's ``coupled[...]``. The engineering notes give the
 evidence for this structure over a cascade through the paper's force law.
+
+Every gain of ``DESIGNED`` the spec leaves out is chosen by synth (``design.arm.gains``); the
+ones it gives stay fixed.
 """
 
 from __future__ import annotations
@@ -60,39 +63,45 @@ ARM_CONTROL_FORMAT = Record(
     },
     required=("mode",),
     defaults={
-        "motor_stiffness": 3.0,
-        "damping": 0.7,
         "torque_feedback": 0.0,
-        "integral_rate": 1.0,
-        "lag_stiffness": 1.0,
-        "lag_frequency": 0.0,
-        "rayleigh_alpha": 0.0,
-        "rayleigh_beta": 0.0,
         "disturbance_observer": True,
         "min_damping": 0.0,
-        "payload_gain": 3.0,
         "payload_filter": 5.0,
     },
+)
+
+#: The gains ``synth`` designs where the spec leaves them out (``design.arm.gains``); a gain the
+#: spec gives is kept as an override.
+DESIGNED = (
+    "motor_stiffness",
+    "damping",
+    "integral_rate",
+    "lag_stiffness",
+    "lag_frequency",
+    "rayleigh_alpha",
+    "rayleigh_beta",
+    "payload_gain",
 )
 
 
 @dataclass(frozen=True)
 class ArmControl:
-    """``robot.control`` validated (defaults filled)."""
+    """``robot.control`` validated: defaults filled, a gain of ``DESIGNED`` that the spec
+    leaves out ``None`` (``design.arm.gains.collocated_control`` designs it)."""
 
     mode: str
-    motor_stiffness: float
-    damping: float
-    torque_feedback: float
-    integral_rate: float
-    lag_stiffness: float
-    lag_frequency: float
-    rayleigh_alpha: float
-    rayleigh_beta: float
+    torque_feedback: Any
     disturbance_observer: bool
     min_damping: float
-    payload_gain: float
-    payload_filter: float
+    payload_filter: Any
+    motor_stiffness: Any = None
+    damping: Any = None
+    integral_rate: Any = None
+    lag_stiffness: Any = None
+    lag_frequency: Any = None
+    rayleigh_alpha: Any = None
+    rayleigh_beta: Any = None
+    payload_gain: Any = None
 
     @classmethod
     def of(cls, data: dict[str, Any]) -> ArmControl:
@@ -106,3 +115,12 @@ class ArmControl:
     @property
     def collocated(self) -> bool:
         return self.mode == "collocated"
+
+    @property
+    def free(self) -> tuple[str, ...]:
+        """The gains the spec leaves to the design, in ``DESIGNED``'s order."""
+        return tuple(name for name in DESIGNED if getattr(self, name) is None)
+
+    def given(self) -> dict[str, Any]:
+        """The settings the spec gives (gains it leaves free omitted)."""
+        return {k: v for k, v in vars(self).items() if v is not None}

@@ -150,15 +150,14 @@ def check_energy(doc: dict[str, Any], session: Session) -> Check:
     import numpy as np
 
     from seadesign.design.arm.energy import spec_energy_certificate
-    from seadesign.design.arm.law import CollocatedGains
-    from seadesign.spec.arm_control import ArmControl
+    from seadesign.design.arm.gains import collocated_gains
 
     spec = session.spec
     gains = (doc.get("arm_control") or {}).get("gains")
     if gains is not None:
         Kp = np.minimum(np.array(gains["Kp"]), np.array(gains.get("Kp_fast", gains["Kp"])))
     else:
-        g = CollocatedGains.of(spec, ArmControl.of(spec.data))
+        g = collocated_gains(spec)
         Kp = np.minimum(g.Kp, g.Kp_fast)
     cert = spec_energy_certificate(spec, Kp)
     return Check("energy[arm]", cert.holds, cert.margin, cert.grid_bound, cert.summary())

@@ -10,9 +10,9 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.design.arm.law import CollocatedGains, collocated_law
+from seadesign.design.arm.gains import collocated_gains
+from seadesign.design.arm.law import collocated_law
 from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED
-from seadesign.spec.arm_control import ArmControl
 from seadesign.spec.modes import ARM_COLLOCATED
 from seadesign.spec.spec import Spec
 
@@ -31,8 +31,8 @@ class CollocatedController:
 
         n = self.n_joints = len(spec.joints)
         self.sample_time = spec.sample_time
-        self.gains = CollocatedGains.of(spec, ArmControl.of(spec.data))
-        law = collocated_law(spec)
+        self.gains = collocated_gains(spec)
+        law = collocated_law(spec, self.gains)
         self._law, self.slices, self._reset = law.step, law.slices, law.reset
         self._step_fn = compiled(self._law)
         ns = self._law.size1_in(0)

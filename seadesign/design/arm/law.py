@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -74,26 +74,41 @@ Array = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class CollocatedGains:
-    Kp: Array  # the motor PD's stiffness at DC
-    Kd: Array
-    Ki: Array
-    Kt: float
-    payload_gain: float
-    payload_filter: float
+    """The law's gains from ``robot.control`` (``of``); numbers, or CasADi symbols where
+    ``design.arm.gains`` searches them (``of`` with symbolic settings: one Function of the
+    gains serves every candidate). ``lag``, ``payload`` and ``rayleigh`` say which parts the
+    law has; they are numbers in either case."""
+
+    Kp: Any  # the motor PD's stiffness at DC
+    Kd: Any
+    Ki: Any
+    Kt: Any
+    payload_gain: Any
+    payload_filter: Any
     observer: bool
-    Kp_fast: Array  # its stiffness above the lag's corner (Kp without a lag)
-    lag_frequency: float  # rad/s; 0: no lag
-    alpha: float  # Rayleigh link damping injected through the motors (1/s)
-    beta: float  # (s)
+    Kp_fast: Any  # its stiffness above the lag's corner (Kp without a lag)
+    lag_frequency: Any  # rad/s; 0: no lag
+    alpha: Any  # Rayleigh link damping injected through the motors (1/s)
+    beta: Any  # (s)
+    lag: bool = False
+    payload: bool = False
+    rayleigh: bool = False
 
     @classmethod
-    def of(cls, spec: Spec, c: ArmControl) -> CollocatedGains:
-        k = np.array([j.nominal.stiffness for j in spec.joints])
-        J = np.array([j.nominal.motor_inertia for j in spec.joints])
+    def of(cls, spec: Spec, c: ArmControl, parts: LawParts | None = None) -> CollocatedGains:
+        """From complete settings (``design.arm.gains.collocated_control``). ``parts``: which
+        parts the law has, needed when a setting is a symbol (else read from the values)."""
+        symbolic = any(isinstance(v, ca.SX) for v in vars(c).values())
+        k: Any = np.array([j.nominal.stiffness for j in spec.joints])
+        J: Any = np.array([j.nominal.motor_inertia for j in spec.joints])
+        sqrt: Any = np.sqrt
+        if symbolic:
+            k, J, sqrt = ca.DM(k), ca.DM(J), ca.sqrt
+        if parts is None:
+            parts = LawParts.of(c)
         Kp = c.motor_stiffness * k
-        Kd = 2.0 * c.damping * np.sqrt((Kp + k) * J / (1.0 + c.torque_feedback))
+        Kd = 2.0 * c.damping * sqrt((Kp + k) * J / (1.0 + c.torque_feedback))
         Ki = c.integral_rate * k * Kp / (k + Kp)
-        lag = c.lag_frequency > 0.0
         return cls(
             Kp,
             Kd,
@@ -102,11 +117,40 @@ class CollocatedGains:
             c.payload_gain,
             c.payload_filter,
             c.disturbance_observer,
-            c.lag_stiffness * k if lag else Kp,
+            c.lag_stiffness * k if parts.lag else Kp,
             c.lag_frequency,
             c.rayleigh_alpha,
             c.rayleigh_beta,
+            parts.lag,
+            parts.payload,
+            parts.rayleigh,
         )
+
+
+class LawParts(NamedTuple):
+    """Which optional parts the law has: the lag on the motor error, the payload estimate, the
+    Rayleigh damping injected through the motors."""
+
+    lag: bool
+    payload: bool
+    rayleigh: bool
+
+    @classmethod
+    def of(cls, c: ArmControl) -> LawParts:
+        return cls(
+            c.lag_frequency > 0.0,
+            c.payload_gain > 0.0,
+            c.rayleigh_alpha > 0.0 or c.rayleigh_beta > 0.0,
+        )
+
+
+def _const(x: Any) -> Any:
+    """A gain as a CasADi constant (``ca.DM``), or the symbol it is."""
+    return x if isinstance(x, ca.SX) else ca.DM(x)
+
+
+def _exp(x: Any) -> Any:
+    return ca.exp(x) if isinstance(x, ca.SX) else math.exp(x)
 
 
 @dataclass(frozen=True)
@@ -185,7 +229,7 @@ def _payload_estimate(
     jet_q[0::5] = q
     _, _, _, g_q, phi = model(jet_q, m)
     rho = tau_s - (tau - g_d + g_q)
-    a_f = math.exp(-g.payload_filter * T)
+    a_f = _exp(-g.payload_filter * T)
     rf_next = a_f * s[sl["rf"]] + (1.0 - a_f) * rho
     m_next = m + T * g.payload_gain * ca.dot(phi, rf_next) / ca.fmax(ca.dot(phi, phi), 1e-12)
     return m_next, rf_next
@@ -205,7 +249,8 @@ def _rayleigh_damping(
     # (tau_d' / k): the feedforward's own winding of the springs is not damped
     v = dth - y[3::4] - (dthd - dqd)
     M0 = build_arm(nominal_arm(spec)).mass_matrix(q, m)
-    return J * (g.alpha * v + g.beta * ca.solve(M0, k * v))
+    damping: ca.SX = J * (g.alpha * v + g.beta * ca.solve(M0, k * v))
+    return damping
 
 
 def _clipped(raw: ca.SX, limits: list[float]) -> tuple[ca.SX, ca.SX]:
@@ -239,7 +284,7 @@ def _reset_function(y: ca.SX, k: ca.DM, z0: Array, lag: int, lagged_error: bool)
     return ca.Function("collocated_reset", [y], [s_reset], ["y"], ["s"])
 
 
-def collocated_law(spec: Spec) -> CollocatedLaw:
+def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -> CollocatedLaw:
     """The law of the module docstring as one CasADi Function ``(s, y, r, first) -> (u, s_next,
     raw, shown)`` and the layout of its state ``s``: ``tI`` the link integral, ``z`` the matched
     observers (3 per joint), ``u`` the last ``lag + 1`` torques (newest first), ``yp`` the last
@@ -250,17 +295,18 @@ def collocated_law(spec: Spec) -> CollocatedLaw:
     the simulation (compiled), the exact linearisation of the coupled check and the exported C.
     ``reset``: a Function ``y -> s`` (the observers at ``z = Lx y``, no disturbance estimated;
     the torque history at the springs' torque, the static load; the rest zero), so that Python
-    and C reset alike."""
+    and C reset alike. ``g``: the gains (``design.arm.gains.collocated_gains``: the spec's, with
+    the ones it leaves free designed), numbers, or expressions of the symbols ``theta``, which
+    then are the step's fifth input."""
     from seadesign.plants.symbolic import inverse_dynamics_jets
 
     n, T = len(spec.joints), spec.sample_time
-    g = CollocatedGains.of(spec, ArmControl.of(spec.data))
     k = ca.DM([j.nominal.stiffness for j in spec.joints])
     J = ca.DM([j.nominal.motor_inertia for j in spec.joints])
     bJ = ca.DM([j.nominal.motor_damping for j in spec.joints])
     limits = [j.torque_limit for j in spec.joints]
     lag = max(round(j.implementation.max_delay / T) for j in spec.joints)
-    sl, o = _state_layout(n, lag, g.lag_frequency > 0.0)
+    sl, o = _state_layout(n, lag, g.lag)
     s, y, r, first = (
         ca.SX.sym("s", o),
         ca.SX.sym("y", 4 * n),
@@ -278,39 +324,40 @@ def collocated_law(spec: Spec) -> CollocatedLaw:
         else _Observers(s[sl["z"]], np.zeros((3 * n, 4 * n)), ca.SX.zeros(n))
     )
     m_next, rf_next = s[sl["m"]], s[sl["rf"]]
-    if g.payload_gain > 0.0:
+    if g.payload:
         m_next, rf_next = _payload_estimate(model, s, sl, q, m, (tau_s, tau, g_d), g, T)
     tI = s[sl["tI"]]
     tau_L = tau + tI
     qd, dqd, ddqd = r[0::5], r[1::5], r[2::5]
     thd, dthd, ddthd = qd + tau_L / k, dqd + d1 / k, ddqd + d2 / k
     e = thd - th
-    stiff = ca.DM(g.Kp) * e
+    stiff = _const(g.Kp) * e
     extra: list[ca.SX] = []
-    if g.lag_frequency > 0.0:  # Kp_fast e + (Kp - Kp_fast) ef, ef the error low-passed
-        a_l = math.exp(-g.lag_frequency * T)
+    if g.lag:  # Kp_fast e + (Kp - Kp_fast) ef, ef the error low-passed
+        a_l = _exp(-g.lag_frequency * T)
         ef_next = a_l * ca.if_else(first > 0.5, e, s[sl["ef"]]) + (1.0 - a_l) * e
-        stiff = ca.DM(g.Kp_fast) * e + ca.DM(g.Kp - g.Kp_fast) * ef_next
+        stiff = _const(g.Kp_fast) * e + _const(g.Kp - g.Kp_fast) * ef_next
         extra.append(ef_next)
-    u0 = tau_L + stiff + ca.DM(g.Kd) * (dthd - dth)
+    u0 = tau_L + stiff + _const(g.Kd) * (dthd - dth)
     u0 = u0 + J / (1.0 + g.Kt) * ddthd + bJ * dthd
     raw = (1.0 + g.Kt) * u0 - g.Kt * tau_s + obs.dm
-    if g.alpha > 0.0 or g.beta > 0.0:  # Rayleigh link damping through the motors
+    if g.rayleigh:  # Rayleigh link damping through the motors
         raw = raw - _rayleigh_damping(spec, y, q, m, dqd, dthd, g)
     # Clipped to each joint's limit (a joint without one is not clipped, and its integral is
     # never held); the integral holds while its joint clips.
     u, clipping = _clipped(raw, limits)
-    tI_next = ca.if_else(clipping, tI, tI + T * ca.DM(g.Ki) * (qd - q))
+    tI_next = ca.if_else(clipping, tI, tI + T * _const(g.Ki) * (qd - q))
     hist = s[sl["u"]]
     hist_next = ca.vertcat(u, hist[: lag * n]) if lag else u
     s_next = ca.vertcat(tI_next, obs.z_next, hist_next, y, m_next, rf_next, *extra)
     shown = ca.vertcat(thd, tau_L, obs.dm, tI, ca.repmat(m, n, 1))
     reset = _reset_function(y, k, obs.z0, lag, bool(extra))
+    extra_in = [] if theta is None else [theta]
     f = ca.Function(
         "collocated_step",
-        [s, y, r, first],
+        [s, y, r, first, *extra_in],
         [u, s_next, raw, shown],
-        ["s", "y", "r", "first"],
+        ["s", "y", "r", "first", *(["theta"] if extra_in else [])],
         ["u", "s_next", "raw", "shown"],
     )
     return CollocatedLaw(f, sl, reset)

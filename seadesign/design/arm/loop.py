@@ -155,13 +155,15 @@ def coupled_closed_loop(
     delay: float,
     ctrl: LinearController,
     velocity_filter: Sequence[float | None],
+    hold: tuple[Array, Array, Array] | None = None,
 ) -> Array:
     """The closed-loop matrix over ``[x, u_{k-1}, ..., u_{k-m-1}, (q_prev, v_prev), s]``;
     ``velocity_filter[i]`` the filter of joint i's differenced velocities (rad/s), None for a
-    measured velocity."""
+    measured velocity; ``hold``: ``delayed_hold(A, B, T, delta)`` when already computed (it
+    depends on the arm and the delay only, not on the controller)."""
     nx, n = B.shape
     m, delta = split_delay(delay, T)
-    Phi, G_new, G_old = delayed_hold(A, B, T, delta)
+    Phi, G_new, G_old = delayed_hold(A, B, T, delta) if hold is None else hold
     nd = m + 1
     diff = [i for i, f in enumerate(velocity_filter) if f is not None]
     ne = 4 * len(diff)  # per differenced joint: both previous angles and both estimates

@@ -19,6 +19,7 @@ from seadesign.spec.spec import Spec
 def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
     """``None`` unless ``robot.control.mode`` is collocated. ``designs``: a ``runs.Designs``."""
     from seadesign.design.arm.energy import spec_energy_certificate
+    from seadesign.design.arm.gains import collocated_control, gain_design
     from seadesign.design.arm.law import CollocatedGains
     from seadesign.design.arm.postures import scenario_postures
     from seadesign.design.arm.sampled_scan import linear_controller, sampled_scan
@@ -27,9 +28,9 @@ def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
     from seadesign.spec.arm_control import ArmControl
     from seadesign.spec.modes import ARM_COLLOCATED, primary_controller
 
-    control = ArmControl.of(spec.data)
-    if not control.collocated:
+    if not ArmControl.of(spec.data).collocated:
         return None
+    control = collocated_control(spec)
     g = CollocatedGains.of(spec, control)
     checks = {}
     laws: dict[int, Any] = {}  # one linearised law per design (scenarios of the same modes)
@@ -56,6 +57,7 @@ def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
     return {
         "mode": control.mode,
         "settings": dataclasses.asdict(control),
+        "designed": gain_design(spec).document() if ArmControl.of(spec.data).free else None,
         "gains": {
             "Kp": g.Kp.tolist(),
             "Kp_fast": g.Kp_fast.tolist(),

@@ -134,9 +134,10 @@ def render_arm(
     name: str, spec: Spec, precision: str, design_sha: str, spec_sha: str
 ) -> tuple[str, str]:
     """``(<name>_arm.h, <name>_arm.c)`` as text."""
+    from seadesign.design.arm.gains import collocated_gains
     from seadesign.design.arm.law import collocated_law
 
-    colloc = collocated_law(spec)
+    colloc = collocated_law(spec, collocated_gains(spec))
     law, slices, reset = colloc.step, colloc.slices, colloc.reset
     s, y, r, first = (ca.SX.sym(v, law.size1_in(i)) for i, v in enumerate(("s", "y", "r", "f")))
     u, s_next, raw, _ = law(s, y, r, first)

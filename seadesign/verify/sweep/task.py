@@ -65,6 +65,9 @@ _KINDS = {ARM_COLLOCATED: "arm", ARM_CONTACT: "arm_force"}
 
 def prepare(spec: Spec, scenarios: list[Scenario], seed: int, precision: str = "float64") -> Job:
     """The designs of the selected scenarios (once), as a picklable job."""
+    from seadesign.design.arm.gains import designed_spec
+
+    spec = designed_spec(spec)  # the workers get the arm-level gains, not their design
     designs = Designs(spec)
     jobs = []
     with warnings.catch_warnings():
