@@ -51,8 +51,9 @@ from functools import lru_cache
 from typing import Any, NamedTuple
 
 import casadi as ca
+import numpy as np
 
-from seadesign.plants import link_side
+from seadesign.plants import link_side, urdf_dynamics
 from seadesign.plants.link_side import Pose, Vec
 from seadesign.plants.parameters import ArmParameters, Friction
 
@@ -130,6 +131,20 @@ def gravity_stiffness(p: ArmParameters) -> ca.Function:
     q, w = ca.SX.sym("q", p.n_joints), ca.SX.sym("w", p.n_payloads)
     V = link_side.potential(p, link_side.pose(p, q, ca.SX.zeros(p.n_joints)), w)
     return ca.Function("arm_G", [q, w], [ca.hessian(V, q)[0]], ["q", "w"], ["G"])
+
+
+def first_axis_tilt(p: ArmParameters) -> float:
+    """``|e x w_0|``, the sine of the first joint axis's angle to the vertical ``e`` (the axis
+    is fixed with the base): what bounds how much that joint's rotation moves masses up or down
+    (the energy certificate's ``gravity_bounds``). A planar chain's axes are horizontal (1); a
+    URDF's is its first joint's world frame at q = 0 applied to its axis (the rotation about
+    the axis keeps it), gravity along the world's -z."""
+    if p.urdf is None:
+        return 1.0
+    T = ca.evalf(urdf_dynamics.frame(p, p.urdf.child_links[0], ca.SX.zeros(p.n_joints)))
+    w = np.array(T)[:3, :3] @ np.asarray(p.urdf.axes[0], dtype=np.float64)
+    w = w / np.linalg.norm(w)
+    return float(math.sqrt(max(0.0, 1.0 - float(w[2]) ** 2)))
 
 
 def _contact_force(p: ArmParameters, pose: Pose) -> tuple[Vec, ca.SX | None]:

@@ -32,32 +32,30 @@ rest, and at rest only the equilibrium is invariant) with every sublevel set of 
 the box in its region of attraction - for any posture history, not only frozen postures: ``V``
 is a Lyapunov function of the nonlinear arm, a parameter-dependent one through ``M(q)``.
 
-Checked numerically, with every step bounded:
+Checked with every step bounded (``gravity_bounds``' module docstring proves each bound), at a
+cost polynomial in the number of joints n:
 
-* masses: ``G`` is affine in each point mass (the links' masses within ``actual.uncertainty``
-  ``link_mass``, each payload between 0 and its declared mass), so ``lambda_min(K_s + G)`` is
-  concave in them and its minimum over the box of masses is at a vertex: every vertex is
-  checked (``ENERGY_MAX_VERTICES``; beyond it, the mid-point less the Weyl bound of the
-  spread);
+* masses: ``G`` is linear in each point mass (the links' masses within
+  ``actual.uncertainty`` ``link_mass``, each payload between 0 and its declared mass; a URDF
+  link's own mass is one point mass at its centre of mass: gravity sees no more of a rigid
+  body, its rotational inertia gives no ``G``), and the bounds on ``|G|`` and ``|dG/dq|`` grow
+  with every mass: the upper end of each range is their worst case, no vertex enumeration;
 * the springs: ``K_s`` grows with ``K``; the lowest stiffness of ``actual.uncertainty`` is used;
-* postures: a grid of step ``h_k`` per joint; between grid points ``|dG_ij/dq_k| <= W``, ``W =
-  g sum_b m_b l_b`` over the point masses, ``l_b`` the chain's length from the first joint to
-  mass ``b`` (the lengths of the segments joint to joint, then the mass's distance from its
-  link's joint). For any chain of revolute joints (planar or a URDF's): the mass's height is
-  ``z_b = e_z . (c + R_1 s_1 + R_1 R_2 s_2 + ... + R_1 ... R_i s_b)``, the ``s`` the constant
-  segment vectors of norms summing to ``l_b`` and ``R_j = exp(q_j [a_j]x)`` the rotations about
-  unit axes; each derivative ``d^r R_j / dq_j^r = [a_j]x^r R_j`` has norm <= 1, so every third
-  derivative of ``z_b`` is at most ``sum |s| = l_b`` and ``|dG_ij/dq_k| = g |sum_b m_b d^3 z_b /
-  dq_i dq_j dq_k| <= W`` (for the planar chain the familiar form: every entry of ``G`` is ``g
-  sum_b m_b sum_i a_bi d^2 sin(phi_i)``, ``sum_i |a_bi| = l_b``). A URDF link's own mass is
-  one point mass at its centre of mass (gravity sees no more of a rigid body), its rotational
-  inertia gives no ``G``. So ``||G(q) - G(q_grid)||_2 <= n W sum_k h_k / 2`` (Frobenius, Weyl)
-  and the grid's minimum must exceed that. The grid is refined until it
-  does or a grid point fails outright (a posture where ``U`` is not convex: a counterexample).
+* first the **global bound**: ``|G_ij(q)| <= A_ij = g t_min(i,j) sum_b m_b d_b(max(i, j))``
+  elementwise at every posture (``d_b(j)`` the reach of mass b from joint j's axis along the
+  chain, ``point_masses``), so ``K_s + G(q) >= (1 - rho(D A D)) K_s > 0`` everywhere when
+  ``rho(D A D) < 1``, ``D = K_s^-1/2``: two n x n eigenproblems;
+* where the springs do not dominate that bound, a **branch and bound** over the postures and
+  the masses: cells with ``lambda_min(K_s + G(c)) - rho(sum_k h_k B_k + sum_b Delta_b |G_b(c)|)
+  > 0`` (``B_k`` the majorant of ``dG/dq_k``) are certified, the others halved, until every
+  cell is certified, a centre is a counterexample (``K_s + G`` not positive definite there:
+  ``U`` is not convex) or ``ENERGY_MAX_CELLS`` cells were evaluated (undecided: not
+  certified, and said so).
 
-First over every posture (``[-pi, pi]`` per joint: ``G`` is 2 pi-periodic); if the springs do
-not dominate gravity everywhere, over the box the scenarios visit, widened by
-``WORKSPACE_MARGIN``.
+First over every posture (``[-pi, pi]`` per joint: ``G`` is 2 pi-periodic); if that is not
+certified, over the box the scenarios visit, widened by ``WORKSPACE_MARGIN``. On the 64
+``ENERGY_PROBES`` postures of the global bound (and every cell's centre) the least
+``lambda_min`` met is reported too: the truth lies between it and the proven lower bound.
 
 What it does not cover, and where that is checked instead: sampling, the actuation delay, the
 velocity estimators, the DOb's dynamics, the lag, the link integral, the payload estimate and
@@ -69,7 +67,6 @@ reference: the scenarios).
 from __future__ import annotations
 
 import dataclasses
-import itertools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -77,6 +74,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from seadesign.design.arm import gravity_bounds as gb
 from seadesign.plants import ArmParameters, PayloadSlot
 
 Array = NDArray[np.float64]
@@ -86,44 +84,57 @@ Array = NDArray[np.float64]
 #: and a contact task moves it around its initial posture by the ball's compliance (mm).
 WORKSPACE_MARGIN = 0.1
 
-#: Grid points per joint of the first grid, and the most the refinement goes to.
-ENERGY_GRID_START = 9
-ENERGY_GRID_MAX = 257
+#: Postures (seeded, uniform in the box) where the global bound's verdict is compared with
+#: ``lambda_min`` itself: not part of the proof, the report's "least met" (an upper bound on
+#: the true minimum, so the reader sees how tight the bound is).
+ENERGY_PROBES = 64
 
-#: Mass vertices enumerated at most (2^8: 8 uncertain point masses); beyond, the mid-point's
-#: eigenvalue less the Weyl bound ``sum_b |dm_b| ||G_b||_2`` of the spread.
-ENERGY_MAX_VERTICES = 256
-
-#: Grid points evaluated per batch (memory: n^2 (1 + masses) doubles each).
-_BATCH = 4096
+#: Probes a descent of ``lambda_min`` starts from (``gravity_bounds.descend``).
+ENERGY_DESCENTS = 4
 
 
 @dataclass(frozen=True)
 class EnergyCertificate:
-    """``holds``: ``K_s + G(q) > 0`` on ``box`` for every mass vertex, with the grid bound."""
+    """``holds``: ``K_s + G(q) > 0`` on ``box`` for every mass in the ranges, proven by
+    ``method`` ("global bound" or "branch and bound"); ``reason`` says why or why not.
+    ``lower_bound`` is the proven least ``lambda_min(K_s + G)`` over the box (N m/rad; holds
+    exactly when it is positive), ``margin`` the least met (at ``worst_posture`` and
+    ``worst_masses``: the probes' or the cells' centres; not positive: a counterexample)."""
 
     holds: bool
+    method: str
+    reason: str
     box: tuple[tuple[float, float], ...]  # per joint (rad)
     everywhere: bool  # box is every posture
-    margin: float  # min over the grid and the vertices of lambda_min(K_s + G) (N m/rad)
-    grid_bound: float  # what lambda_min may lose between grid points (N m/rad)
+    lower_bound: float  # proven min of lambda_min(K_s + G) (N m/rad)
+    margin: float  # least lambda_min(K_s + G) met (N m/rad)
     worst_posture: tuple[float, ...]
-    worst_masses: tuple[float, ...]  # link masses then payloads (kg) at the worst vertex
+    worst_masses: tuple[float, ...]  # link masses then payloads (kg)
     series_stiffness: tuple[float, ...]  # K_s per joint (lowest spring)
+    gravity_bound: float  # rho(A) >= ||G(q)||_2 at every posture (N m/rad)
+    scaled_gravity_bound: float  # rho(K_s^-1/2 A K_s^-1/2): < 1 certifies everywhere
     min_gravity_stiffness: float  # the most negative eigenvalue of G met (N m/rad)
-    grid_points: int
-    vertices: int
+    cells: int  # postures evaluated (probes or branch-and-bound cells)
+    eigenproblems: int  # n x n symmetric eigenproblems solved
+    open_cells: int  # cells left undecided (branch and bound at its budget)
+
+    @property
+    def grid_bound(self) -> float:
+        """What ``lambda_min`` may lose from the least met, ``margin - lower_bound``: holds
+        exactly when ``margin`` exceeds it (verify's ``energy[arm]`` check reads the pair)."""
+        return self.margin - self.lower_bound
 
     def summary(self) -> str:
         where = "every posture" if self.everywhere else "the scenarios' box"
         verdict = "holds" if self.holds else "FAILS"
         q = ", ".join(f"{x:.3g}" for x in self.worst_posture)
         return (
-            f"energy certificate {verdict} over {where}: min lambda(K_s + dg/dq) "
-            f"{self.margin:.4g} N m/rad (grid bound {self.grid_bound:.3g}, {self.grid_points} "
-            f"postures x {self.vertices} mass vertices) at q = ({q}); series stiffness "
-            f"{min(self.series_stiffness):.4g} N m/rad, gravity's stiffness down to "
-            f"{self.min_gravity_stiffness:.4g}"
+            f"energy certificate {verdict} over {where} ({self.method}: {self.reason}): "
+            f"lambda_min(K_s + dg/dq) >= {self.lower_bound:.4g} N m/rad, least met "
+            f"{self.margin:.4g} at q = ({q}) ({self.cells} postures, {self.eigenproblems} "
+            f"eigenproblems); series stiffness {min(self.series_stiffness):.4g} N m/rad, "
+            f"gravity's stiffness down to {self.min_gravity_stiffness:.4g} (bound "
+            f"{self.gravity_bound:.4g})"
         )
 
     def document(self) -> dict[str, Any]:
@@ -140,7 +151,8 @@ def point_masses(
 ) -> tuple[ArmParameters, Array, Array, Array]:
     """The arm as point masses for ``G``: ``(arm, lo, hi, reach)``, ``arm`` the links without
     mass and one payload slot per link's centre of mass and per payload, ``lo``/``hi`` each
-    mass's range, ``reach`` its chain length from the base (``l_b``)."""
+    mass's range, ``reach[b, j]`` the bound ``d_b(j)`` on mass b's distance from joint j's axis
+    (``gravity_bounds``' module docstring)."""
     if params.urdf is not None:
         urdf = params.urdf
         ms, _ = urdf.scales()
@@ -156,19 +168,38 @@ def point_masses(
     slots += [s for s, _ in payloads]
     lo = np.concatenate([m * (1.0 - link_mass_tolerance), np.zeros(len(payloads))])
     hi = np.concatenate([m * (1.0 + link_mass_tolerance), [w for _, w in payloads]])
-    before = np.concatenate([[0.0], np.cumsum(params.link_lengths)])
-    reach = np.array([before[s.link] + _distance(params, s) for s in slots])
+    reach = np.array([_reach(params, s) for s in slots]).reshape(len(slots), params.n_joints)
     arm = dataclasses.replace(params, payload_slots=tuple(slots), ball=None, **body)
     return arm, lo, hi, reach
 
 
-def _distance(params: ArmParameters, s: PayloadSlot) -> float:
-    """A slot's distance from its link's joint (m): ``|distance|`` along a planar link, the
-    length of ``distance u + offset`` on a URDF link."""
+def _reach(params: ArmParameters, s: PayloadSlot) -> list[float]:
+    """``d_b(j)`` per joint j of a mass in slot ``s``: ``|P_j u_b|`` on its own link, ``|P_j
+    s_j| + sum_{j<k<i_b} |s_k| + |u_b|`` before it, 0 beyond it (``P_j`` the projection
+    across joint j's axis; a planar chain's axes are across every link and its points)."""
+    n = params.n_joints
     if params.urdf is None:
-        return abs(s.distance)
-    seg = np.array(params.urdf.segments[s.link])
-    return float(np.linalg.norm(seg / np.linalg.norm(seg) * s.distance + np.array(s.offset)))
+        seg = [np.array([lk.length, 0.0, 0.0]) for lk in params.links]
+        axes = [np.array([0.0, 0.0, 1.0])] * n
+        u = np.array([s.distance, 0.0, 0.0])
+    else:
+        seg = [np.array(v) for v in params.urdf.segments]
+        axes = [np.array(a) / np.linalg.norm(a) for a in params.urdf.axes]
+        u = seg[s.link] / np.linalg.norm(seg[s.link]) * s.distance + np.array(s.offset)
+
+    def across(j: int, v: Array) -> float:
+        return float(np.linalg.norm(v - axes[j] * (axes[j] @ v)))
+
+    out = []
+    for j in range(n):
+        if j > s.link:
+            out.append(0.0)
+        elif j == s.link:
+            out.append(across(j, u))
+        else:
+            rest = sum(float(np.linalg.norm(seg[k])) for k in range(j + 1, s.link))
+            out.append(across(j, seg[j]) + rest + float(np.linalg.norm(u)))
+    return out
 
 
 def energy_certificate(
@@ -178,97 +209,131 @@ def energy_certificate(
     link_mass_tolerance: float,
     payloads: list[tuple[PayloadSlot, float]],
     scenario_box: list[tuple[float, float]] | None,
+    budget: int = gb.ENERGY_MAX_CELLS,
 ) -> EnergyCertificate:
     """The certificate of the module docstring for the arm ``params`` (nominal springs ``k``
     in its actuators) under motor PD stiffness ``Kp``; ``payloads``: each slot with its largest
-    mass; ``scenario_box``: the postures the scenarios visit (None: none declared)."""
+    mass; ``scenario_box``: the postures the scenarios visit (None: none declared);
+    ``budget``: cells of the branch and bound per box."""
     k = np.array([a.stiffness for a in params.actuators]) * (1.0 - stiffness_tolerance)
     Ks = series_stiffness(k, np.asarray(Kp, dtype=np.float64))
     arm, lo, hi, reach = point_masses(params, link_mass_tolerance, payloads)
+    from seadesign.plants.symbolic import first_axis_tilt
+
+    A, B = gb.majorants(
+        reach, np.maximum(np.abs(lo), np.abs(hi)), arm.gravity, first_axis_tilt(arm)
+    )
+    bound = gb.global_bound(A, Ks)
+    basis = _basis_of(arm, len(lo))
     full = [(-math.pi, math.pi)] * params.n_joints
-    cert = _certify(arm, Ks, lo, hi, reach, params.gravity, full, everywhere=True)
+    if bound.lower_bound > 0.0:
+        return _probed(Ks, lo, hi, bound, basis, full)
+    cert = _searched(Ks, lo, hi, bound, basis, B, full, True, budget)
     if cert.holds or scenario_box is None:
         return cert
     box = [(a - WORKSPACE_MARGIN, b + WORKSPACE_MARGIN) for a, b in scenario_box]
-    return _certify(arm, Ks, lo, hi, reach, params.gravity, box, everywhere=False)
+    return _searched(Ks, lo, hi, bound, basis, B, box, False, budget)
 
 
-def _certify(
-    arm: ArmParameters,
+def _probed(
     Ks: Array,
     lo: Array,
     hi: Array,
-    reach: Array,
-    gravity: float,
+    bound: gb.GlobalBound,
+    basis: gb.Basis,
+    box: list[tuple[float, float]],
+) -> EnergyCertificate:
+    """The global bound's certificate, with ``lambda_min`` at ``ENERGY_PROBES`` postures."""
+    n = len(Ks)
+    Q = np.random.default_rng(0).uniform(-math.pi, math.pi, size=(ENERGY_PROBES, n))
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    cells = gb.Cells(Q, np.zeros_like(Q), np.tile(mid, (len(Q), 1)), np.tile(half, (len(Q), 1)))
+    gb.evaluate(cells, basis, Ks, np.zeros((n, n, n)), np.zeros(n))
+    low = gb.descend(cells, basis, Ks, ENERGY_DESCENTS)
+    evaluated = len(Q) + ENERGY_DESCENTS * (1 + gb.DESCENT_STEPS * (n + 1))
+    assert cells.lam is not None and cells.gmin is not None and low.lam is not None
+    assert low.masses is not None and low.gmin is not None
+    p = int(np.argmin(low.lam))
+    return EnergyCertificate(
+        holds=True,
+        method="global bound",
+        reason=f"rho(K_s^-1/2 A K_s^-1/2) = {bound.rho_scaled:.3g} < 1",
+        box=tuple((float(a), float(b)) for a, b in box),
+        everywhere=True,
+        lower_bound=bound.lower_bound,
+        margin=float(low.lam[p]),
+        worst_posture=tuple(float(x) for x in low.cq[p]),
+        worst_masses=tuple(float(x) for x in low.masses[p]),
+        series_stiffness=tuple(float(x) for x in Ks),
+        gravity_bound=bound.rho,
+        scaled_gravity_bound=bound.rho_scaled,
+        min_gravity_stiffness=float(min(cells.gmin.min(), low.gmin.min())),
+        cells=evaluated,
+        eigenproblems=2 + 5 * evaluated,
+        open_cells=0,
+    )
+
+
+def _searched(
+    Ks: Array,
+    lo: Array,
+    hi: Array,
+    bound: gb.GlobalBound,
+    basis: gb.Basis,
+    B: Array,
     box: list[tuple[float, float]],
     everywhere: bool,
+    budget: int,
 ) -> EnergyCertificate:
-    from seadesign.plants.symbolic import gravity_stiffness
-
-    n, nb = len(Ks), len(lo)
-    G_of = gravity_stiffness(arm)
-    W = abs(gravity) * float(np.sum(np.maximum(np.abs(lo), np.abs(hi)) * reach))
-    enumerate_vertices = 2**nb <= ENERGY_MAX_VERTICES
-    vertices = (
-        np.array(list(itertools.product(*zip(lo, hi, strict=True))))
-        if enumerate_vertices
-        else 0.5 * (lo + hi)[None, :]
-    )
-    spread = 0.5 * (hi - lo)
-    points = ENERGY_GRID_START
-    while True:
-        axes = [np.linspace(a, b, points) for a, b in box]
-        steps = np.array([(b - a) / (points - 1) for a, b in box])
-        bound = n * W * float(np.sum(steps)) / 2.0
-        margin, worst_q, worst_v, min_g = math.inf, np.zeros(n), vertices[0], math.inf
-        grid = np.array(list(itertools.product(*axes)))
-        for start in range(0, len(grid), _BATCH):
-            Q = grid[start : start + _BATCH]
-            basis = _basis(G_of, Q, nb)  # (len(Q), nb, n, n): G per unit mass
-            # (points, vertices, n, n): K_s + sum_b m_b G_b
-            Gv = np.einsum("vb,pbij->pvij", vertices, basis)
-            lam = np.linalg.eigvalsh(Gv + np.diag(Ks)[None, None])[..., 0]
-            if not enumerate_vertices:
-                lam = (
-                    lam
-                    - np.einsum("b,pb->p", spread, np.linalg.norm(basis, ord=2, axis=(2, 3)))[
-                        :, None
-                    ]
-                )
-            min_g = min(min_g, float(np.linalg.eigvalsh(Gv)[..., 0].min()))
-            p, v = np.unravel_index(int(np.argmin(lam)), lam.shape)
-            if lam[p, v] < margin:
-                margin, worst_q, worst_v = float(lam[p, v]), Q[p], vertices[v]
-        if margin > bound or margin <= 0.0 or points >= ENERGY_GRID_MAX:
-            break
-        points = 2 * points - 1  # the old grid's points stay on the new one
+    """The branch and bound's certificate over ``box``."""
+    res = gb.branch_and_bound(basis, Ks, B, box, lo, hi, budget)
+    reason = {
+        "certified": f"every one of {res.cells} cells certified",
+        "counterexample": "counterexample: K_s + dg/dq is not positive definite at the posture "
+        "and masses named",
+        "undecided": f"undecided within the budget of {budget} cells, {res.open_cells} open",
+    }[res.status]
     return EnergyCertificate(
-        holds=bool(margin > bound),
+        holds=res.status == "certified",
+        method="branch and bound",
+        reason=reason,
         box=tuple((float(a), float(b)) for a, b in box),
         everywhere=everywhere,
-        margin=margin,
-        grid_bound=bound,
-        worst_posture=tuple(float(x) for x in worst_q),
-        worst_masses=tuple(float(x) for x in worst_v),
+        lower_bound=res.lower_bound,
+        margin=res.margin,
+        worst_posture=tuple(float(x) for x in res.worst_posture),
+        worst_masses=tuple(float(x) for x in res.worst_masses),
         series_stiffness=tuple(float(x) for x in Ks),
-        min_gravity_stiffness=min_g,
-        grid_points=len(grid),
-        vertices=len(vertices),
+        gravity_bound=bound.rho,
+        scaled_gravity_bound=bound.rho_scaled,
+        min_gravity_stiffness=res.min_gravity_stiffness,
+        cells=res.cells,
+        eigenproblems=2 + res.eigenproblems,
+        open_cells=res.open_cells,
     )
 
 
-def _basis(G_of: Any, Q: Array, nb: int) -> Array:
-    """``G`` of each unit point mass at the postures ``Q`` (points, nb, n, n): the massless
-    arm's ``G`` is zero and ``G`` is linear in the masses."""
-    n = Q.shape[1]
-    f = G_of.map(len(Q))
-    out = np.empty((len(Q), nb, n, n))
-    for b in range(nb):
-        e = np.zeros((nb, len(Q)))
-        e[b] = 1.0
-        G = np.array(f(Q.T, e))  # (n, n * points), column blocks per point
-        out[:, b] = G.reshape(n, len(Q), n).transpose(1, 0, 2)
-    return out
+def _basis_of(arm: ArmParameters, nb: int) -> gb.Basis:
+    """``G`` of each unit point mass at postures ``Q`` (points, nb, n, n): the massless arm's
+    ``G`` is zero and ``G`` is linear in the masses (one mapped CasADi Function per batch
+    size)."""
+    from seadesign.plants.symbolic import gravity_stiffness
+
+    G_of = gravity_stiffness(arm)
+    maps: dict[int, Any] = {}
+
+    def basis(Q: Array) -> Array:
+        P, n = Q.shape
+        f = maps.setdefault(P, G_of.map(P))
+        out = np.empty((P, nb, n, n))
+        for b in range(nb):
+            e = np.zeros((nb, P))
+            e[b] = 1.0
+            G = np.array(f(Q.T, e))  # (n, n * points), column blocks per point
+            out[:, b] = G.reshape(n, P, n).transpose(1, 0, 2)
+        return out
+
+    return basis
 
 
 def spec_energy_certificate(spec: Any, Kp: Array) -> EnergyCertificate:
