@@ -9,6 +9,7 @@ import dataclasses
 from typing import Any
 
 import numpy as np
+import pytest
 
 from seadesign.spec.spec import load_spec, validate_spec
 
@@ -63,8 +64,10 @@ def test_planar3_is_certified_at_every_posture_and_the_bound_holds_off_the_grid(
     assert cert.holds and cert.everywhere
     k = np.array([j.nominal.stiffness for j in spec.joints]) * 0.95  # the softest spring
     np.testing.assert_allclose(cert.series_stiffness, k * Kp / (k + Kp), rtol=1e-12)
-    assert cert.vertices == 2**5  # three link masses, two payloads
-    assert 0.0 < cert.grid_bound < cert.margin < min(cert.series_stiffness)
+    assert cert.method == "global bound" and cert.scaled_gravity_bound < 1.0
+    assert len(cert.worst_masses) == 5  # three link masses, two payloads
+    assert 0.0 < cert.lower_bound <= cert.margin < min(cert.series_stiffness)
+    assert 0.0 <= cert.grid_bound == cert.margin - cert.lower_bound
 
     rng = np.random.default_rng(5)
     from seadesign.plants.nominal import nominal_arm
@@ -84,7 +87,7 @@ def test_planar3_is_certified_at_every_posture_and_the_bound_holds_off_the_grid(
         w = declared * rng.integers(0, 2, size=declared.size)
         for q in rng.uniform(-np.pi, np.pi, size=(10, 3)):
             lowest = min(lowest, np.linalg.eigvalsh(Ks + arm.gravity_stiffness(q, w))[0])
-    assert lowest >= cert.margin - cert.grid_bound
+    assert lowest >= cert.lower_bound
 
 
 def test_a_rejected_potential_is_a_saddle_of_the_sampled_loop() -> None:
@@ -127,3 +130,108 @@ def test_a_rejected_potential_is_a_saddle_of_the_sampled_loop() -> None:
         if not stable:
             z = chk.worst
             assert z.real > 0.0 and abs(z.imag) < 1e-9  # a real mode: the saddle
+
+
+# --------------------------------------------------------------------------------------------
+# Synthetic chains: the bounds against the arm's own gravity stiffness, and the cost in n
+# --------------------------------------------------------------------------------------------
+
+
+def spatial_urdf(n: int, rng: Any) -> str:
+    """A URDF chain of ``n`` revolute joints about alternating z and y axes (the first
+    vertical), each link 0.1-0.4 m long with a sideways offset, 1-4 kg, its centre of mass off
+    the line from joint to joint; the tool at the last link's end."""
+    parts = ['<?xml version="1.0"?>', '<robot name="chain">', '<link name="l0"/>']
+    seg = (0.0, 0.0, 0.1)
+    for j in range(n):
+        axis = "0 0 1" if j % 2 == 0 else "0 1 0"
+        nxt = (rng.uniform(-0.05, 0.05), rng.uniform(-0.05, 0.05), rng.uniform(0.1, 0.4))
+        com = " ".join(f"{0.5 * c + 0.01:.4f}" for c in nxt)
+        parts += [
+            f'<joint name="j{j}" type="revolute"><parent link="l{j}"/><child link="l{j + 1}"/>',
+            f'<origin xyz="{" ".join(f"{c:.4f}" for c in seg)}" rpy="0 0 0"/>',
+            f'<axis xyz="{axis}"/><limit lower="-3.2" upper="3.2" effort="100" velocity="5"/>',
+            f'</joint><link name="l{j + 1}"><inertial><origin xyz="{com}" rpy="0 0 0"/>',
+            f'<mass value="{rng.uniform(1.0, 4.0):.3f}"/>',
+            '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>',
+            "</inertial></link>",
+        ]
+        seg = nxt
+    parts += [
+        f'<joint name="tool_mount" type="fixed"><parent link="l{n}"/><child link="tool"/>',
+        f'<origin xyz="{" ".join(f"{c:.4f}" for c in seg)}" rpy="0 0 0"/></joint>',
+        '<link name="tool"/></robot>',
+    ]
+    return "\n".join(parts)
+
+
+def synthetic_arm(n: int, rng: Any, spatial: bool, tmp: Any = None) -> Any:
+    """A random n-joint arm with SEAs of 300-3000 N m/rad: a planar chain (``robot.links``) or
+    ``spatial_urdf``'s chain."""
+    from seadesign.plants import Actuator, ArmParameters, Link
+    from seadesign.spec.urdf import load_urdf_robot
+
+    acts = tuple(Actuator(0.01, 0.1, float(rng.uniform(300, 3000)), 0.1) for _ in range(n))
+    if not spatial:
+        links = []
+        for _ in range(n):
+            length = float(rng.uniform(0.1, 0.4))
+            links.append(Link(length, float(rng.uniform(1, 4)), 0.5 * length, 0.01))
+        return ArmParameters(tuple(links), acts)
+    robot = {"urdf": "chain.urdf", "base_link": "l0", "tip_link": "tool", "gravity": 9.81}
+    problems: list[Any] = []
+    urdf = load_urdf_robot(robot, [f"j{j}" for j in range(n)], "", problems, spatial_urdf(n, rng))
+    assert urdf is not None, problems
+    return ArmParameters((), acts, urdf=urdf)
+
+
+def _arm_with(params: Any, masses: Any, slots: Any) -> Any:
+    """``(q, w) -> G`` of the arm itself (the model's Hessian of its own potential, not the
+    certificate's point masses) with its bodies scaled to ``masses`` and payloads in
+    ``slots``."""
+    from seadesign.plants.symbolic import gravity_stiffness
+
+    n = params.n_joints
+    if params.urdf is not None:
+        scale = tuple(m / b.mass for m, b in zip(masses[:n], params.urdf.bodies, strict=True))
+        arm = dataclasses.replace(params, urdf=dataclasses.replace(params.urdf, mass_scale=scale))
+    else:
+        links = tuple(
+            dataclasses.replace(lk, mass=m) for lk, m in zip(params.links, masses[:n], strict=True)
+        )
+        arm = dataclasses.replace(params, links=links)
+    return gravity_stiffness(dataclasses.replace(arm, payload_slots=slots))
+
+
+@pytest.mark.parametrize("spatial", [False, True])
+def test_the_bounds_hold_on_random_chains(spatial: bool) -> None:
+    """Random planar and spatial chains of 2-7 joints (payload 0-2 kg at the tip): at random
+    postures and masses in the ranges, |G| never exceeds the majorant A elementwise and
+    lambda_min(K_s + G) of the arm itself is never below the certificate's lower bound; the
+    global bound's prediction ``(1 - rho(D A D)) min K_s`` holds whether or not it certifies."""
+    from seadesign.design.arm import gravity_bounds as gb
+    from seadesign.design.arm.energy import energy_certificate, point_masses, series_stiffness
+    from seadesign.plants import PayloadSlot
+    from seadesign.plants.symbolic import first_axis_tilt
+
+    rng = np.random.default_rng(19 + spatial)
+    # (adam-robotics fails to build a 2-joint chain's Jacobians: the spatial chains start at 3)
+    for n in (3, 5, 7) if spatial else (2, 3, 5, 7):
+        params = synthetic_arm(n, rng, spatial)
+        tip = PayloadSlot(n - 1, params.link_lengths[-1])
+        Kp = rng.uniform(0.01, 0.3, n) * np.array([a.stiffness for a in params.actuators])
+        cert = energy_certificate(params, Kp, 0.05, 0.1, [(tip, 2.0)], None, budget=2000)
+        _, lo, hi, reach = point_masses(params, 0.1, [(tip, 2.0)])
+        A, _ = gb.majorants(reach, hi, params.gravity, first_axis_tilt(params))
+        k = np.array([a.stiffness for a in params.actuators]) * 0.95
+        Ks = series_stiffness(k, Kp)
+        prediction = (1 - gb.spectral_radius(A / np.sqrt(np.outer(Ks, Ks)))) * Ks.min()
+        for _ in range(3):  # mass draws (an arm each), 10 postures each
+            m = rng.uniform(lo, hi)
+            G_of = _arm_with(params, m, (tip,))
+            for q in rng.uniform(-np.pi, np.pi, (10, n)):
+                G = np.array(G_of(q, m[n:]))
+                assert np.all(np.abs(G) <= A + 1e-9 * A.max())
+                lam = np.linalg.eigvalsh(np.diag(Ks) + G)[0]
+                assert lam >= cert.lower_bound - 1e-9 * Ks.max()
+                assert lam >= min(prediction, Ks.min() - gb.spectral_radius(A)) - 1e-9 * Ks.max()
