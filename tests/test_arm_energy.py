@@ -235,3 +235,70 @@ def test_the_bounds_hold_on_random_chains(spatial: bool) -> None:
                 lam = np.linalg.eigvalsh(np.diag(Ks) + G)[0]
                 assert lam >= cert.lower_bound - 1e-9 * Ks.max()
                 assert lam >= min(prediction, Ks.min() - gb.spectral_radius(A)) - 1e-9 * Ks.max()
+
+
+def _two_links(k: float) -> Any:
+    from seadesign.plants import Actuator, ArmParameters, Link
+
+    links = (Link(0.4, 3.0, 0.2, 0.04), Link(0.3, 2.0, 0.15, 0.015))
+    return ArmParameters(links, tuple(Actuator(0.01, 0.1, k, 0.1) for _ in links))
+
+
+def test_branch_and_bound_certifies_a_box_the_global_bound_cannot() -> None:
+    """Weak springs on two links: gravity wins at the stretched posture (a true counterexample
+    over every posture, K_s + G of the arm itself indefinite there), but around the hanging
+    posture the branch and bound certifies the scenarios' box; random postures and masses
+    inside it never go below its lower bound. With a budget of one cell it cannot decide a
+    wider box: not certified, and said so."""
+    from seadesign.design.arm.energy import WORKSPACE_MARGIN, energy_certificate
+    from seadesign.plants.symbolic import gravity_stiffness
+
+    params = _two_links(20.0)
+    Kp = np.array([20.0, 20.0])
+    box = [(-np.pi / 2 - 0.3, -np.pi / 2 + 0.3), (-0.3, 0.3)]
+    cert = energy_certificate(params, Kp, 0.0, 0.1, [], box)
+    assert cert.holds and cert.method == "branch and bound" and not cert.everywhere
+    assert 0.0 < cert.lower_bound <= cert.margin and cert.open_cells == 0
+    full = energy_certificate(params, Kp, 0.0, 0.1, [], None)
+    assert not full.holds and full.everywhere and full.margin < 0.0
+    assert "counterexample" in full.reason
+    Ks = np.diag(cert.series_stiffness)
+    G_at = gravity_stiffness(dataclasses.replace(params, links=_scaled(params, full.worst_masses)))
+    G = np.array(G_at(np.array(full.worst_posture), np.zeros(0)))
+    assert np.linalg.eigvalsh(Ks + G)[0] < 0.0
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        m = rng.uniform(0.9, 1.1, 2) * np.array([3.0, 2.0])
+        G_of = gravity_stiffness(dataclasses.replace(params, links=_scaled(params, m)))
+        for q in rng.uniform(*np.array(box).T + np.array([[-1], [1]]) * WORKSPACE_MARGIN, (20, 2)):
+            assert np.linalg.eigvalsh(Ks + np.array(G_of(q, np.zeros(0))))[0] >= cert.lower_bound
+    wide = [(-np.pi / 2 - 1.2, -np.pi / 2 + 1.2), (-1.0, 1.0)]
+    undecided = energy_certificate(params, Kp, 0.0, 0.1, [], wide, budget=1)
+    assert not undecided.holds and undecided.margin > 0.0 and undecided.open_cells > 0
+    assert "undecided" in undecided.reason and "NOT CERTIFIED" in undecided.summary()
+
+
+def _scaled(params: Any, masses: Any) -> Any:
+    return tuple(
+        dataclasses.replace(lk, mass=float(m)) for lk, m in zip(params.links, masses, strict=True)
+    )
+
+
+def test_the_cost_is_polynomial_in_the_joints() -> None:
+    """Chains of 1-7 joints: the global bound's certificate solves 2 + 5 probes-and-descent
+    eigenproblems, the probes growing linearly in n (the descent's finite differences), never
+    2^n or a grid's 9^n; the branch and bound stops at its budget of cells per box."""
+    from seadesign.design.arm import gravity_bounds as gb
+    from seadesign.design.arm.energy import ENERGY_DESCENTS, ENERGY_PROBES, energy_certificate
+
+    rng = np.random.default_rng(7)
+    for n in range(1, 8):
+        params = synthetic_arm(n, rng, spatial=False)
+        k = np.array([a.stiffness for a in params.actuators])
+        cert = energy_certificate(params, k, 0.0, 0.1, [], None)
+        probes = ENERGY_PROBES + ENERGY_DESCENTS * (1 + gb.DESCENT_STEPS * (n + 1))
+        assert cert.holds and cert.method == "global bound"
+        assert cert.cells == probes and cert.eigenproblems == 2 + 5 * probes
+        weak = energy_certificate(params, 0.001 * k, 0.0, 0.1, [], [(0.0, 0.1)] * n, budget=50)
+        assert weak.method == "branch and bound" and weak.cells <= 50
+        assert weak.eigenproblems <= 2 + n + 5 * 50

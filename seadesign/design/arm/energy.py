@@ -126,7 +126,7 @@ class EnergyCertificate:
 
     def summary(self) -> str:
         where = "every posture" if self.everywhere else "the scenarios' box"
-        verdict = "holds" if self.holds else "FAILS"
+        verdict = "holds" if self.holds else "FAILS" if self.margin <= 0.0 else "is NOT CERTIFIED"
         q = ", ".join(f"{x:.3g}" for x in self.worst_posture)
         return (
             f"energy certificate {verdict} over {where} ({self.method}: {self.reason}): "
