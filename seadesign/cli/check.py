@@ -79,6 +79,8 @@ def check(
             who = [k.name for k in s.joints if describe_implementation(k.implementation) == text]
             print(f"implementation ({', '.join(who)}): {text}")
             seen.add(text)
+    for note in s.notes:
+        print(note)
     for j in s.joints:
         if j.design.decay_rate >= j.design.max_natural_frequency:
             print(

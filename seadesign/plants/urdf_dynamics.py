@@ -1,5 +1,6 @@
 """The link side of a URDF arm from adam-robotics (CasADi backend, SX): M(q), C(q, q') q', g(q),
-forward kinematics and Jacobians, plus the point-mass payloads and the contact's loads.
+forward kinematics and Jacobians (``frame_jacobian``: not adam's), plus the point-mass payloads
+and the contact's loads.
 
 adam's ``KinDynComputations`` is floating-base: every quantity has the 6 base coordinates first.
 The base is fixed here (its pose the identity: the URDF's root frame is the world), so the joint
@@ -51,15 +52,34 @@ def _base() -> ca.SX:
     return ca.SX.eye(4)
 
 
+def frame_jacobian(robot: UrdfRobot, kd: Any, link: str, q: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """``(T, J)``: the 4x4 world pose of ``link`` from adam's forward kinematics and its 6 x n
+    Jacobian in adam's mixed representation, computed here for every n (adam-robotics 0.5.0's
+    own ``jacobian`` fails for exactly two joints: "vertcat: Mismatching number of columns").
+    The linear rows are CasADi's ``jacobian`` of the frame's world position ``p(q)``; the
+    angular rows are the joints' world axes, ``omega = sum_i z_i(q) q_i'`` over the chain joints
+    ``i`` at or above the link's carrier (``z_i = R_i(q) a_i``, ``R_i`` the world rotation of
+    joint i's child link, ``a_i`` the unit axis in it: a revolute joint's frame turns about its
+    own axis, so ``z_i`` is its world axis)."""
+    T = kd.forward_kinematics(link, _base(), q)
+    Jv = ca.jacobian(T[0:3, 3], q)
+    carrier = dict(robot.owner).get(link, -1)
+    Jw = ca.SX.zeros(3, robot.n)
+    for i in range(carrier + 1):
+        R = kd.forward_kinematics(robot.child_links[i], _base(), q)[0:3, 0:3]
+        Jw[:, i] = R @ ca.DM(list(robot.axes[i]))
+    return T, ca.vertcat(Jv, Jw)
+
+
 @lru_cache(maxsize=64)
 def _functions(robot: UrdfRobot, gravity: float, link: str) -> ca.Function:
-    """``q -> (T, J)``: the 4x4 world pose of ``link`` and its 6 x n Jacobian, adam's graph
-    built once per link (building it is Python-level work, ~4 ms a call; the arm's Functions
-    ask for the same frames many times) and then expanded at each use."""
+    """``q -> (T, J)``: the 4x4 world pose of ``link`` and its 6 x n Jacobian
+    (``frame_jacobian``), the graph built once per link (building it is Python-level work, ~4 ms
+    a call; the arm's Functions ask for the same frames many times) and then expanded at each
+    use."""
     kd = kindyn(robot, gravity)
     q = ca.SX.sym("q", robot.n)
-    T = kd.forward_kinematics(link, _base(), q)
-    J = kd.jacobian(link, _base(), q)[:, 6:]
+    T, J = frame_jacobian(robot, kd, link, q)
     return ca.Function("urdf_frame", [q], [T, J])
 
 
@@ -108,6 +128,8 @@ def slot_point(
     assert p.urdf is not None
     seg = p.urdf.segments[link]
     length = math.sqrt(sum(c * c for c in seg))
+    if length == 0.0:  # a link of zero length: only the offset places a point (urdf_checks)
+        return [float(offset[k]) for k in range(3)]
     return [seg[k] / length * distance + offset[k] for k in range(3)]
 
 

@@ -5,7 +5,7 @@ arm-level control mode (``seadesign.spec.arm_control``)."""
 from __future__ import annotations
 
 from seadesign.spec.arm_control import ARM_CONTROL_FORMAT
-from seadesign.spec.schema import Number, Record, Seq, Text
+from seadesign.spec.schema import Number, Record, Seq, Table, Text
 
 _LINK = Record(
     description="A rigid link, base to tip.",
@@ -27,7 +27,22 @@ ROBOT_FORMAT = Record(
         "gravity": Number("m/s^2", "along -y (links) or the world's -z (urdf)", ge=0.0),
         "tip_radius": Number("m", "radius of the tip, for contact", ge=0.0),
         "links": Seq(_LINK, "one per joint, in joint order", min_items=1),
-        "urdf": Text("URDF file, relative to the spec file", max_length=4096),
+        "urdf": Text(
+            "URDF file, relative to the spec file, or package://PKG/path (searched in "
+            "package_dirs, then the installed share folders: seadesign[robots] installs "
+            "example-robot-data's robots)",
+            max_length=4096,
+        ),
+        "package_dirs": Seq(
+            Text("a folder, relative to the spec file", max_length=4096),
+            "urdf: where package://PKG/... URIs (the URDF, its meshes) are searched first: "
+            "folders holding PKG/, or PKG itself",
+        ),
+        "locked_joints": Table(
+            Number("m or rad", "position along (prismatic) or about (revolute) the joint's axis"),
+            "urdf: movable joints outside the chain (grippers) and where they are locked "
+            "(default: every such joint at 0)",
+        ),
         "base_link": Text("urdf: the link the chain starts from (fixed to the world)"),
         "tip_link": Text("urdf: the link whose origin is the tip"),
         "control": ARM_CONTROL_FORMAT,

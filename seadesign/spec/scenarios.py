@@ -157,11 +157,20 @@ SCENARIO_FORMAT = Record(
             Record(
                 fields={
                     "link": Number("", "link index, 0 = first", ge=0, integer=True),
-                    "position": Number("m", "distance along the link from its joint", ge=0.0),
+                    "position": Number(
+                        "m", "distance along the link from its joint (default 0)", ge=0.0
+                    ),
+                    "offset": Seq(
+                        Number("m", ""),
+                        "robot.urdf: [x, y, z] added in the link's (joint's child link's) "
+                        "frame, e.g. on a link of zero length (default 0)",
+                        min_items=3,
+                        max_items=3,
+                    ),
                     "mass": Number("kg", "", gt=0.0),
                     "time": Number("s", "attached at", ge=0.0),
                 },
-                required=("link", "position", "mass", "time"),
+                required=("link", "mass", "time"),
             ),
             "point masses attached during the run",
         ),
@@ -230,10 +239,21 @@ class Reference:
 
 @dataclass(frozen=True)
 class Payload:
+    """A point mass attached at ``time``: on link ``link``, ``position`` along it from its joint
+    plus ``offset`` in its frame (URDF arms only)."""
+
     link: int
     position: float
     mass: float
     time: float
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+def _payload(p: dict[str, Any]) -> Payload:
+    off = p.get("offset") or (0.0, 0.0, 0.0)
+    return Payload(
+        p["link"], p.get("position", 0.0), p["mass"], p["time"], (off[0], off[1], off[2])
+    )
 
 
 @dataclass(frozen=True)
@@ -288,7 +308,7 @@ def scenario(sc: dict[str, Any]) -> Scenario:
         mode=sc.get("mode"),
         initial=tuple(sc["initial"]) if sc.get("initial") is not None else None,
         references=refs,
-        payloads=tuple(Payload(**p) for p in sc["payloads"]),
+        payloads=tuple(_payload(p) for p in sc["payloads"]),
         ball=Ball(
             ball["center"][0],
             ball["center"][1],

@@ -244,6 +244,34 @@ class Seq(Node):
 
 
 @dataclass(frozen=True)
+class Table(Node):
+    """A mapping from names (strings) to values of one kind."""
+
+    value: Node
+    description: str = ""
+
+    def validate(self, value: Any, path: str, problems: list[Problem]) -> Any:
+        if not isinstance(value, Mapping):
+            problems.append(Problem(path, f"expected a mapping, got {describe(value)}"))
+            return INVALID
+        out: dict[str, Any] = {}
+        for key, v in value.items():
+            if not isinstance(key, str):
+                problems.append(Problem(join(path, str(key)), "expected a name (a string)"))
+                out[str(key)] = INVALID
+                continue
+            out[key] = self.value.validate(v, join(path, key), problems)
+        return INVALID if any(v is INVALID for v in out.values()) else out
+
+    def schema(self) -> dict[str, Any]:
+        return {
+            "type": "object",
+            "additionalProperties": self.value.schema(),
+            "description": self.description,
+        }
+
+
+@dataclass(frozen=True)
 class Either(Node):
     """A value of one of several shapes, told apart by its type (a number or a mapping)."""
 

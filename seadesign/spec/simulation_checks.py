@@ -62,11 +62,32 @@ def check_simulation(data: dict[str, Any], n_joints: int, problems: list[Problem
             problems,
             tuple(j["name"] for j in data["joints"]),
         )
+    _check_payload_places(data, problems)
     seen: dict[str, str] = {}
     for p, name in names:
         if name in seen:
             problems.append(Problem(p, f"duplicate scenario name {name!r} (first at {seen[name]})"))
         seen.setdefault(name, p)
+
+
+def _check_payload_places(data: dict[str, Any], problems: list[Problem]) -> None:
+    """A payload is placed by ``position`` (along its link) or ``offset`` (in its link's frame,
+    a URDF arm's only), or both; neither is a problem."""
+    robot = data.get("robot") or {}
+    for i, sc in enumerate(data.get("scenarios") or []):
+        for k, pl in enumerate(sc["payloads"]):
+            pp = join(join(join("scenarios", i), "payloads"), k)
+            if "position" not in pl and "offset" not in pl:
+                problems.append(
+                    Problem(join(pp, "position"), "give position (m along the link) or offset")
+                )
+            if "offset" in pl and "links" in robot:
+                problems.append(
+                    Problem(
+                        join(pp, "offset"),
+                        "only on a robot.urdf arm (a planar link's payload sits at position)",
+                    )
+                )
 
 
 def _check_scenario(

@@ -29,6 +29,7 @@ from seadesign.spec.schema import INVALID, Number, check_unique, join
 from seadesign.spec.simulation_checks import check_simulation
 from seadesign.spec.spec_format import JOINT_FORMAT, SPEC_FORMAT
 from seadesign.spec.urdf import UrdfRobot, load_urdf_robot
+from seadesign.spec.urdf_checks import apply_effort_limits, check_against_urdf, limit_warnings
 
 #: Largest |pole| * sample_time accepted for the observer and for the closed loop. At 0.5 the
 #: sampling rate is 4*pi ~ 12.6 times the pole frequency; the discrete observer (trapezoidal
@@ -131,6 +132,9 @@ class Spec:
     #: The chain of ``robot.urdf`` (None for ``robot.links`` or no robot); its XML travels with
     #: design documents (``document.py``: ``robot_urdf``).
     urdf: UrdfRobot | None = None
+    #: What validation filled in or warns of (``urdf_checks``: torque limits from the URDF,
+    #: references beyond its joint limits), each a line beginning ``note:`` or ``warning:``, for ``check`` to print.
+    notes: tuple[str, ...] = ()
 
     @property
     def data(self) -> dict[str, Any]:
@@ -208,12 +212,16 @@ def validate_spec(raw: Any, source: str = "", urdf_text: str | None = None) -> S
     for i, j in joints_data:
         _check_joint(i, j, sample_time, problems)
     urdf = None
+    notes: list[str] = []
     if data is not None:
         check_simulation(data, len(data["joints"]), problems)
         robot = data.get("robot")
         if robot is not None and "urdf" in robot and "base_link" in robot and "tip_link" in robot:
             names = [j["name"] for j in data["joints"]]
             urdf = load_urdf_robot(robot, names, source, problems, urdf_text)
+        if urdf is not None:
+            check_against_urdf(data, urdf, problems)
+            notes = apply_effort_limits(data, urdf) + limit_warnings(data, urdf)
         T = data["sample_time"]
         check_implementation("implementation", data.get("implementation"), T, problems)
         for i, j in enumerate(data["joints"]):
@@ -235,6 +243,7 @@ def validate_spec(raw: Any, source: str = "", urdf_text: str | None = None) -> S
         source=source,
         scenarios=tuple(scenario(sc) for sc in data.get("scenarios") or []),
         urdf=urdf,
+        notes=tuple(notes),
     )
 
 

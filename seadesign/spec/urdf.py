@@ -1,19 +1,24 @@
 """A robot described by a URDF file: the serial chain of revolute joints the SEAs drive.
 
 ``robot: {urdf: robots/arm.urdf, base_link: base, tip_link: tool, gravity: 9.81}`` (the path
-relative to the spec file) names the chain from ``base_link`` to ``tip_link``; the spec's
-``joints[].name`` are its revolute (or continuous) joints in order from the base, one SEA each.
-URDF conventions hold: SI units, the joint frame is the child link's frame, ``axis`` in that
-frame, gravity along the world's -z, the URDF's root link is the world (fixed). Joints outside
-the chain are locked at zero (as adam-robotics treats joints it is not given): what they carry
-moves rigidly with the chain link they hang on.
+relative to the spec file, or ``package://PKG/...``: ``seadesign.spec.urdf_package``) names the
+chain from ``base_link`` to ``tip_link``; the spec's ``joints[].name`` are its revolute (or
+continuous) joints in order from the base, one SEA each. URDF conventions hold: SI units, the
+joint frame is the child link's frame, ``axis`` in that frame, gravity along the world's -z, the
+URDF's root link is the world (fixed). Movable joints outside the chain (a gripper's) are
+locked, at zero or at their ``robot.locked_joints`` position: what they carry moves rigidly with
+the chain link they hang on (the engines see them as fixed joints, ``urdf_text``). Links may be
+massless (a tool frame); a joint that moves no mass at all, its own link and everything beyond
+it, is refused. The tip link may sit at the last joint's origin: payloads there are placed by
+``scenarios[].payloads[].offset`` (m, in the link's frame).
 
 The plane of contact: a ball (``scenarios[].ball.center``) and the tip positions, velocities and
 contact forces that simulate reports are in the world's **x-z plane** (``[x, z]``, z up), and
 in-plane rotation rates are about **-y** (counterclockwise with x to the right and z up, the
-planar chain's sense: joints about ``0 -1 0`` turn like ``robot.links`` joints). For an arm that
-moves in that plane (every joint axis along y) the ball is the disc of the planar chain; for any
-other arm the tip's position is projected onto x-z, i.e. the ball acts as a cylinder along y.
+planar chain's sense: joints about ``0 -1 0`` turn like ``robot.links`` joints). Contact needs an
+arm that moves in that plane (every joint axis along the world's y at the zero posture, hence at
+every posture): the ball is then the disc of the planar chain. For any other arm a ball is
+refused (``urdf_checks``), never projected.
 
 Only the standard library's XML parser is used here (the dynamics come from adam-robotics, in
 ``seadesign.plants.urdf_dynamics``); every problem is reported with its field path. The file is
@@ -24,17 +29,20 @@ the chain moves is summed in ``urdf_bodies``; this module finds the chain and ch
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from seadesign.errors import Problem
 from seadesign.spec.urdf_bodies import LinkBody, carriers, moved_bodies, segments
-from seadesign.spec.urdf_frames import Vec3, parse_vec3, unit
+from seadesign.spec.urdf_frames import Vec3, unit
+from seadesign.spec.urdf_joints import check_locked, world_axis
+from seadesign.spec.urdf_package import describe_search, resolve_uri, search_roots
+from seadesign.spec.urdf_text import engine_text
 from seadesign.spec.urdf_tree import (
     URDF_FIELD,
     Joint,
+    JointLimit,
     Tree,
     parse_robot,
     read_tree,
@@ -49,9 +57,12 @@ REVOLUTE_TYPES = ("revolute", "continuous")
 class UrdfRobot:
     """A validated URDF chain. ``text`` is the file's XML; ``segments[i]`` the vector, in the
     frame of joint i's child link, from joint i's origin to joint i+1's (the tip link's origin for
-    the last joint): the link's direction and length (payload positions are measured along it).
-    ``mass_scale``/``inertia_scale`` (per joint, default 1) scale the masses and inertias of
-    the bodies each joint moves (the simulated plant's uncertainty)."""
+    the last joint; it may be zero): the link's direction and length (payload positions are
+    measured along it). ``mass_scale``/``inertia_scale`` (per joint, default 1) scale the masses
+    and inertias of the bodies each joint moves (the simulated plant's uncertainty). ``locked``:
+    the positions of the movable joints outside the chain; ``package_roots``/``base_dir``: where
+    ``package://`` mesh URIs and relative mesh paths resolve (``urdf_package``); ``planar``:
+    every joint axis along the world's y (the arm moves in the x-z plane of contact)."""
 
     path: str
     text: str
@@ -66,6 +77,11 @@ class UrdfRobot:
     gravity: float
     mass_scale: tuple[float, ...] = ()
     inertia_scale: tuple[float, ...] = ()
+    locked: tuple[tuple[str, float], ...] = ()
+    limits: tuple[JointLimit, ...] = ()
+    planar: bool = True
+    package_roots: tuple[str, ...] = ()
+    base_dir: str = "."
 
     @property
     def n(self) -> int:
@@ -79,40 +95,55 @@ class UrdfRobot:
         ones = (1.0,) * self.n
         return (self.mass_scale or ones, self.inertia_scale or ones)
 
-    def scaled_text(self) -> str:
-        """The URDF with every moving body's mass and inertia scaled and joint axes normalised
-        (what the dynamics are built from)."""
+    def scaled_text(self, geometry: bool = False) -> str:
+        """The URDF the engines see (``urdf_text.engine_text``): every moving body's mass and
+        inertia scaled, joint axes normalised, joints outside the chain fixed at their locked
+        positions, only rigid-body elements kept; with ``geometry`` (MuJoCo) the visuals and
+        collisions whose meshes resolve, without it none."""
         ms, js = self.scales()
         owner = dict(self.owner)
-        root = ET.fromstring(self.text)
-        for link in root.findall("link"):
-            i = owner.get(link.get("name", ""), -1)
-            inertial = link.find("inertial")
-            if i < 0 or inertial is None:
-                continue
-            mass = inertial.find("mass")
-            if mass is not None and ms[i] != 1.0:
-                mass.set("value", repr(float(mass.get("value", "0")) * float(ms[i])))
-            inertia = inertial.find("inertia")
-            if inertia is not None and js[i] != 1.0:
-                for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
-                    inertia.set(key, repr(float(inertia.get(key, "0")) * float(js[i])))
-        for joint in root.findall("joint"):
-            axis = joint.find("axis")
-            if axis is not None:
-                a = parse_vec3(axis.get("xyz"), (1.0, 0.0, 0.0))
-                norm = math.sqrt(sum(c * c for c in a))
-                axis.set("xyz", " ".join(repr(float(c / norm)) for c in a))
-        return ET.tostring(root, encoding="unicode")
+
+        def scale(link: str) -> tuple[float, float]:
+            i = owner.get(link, -1)
+            return (ms[i], js[i]) if i >= 0 else (1.0, 1.0)
+
+        resolve = None
+        if geometry:
+            roots, base = [Path(r) for r in self.package_roots], Path(self.base_dir)
+
+            def resolve(uri: str) -> Path | None:
+                return resolve_uri(uri, roots, base)
+
+        return engine_text(self.text, self.joints, dict(self.locked), scale, resolve)
 
 
 def check_robot_keys(robot: dict[str, Any], problems: list[Problem]) -> None:
-    """``base_link`` and ``tip_link`` come with ``urdf``, and only with it."""
+    """``base_link`` and ``tip_link`` come with ``urdf``, and only with it (as do
+    ``package_dirs`` and ``locked_joints``)."""
     for key in ("base_link", "tip_link"):
         if "urdf" in robot and key not in robot:
             problems.append(Problem(f"robot.{key}", "required with urdf"))
+    for key in ("base_link", "tip_link", "package_dirs", "locked_joints"):
         if "links" in robot and key in robot:
             problems.append(Problem(f"robot.{key}", "only with urdf (links start at the origin)"))
+
+
+def _read(
+    robot: dict[str, Any], base_dir: Path, problems: list[Problem]
+) -> tuple[Path, list[Path], str | None]:
+    """``(path, package roots, text)`` of ``robot.urdf``: the path resolved
+    (``urdf_package``), the text None (with a problem) if it cannot be found or read."""
+    name = robot["urdf"]
+    roots = search_roots(robot.get("package_dirs") or [], base_dir)
+    if name.startswith(("package://", "file://")):
+        found = resolve_uri(name, roots, base_dir)
+        if found is None:
+            detail = describe_search(name, roots) if name.startswith("package://") else "no file"
+            problems.append(Problem(URDF_FIELD, f"{name}: {detail}"))
+            return Path(name), roots, None
+        return found, roots, read_urdf(found, name, problems)
+    path = base_dir / name
+    return path, roots, read_urdf(path, name, problems)
 
 
 def load_urdf_robot(
@@ -131,12 +162,13 @@ def load_urdf_robot(
     each step runs only on a file that passed the ones before."""
     before = len(problems)
     base_dir = Path(spec_source).parent if spec_source else Path(".")
-    path = base_dir / robot["urdf"]
     name = robot["urdf"]
     if text is None:
-        text = read_urdf(path, name, problems)
+        path, roots, text = _read(robot, base_dir, problems)
         if text is None:
             return None
+    else:
+        path, roots = base_dir / name, search_roots(robot.get("package_dirs") or [], base_dir)
     root = parse_robot(text, name, problems)
     if root is None:
         return None
@@ -155,15 +187,13 @@ def load_urdf_robot(
     moving = [j for j in chain if j.type != "fixed"]
     _check_sea_joints(moving, tree, joint_names, base, tip, name, problems)
     _check_axes(moving, name, problems)
+    locked = check_locked(robot.get("locked_joints") or {}, tree, moving, name, problems)
     if len(problems) > before:
         return None
 
     carried = carriers(tree.links, tree.parent_joint, moving)
     bodies = moved_bodies(tree.links, carried, moving, name, problems)
     if bodies is None:
-        return None
-    segs = segments(moving, carried, tip, name, problems)
-    if segs is None:
         return None
     return UrdfRobot(
         path=str(path),
@@ -173,11 +203,25 @@ def load_urdf_robot(
         joints=tuple(j.name for j in moving),
         child_links=tuple(j.child for j in moving),
         axes=tuple(unit(j.axis) for j in moving),
-        segments=segs,
+        segments=segments(moving, carried, tip),
         bodies=bodies,
         owner=tuple(sorted((ln, carried[ln][0]) for ln in tree.links)),
         gravity=robot["gravity"],
+        locked=locked,
+        limits=tuple(j.limit for j in moving),
+        planar=all(_along_y(world_axis(tree, j)) for j in moving),
+        package_roots=tuple(str(r) for r in roots),
+        base_dir=str(path.parent),
     )
+
+
+#: How far from the world's y a joint axis may be (|x|, |z| of the unit axis) and the arm
+#: still count as planar in x-z: round-off of URDF rpy values written to ~11 digits.
+PLANAR_TOLERANCE = 1e-9
+
+
+def _along_y(a: Vec3) -> bool:
+    return abs(a[0]) <= PLANAR_TOLERANCE and abs(a[2]) <= PLANAR_TOLERANCE
 
 
 def _check_ends(tree: Tree, base: str, tip: str, name: str, problems: list[Problem]) -> None:

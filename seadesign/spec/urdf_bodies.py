@@ -84,14 +84,15 @@ def _read_inertial(inertial: ET.Element) -> _Inertial:
 def _check_inertial(
     values: _Inertial, ln: str, joint: str, name: str, problems: list[Problem]
 ) -> bool:
-    """Whether a moving link's mass is finite and > 0 and its inertia's diagonal finite and
-    >= 0 (a problem for the first that is not)."""
-    if not math.isfinite(values.mass) or values.mass <= 0.0:
+    """Whether a moving link's mass is finite and >= 0 (a massless frame link, such as a tool
+    frame, is fine) and its inertia's diagonal finite and >= 0 (a problem for the first that is
+    not)."""
+    if not math.isfinite(values.mass) or values.mass < 0.0:
         problems.append(
             Problem(
                 URDF_FIELD,
                 f"{name}: link {ln!r} (moved by joint {joint!r}): mass must be "
-                f"finite and > 0, got {values.given}",
+                f"finite and >= 0, got {values.given}",
             )
         )
         return False
@@ -140,32 +141,39 @@ def moved_bodies(
         single[k].append(cw)
         for a in range(3):
             moments[k][a] += m * cw[a]
-    for k, j in enumerate(moving):
-        if masses[k] <= 0.0 and not any(p.path == URDF_FIELD for p in problems[start:]):
+    beyond = 0.0  # what joint k moves: its own body and every body beyond it
+    for k in reversed(range(len(moving))):
+        beyond += masses[k]
+        if beyond <= 0.0 and not any(p.path == URDF_FIELD for p in problems[start:]):
+            j = moving[k]
             problems.append(
                 Problem(
                     URDF_FIELD,
-                    f"{name}: nothing moved by joint {j.name!r} has mass (link {j.child!r}): its "
-                    "inertia would be zero",
+                    f"{name}: nothing moved by joint {j.name!r} has mass (link {j.child!r} and "
+                    "every link beyond it): the joint would move no inertia",
                 )
             )
+            break
     if len(problems) > start:
         return None
     return tuple(
-        LinkBody(m, one[0] if len(one) == 1 else (mo[0] / m, mo[1] / m, mo[2] / m))
-        for m, mo, one in zip(masses, moments, single, strict=True)
+        LinkBody(m, _centre(m, mo, one)) for m, mo, one in zip(masses, moments, single, strict=True)
     )
 
 
-def segments(
-    moving: list[Joint],
-    carried: dict[str, Carrier],
-    tip: str,
-    name: str,
-    problems: list[Problem],
-) -> tuple[Vec3, ...] | None:
+def _centre(m: float, moment: list[float], single: list[Vec3]) -> Vec3:
+    """``sum m_b c_b / m``; a lone body's centre exact; the joint's origin for a massless one."""
+    if len(single) == 1:
+        return single[0]
+    if m <= 0.0:
+        return (0.0, 0.0, 0.0)
+    return (moment[0] / m, moment[1] / m, moment[2] / m)
+
+
+def segments(moving: list[Joint], carried: dict[str, Carrier], tip: str) -> tuple[Vec3, ...]:
     """Per moving joint, the vector in its frame from its origin to the next one's (to the tip
-    link's origin for the last); None (with problems) if one has no length."""
+    link's origin for the last). It may be zero (a tip link at the last joint's origin):
+    payloads on such a link are placed by an offset (``urdf_checks``)."""
     out: list[Vec3] = []
     for k in range(len(moving)):
         end = moving[k + 1].parent if k + 1 < len(moving) else tip
@@ -174,17 +182,4 @@ def segments(
             pose = compose(pose, moving[k + 1].origin)
         assert kk == k
         out.append(pose[1])
-    start = len(problems)
-    for k, s in enumerate(out):
-        if not math.sqrt(sum(c * c for c in s)) > 0.0:
-            nxt = moving[k + 1].name if k + 1 < len(moving) else f"tip_link {tip!r}"
-            problems.append(
-                Problem(
-                    URDF_FIELD,
-                    f"{name}: joint {moving[k].name!r} and {nxt} are at the same point: the link "
-                    "has no length to measure payload positions along",
-                )
-            )
-    if len(problems) > start:
-        return None
     return tuple(out)

@@ -4,6 +4,7 @@ spec field that names it; which chain of the tree the SEAs drive is ``seadesign.
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,9 +18,20 @@ URDF_FIELD = "robot.urdf"
 
 
 @dataclass(frozen=True)
+class JointLimit:
+    """A joint's ``<limit>``: ``lower``/``upper`` (rad or m; None when absent, on a continuous
+    joint, or when ``lower >= upper``: a placeholder, as in many public files, e.g. the double
+    pendulum's ``lower="0" upper="0"``) and ``effort`` (N m or N; None when absent or not > 0)."""
+
+    lower: float | None = None
+    upper: float | None = None
+    effort: float | None = None
+
+
+@dataclass(frozen=True)
 class Joint:
     """A ``<joint>``: its pose in the parent link's frame is ``origin``; ``axis`` (as written,
-    not normalised) is in the child link's frame."""
+    not normalised) is in the child link's frame; ``limit`` its ``<limit>``."""
 
     name: str
     type: str
@@ -27,6 +39,7 @@ class Joint:
     child: str
     origin: Pose
     axis: Vec3
+    limit: JointLimit = JointLimit()
 
 
 @dataclass(frozen=True)
@@ -144,7 +157,28 @@ def _joint(
         origin = parse_origin(el.find("origin"))
         axis_el = el.find("axis")
         axis = parse_vec3(axis_el.get("xyz") if axis_el is not None else None, (1.0, 0.0, 0.0))
+        limit = _limit(el.find("limit"), el.get("type", ""))
     except ValueError as err:
         problems.append(Problem(URDF_FIELD, f"{name}: joint {jn!r}: {err}"))
         return None
-    return Joint(jn, el.get("type", ""), p, c, origin, axis)
+    return Joint(jn, el.get("type", ""), p, c, origin, axis, limit)
+
+
+def _limit(el: ET.Element | None, kind: str) -> JointLimit:
+    """A ``<limit>`` as ``JointLimit`` (its docstring); ValueError if a number is bad."""
+    if el is None:
+        return JointLimit()
+    values = {}
+    for key in ("lower", "upper", "effort"):
+        text = el.get(key)
+        v = float(text) if text is not None else math.nan
+        if text is not None and math.isnan(v):
+            raise ValueError(f"<limit {key}> must be a number, got {text!r}")
+        values[key] = v
+    lo, hi, effort = values["lower"], values["upper"], values["effort"]
+    ranged = kind != "continuous" and math.isfinite(lo) and math.isfinite(hi) and lo < hi
+    return JointLimit(
+        lo if ranged else None,
+        hi if ranged else None,
+        effort if math.isfinite(effort) and effort > 0.0 else None,
+    )
