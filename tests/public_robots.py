@@ -123,13 +123,12 @@ def robot_spec(
 def sized_spec(robot: str, duration: float = 0.2) -> dict[str, Any]:
     """``robot_spec`` with each joint's nominal link inertia the URDF arm's mass-matrix
     diagonal at the zero posture (floored at ``MIN_LINK_INERTIA``)."""
-    from seadesign.plants.arm import Arm
-    from seadesign.plants.nominal import nominal_arm
+    from seadesign.plants.urdf_dynamics import kindyn
     from seadesign.spec.spec import validate_spec
 
     data = robot_spec(robot, duration)
-    arm = Arm(nominal_arm(validate_spec(data, "robot.yaml")), 0.001)
-    n = len(data["joints"])
-    M = np.asarray(arm.mass_matrix(np.zeros(n)), dtype=float)
-    inertias = [max(float(M[i, i]), MIN_LINK_INERTIA) for i in range(n)]
+    urdf = validate_spec(data, "robot.yaml").urdf
+    assert urdf is not None
+    M = np.array(kindyn(urdf, 9.81).mass_matrix_fun()(np.eye(4), np.zeros(urdf.n)))[6:, 6:]
+    inertias = [max(float(M[i, i]), MIN_LINK_INERTIA) for i in range(urdf.n)]
     return robot_spec(robot, duration, inertias)

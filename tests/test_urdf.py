@@ -185,11 +185,26 @@ def test_non_revolute_joint_with_an_sea(tmp_path: Path) -> None:
     assert "is prismatic: an SEA drives a revolute joint" in problem
 
 
-@pytest.mark.parametrize("mass", ["0", "-1.5"])
-def test_zero_or_negative_mass(tmp_path: Path, mass: str) -> None:
+@pytest.mark.parametrize("mass", ["-1.5", "nan", "inf"])
+def test_negative_or_non_finite_mass(tmp_path: Path, mass: str) -> None:
     (problem,) = refused(tmp_path, spec_dict(), URDF.replace('value="1.5"', f'value="{mass}"'))
     assert problem.startswith("robot.urdf:") and "link 'forearm'" in problem
-    assert "mass must be finite and > 0" in problem
+    assert "mass must be finite and >= 0" in problem
+
+
+def test_a_massless_link_is_fine_with_mass_beyond_it(tmp_path: Path) -> None:
+    """A massless link (a frame link) moved by a joint that also moves mass beyond it."""
+    (tmp_path / "robots").mkdir()
+    (tmp_path / "robots" / "planar3.urdf").write_text(URDF.replace('value="1.5"', 'value="0"'))
+    spec = validate_spec(spec_dict(), str(tmp_path / "spec.yaml"))
+    assert spec.urdf is not None
+    assert [b.mass for b in spec.urdf.bodies] == [2.0, 0.0, 1.0]
+
+
+def test_a_joint_that_moves_no_mass_is_refused(tmp_path: Path) -> None:
+    (problem,) = refused(tmp_path, spec_dict(), URDF.replace('value="1.0"', 'value="0"'))
+    assert problem.startswith("robot.urdf:")
+    assert "nothing moved by joint 'wrist' has mass" in problem
 
 
 def test_link_count_mismatch(tmp_path: Path) -> None:
@@ -240,7 +255,8 @@ def test_planar_links_still_work() -> None:
         (lambda d, u: (d["robot"].__setitem__("urdf", "robots/absent.urdf"), u)[1], "robot.urdf"),
         (lambda d, u: u.replace("<robot", "<robot <"), "robot.urdf"),
         (lambda d, u: (d["robot"].__setitem__("tip_link", "claw"), u)[1], "robot.tip_link"),
-        (lambda d, u: u.replace('value="2.0"', 'value="0"'), "robot.urdf"),
+        (lambda d, u: u.replace('value="2.0"', 'value="-2"'), "robot.urdf"),
+        (lambda d, u: u.replace('value="1.0"', 'value="0"'), "robot.urdf"),
         (lambda d, u: (d["joints"][2].__setitem__("name", "thumb"), u)[1], "joints[2].name"),
     ],
 )

@@ -8,11 +8,11 @@ runs it.
     about z (the relative link angle qm), its mass at ``com`` along the body's x axis and its
     inertia about z; gravity along -y.
   - ``robot.urdf`` (``_urdf_chain``): the URDF with its scaled masses and inertias
-    (``UrdfRobot.scaled_text``) loaded by ``MjSpec.from_string``, ``fusestatic`` off so that
-    every link stays a body (the tip link included); gravity along -z. The spec's joints are
-    MuJoCo's joints of the same names; joints off the chain are removed (their bodies stay
-    welded at zero angle, as adam-robotics locks them) and joint limits dropped (the CasADi
-    plant has none).
+    (``UrdfRobot.scaled_text``: joints off the chain fixed at their locked positions, as
+    adam-robotics sees them; meshes kept only where they resolve, never colliding) loaded by
+    ``MjSpec.from_string``, ``fusestatic`` off so that every link stays a body (the tip link
+    included); gravity along -z. The spec's joints are MuJoCo's joints of the same names; joint
+    limits dropped (the CasADi plant has none).
 
 * **each SEA** (``add_sea``, the same for both forms): a rotor body on the link hinge's parent
   body, in the hinge's frame, with its own hinge (qJ, same axis) whose ``armature`` is the
@@ -25,8 +25,9 @@ runs it.
   at run time.
 * **ball**: a sphere geom of ``tip_radius`` at the tip and one on the world for the ball (a
   URDF arm's plane of contact is x-z and its ball a cylinder along y, ``seadesign.spec.urdf``:
-  a long capsule there), one explicit contact ``pair`` (condim 3, elliptic cone, friction
-  coefficient mu) whose ``solref`` the plant calibrates.
+  a long capsule there; only an arm moving in that plane may have one), one explicit contact
+  ``pair`` (condim 3, elliptic cone, friction coefficient mu) whose ``solref`` the plant
+  calibrates.
 """
 
 from __future__ import annotations
@@ -147,14 +148,21 @@ def _planar_chain(p: ArmParameters) -> tuple[Any, list[_Joint], list[Any], list[
 
 
 #: MuJoCo's options for a URDF: keep every link as a body (the tip link is often a massless
-#: fixed child, which ``fusestatic`` would merge away) and no visual meshes.
-_URDF_COMPILER = '<mujoco><compiler fusestatic="false" discardvisual="true"/></mujoco>'
+#: fixed child, which ``fusestatic`` would merge away), masses and inertias from the
+#: ``<inertial>`` elements only (as adam-robotics: geometry never adds mass), and no visual
+#: geoms unless the spec asks for its meshes (``robot.package_dirs``: kept for viewing).
+_URDF_COMPILER = (
+    '<mujoco><compiler fusestatic="false" discardvisual="{discard}" inertiafromgeom="false"/>'
+    "</mujoco>"
+)
 
 
 def _urdf_chain(p: ArmParameters) -> tuple[Any, list[_Joint], list[Any], list[Array], Array]:
     """The URDF's chain (its scaled masses and inertias), gravity -z, as ``_planar_chain``.
-    Joints off the chain are removed (their bodies stay, welded at zero angle, as adam-robotics
-    locks them); the chain's joint limits are left out (the CasADi plant has none)."""
+    Joints off the chain come fixed at their locked positions (``UrdfRobot.scaled_text``, as
+    adam-robotics sees them); the chain's joint limits are left out (the CasADi plant has none);
+    a massless chain body (a frame link moved by a joint, its mass beyond it) gets
+    ``TINY_MASS``/``TINY_INERTIA``, which MuJoCo needs of a body with a joint."""
     import xml.etree.ElementTree as ET
 
     import mujoco
@@ -163,17 +171,26 @@ def _urdf_chain(p: ArmParameters) -> tuple[Any, list[_Joint], list[Any], list[Ar
 
     robot = p.urdf
     assert robot is not None
-    root = ET.fromstring(robot.scaled_text())
-    root.insert(0, ET.fromstring(_URDF_COMPILER))
+    # The engines' text (``UrdfRobot.scaled_text``): joints outside the chain already fixed,
+    # geometry kept (given robot.package_dirs) only where its meshes resolve.
+    root = ET.fromstring(robot.scaled_text(geometry=True))
+    discard = "false" if robot.package_roots else "true"
+    root.insert(0, ET.fromstring(_URDF_COMPILER.format(discard=discard)))
     spec = mujoco.MjSpec.from_string(ET.tostring(root, encoding="unicode"))
     spec.modelname = "sea_arm"
     spec.option.gravity = [0.0, 0.0, -p.gravity]
+    for g in spec.geoms:  # the URDF's own geometry is for viewing: it never collides
+        g.contype, g.conaffinity = 0, 0
     for j in list(spec.joints):
         if j.name not in robot.joints:
             spec.delete(j)
     joints, bodies = [], []
     for name, child in zip(robot.joints, robot.child_links, strict=True):
         hinge, body = spec.joint(name), spec.body(child)
+        if body.mass < TINY_MASS:
+            body.mass = TINY_MASS
+            body.inertia = [max(float(c), TINY_INERTIA) for c in body.inertia]
+            body.explicitinertial = True
         hinge.limited = mujoco.mjtLimited.mjLIMITED_FALSE
         hinge.actfrclimited = mujoco.mjtLimited.mjLIMITED_FALSE
         pos = np.asarray(body.pos) + _rotate(np.asarray(body.quat), np.asarray(hinge.pos))
@@ -260,8 +277,9 @@ def build_spec(p: ArmParameters, integrator: str = DEFAULT_INTEGRATOR) -> tuple[
             shape = {"type": mujoco.mjtGeom.mjGEOM_SPHERE, "size": [R, 0, 0]}
             shape["pos"] = [ball.x, ball.y, 0.0]
         else:
-            # Plane of contact x-z: a cylinder along y (the tip's position projected onto x-z,
-            # seadesign.spec.urdf), as a long capsule; in the plane it is the same disc.
+            # Plane of contact x-z: a cylinder along y, as a long capsule; in the plane it is
+            # the same disc (contact needs an arm whose joint axes are all along y, so the
+            # tip's y never changes: seadesign.spec.urdf_checks refuses any other).
             L = URDF_BALL_HALF_LENGTH
             shape = {"type": mujoco.mjtGeom.mjGEOM_CAPSULE, "size": [R, 0, 0]}
             shape["fromto"] = [ball.x, -L, ball.y, ball.x, L, ball.y]

@@ -133,7 +133,8 @@ class Spec:
     #: design documents (``document.py``: ``robot_urdf``).
     urdf: UrdfRobot | None = None
     #: What validation filled in or warns of (``urdf_checks``: torque limits from the URDF,
-    #: references beyond its joint limits), each a line beginning ``note:`` or ``warning:``, for ``check`` to print.
+    #: references beyond its joint limits), lines beginning ``note:`` or ``warning:``, for
+    #: ``check`` to print.
     notes: tuple[str, ...] = ()
 
     @property

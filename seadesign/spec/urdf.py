@@ -61,7 +61,8 @@ class UrdfRobot:
     measured along it). ``mass_scale``/``inertia_scale`` (per joint, default 1) scale the masses
     and inertias of the bodies each joint moves (the simulated plant's uncertainty). ``locked``:
     the positions of the movable joints outside the chain; ``package_roots``/``base_dir``: where
-    ``package://`` mesh URIs and relative mesh paths resolve (``urdf_package``); ``planar``:
+    ``package://`` mesh URIs and relative mesh paths resolve (``urdf_package``; no roots unless
+    the spec gives ``robot.package_dirs``: meshes are for viewing, and only then kept); ``planar``:
     every joint axis along the world's y (the arm moves in the x-z plane of contact)."""
 
     path: str
@@ -98,8 +99,8 @@ class UrdfRobot:
     def scaled_text(self, geometry: bool = False) -> str:
         """The URDF the engines see (``urdf_text.engine_text``): every moving body's mass and
         inertia scaled, joint axes normalised, joints outside the chain fixed at their locked
-        positions, only rigid-body elements kept; with ``geometry`` (MuJoCo) the visuals and
-        collisions whose meshes resolve, without it none."""
+        positions, only rigid-body elements kept; with ``geometry`` (MuJoCo) and
+        ``robot.package_dirs`` the visuals and collisions whose meshes resolve, else none."""
         ms, js = self.scales()
         owner = dict(self.owner)
 
@@ -108,7 +109,7 @@ class UrdfRobot:
             return (ms[i], js[i]) if i >= 0 else (1.0, 1.0)
 
         resolve = None
-        if geometry:
+        if geometry and self.package_roots:
             roots, base = [Path(r) for r in self.package_roots], Path(self.base_dir)
 
             def resolve(uri: str) -> Path | None:
@@ -210,7 +211,7 @@ def load_urdf_robot(
         locked=locked,
         limits=tuple(j.limit for j in moving),
         planar=all(_along_y(world_axis(tree, j)) for j in moving),
-        package_roots=tuple(str(r) for r in roots),
+        package_roots=tuple(str(r) for r in roots) if robot.get("package_dirs") else (),
         base_dir=str(path.parent),
     )
 

@@ -18,8 +18,9 @@ SEA plant means, in one place:
 * the masses and inertias of the bodies each chain joint moves are scaled, and joint axes
   normalised (as before: ``UrdfRobot.scaled_text``);
 * ``<visual>``/``<collision>`` geometry is dropped for adam (dynamics never need it); for MuJoCo
-  it is kept where every mesh it names resolves to a file (``urdf_package.resolve_uri``), the
-  URI rewritten to that file's absolute path, and dropped otherwise.
+  (given ``robot.package_dirs``) it is kept where every mesh it names resolves to a file MuJoCo
+  reads (``urdf_package.resolve_uri``, ``MESH_FORMATS``), the URI rewritten to that file's
+  absolute path, and dropped otherwise.
 """
 
 from __future__ import annotations
@@ -59,6 +60,9 @@ KEPT: dict[str, tuple[frozenset[str], frozenset[str]]] = {
         "color": ({"rgba"}, ()),
     }.items()
 }
+
+#: Mesh files MuJoCo reads (a COLLADA ``.dae``, common for visuals, it does not).
+MESH_FORMATS = (".stl", ".obj", ".msh")
 
 #: Joint types that move (everything but ``fixed``); outside the chain they are locked.
 MOVABLE = ("revolute", "continuous", "prismatic", "floating", "planar")
@@ -139,7 +143,11 @@ def _geometry(root: ET.Element, resolve: Callable[[str], Path | None] | None) ->
         for el in [e for e in link if e.tag in ("visual", "collision")]:
             meshes = el.findall("geometry/mesh")
             found = [resolve(m.get("filename", "")) for m in meshes] if resolve else None
-            if found is None or el.find("geometry") is None or any(f is None for f in found):
+            if (
+                found is None
+                or el.find("geometry") is None
+                or any(f is None or f.suffix.lower() not in MESH_FORMATS for f in found)
+            ):
                 link.remove(el)
                 continue
             for m, f in zip(meshes, found, strict=True):
