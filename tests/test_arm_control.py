@@ -3,6 +3,7 @@ the coupled check and the closed loop on the paper's arm, other plant draws incl
 
 from __future__ import annotations
 
+import re
 import warnings
 from typing import Any
 
@@ -367,7 +368,10 @@ def test_arm_c_compiles_for_joints_without_a_torque_limit(tmp_path: Any) -> None
         j.pop("torque_limit")
     for sc in data["scenarios"]:
         sc.pop("requirements", None)
-    spec = validate_spec(data)
+    # Without the URDF's <limit effort> too: it would be the joints' torque limit.
+    urdf = (SPECS / "robots" / "planar3.urdf").read_text()
+    spec = validate_spec(data, "", re.sub(r' effort="[^"]*"', "", urdf))
+    assert all(j.torque_limit == float("inf") for j in spec.joints)
     for prec in ("float32", "float64"):
         h, c = render_arm("planar3", spec, prec, "a", "b")
         assert "inf" not in c

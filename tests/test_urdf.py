@@ -273,3 +273,34 @@ def test_cli_refuses_with_exit_2(tmp_path: Path, edit: Any, path: str) -> None:
     assert result.exit_code == EXIT_BAD_INPUT
     assert f"{path}: " in result.output
     assert "Traceback" not in result.output
+
+
+def test_unknown_tags_and_attributes_are_ignored_quietly(
+    tmp_path: Path, capfd: pytest.CaptureFixture[str]
+) -> None:
+    """``<transmission>``, ``<gazebo>``, custom ``<dynamics>`` attributes and a ``<limit>``
+    without effort: the spec loads, adam builds the same mass matrix and prints nothing."""
+    import casadi as ca
+
+    from seadesign.plants.urdf_dynamics import kindyn
+
+    extra = URDF.replace(
+        '<limit lower="-3.14159265" upper="3.14159265" effort="80" velocity="10"/>',
+        '<limit lower="-3.14159265" upper="3.14159265"/><dynamics damping="0.1" K="3"/>',
+    ).replace(
+        "</robot>",
+        '<transmission name="t"><type>x</type><joint name="elbow"><hardwareInterface>E'
+        '</hardwareInterface></joint></transmission><gazebo reference="hand"><mu1>1</mu1>'
+        "</gazebo></robot>",
+    )
+    ms = []
+    for text in (URDF, extra):
+        (tmp_path / "robots").mkdir(exist_ok=True)
+        (tmp_path / "robots" / "planar3.urdf").write_text(text)
+        urdf = validate_spec(spec_dict(), str(tmp_path / "spec.yaml")).urdf
+        assert urdf is not None
+        kd = kindyn(urdf, 9.81)
+        ms.append(np.array(kd.mass_matrix_fun()(ca.DM.eye(4), [0.3, -0.2, 0.5])))
+    np.testing.assert_array_equal(ms[0], ms[1])
+    out = capfd.readouterr()
+    assert "Unknown" not in out.out + out.err

@@ -8,7 +8,9 @@ SEA plant means, in one place:
 * **only the rigid-body elements are kept** (``KEPT``: links with their inertials, joints with
   origin, parent, child, axis and limit; geometry only on request); every other element and
   attribute is dropped, so adam's parser prints no ``Unknown tag``/``Unknown attribute`` lines
-  (it writes them to stdout, in the middle of a command's output);
+  (it writes them to stdout, in the middle of a command's output); a ``<limit>`` without
+  ``effort`` or ``velocity`` gets 0 (adam's parser refuses it otherwise; the SEA plant uses
+  neither);
 * **every movable joint outside the chain becomes ``type="fixed"``**, at zero or at its
   ``robot.locked_joints`` position ``s``: the joint's origin ``(R, t)`` becomes ``(R, t + s R a)``
   for a prismatic joint of unit axis ``a`` and ``(R Rot(a, s), t)`` for a revolute one. This is
@@ -183,6 +185,9 @@ def engine_text(
         name = joint.get("name", "")
         if name not in chain and joint.get("type", "") in MOVABLE:
             lock_joint(joint, float(locked.get(name, 0.0)))
+    for limit in root.findall("joint/limit"):  # urdf_parser_py requires both (not the spec)
+        for key in ("effort", "velocity"):
+            limit.set(key, limit.get(key, "0"))
     _normalise_axes(root)
     _geometry(root, resolve)
     return ET.tostring(root, encoding="unicode")
