@@ -240,7 +240,7 @@ def _rayleigh_damping(
 ) -> ca.SX:
     """``J (alpha v + beta M0(q; m)^-1 (k v))`` of the module docstring, ``v = th' - q' -
     (th_d' - q_d')``: what the motors subtract to damp the links."""
-    from seadesign.plants.symbolic import build_arm
+    from seadesign.plants.symbolic import build_arm, cholesky_solve
 
     k = ca.DM([j.nominal.stiffness for j in spec.joints])
     J = ca.DM([j.nominal.motor_inertia for j in spec.joints])
@@ -249,7 +249,7 @@ def _rayleigh_damping(
     # (tau_d' / k): the feedforward's own winding of the springs is not damped
     v = dth - y[3::4] - (dthd - dqd)
     M0 = build_arm(nominal_arm(spec)).mass_matrix(q, m)
-    damping: ca.SX = J * (g.alpha * v + g.beta * ca.solve(M0, k * v))
+    damping: ca.SX = J * (g.alpha * v + g.beta * cholesky_solve(M0, k * v))
     return damping
 
 
@@ -298,7 +298,7 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
     and C reset alike. ``g``: the gains (``design.arm.gains.collocated_gains``: the spec's, with
     the ones it leaves free designed), numbers, or expressions of the symbols ``theta``, which
     then are the step's fifth input."""
-    from seadesign.plants.symbolic import inverse_dynamics_jets
+    from seadesign.design.arm.jets import reference_dynamics
 
     n, T = len(spec.joints), spec.sample_time
     k = ca.DM([j.nominal.stiffness for j in spec.joints])
@@ -313,7 +313,7 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
         ca.SX.sym("r", 5 * n),
         ca.SX.sym("first"),
     )
-    model = inverse_dynamics_jets(nominal_arm(spec))
+    model = reference_dynamics(nominal_arm(spec))
     th, dth, q = y[0::4], y[1::4], y[2::4]
     m = s[sl["m"]][0]
     tau, d1, d2, g_d, _ = model(r, m)
