@@ -86,7 +86,10 @@ def spatial_spec(tmp_path: Path, n: int = N) -> Any:
             "gravity": 9.81,
             "tip_radius": 0.01,
             "control": {
-                "mode": "collocated",
+                "mode": "collocated",  # every gain given: the C is tested, not the design
+                "motor_stiffness": 3.0,
+                "integral_rate": 1.0,
+                "payload_gain": 3.0,
                 "damping": 0.69,
                 "lag_stiffness": 1.3,
                 "lag_frequency": 2.05,

@@ -10,10 +10,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 from seadesign.errors import Problem, SpecError
 from seadesign.spec.urdf import UrdfRobot
+
+if TYPE_CHECKING:
+    from seadesign.spec.scenarios import Payload
 
 #: Standard gravity, m/s^2.
 STANDARD_GRAVITY = 9.81
@@ -133,6 +136,20 @@ class PayloadSlot(NamedTuple):
     link: int
     distance: float
     offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @classmethod
+    def of(cls, payload: Payload) -> PayloadSlot:
+        """The slot of a scenario's payload (``spec.scenarios.Payload``)."""
+        return cls(payload.link, payload.position, payload.offset)
+
+    def point(self, segment: tuple[float, ...] | list[float]) -> list[float]:
+        """The slot's point in its link's frame (URDF arms): ``distance`` along the link's
+        ``segment`` plus ``offset``; a link of zero length places it by the offset alone
+        (``spec.urdf_checks``)."""
+        length = math.sqrt(sum(c * c for c in segment))
+        if length == 0.0:
+            return [float(self.offset[k]) for k in range(3)]
+        return [segment[k] / length * self.distance + self.offset[k] for k in range(3)]
 
 
 NO_FRICTION = Friction()

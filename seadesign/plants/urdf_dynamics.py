@@ -24,7 +24,6 @@ adam is imported only here, when a URDF arm is built (its import takes ~0.3-0.8 
 from __future__ import annotations
 
 import dataclasses
-import math
 from functools import lru_cache
 from typing import TYPE_CHECKING, Any
 
@@ -125,12 +124,12 @@ def slot_point(
 ) -> list[float]:
     """A payload slot's point in the frame of joint ``link``'s child link: ``distance`` along
     the link's segment plus ``offset``."""
+    from seadesign.plants.parameters import PayloadSlot
+
     assert p.urdf is not None
-    seg = p.urdf.segments[link]
-    length = math.sqrt(sum(c * c for c in seg))
-    if length == 0.0:  # a link of zero length: only the offset places a point (urdf_checks)
-        return [float(offset[k]) for k in range(3)]
-    return [seg[k] / length * distance + offset[k] for k in range(3)]
+    slot = PayloadSlot(link, distance, (float(offset[0]), float(offset[1]), float(offset[2])))
+    point: list[float] = slot.point(p.urdf.segments[link])
+    return point
 
 
 def _world(p: ArmParameters, link: int, local: list[float], q: ca.SX) -> ca.SX:

@@ -133,7 +133,7 @@ def _friction(f: dict[str, Any] | None) -> Friction:
 def build_plant(spec: Spec, sc: Scenario, engine: str = "casadi") -> Plant:
     """The scenario's actual plant, integrated by our CasADi model (``casadi``) or by MuJoCo
     (``mujoco``, ``plants.mujoco_plant``: the same parameters as a MuJoCo model)."""
-    slots = tuple(PayloadSlot(p.link, p.position, p.offset) for p in sc.payloads)
+    slots = tuple(PayloadSlot.of(p) for p in sc.payloads)
     ball = None
     if sc.ball is not None:
         b = sc.ball

@@ -185,7 +185,7 @@ def _reach(params: ArmParameters, s: PayloadSlot) -> list[float]:
     else:
         seg = [np.array(v) for v in params.urdf.segments]
         axes = [np.array(a) / np.linalg.norm(a) for a in params.urdf.axes]
-        u = seg[s.link] / np.linalg.norm(seg[s.link]) * s.distance + np.array(s.offset)
+        u = np.array(s.point(params.urdf.segments[s.link]))
 
     def across(j: int, v: Array) -> float:
         return float(np.linalg.norm(v - axes[j] * (axes[j] @ v)))
@@ -348,7 +348,7 @@ def spec_energy_certificate(spec: Any, Kp: Array) -> EnergyCertificate:
     largest: dict[PayloadSlot, float] = {}
     for sc in spec.scenarios:
         for p in sc.payloads:
-            slot = PayloadSlot(p.link, p.position)
+            slot = PayloadSlot.of(p)
             largest[slot] = max(largest.get(slot, 0.0), p.mass)
     box = None
     if spec.scenarios:

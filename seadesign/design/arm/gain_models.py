@@ -149,7 +149,7 @@ def design_postures(spec: Spec) -> tuple[tuple[PayloadSlot, ...], list[Posture]]
     for sc in spec.scenarios:
         if set(scenario_modes(spec, sc)) != {Mode.POSITION}:
             continue
-        own = [PayloadSlot(p.link, p.position) for p in sc.payloads]
+        own = [PayloadSlot.of(p) for p in sc.payloads]
         offset = len(slots)
         slots += own
         for p in scenario_postures(spec, sc, payload_range=True):

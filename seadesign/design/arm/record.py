@@ -38,7 +38,7 @@ def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
         if primary_controller(spec, sc) != ARM_COLLOCATED:
             continue  # contact scenarios: verify's coupled[...] (their force-mode designs)
         d: Design = designs.for_scenario(sc)
-        slots = tuple(PayloadSlot(p.link, p.position) for p in sc.payloads)
+        slots = tuple(PayloadSlot.of(p) for p in sc.payloads)
         arm = Arm(dataclasses.replace(nominal_arm(spec), payload_slots=slots), spec.sample_time)
         postures = scenario_postures(d.spec, sc, payload_range=True)
         if id(d) not in laws:
