@@ -66,6 +66,7 @@ def bench(session: nox.Session) -> None:
     session.run(sys.executable, "bench/bench_c.py")
     session.run(sys.executable, "bench/bench_sweep.py")
     session.run(sys.executable, "bench/bench_mujoco.py")
+    session.run(sys.executable, "bench/bench_joints.py")
 
 
 #: The extras the lock covers, so the newest resolution covers the same.

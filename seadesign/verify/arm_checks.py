@@ -7,7 +7,7 @@
   over the first position scenario's measurements and references (the Python closed loop),
   a NaN in the middle included (held torques, ``FLAG_NONFINITE``, same state after);
 * ``closed_loop[arm/float32]``: the float32 C in the loop against the float64 law's loop
-  (``ARM_FLOAT32_RTOL`` of the rms link error);
+  (``ARM_FLOAT32_RTOL`` of the rms link error, or ``ARM_FLOAT32_COUNTS`` encoder counts);
 * ``pil[arm/float32]``: the float32 C on the emulated Cortex-M4F equals the host's float32
   build bit for bit (its sine and cosine are basic IEEE operations, ``straightline.TRIG32``);
   flash, stack, state and instructions per step reported.
@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +31,12 @@ from seadesign.verify.code_checks import PIL_STEPS, check_compile, check_sanitiz
 #: open loop, float32 rounding of the observers' states (of order 1e6) circulates through the
 #: observer's own torque input and accumulates (5 N m after 5 s on planar3, 0.32 of the peak
 #: torque) where in the loop the plant corrects it.
+#: Or, where that is less, the rms of the joint's own quantisation noise (a count q over
+#: sqrt(12)): a difference below it is below what the sensor can tell. Float32 rounding moves
+#: every joint of UR5's law by 3-16 urad rms (16-bit encoders: q = 96 urad, q / sqrt(12) = 28
+#: urad), up to 5 % of the error of a joint held at its reference (6.5e-5 rad).
 ARM_FLOAT32_RTOL = 1e-3
+ARM_FLOAT32_COUNTS = 1.0 / math.sqrt(12.0)
 
 
 def _renamed(c: Check, name: str) -> Check:
@@ -107,8 +113,9 @@ def _back_to_back(spec: Any, name: str, Y: np.ndarray, R: np.ndarray) -> Check:
 
 
 def _float32(session: Session, sc: Any, name: str) -> Check:
-    """The float32 C in the loop against the float64 law's loop (Python): relative rms link
-    error per joint."""
+    """The float32 C in the loop against the float64 law's loop (Python): the rms link errors'
+    difference per joint as a share of what it may be (``ARM_FLOAT32_RTOL`` of the error, or
+    ``ARM_FLOAT32_COUNTS`` encoder counts); at most 1 passes."""
     from seadesign.embedded.sil import CompiledArmController
     from seadesign.sim.metrics import metrics
     from seadesign.sim.simulate import simulate
@@ -117,15 +124,20 @@ def _float32(session: Session, sc: Any, name: str) -> Check:
     d, plant = session.setup(sc)
     py = metrics(session.python_run(sc))["joints"]
     c = metrics(simulate(d.spec, sc, CompiledArmController(name, spec, "float32"), plant))["joints"]
-    worst, where = max(
-        (abs(c[j]["rms_error"] - m["rms_error"]) / m["rms_error"], j) for j, m in py.items()
-    )
+    counts = {j.name: j.implementation.resolution for j in spec.joints}
+
+    def share(j: str, m: dict[str, Any]) -> float:  # of what the joint may differ by
+        allowed = max(ARM_FLOAT32_RTOL * m["rms_error"], ARM_FLOAT32_COUNTS * counts[j])
+        return float(abs(c[j]["rms_error"] - m["rms_error"]) / allowed)
+
+    worst, where = max((share(j, m), j) for j, m in py.items())
     return Check(
         "closed_loop[arm/float32]",
-        worst <= ARM_FLOAT32_RTOL,
+        worst <= 1.0,
         worst,
-        ARM_FLOAT32_RTOL,
-        f"{sc.name}: rms link error of the float32 C vs the float64 law in closed loop "
+        1.0,
+        f"{sc.name}: rms link error of the float32 C vs the float64 law in closed loop, as a "
+        f"share of {ARM_FLOAT32_RTOL:g} of it or {ARM_FLOAT32_COUNTS:.3g} encoder counts "
         f"(worst joint {where})",
     )
 

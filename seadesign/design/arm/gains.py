@@ -67,7 +67,7 @@ class GainDesign:
     goal: float
     binding: str
     at_bound: tuple[str, ...]
-    corner_damping: float
+    corner_damping: float | None  # None: the spec declares no tolerance box
     warnings: tuple[str, ...]
     loops: int
     evaluations: int
@@ -78,8 +78,13 @@ class GainDesign:
         bound = f"; at the end of their range: {', '.join(self.at_bound)}" if self.at_bound else ""
         return (
             f"designed {gains}: least damping {self.least_damping:.3g} on the nominal arm, "
-            f"{self.corner_damping:.3g} at the tolerance corners ({self.loops} loops; required "
-            f"{self.required:g}, aimed at {self.goal:g}); binding: {self.binding}{bound}"
+            + (
+                "no tolerance box declared (actual.uncertainty)"
+                if self.corner_damping is None
+                else f"{self.corner_damping:.3g} at the tolerance corners"
+            )
+            + f" ({self.loops} loops; required {self.required:g}, aimed at {self.goal:g}); "
+            f"binding: {self.binding}{bound}"
         )
 
     def document(self) -> dict[str, Any]:
@@ -175,6 +180,7 @@ def design_gains(spec: Spec) -> GainDesign:
     search = Search(spec, law, bank, space, goal)
     u = search.run()
     (zeta, worst), (corner_zeta, corner_worst) = search.bank_damping(u)
+    corners = any(not all(c == 1.0 for c in m.corner) for m in bank)
     settings = {**given.given(), **dict(zip(free, map(float, space.theta(u)), strict=True))}
     if zeta < required or zeta <= 0.0 or corner_zeta <= 0.0:
         z, m = (zeta, worst) if zeta < required or zeta <= 0.0 else (corner_zeta, corner_worst)
@@ -198,7 +204,7 @@ def design_gains(spec: Spec) -> GainDesign:
         goal=goal,
         binding=_describe(worst if zeta <= corner_zeta else corner_worst),
         at_bound=space.at_bound(u),
-        corner_damping=corner_zeta,
+        corner_damping=corner_zeta if corners else None,
         warnings=warnings,
         loops=len(bank),
         evaluations=search.evaluations,
