@@ -30,14 +30,22 @@ MIN_DAMPING = 0.02
 JOINTS = range(1, 8)
 
 
+#: The chains' encoders: 20 bits (at 16 the per-joint laws' noise torque saturates the distal
+#: drives, which verify's running[...] reports: a property of the per-joint region, not of n).
+ENCODER_BITS = 20
+
+
 def chain_spec(tmp: Path, n: int) -> Path:
-    """The spec file of the n-joint chain, all arm-level gains left to synth."""
+    """The spec file of the n-joint chain (in its own folder: the URDF's name is fixed), all
+    arm-level gains left to synth."""
     from tests.test_arm_c_spatial import spatial_spec
 
-    spec = spatial_spec(tmp, n)
-    data = spec.data
+    folder = tmp / f"chain{n}"
+    folder.mkdir(parents=True, exist_ok=True)
+    data = spatial_spec(folder, n).data
     data["robot"]["control"] = {"mode": "collocated", "min_damping": MIN_DAMPING}
-    path = tmp / f"chain{n}.yaml"
+    data["implementation"] = {"encoder_bits": ENCODER_BITS}
+    path = folder / f"chain{n}.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
 
