@@ -76,6 +76,17 @@ def test_urdf_effort_is_the_torque_limit_and_check_says_so(tmp_path: Path) -> No
     assert [j.torque_limit for j in s.joints] == [150.0] * 3 + [28.0] * 3
 
 
+def test_simulate_says_the_spec_notes_too(capsys: pytest.CaptureFixture[str]) -> None:
+    """The commands that run a spec print its notes on stderr (``cli.common.spec_notes``)."""
+    from seadesign.cli.common import spec_notes
+
+    s = validate_spec(robot_spec("ur5"), "ur5.yaml")
+    spec_notes(s)
+    err = capsys.readouterr().err
+    assert "note: joint wrist_1_joint: torque_limit 28 N m" in err
+    assert err.count("note:") == len(s.notes) == 6
+
+
 def test_a_reference_beyond_the_urdf_limits_is_a_warning(tmp_path: Path) -> None:
     data = robot_spec("panda")
     data["scenarios"][0]["references"][3] = {"type": "constant", "value": 0.5}

@@ -21,6 +21,13 @@ def err(text: str) -> None:
     sys.stderr.write(text.rstrip("\n") + "\n")
 
 
+def spec_notes(spec: Spec) -> None:
+    """The spec's notes and warnings (``Spec.notes``: a torque limit taken from the URDF, a
+    reference outside its joint limits) on stderr, as ``check`` prints them on stdout."""
+    for note in spec.notes:
+        err(note)
+
+
 @contextmanager
 def guarded() -> Iterator[None]:
     """Report a SeadesignError on stderr and exit with its code, without a traceback."""

@@ -16,6 +16,7 @@ from seadesign.cli.common import (
     require_plant,
     select_scenarios,
     single_threaded_blas,
+    spec_notes,
     table,
 )
 
@@ -104,6 +105,7 @@ def _spec_to_run(spec: Path, sample: int | None, seed: int | None) -> Spec:
     from seadesign.spec.spec import load_spec
 
     s = load_spec(spec)
+    spec_notes(s)
     if sample is not None:  # the spec with the sweep sample's seeds (sim.sweep_samples)
         from seadesign.sim.sweep_samples import sample_spec, uncertainty
 

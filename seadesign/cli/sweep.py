@@ -9,7 +9,14 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from seadesign.cli.common import err, guarded, select_scenarios, single_threaded_blas, table
+from seadesign.cli.common import (
+    err,
+    guarded,
+    select_scenarios,
+    single_threaded_blas,
+    spec_notes,
+    table,
+)
 
 if TYPE_CHECKING:  # types only: the spec and the sweep load when the command runs
     from seadesign.spec.scenarios import Scenario
@@ -143,6 +150,7 @@ def _checked_input(
     if workers is not None and workers <= 0:
         raise SpecError([Problem("--workers", f"must be a positive integer, got {workers}")])
     s = load_spec(spec)
+    spec_notes(s)
     chosen = select_scenarios(s, scenario, all_)
     from seadesign.sim.sweep_samples import uncertainty
 

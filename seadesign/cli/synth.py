@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from seadesign.cli.common import err, guarded, single_threaded_blas, table
+from seadesign.cli.common import err, guarded, single_threaded_blas, spec_notes, table
 
 if TYPE_CHECKING:  # types only: the design modules import cvxpy and CasADi
     from seadesign.design.figure_workers import FigureWorkers
@@ -94,6 +94,7 @@ def synth(
         from seadesign.spec.spec import load_spec
 
         s = load_spec(spec)
+        spec_notes(s)
         from seadesign.outputs import check_destination
 
         check_destination(out)  # refuse a bad destination before the work, not after
