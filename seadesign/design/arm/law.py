@@ -210,6 +210,12 @@ def _matched_observers(
     return _Observers(ca.vertcat(*parts), z0, dm)
 
 
+#: The payload estimate's normalisation floor, as a share of the most torque a unit tip mass
+#: can put on a joint (gravity times the chain's length): below 5 % of it the estimate slows
+#: instead of speeding up. planar3's postures stay above it (its estimate is unchanged).
+PAYLOAD_OBSERVABILITY = 0.05
+
+
 def _payload_estimate(
     model: ca.Function,
     s: ca.SX,
@@ -219,10 +225,15 @@ def _payload_estimate(
     residual_terms: tuple[ca.SX, ca.SX, ca.SX],
     g: CollocatedGains,
     T: float,
+    phi_floor: float,
 ) -> tuple[ca.SX, ca.SX]:
     """``(m+, rho_f+)``: ``rho = tau_s - (tau_d - g0(q_d) + g0(q))`` (``residual_terms`` are
     ``tau_s, tau_d, g0(q_d)``), ``rho_f+ = a rho_f + (1 - a) rho``, ``a = exp(-w_f T)``, and
-    ``m+ = m + T gamma phi^T rho_f+ / max(phi^T phi, 1e-12)``, ``phi = dg0/dm (q)``."""
+    ``m+ = m + T gamma phi^T rho_f+ / max(phi^T phi, phi_floor^2)``, ``phi = dg0/dm (q)``.
+    The floor slows the estimate where gravity hardly sees the payload (an arm standing up:
+    ``phi -> 0``): normalised by ``phi^T phi`` alone its gain grows as ``1 / |phi|``, and the
+    residual's inertial errors during a motion then drive it away (a 2-joint chain upright
+    diverged on a 0.2 rad step; ``PAYLOAD_OBSERVABILITY``)."""
     n = q.shape[0]
     tau_s, tau, g_d = residual_terms
     jet_q = ca.SX.zeros(5 * n)
@@ -231,7 +242,8 @@ def _payload_estimate(
     rho = tau_s - (tau - g_d + g_q)
     a_f = _exp(-g.payload_filter * T)
     rf_next = a_f * s[sl["rf"]] + (1.0 - a_f) * rho
-    m_next = m + T * g.payload_gain * ca.dot(phi, rf_next) / ca.fmax(ca.dot(phi, phi), 1e-12)
+    scale = ca.fmax(ca.dot(phi, phi), phi_floor**2)
+    m_next = m + T * g.payload_gain * ca.dot(phi, rf_next) / scale
     return m_next, rf_next
 
 
@@ -325,7 +337,11 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
     )
     m_next, rf_next = s[sl["m"]], s[sl["rf"]]
     if g.payload:
-        m_next, rf_next = _payload_estimate(model, s, sl, q, m, (tau_s, tau, g_d), g, T)
+        floor = (
+            PAYLOAD_OBSERVABILITY * nominal_arm(spec).gravity * sum(nominal_arm(spec).link_lengths)
+        )
+        terms = (tau_s, tau, g_d)
+        m_next, rf_next = _payload_estimate(model, s, sl, q, m, terms, g, T, floor)
     tI = s[sl["tI"]]
     tau_L = tau + tI
     qd, dqd, ddqd = r[0::5], r[1::5], r[2::5]
