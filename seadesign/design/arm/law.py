@@ -216,6 +216,13 @@ def _matched_observers(
 PAYLOAD_OBSERVABILITY = 0.05
 
 
+def _phi_floor(spec: Spec) -> float:
+    """``PAYLOAD_OBSERVABILITY`` times the most torque a unit tip mass can put on a joint
+    (gravity times the chain's length), N m/kg."""
+    arm = nominal_arm(spec)
+    return PAYLOAD_OBSERVABILITY * arm.gravity * sum(arm.link_lengths)
+
+
 def _payload_estimate(
     model: ca.Function,
     s: ca.SX,
@@ -337,11 +344,8 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
     )
     m_next, rf_next = s[sl["m"]], s[sl["rf"]]
     if g.payload:
-        floor = (
-            PAYLOAD_OBSERVABILITY * nominal_arm(spec).gravity * sum(nominal_arm(spec).link_lengths)
-        )
         terms = (tau_s, tau, g_d)
-        m_next, rf_next = _payload_estimate(model, s, sl, q, m, terms, g, T, floor)
+        m_next, rf_next = _payload_estimate(model, s, sl, q, m, terms, g, T, _phi_floor(spec))
     tI = s[sl["tI"]]
     tau_L = tau + tI
     qd, dqd, ddqd = r[0::5], r[1::5], r[2::5]
