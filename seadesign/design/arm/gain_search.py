@@ -43,8 +43,12 @@ Array = NDArray[np.float64]
 #: [0, 1]; 1e-6 keeps truncation ~1e-6 of the gradient and round-off ~1e-10 relative).
 DIFFERENCE_STEP = 1e-6
 #: The modes of a loop entered into the LP: those within this of the loop's least damping
-#: (a mode that becomes the least damped within the trust region must be in it).
+#: (a mode that becomes the least damped within the trust region must be in it), at most
+#: ``MAX_MODES`` of them, least damped first (a complex pair counts twice). Their gradients cost
+#: a product with the loop's derivative each: UR5's loops (~130 states) kept ~60 modes, and
+#: those products were a third of its design time.
 MODE_BAND = 0.05
+MAX_MODES = 12
 #: Trust region (in u) at the start, its floor (stop), and iterations at most.
 START_RADIUS = 0.15
 MIN_RADIUS = 2e-3
@@ -90,7 +94,8 @@ def loop_modes(
     A0 = loop_matrix(spec, law, m, theta_of(u))
     z, W, V = scipy.linalg.eig(A0, left=True, right=True)
     zeta = np.array([damping_ratio(x, T) for x in z])
-    keep = np.flatnonzero(zeta <= zeta.min() + MODE_BAND)
+    order = np.argsort(zeta, kind="stable")
+    keep = order[zeta[order] <= zeta.min() + MODE_BAND][:MAX_MODES]
     Wk, Vk = W[:, keep].conj(), V[:, keep]
     denom = np.sum(Wk * Vk, axis=0)
     grads = np.zeros((keep.size, u.size))
