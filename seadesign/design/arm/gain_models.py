@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import casadi as ca
 import numpy as np
@@ -39,6 +39,7 @@ from seadesign.spec.arm_control import ArmControl
 from seadesign.spec.spec import Mode, Spec
 
 Array = NDArray[np.float64]
+T_ = TypeVar("T_")
 
 #: Delays the loops are closed with, as fractions of the largest ``max_delay`` (``sampled_scan``'s).
 DELAY_FRACTIONS = (0.0, 0.5, 1.0)
@@ -66,6 +67,11 @@ class Model:
     r0: Array
     s0: Array
     hold: tuple[Array, Array, Array]  # ``sampled.delayed_hold`` of the arm at the delay
+
+    @property
+    def nominal(self) -> bool:
+        """The nominal arm's loop (every scale of the corner 1)."""
+        return all(c == 1.0 for c in self.corner)
 
 
 class ParametricLaw:
@@ -242,12 +248,12 @@ NOMINAL_POSTURES = 48
 CORNER_POSTURES = 8
 
 
-def _spread(postures: list[Posture], count: int) -> list[Posture]:
-    """Up to ``count`` postures evenly spread over the list (its ends included)."""
-    if len(postures) <= count:
-        return postures
-    idx = np.unique(np.round(np.linspace(0, len(postures) - 1, count)).astype(int))
-    return [postures[i] for i in idx]
+def spread(items: list[T_], count: int) -> list[T_]:
+    """Up to ``count`` items evenly spread over the list (its ends included)."""
+    if len(items) <= count:
+        return list(items)
+    idx = np.unique(np.round(np.linspace(0, len(items) - 1, count)).astype(int))
+    return [items[i] for i in idx]
 
 
 def model_bank(spec: Spec, law: ParametricLaw) -> list[Model]:
@@ -259,10 +265,10 @@ def model_bank(spec: Spec, law: ParametricLaw) -> list[Model]:
     acts = actuator_corners(spec)
     bank = []
     for key, arm in link_arms(spec, slots).items():
-        for p in _spread(postures, NOMINAL_POSTURES):
+        for p in spread(postures, NOMINAL_POSTURES):
             if key == (1.0, 1.0):
                 bank += make_models(law, spec, (key, arm), [(1.0, 1.0)], p, delays)
-        for p in _spread(postures, CORNER_POSTURES):
+        for p in spread(postures, CORNER_POSTURES):
             corners = [a for a in acts if key != (1.0, 1.0) or a != (1.0, 1.0)]
             bank += make_models(law, spec, (key, arm), corners, p, ends)
     return bank

@@ -26,15 +26,21 @@ derivative-free Nelder-Mead on the same objective.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.design.arm.gain_models import Model, ParametricLaw, least_damping, loop_matrix
+from seadesign.design.arm.gain_models import (
+    Model,
+    ParametricLaw,
+    least_damping,
+    loop_matrix,
+    spread,
+)
 from seadesign.design.arm.gain_space import Space
+from seadesign.design.arm.loop import damping_ratios
 from seadesign.spec.spec import Spec
 
 Array = NDArray[np.float64]
@@ -78,12 +84,6 @@ class Modes:
     gradient: Array  # (k, d)
 
 
-def damping_ratio(z: complex, T: float) -> float:
-    s = np.log(complex(z)) / T if z != 0 else complex(-math.inf)
-    mag = abs(s)
-    return 1.0 if mag == 0 or not math.isfinite(mag) else float(-s.real / mag)
-
-
 def loop_modes(
     spec: Spec, law: ParametricLaw, m: Model, theta_of: Callable[[Array], Array], u: Array
 ) -> Modes:
@@ -93,7 +93,7 @@ def loop_modes(
     T = spec.sample_time
     A0 = loop_matrix(spec, law, m, theta_of(u))
     z, W, V = scipy.linalg.eig(A0, left=True, right=True)
-    zeta = np.array([damping_ratio(x, T) for x in z])
+    zeta = damping_ratios(z, T)
     order = np.argsort(zeta, kind="stable")
     keep = order[zeta[order] <= zeta.min() + MODE_BAND][:MAX_MODES]
     Wk, Vk = W[:, keep].conj(), V[:, keep]
@@ -207,10 +207,6 @@ SOBOL_SEED = 19
 ACTIVE_POSTURES = 6
 
 
-def _nominal(m: Model) -> bool:
-    return all(c == 1.0 for c in m.corner)
-
-
 class Search:
     """The active-set search of the module docstring over one bank of loops."""
 
@@ -219,9 +215,9 @@ class Search:
     ) -> None:
         self.spec, self.law, self.bank, self.space, self.goal = spec, law, bank, space, goal
         self.evaluations = 0
-        nominal = [m for m in bank if _nominal(m)]
-        corners = [m for m in bank if not _nominal(m)]
-        self.active = _every(nominal, ACTIVE_POSTURES) + _every(corners, ACTIVE_POSTURES)
+        nominal = [m for m in bank if m.nominal]
+        corners = [m for m in bank if not m.nominal]
+        self.active = spread(nominal, ACTIVE_POSTURES) + spread(corners, ACTIVE_POSTURES)
 
     def damping(self, u: Array, models: list[Model]) -> float:
         theta = self.space.theta(u)
@@ -234,7 +230,7 @@ class Search:
         nominal, corners = 1.0, 1.0
         for m in self.active:
             z = least_damping(self.spec, self.law, m, theta)
-            if _nominal(m):
+            if m.nominal:
                 nominal = min(nominal, z)
             else:
                 corners = min(corners, z)
@@ -250,7 +246,7 @@ class Search:
         values = self.bank_values(u)
         out = []
         for want in (True, False):
-            idx = [i for i, m in enumerate(self.bank) if _nominal(m) is want]
+            idx = [i for i, m in enumerate(self.bank) if m.nominal is want]
             if not idx:
                 out.append((1.0, self.bank[0]))
                 continue
@@ -262,7 +258,7 @@ class Search:
         def evaluate(x: Array) -> tuple[list[Modes], list[bool]]:
             self.evaluations += 1
             modes = [loop_modes(self.spec, self.law, m, self.space.theta, x) for m in self.active]
-            return modes, [_nominal(m) for m in self.active]
+            return modes, [m.nominal for m in self.active]
 
         obj = Objective(self.goal, CORNER_WEIGHT, REGULARISATION, u0)
         u, _ = slp_search(evaluate, obj, u)
@@ -281,7 +277,7 @@ class Search:
     def bank_score(self, u: Array, u0: Array) -> tuple[float, Array]:
         """The objective on the whole bank, and the bank's values."""
         values = self.bank_values(u)
-        nominal = np.array([_nominal(m) for m in self.bank])
+        nominal = np.array([m.nominal for m in self.bank])
         zn = float(values[nominal].min()) if nominal.any() else 1.0
         zc = float(values[~nominal].min()) if (~nominal).any() else 1.0
         score = min(zn, self.goal) + CORNER_WEIGHT * min(zc, self.goal)
@@ -315,7 +311,7 @@ class Search:
         ``ADDED_PER_ROUND`` least damped below the goal that are not active yet."""
         out = []
         for want in (True, False):
-            order = [int(i) for i in np.argsort(values) if _nominal(self.bank[i]) is want]
+            order = [int(i) for i in np.argsort(values) if self.bank[i].nominal is want]
             short = [i for i in order if values[i] < self.goal - DAMPING_MARGIN]
             new = [self.bank[i] for i in short if not any(self.bank[i] is a for a in self.active)]
             out += new[:ADDED_PER_ROUND]
@@ -324,7 +320,7 @@ class Search:
     def diagnosis(self, u: Array, required: float) -> str:
         """Which assumption the best gains fail on: the tolerance box (the nominal arm holds),
         the delay (the loops without delay hold), else the family itself."""
-        nominal = [m for m in self.bank if _nominal(m)]
+        nominal = [m for m in self.bank if m.nominal]
         undelayed = [m for m in nominal if m.delay == 0.0]
         if self.damping(u, nominal) >= required:
             return (
@@ -340,10 +336,3 @@ class Search:
             "no gains of the family hold even the nominal arm without delay: lower "
             "robot.control.min_damping, stiffer springs, or a faster sample_time"
         )
-
-
-def _every(models: list[Model], count: int) -> list[Model]:
-    """Up to ``count`` models evenly spread over the list."""
-    if len(models) <= count:
-        return list(models)
-    return [models[int(i)] for i in np.round(np.linspace(0, len(models) - 1, count))]

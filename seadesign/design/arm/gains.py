@@ -180,7 +180,7 @@ def design_gains(spec: Spec) -> GainDesign:
     search = Search(spec, law, bank, space, goal)
     u = search.run()
     (zeta, worst), (corner_zeta, corner_worst) = search.bank_damping(u)
-    corners = any(not all(c == 1.0 for c in m.corner) for m in bank)
+    corners = any(not m.nominal for m in bank)
     settings = {**given.given(), **dict(zip(free, map(float, space.theta(u)), strict=True))}
     if zeta < required or zeta <= 0.0 or corner_zeta <= 0.0:
         z, m = (zeta, worst) if zeta < required or zeta <= 0.0 else (corner_zeta, corner_worst)
@@ -218,7 +218,7 @@ def _free_or_positive(x: Any) -> bool:
 
 def _describe(m: Model) -> str:
     """Where a loop is: its corner, posture, payload and delay."""
-    corner = "nominal arm" if all(c == 1.0 for c in m.corner) else f"corner {m.corner}"
+    corner = "nominal arm" if m.nominal else f"corner {m.corner}"
     q = ", ".join(f"{x:.3g}" for x in m.posture.q)
     return (
         f"{corner} at q = ({q}), payload {float(np.sum(m.posture.payload)):.3g} kg, "

@@ -220,8 +220,21 @@ def continuous(z: NDArray[np.complex128], T: float) -> tuple[NDArray[np.complex1
     """``s = ln(z) / T`` and each mode's damping ratio ``-Re(s) / |s|`` (1 for a real stable
     mode and for z = 0), slowest decay first."""
     s = _log(z, T)
-    mag = np.abs(s)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        damping = np.where((s == 0) | ~np.isfinite(mag), 1.0, -s.real / np.where(mag > 0, mag, 1))
+    damping = _damping(s)
     order = np.argsort(-s.real, kind="stable")
     return s[order], damping[order]
+
+
+def damping_ratios(z: NDArray[np.complex128], T: float) -> Array:
+    """Each mode's damping ratio ``-Re(s) / |s|`` as ``continuous`` gives it, in ``z``'s order."""
+    return _damping(_log(z, T))
+
+
+def _damping(s: NDArray[np.complex128]) -> Array:
+    """``-Re(s) / |s|``; 1 for ``s = 0`` and for a mode at ``-inf`` (z = 0)."""
+    mag = np.abs(s)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out: Array = np.where(
+            (s == 0) | ~np.isfinite(mag), 1.0, -s.real / np.where(mag > 0, mag, 1)
+        )
+    return out
