@@ -72,6 +72,7 @@ def test_planar3_gains_designed_and_rechecked() -> None:
     assert g.designed == DESIGNED and g.least_damping >= 0.1
     assert g.corner_damping is not None and g.corner_damping > 0.0
     assert all("corners" in w for w in g.warnings) == (g.corner_damping < 0.1)
+    assert g.payload_error is not None and g.payload_error[1] < g.payload_error[0]
     control = collocated_control(spec)
     assert all(getattr(control, k) == g.settings[k] for k in DESIGNED)
     full = designed_spec(spec)

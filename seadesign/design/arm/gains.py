@@ -68,6 +68,11 @@ class GainDesign:
     binding: str
     at_bound: tuple[str, ...]
     corner_damping: float | None  # None: the spec declares no tolerance box
+    #: The payload step's weighted peak error (``gain_performance``) before and after the
+    #: second stage (``gain_refine``); None: no position scenario carries a payload.
+    payload_error: tuple[float, float] | None
+    #: Each joint's rms torque the angle measurements' errors command (N m, ``gain_noise``).
+    noise_torque: tuple[float, ...]
     warnings: tuple[str, ...]
     loops: int
     evaluations: int
@@ -84,7 +89,18 @@ class GainDesign:
                 else f"{self.corner_damping:.3g} at the tolerance corners"
             )
             + f" ({self.loops} loops; required {self.required:g}, aimed at {self.goal:g}); "
-            f"binding: {self.binding}{bound}"
+            f"binding: {self.binding}{bound}{self._error()}; noise torque "
+            + "/".join(f"{x:.3g}" for x in self.noise_torque)
+            + " N m rms"
+        )
+
+    def _error(self) -> str:
+        if self.payload_error is None:
+            return ""
+        before, after = self.payload_error
+        return (
+            f"; payload step's peak link error (linearised, worst loaded posture) {after:.3g} "
+            f"of max_error ({before:.3g} before the error stage)"
         )
 
     def document(self) -> dict[str, Any]:
@@ -178,7 +194,7 @@ def design_gains(spec: Spec) -> GainDesign:
     required = given.min_damping
     goal = max(required, DAMPING_FLOOR) + DAMPING_MARGIN
     search = Search(spec, law, bank, space, goal)
-    u = search.run()
+    u, error = _refine(spec, law, search, search.run())
     (zeta, worst), (corner_zeta, corner_worst) = search.bank_damping(u)
     corners = any(not m.nominal for m in bank)
     settings = {**given.given(), **dict(zip(free, map(float, space.theta(u)), strict=True))}
@@ -189,13 +205,8 @@ def design_gains(spec: Spec) -> GainDesign:
             f"damping {required:g} (best found {z:.3g}, {_describe(m)})",
             search.diagnosis(u, required),
         )
-    warnings: tuple[str, ...] = ()
-    if corner_zeta < required:
-        warnings = (
-            f"robot.control: the tolerance box's corners reach least damping {corner_zeta:.3g} "
-            f"< min_damping {required:g} ({_describe(corner_worst)}): a plant drawn there "
-            "fails verify's coupled[...]; narrow actual.uncertainty or lower min_damping",
-        )
+    noise = _noise_torque(spec, law, search.bank, space.theta(u))
+    warnings = _warnings(spec, noise, (corner_zeta, corner_worst), required)
     return GainDesign(
         settings=settings,
         designed=free,
@@ -205,11 +216,68 @@ def design_gains(spec: Spec) -> GainDesign:
         binding=_describe(worst if zeta <= corner_zeta else corner_worst),
         at_bound=space.at_bound(u),
         corner_damping=corner_zeta if corners else None,
+        payload_error=error,
+        noise_torque=noise,
         warnings=warnings,
         loops=len(bank),
         evaluations=search.evaluations,
         seconds=time.perf_counter() - t0,
     )
+
+
+def _refine(
+    spec: Spec, law: ParametricLaw, search: Search, u: Array
+) -> tuple[Array, tuple[float, float] | None]:
+    """The second stage (``gain_refine``) from the first's ``u``, where a position scenario
+    carries a payload or the noise torque passes a limit; the gains and the weighted peak
+    error before and after (None without a payload step)."""
+    from seadesign.design.arm.gain_noise import noise_loops, noise_ratios
+    from seadesign.design.arm.gain_performance import payload_steps
+    from seadesign.design.arm.gain_refine import Refinement
+
+    if not search.space.free:
+        return u, None
+    steps = payload_steps(spec, law)
+    loops = noise_loops(spec, search.bank)
+    noisy = loops is not None and (
+        noise_ratios(spec, law, loops, search.space.theta, u, None).worst > 1.0
+    )
+    if not steps and not noisy:
+        return u, None
+    refined = Refinement(search, steps, loops).run(u)
+    return refined.u, (refined.before, refined.after) if steps else None
+
+
+def _noise_torque(
+    spec: Spec, law: ParametricLaw, bank: list[Model], theta: Array
+) -> tuple[float, ...]:
+    """Each joint's rms noise torque under ``theta`` (``gain_noise``; zeros without limits)."""
+    from seadesign.design.arm.gain_noise import noise_loops, noise_torques
+
+    loops = noise_loops(spec, bank)
+    if loops is None:
+        return tuple(0.0 for _ in spec.joints)
+    return tuple(float(x) for x in noise_torques(spec, law, loops, theta))
+
+
+def _warnings(
+    spec: Spec, noise: tuple[float, ...], corner: tuple[float, Model], required: float
+) -> tuple[str, ...]:
+    """The corners below the requirement, and a noise torque over a limit."""
+    from seadesign.design.arm.gain_noise import noise_warning
+
+    out = []
+    zeta, worst = corner
+    if zeta < required:
+        out.append(
+            f"robot.control: the tolerance box's corners reach least damping {zeta:.3g} "
+            f"< min_damping {required:g} ({_describe(worst)}): a plant drawn there "
+            "fails verify's coupled[...]; narrow actual.uncertainty or lower min_damping"
+        )
+    text = noise_warning(spec, np.array(noise))
+    if text is not None:
+        out.append(text)
+    return tuple(out)
 
 
 def _free_or_positive(x: Any) -> bool:

@@ -148,6 +148,18 @@ def contact_stiffness(
     return Kc, Dc
 
 
+@dataclass(frozen=True)
+class CoupledLoop:
+    """The closed loop ``z_{k+1} = A z_k + noise n_k`` of ``coupled_loop``: ``n`` the angle
+    measurements' errors, joint-major ``[motor_i, link_i]`` (what ``y``'s angles read besides
+    the plant's), and ``torque`` the state rows that hold the torque ``u_k`` commanded at
+    sample k (``u_k = A[torque] z_k + noise[torque] n_k``)."""
+
+    A: Array
+    noise: Array
+    torque: slice
+
+
 def coupled_closed_loop(
     A: Array,
     B: Array,
@@ -157,10 +169,24 @@ def coupled_closed_loop(
     velocity_filter: Sequence[float | None],
     hold: tuple[Array, Array, Array] | None = None,
 ) -> Array:
-    """The closed-loop matrix over ``[x, u_{k-1}, ..., u_{k-m-1}, (q_prev, v_prev), s]``;
+    """``coupled_loop``'s closed-loop matrix."""
+    return coupled_loop(A, B, T, delay, ctrl, velocity_filter, hold).A
+
+
+def coupled_loop(
+    A: Array,
+    B: Array,
+    T: float,
+    delay: float,
+    ctrl: LinearController,
+    velocity_filter: Sequence[float | None],
+    hold: tuple[Array, Array, Array] | None = None,
+) -> CoupledLoop:
+    """The closed loop over ``[x, u_{k-1}, ..., u_{k-m-1}, (q_prev, v_prev), s]``;
     ``velocity_filter[i]`` the filter of joint i's differenced velocities (rad/s), None for a
     measured velocity; ``hold``: ``delayed_hold(A, B, T, delta)`` when already computed (it
-    depends on the arm and the delay only, not on the controller)."""
+    depends on the arm and the delay only, not on the controller). The measured angles' errors
+    ``n`` enter ``y`` as ``Yn n`` (the differenced velocities difference them too)."""
     nx, n = B.shape
     m, delta = split_delay(delay, T)
     Phi, G_new, G_old = delayed_hold(A, B, T, delta) if hold is None else hold
@@ -171,8 +197,11 @@ def coupled_closed_loop(
     N = nx + n * nd + ne + ns
     iW, iE, iS = nx, nx + n * nd, nx + n * nd + ne
     eye = np.eye(N)
-    # y_k = Y s_k: the angles from the plant, the velocities measured or estimated.
+    # y_k = Y z_k + Yn n_k: the angles from the plant, the velocities measured or estimated.
     Y = eye[:nx].copy()
+    Yn = np.zeros((nx, 2 * n))
+    Yn[4 * np.arange(n), 2 * np.arange(n)] = 1.0  # motor angles
+    Yn[4 * np.arange(n) + 2, 2 * np.arange(n) + 1] = 1.0  # link angles
     keep: dict[int, int] = {}  # estimator state -> the row of y it stores
     for slot, i in enumerate(diff):
         f = velocity_filter[i]
@@ -182,19 +211,22 @@ def coupled_closed_loop(
             angle, rate = 4 * i + 2 * c, 4 * i + 2 * c + 1
             prev_q, prev_v = iE + 4 * slot + c, iE + 4 * slot + 2 + c
             Y[rate] = a * eye[prev_v] + (1.0 - a) / T * (eye[angle] - eye[prev_q])
+            Yn[rate] = (1.0 - a) / T * Yn[angle]
             keep[prev_q], keep[prev_v] = angle, rate
-    U = ctrl.C @ eye[iS:] + ctrl.D @ Y  # u_k
-    Acl = np.zeros((N, N))
+    U, Un = ctrl.C @ eye[iS:] + ctrl.D @ Y, ctrl.D @ Yn  # u_k
+    Acl, Bn = np.zeros((N, N)), np.zeros((N, 2 * n))
     old = eye[iW + n * m : iW + n * (m + 1)]  # u_{k-m-1}
     new = U if m == 0 else eye[iW + n * (m - 1) : iW + n * m]  # u_{k-m}
     Acl[:nx] = Phi @ eye[:nx] + G_old @ old + G_new @ new
-    Acl[iW : iW + n] = U
+    if m == 0:
+        Bn[:nx] = G_new @ Un
+    Acl[iW : iW + n], Bn[iW : iW + n] = U, Un
     for j in range(1, nd):
         Acl[iW + n * j : iW + n * (j + 1)] = eye[iW + n * (j - 1) : iW + n * j]
     for target, source in keep.items():  # the estimators keep this sample's values
-        Acl[target] = Y[source]
-    Acl[iS:] = ctrl.A @ eye[iS:] + ctrl.B @ Y
-    return Acl
+        Acl[target], Bn[target] = Y[source], Yn[source]
+    Acl[iS:], Bn[iS:] = ctrl.A @ eye[iS:] + ctrl.B @ Y, ctrl.B @ Yn
+    return CoupledLoop(Acl, Bn, slice(iW, iW + n))
 
 
 def spectrum(Acl: Array, T: float, exempt: int = 0) -> tuple[NDArray[np.complex128], int]:
