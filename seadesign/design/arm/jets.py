@@ -31,12 +31,13 @@ already O(n) per term).
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import casadi as ca
 
 from seadesign.plants.parameters import ArmParameters
-from seadesign.plants.symbolic import inverse_dynamics_jets
+from seadesign.plants.symbolic import build_arm, inverse_dynamics_jets
 from seadesign.plants.urdf_dynamics import kindyn, slot_point
 
 
@@ -94,15 +95,45 @@ def _product(bilinear: Any, a: Jet, b: Jet) -> Jet:
     ]
 
 
-def _transform(X: ca.SX, x: ca.SX, qj: Jet, m: Jet, transpose: bool) -> Jet:
-    """``X(q(s)) m(s)`` (``X^T`` with ``transpose``) as a jet, ``X`` an expression of the joint
-    angle ``x`` taken at ``q_0``: ``X(q(s)) = X_0 + X' d + X'' d^2 / 2``, ``d = q_1 s + q_2 s^2``,
-    so its coefficients are ``X_0``, ``q_1 X'`` and ``q_2 X' + q_1^2 X'' / 2``."""
+#: Entries of a joint transform's parts below this share of the largest are zeros: the round-off
+#: of a URDF's ``rpy`` in multiples of pi/2 (``cos(pi/2) = 6.1e-17``), which CasADi would
+#: otherwise multiply out every step. Dropping them moves ``tau`` by ~1e-16 relative.
+ROUND_OFF = 1e-15
+
+#: How closely ``X(x) = A + B cos x + C sin x`` must reproduce adam's transform at a test angle
+#: (relative to its largest entry): exact but for round-off, since a revolute joint's rotation
+#: (Rodrigues' formula) is affine in ``cos x`` and ``sin x``.
+TRIG_FORM_RTOL = 1e-12
+
+
+def _trig_form(X: ca.SX, x: ca.SX) -> tuple[ca.DM, ca.DM, ca.DM]:
+    """``(A, B, C)`` with ``X(x) = A + B cos x + C sin x`` (a revolute joint's transform), from
+    ``X`` at ``0, pi, pi/2`` and checked at two more angles; entries below ``ROUND_OFF`` of the
+    largest set to exact zeros, which CasADi folds."""
+    f = ca.Function("X", [x], [X])
+    X0, Xpi, Xhalf = (ca.DM(f(t)).full() for t in (0.0, math.pi, math.pi / 2))
+    parts = [(X0 + Xpi) / 2, (X0 - Xpi) / 2]
+    parts.append(Xhalf - parts[0])
+    scale = max(float(abs(P).max()) for P in parts)
+    for P in parts:
+        P[abs(P) < ROUND_OFF * scale] = 0.0
+    for t in (0.7, 2.3):
+        fit = parts[0] + parts[1] * math.cos(t) + parts[2] * math.sin(t)
+        if abs(fit - ca.DM(f(t)).full()).max() > TRIG_FORM_RTOL * scale:
+            raise RuntimeError("a joint transform that is not affine in cos q, sin q")
+    A, B, C = (ca.DM(P) for P in parts)
+    return A, B, C
+
+
+def _transform(X: tuple[ca.DM, ca.DM, ca.DM], qj: Jet, m: Jet, transpose: bool) -> Jet:
+    """``X(q(s)) m(s)`` (``X^T`` with ``transpose``) as a jet, ``X = (A, B, C)`` of
+    ``_trig_form`` at ``q_0``: ``X(q(s)) = X_0 + X' d + X'' d^2 / 2``, ``d = q_1 s + q_2 s^2``,
+    so its coefficients are ``X_0``, ``q_1 X'`` and ``q_2 X' + q_1^2 X'' / 2``, with ``X_0 =
+    A + B c + C s``, ``X' = C c - B s``, ``X'' = -(B c + C s)`` (``c, s`` of ``q_0``)."""
     order = len(m) - 1
-    D = [X]
-    for _ in range(order):
-        D.append(ca.reshape(ca.jacobian(ca.vec(D[-1]), x), X.size1(), X.size2()))
-    D = [ca.substitute(d, x, qj[0]) for d in D]
+    A, B, C = X
+    c, s = ca.cos(qj[0]), ca.sin(qj[0])
+    D = [A + B * c + C * s, C * c - B * s, -(B * c + C * s)][: order + 1]
     if transpose:
         D = [d.T for d in D]
     out = [D[0] @ mk for mk in m]
@@ -132,6 +163,7 @@ def urdf_rnea(p: ArmParameters, q: Jet, v: Jet, a: Jet, w: ca.SX) -> Jet:
     g = ca.DM([0.0, 0.0, -p.gravity, 0.0, 0.0, 0.0])
     zero6, zero, x = ca.SX.zeros(6), ca.SX(0.0), ca.SX.sym("x")
     X: list[Any] = [None] * nodes
+    trig: list[Any] = [None] * nodes
     vel: list[Jet] = [[]] * nodes
     f: list[Jet] = [[]] * nodes
     acc: list[Jet] = [[]] * nodes
@@ -142,7 +174,7 @@ def urdf_rnea(p: ArmParameters, q: Jet, v: Jet, a: Jet, w: ca.SX) -> Jet:
         """``X_i m`` (``X_i^T m``) as a jet."""
         if algos._joint_indices_per_node[i] is None:
             return [(X[i].T if transpose else X[i]) @ c for c in m]
-        return _transform(X[i], x, qj[i], m, transpose)
+        return _transform(trig[i], qj[i], m, transpose)
 
     for i in algos._node_indices:
         if i == algos._root_index:
@@ -153,6 +185,7 @@ def urdf_rnea(p: ArmParameters, q: Jet, v: Jet, a: Jet, w: ca.SX) -> Jet:
             X[i] = _joint(algos, i, zero if j is None else x)
             if j is not None:
                 qj[i] = [c[j] for c in q]
+                trig[i] = _trig_form(X[i], x)
             vel[i], acc[i] = move(i, vel[parent]), move(i, acc[parent])
             if j is not None:
                 S = ca.SX(algos._motion_subspaces[i].array)
@@ -200,3 +233,61 @@ def reference_dynamics(p: ArmParameters) -> ca.Function:
         ["tau", "tau_d1", "tau_d2", "g", "dg_dw"],
         {"cse": True},
     )
+
+
+def urdf_mass_matrix(p: ArmParameters, q: ca.SX, w: ca.SX) -> ca.SX:
+    """``M(q)`` of the URDF arm ``p`` with payload masses ``w`` by the composite-rigid-body
+    algorithm (Featherstone 2008, Table 6.2) on ``urdf_rnea``'s transforms (``_trig_form``):
+
+        I^c_p += X_i^T I^c_i X_i   (tip to base),   F = I^c_i S_i,   M_ii = S_i^T F,
+        M_ij = M_ji = S_j^T (X^T ... F)   (F carried to each ancestor j).
+
+    Only the upper triangle of each congruence is formed (it is symmetric)."""
+    algos, inertia = _tree(p, w)
+    x, zero = ca.SX.sym("x"), ca.SX(0.0)
+    X: dict[int, ca.SX] = {}
+    for i in algos._node_indices:
+        if i == algos._root_index:
+            continue
+        j = algos._joint_indices_per_node[i]
+        if j is None:
+            X[i] = _joint(algos, i, zero)
+        else:
+            A, B, C = _trig_form(_joint(algos, i, x), x)
+            X[i] = A + B * ca.cos(q[j]) + C * ca.sin(q[j])
+    Ic = list(inertia)
+    for i in algos._rev_node_indices:
+        parent = algos._parent_indices[i]
+        if i == algos._root_index or parent < 0:
+            continue
+        T = Ic[i] @ X[i]
+        up = ca.SX(6, 6)
+        for a in range(6):
+            for b in range(a, 6):
+                up[a, b] = up[b, a] = ca.dot(X[i][:, a], T[:, b])
+        Ic[parent] = Ic[parent] + up
+    n = q.shape[0]
+    M = ca.SX(n, n)
+    for i in algos._node_indices:
+        j = algos._joint_indices_per_node[i]
+        if i == algos._root_index or j is None:
+            continue
+        F = Ic[i] @ ca.SX(algos._motion_subspaces[i].array)
+        M[j, j] = ca.dot(ca.SX(algos._motion_subspaces[i].array), F)
+        k = i
+        while algos._parent_indices[k] != algos._root_index and algos._parent_indices[k] >= 0:
+            F = X[k].T @ F
+            k = algos._parent_indices[k]
+            jk = algos._joint_indices_per_node[k]
+            if jk is not None:
+                M[jk, j] = M[j, jk] = ca.dot(ca.SX(algos._motion_subspaces[k].array), F)
+    return M
+
+
+def mass_matrix(p: ArmParameters, q: ca.SX, w: ca.SX) -> ca.SX:
+    """The nominal arm's ``M(q)`` as the arm-level law forms it: ``urdf_mass_matrix`` for a URDF
+    arm (on the transforms of its reference dynamics; adam's own costs 1.8 times the
+    operations), the plants' ``link_side.chain`` for a planar one."""
+    if p.urdf is None:
+        return build_arm(p).mass_matrix(q, w)
+    return urdf_mass_matrix(p, q, w)

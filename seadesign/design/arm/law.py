@@ -259,7 +259,8 @@ def _rayleigh_damping(
 ) -> ca.SX:
     """``J (alpha v + beta M0(q; m)^-1 (k v))`` of the module docstring, ``v = th' - q' -
     (th_d' - q_d')``: what the motors subtract to damp the links."""
-    from seadesign.plants.symbolic import build_arm, cholesky_solve
+    from seadesign.design.arm.jets import mass_matrix
+    from seadesign.plants.symbolic import cholesky_solve
 
     k = ca.DM([j.nominal.stiffness for j in spec.joints])
     J = ca.DM([j.nominal.motor_inertia for j in spec.joints])
@@ -267,7 +268,7 @@ def _rayleigh_damping(
     # the springs' deflection rate, tau_s' / k, against the one the reference plans
     # (tau_d' / k): the feedforward's own winding of the springs is not damped
     v = dth - y[3::4] - (dthd - dqd)
-    M0 = build_arm(nominal_arm(spec)).mass_matrix(q, m)
+    M0 = mass_matrix(nominal_arm(spec), q, m)
     damping: ca.SX = J * (g.alpha * v + g.beta * cholesky_solve(M0, k * v))
     return damping
 
