@@ -32,9 +32,10 @@ already O(n) per term).
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import casadi as ca
+import numpy as np
 
 from seadesign.plants.parameters import ArmParameters
 from seadesign.plants.symbolic import build_arm, inverse_dynamics_jets
@@ -95,54 +96,99 @@ def _product(bilinear: Any, a: Jet, b: Jet) -> Jet:
     ]
 
 
-#: Entries of a joint transform's parts below this share of the largest are zeros: the round-off
-#: of a URDF's ``rpy`` in multiples of pi/2 (``cos(pi/2) = 6.1e-17``), which CasADi would
-#: otherwise multiply out every step. Dropping them moves ``tau`` by ~1e-16 relative.
+#: Entries of a joint transform's parts below this share of the largest are zeros, and entries
+#: this close to +-1 are +-1: the round-off of a URDF's ``rpy`` in multiples of pi/2
+#: (``cos(pi/2) = 6.1e-17``) and of inverting the origin's transform, which CasADi would
+#: otherwise multiply out every step. Rounding them moves ``tau`` by ~1e-16 relative.
 ROUND_OFF = 1e-15
 
-#: How closely ``X(x) = A + B cos x + C sin x`` must reproduce adam's transform at a test angle
-#: (relative to its largest entry): exact but for round-off, since a revolute joint's rotation
-#: (Rodrigues' formula) is affine in ``cos x`` and ``sin x``.
+#: How closely ``X(x) = (A + B cos x + C sin x) X_0`` must reproduce adam's transform at a test
+#: angle (relative to its largest entry): exact but for round-off, since a revolute joint's
+#: rotation (Rodrigues' formula) is affine in ``cos x`` and ``sin x``.
 TRIG_FORM_RTOL = 1e-12
 
 
-def _trig_form(X: ca.SX, x: ca.SX) -> tuple[ca.DM, ca.DM, ca.DM]:
-    """``(A, B, C)`` with ``X(x) = A + B cos x + C sin x`` (a revolute joint's transform), from
-    ``X`` at ``0, pi, pi/2`` and checked at two more angles; entries below ``ROUND_OFF`` of the
-    largest set to exact zeros, which CasADi folds."""
+class JointForm(NamedTuple):
+    """A revolute joint's transform ``X(x) = R(x) X_0`` (``left``) or ``X_0 R(x)``: ``X_0 =
+    X(0)`` constant (the joint's origin), ``R(x) = A + B cos x + C sin x`` the rotation about
+    its axis, whichever side leaves ``R`` fewer nonzeros (the side where the axis is a frame's:
+    there ``R`` rotates two coordinates of each 3-vector and keeps the third)."""
+
+    X0: ca.DM
+    A: ca.DM
+    B: ca.DM
+    C: ca.DM
+    left: bool
+
+
+def _rounded(P: np.ndarray, scale: float) -> np.ndarray:
+    """``P`` with the round-off of ``ROUND_OFF`` (relative to ``scale``) removed at 0 and +-1."""
+    P = P.copy()
+    P[abs(P) < ROUND_OFF * scale] = 0.0
+    for one in (1.0, -1.0):
+        P[abs(P - one) < ROUND_OFF * scale] = one
+    return P
+
+
+def _trig_form(X: ca.SX, x: ca.SX) -> JointForm:
+    """``JointForm`` of the transform ``X(x)``, from ``X`` at ``0, pi, pi/2`` and checked at
+    two more angles."""
     f = ca.Function("X", [x], [X])
-    X0, Xpi, Xhalf = (ca.DM(f(t)).full() for t in (0.0, math.pi, math.pi / 2))
-    parts = [(X0 + Xpi) / 2, (X0 - Xpi) / 2]
-    parts.append(Xhalf - parts[0])
-    scale = max(float(abs(P).max()) for P in parts)
-    for P in parts:
-        P[abs(P) < ROUND_OFF * scale] = 0.0
+    at = {t: np.asarray(ca.DM(f(t)).full()) for t in (0.0, math.pi, math.pi / 2, 0.7, 2.3)}
+    X0 = at[0.0]
+    inv = np.linalg.inv(X0)
+    best: JointForm | None = None
+    for left in (True, False):
+        R = {t: (Xt @ inv if left else inv @ Xt) for t, Xt in at.items()}
+        parts = [(R[0.0] + R[math.pi]) / 2, (R[0.0] - R[math.pi]) / 2]
+        parts.append(R[math.pi / 2] - parts[0])
+        A, B, C = (_rounded(P, 1.0) for P in parts)
+        form = JointForm(
+            ca.DM(_rounded(X0, float(abs(X0).max()))), ca.DM(A), ca.DM(B), ca.DM(C), left
+        )
+        if best is None or sum(P.nnz() for P in form[1:4]) < sum(P.nnz() for P in best[1:4]):
+            best = form
+    assert best is not None
+    scale = float(abs(X0).max())
     for t in (0.7, 2.3):
-        fit = parts[0] + parts[1] * math.cos(t) + parts[2] * math.sin(t)
-        if abs(fit - ca.DM(f(t)).full()).max() > TRIG_FORM_RTOL * scale:
-            raise RuntimeError("a joint transform that is not affine in cos q, sin q")
-    A, B, C = (ca.DM(P) for P in parts)
-    return A, B, C
+        Rt = np.asarray((best.A + best.B * math.cos(t) + best.C * math.sin(t)).full())
+        X0n = np.asarray(best.X0.full())
+        fit = Rt @ X0n if best.left else X0n @ Rt
+        if abs(fit - at[t]).max() > TRIG_FORM_RTOL * scale:
+            raise RuntimeError("a joint transform that is not a rotation times its origin's")
+    return best
 
 
-def _transform(X: tuple[ca.DM, ca.DM, ca.DM], qj: Jet, m: Jet, transpose: bool) -> Jet:
-    """``X(q(s)) m(s)`` (``X^T`` with ``transpose``) as a jet, ``X = (A, B, C)`` of
-    ``_trig_form`` at ``q_0``: ``X(q(s)) = X_0 + X' d + X'' d^2 / 2``, ``d = q_1 s + q_2 s^2``,
-    so its coefficients are ``X_0``, ``q_1 X'`` and ``q_2 X' + q_1^2 X'' / 2``, with ``X_0 =
-    A + B c + C s``, ``X' = C c - B s``, ``X'' = -(B c + C s)`` (``c, s`` of ``q_0``)."""
+def _rotation(F: JointForm, qj: Jet, m: Jet, transpose: bool) -> Jet:
+    """``R(q(s)) m(s)`` (``R^T`` with ``transpose``) as a jet, ``R = A + B c + C s`` of
+    ``JointForm`` at ``q_0``: ``R(q(s)) = R_0 + R' d + R'' d^2 / 2``, ``d = q_1 s + q_2 s^2``,
+    so its coefficients are ``R_0``, ``q_1 R'`` and ``q_2 R' + q_1^2 R'' / 2``, with ``R' = C c
+    - B s``, ``R'' = -(B c + C s)`` (``c, s`` of ``q_0``)."""
     order = len(m) - 1
-    A, B, C = X
     c, s = ca.cos(qj[0]), ca.sin(qj[0])
-    D = [A + B * c + C * s, C * c - B * s, -(B * c + C * s)][: order + 1]
+    D = [F.A + F.B * c + F.C * s, F.C * c - F.B * s, -(F.B * c + F.C * s)][: order + 1]
     if transpose:
         D = [d.T for d in D]
     out = [D[0] @ mk for mk in m]
     if order >= 1:
-        d1 = [D[1] @ mk for mk in m[:order]]  # X' m_0, X' m_1
+        d1 = [D[1] @ mk for mk in m[:order]]  # R' m_0, R' m_1
         out[1] = out[1] + qj[1] * d1[0]
     if order >= 2:
         out[2] = out[2] + qj[1] * d1[1] + qj[2] * d1[0] + (0.5 * qj[1] ** 2) * (D[2] @ m[0])
     return out
+
+
+def _transform(F: JointForm, qj: Jet, m: Jet, transpose: bool) -> Jet:
+    """``X(q(s)) m(s)`` (``X^T`` with ``transpose``) as a jet: the rotation's jet
+    (``_rotation``) and the constant origin ``X_0`` coefficient by coefficient, ``X m = R X_0
+    m`` and ``X^T f = X_0^T R^T f`` (``left``), else ``X m = X_0 R m``, ``X^T f = R^T X_0^T f``."""
+    if F.left and not transpose:
+        return _rotation(F, qj, [F.X0 @ c for c in m], False)
+    if F.left:
+        return [F.X0.T @ c for c in _rotation(F, qj, m, True)]
+    if not transpose:
+        return [F.X0 @ c for c in _rotation(F, qj, m, False)]
+    return _rotation(F, qj, [F.X0.T @ c for c in m], True)
 
 
 def _joint(algos: Any, i: int, x: ca.SX) -> ca.SX:
@@ -235,6 +281,16 @@ def reference_dynamics(p: ArmParameters) -> ca.Function:
     )
 
 
+def _congruence(X: Any, inertia: ca.SX) -> ca.SX:
+    """``X^T I X`` for a symmetric ``I``: only its upper triangle formed, mirrored."""
+    T = inertia @ X
+    out = ca.SX(6, 6)
+    for a in range(6):
+        for b in range(a, 6):
+            out[a, b] = out[b, a] = ca.dot(X[:, a], T[:, b])
+    return out
+
+
 def urdf_mass_matrix(p: ArmParameters, q: ca.SX, w: ca.SX) -> ca.SX:
     """``M(q)`` of the URDF arm ``p`` with payload masses ``w`` by the composite-rigid-body
     algorithm (Featherstone 2008, Table 6.2) on ``urdf_rnea``'s transforms (``_trig_form``):
@@ -245,27 +301,37 @@ def urdf_mass_matrix(p: ArmParameters, q: ca.SX, w: ca.SX) -> ca.SX:
     Only the upper triangle of each congruence is formed (it is symmetric)."""
     algos, inertia = _tree(p, w)
     x, zero = ca.SX.sym("x"), ca.SX(0.0)
-    X: dict[int, ca.SX] = {}
+    form: dict[int, JointForm | ca.SX] = {}
     for i in algos._node_indices:
         if i == algos._root_index:
             continue
         j = algos._joint_indices_per_node[i]
-        if j is None:
-            X[i] = _joint(algos, i, zero)
-        else:
-            A, B, C = _trig_form(_joint(algos, i, x), x)
-            X[i] = A + B * ca.cos(q[j]) + C * ca.sin(q[j])
+        form[i] = _joint(algos, i, zero) if j is None else _trig_form(_joint(algos, i, x), x)
+
+    def up(i: int, f: ca.SX) -> ca.SX:
+        """``X_i^T f``."""
+        F = form[i]
+        if isinstance(F, JointForm):
+            moved: ca.SX = _transform(F, [q[algos._joint_indices_per_node[i]]], [f], True)[0]
+            return moved
+        return F.T @ f
+
     Ic = list(inertia)
     for i in algos._rev_node_indices:
         parent = algos._parent_indices[i]
         if i == algos._root_index or parent < 0:
             continue
-        T = Ic[i] @ X[i]
-        up = ca.SX(6, 6)
-        for a in range(6):
-            for b in range(a, 6):
-                up[a, b] = up[b, a] = ca.dot(X[i][:, a], T[:, b])
-        Ic[parent] = Ic[parent] + up
+        F = form[i]
+        if isinstance(F, JointForm):
+            qi = q[algos._joint_indices_per_node[i]]
+            R = F.A + F.B * ca.cos(qi) + F.C * ca.sin(qi)
+            steps = [R, F.X0] if F.left else [F.X0, R]
+        else:
+            steps = [F]
+        carried = Ic[i]
+        for X in steps:
+            carried = _congruence(X, carried)
+        Ic[parent] = Ic[parent] + carried
     n = q.shape[0]
     M = ca.SX(n, n)
     for i in algos._node_indices:
@@ -276,7 +342,7 @@ def urdf_mass_matrix(p: ArmParameters, q: ca.SX, w: ca.SX) -> ca.SX:
         M[j, j] = ca.dot(ca.SX(algos._motion_subspaces[i].array), F)
         k = i
         while algos._parent_indices[k] != algos._root_index and algos._parent_indices[k] >= 0:
-            F = X[k].T @ F
+            F = up(k, F)
             k = algos._parent_indices[k]
             jk = algos._joint_indices_per_node[k]
             if jk is not None:
