@@ -152,6 +152,9 @@ def _trig_form(X: ca.SX, x: ca.SX) -> JointForm:
     scale = float(abs(X0).max())
     for t in (0.7, 2.3):
         Rt = np.asarray((best.A + best.B * math.cos(t) + best.C * math.sin(t)).full())
+        dR = np.asarray((best.C * math.cos(t) - best.B * math.sin(t)).full())
+        if abs(np.asarray(best.C.full()) @ Rt - dR).max() > TRIG_FORM_RTOL:
+            raise RuntimeError("a joint rotation that is not exp(K q)")
         X0n = np.asarray(best.X0.full())
         fit = Rt @ X0n if best.left else X0n @ Rt
         if abs(fit - at[t]).max() > TRIG_FORM_RTOL * scale:
@@ -160,21 +163,21 @@ def _trig_form(X: ca.SX, x: ca.SX) -> JointForm:
 
 
 def _rotation(F: JointForm, qj: Jet, m: Jet, transpose: bool) -> Jet:
-    """``R(q(s)) m(s)`` (``R^T`` with ``transpose``) as a jet, ``R = A + B c + C s`` of
-    ``JointForm`` at ``q_0``: ``R(q(s)) = R_0 + R' d + R'' d^2 / 2``, ``d = q_1 s + q_2 s^2``,
-    so its coefficients are ``R_0``, ``q_1 R'`` and ``q_2 R' + q_1^2 R'' / 2``, with ``R' = C c
-    - B s``, ``R'' = -(B c + C s)`` (``c, s`` of ``q_0``)."""
+    """``R(q(s)) m(s)`` (``R^T`` with ``transpose``) as a jet: ``R(q(s)) = R_0 + R' d + R'' d^2 /
+    2``, ``d = q_1 s + q_2 s^2``, has the coefficients ``R_0``, ``q_1 R'`` and ``q_2 R' + q_1^2
+    R'' / 2``. A rotation about a fixed axis is ``exp(K q)``, so ``R' = K R`` and ``R'' = K^2 R``
+    with ``K = C`` (``_trig_form`` checks it), and ``(R^T)' = K^T R^T``: the derivatives cost
+    ``K``'s few entries (+-1 for a frame's axis) on ``R_0 m``, not products with ``cos, sin``."""
     order = len(m) - 1
     c, s = ca.cos(qj[0]), ca.sin(qj[0])
-    D = [F.A + F.B * c + F.C * s, F.C * c - F.B * s, -(F.B * c + F.C * s)][: order + 1]
-    if transpose:
-        D = [d.T for d in D]
-    out = [D[0] @ mk for mk in m]
+    R0 = F.A + F.B * c + F.C * s
+    R0, K = (R0.T, F.C.T) if transpose else (R0, F.C)
+    out = [R0 @ mk for mk in m]
+    d1 = [K @ o for o in out[:order]]  # R' m_0, R' m_1
     if order >= 1:
-        d1 = [D[1] @ mk for mk in m[:order]]  # R' m_0, R' m_1
         out[1] = out[1] + qj[1] * d1[0]
     if order >= 2:
-        out[2] = out[2] + qj[1] * d1[1] + qj[2] * d1[0] + (0.5 * qj[1] ** 2) * (D[2] @ m[0])
+        out[2] = out[2] + qj[1] * d1[1] + qj[2] * d1[0] + (0.5 * qj[1] ** 2) * (K @ d1[0])
     return out
 
 
