@@ -185,6 +185,17 @@ class _Observers(NamedTuple):
     dm: ca.SX
 
 
+def _measured(G: Array, yi: ca.SX) -> ca.SX:
+    """``G y`` for one joint's ``y = [th, th', q, q']``; where ``G`` sees the link only through
+    the spring (its ``q`` column exactly the negative of its ``th`` column, no ``q'``: the
+    matched channel's model), as ``G_th (th - q) + G_th' th'``, one product per row fewer."""
+    if np.array_equal(G[:, 2], -G[:, 0]) and not G[:, 3].any():
+        spring: ca.SX = ca.DM(G[:, 0]) * (yi[0] - yi[2]) + ca.DM(G[:, 1]) * yi[1]
+        return spring
+    general: ca.SX = ca.DM(G) @ yi
+    return general
+
+
 def _matched_observers(
     spec: Spec, s: ca.SX, y: ca.SX, first: ca.SX, sl: dict[str, slice], lag: int, J: ca.DM
 ) -> _Observers:
@@ -203,7 +214,8 @@ def _matched_observers(
         Phi, G0, G1, Gu = foh_discretise(om.Az[:3, :3], om.Bzx[:3], T, om.Bzu[:3, None])
         zi = s[sl["z"]][3 * i : 3 * i + 3]
         yi, ypi = y[4 * i : 4 * i + 4], yp[4 * i : 4 * i + 4]
-        upd = ca.DM(Phi) @ zi + ca.DM(G0) @ ypi + ca.DM(G1) @ yi + ca.DM(Gu[:, 0]) * applied[i]
+        upd = ca.DM(Phi) @ zi + _measured(G0, ypi) + _measured(G1, yi)
+        upd = upd + ca.DM(Gu[:, 0]) * applied[i]
         zi = ca.if_else(first > 0.5, zi, upd)
         parts.append(zi)
         dm[i] = (zi - ca.DM(om.Lx[:3]) @ yi)[0] * float(J[i])
