@@ -115,3 +115,54 @@ def test_observer_spring_form_equals_the_matrix_product() -> None:
         expected = G @ values
         assert np.allclose(np.asarray(f(values)).ravel(), expected, rtol=1e-14, atol=1e-9)
         assert operations(f) == ops
+
+
+def test_sincos_gives_the_bits_of_sin_and_cos(tmp_path: Path) -> None:
+    """``TRIG32``'s ``sincos`` against its ``sin`` and ``cos``, compiled with the exported C's
+    strict flags, bit for bit over every octant, signs, zero and the boundaries between them."""
+    import shutil
+    import subprocess
+
+    from seadesign.embedded.codegen.emit import STRICT_CFLAGS
+    from seadesign.embedded.codegen.straightline import trig32_source
+
+    if shutil.which("gcc") is None:
+        pytest.skip("no C compiler")
+    calls = ["float t_s, t_c;", "t_sincos(x, &t_s, &t_c);", "t_sin(x); t_cos(x);"]
+    main = [
+        "#include <stdio.h>",
+        "#include <string.h>",
+        *trig32_source("t", calls),
+        "int main(void) {",
+        "    int k, bad = 0;",
+        "    for (k = -200000; k <= 200000; ++k) {",
+        "        float x = (float)k * 1.0e-4f * 3.0f, s, c, s1, c1;",
+        "        unsigned a, b, d, e;",
+        "        t_sincos(x, &s, &c); s1 = t_sin(x); c1 = t_cos(x);",
+        "        memcpy(&a, &s, 4); memcpy(&b, &s1, 4); memcpy(&d, &c, 4); memcpy(&e, &c1, 4);",
+        "        bad += (a != b) + (d != e);",
+        "    }",
+        '    printf("%d\\n", bad);',
+        "    return 0;",
+        "}",
+    ]
+    src = tmp_path / "trig.c"
+    src.write_text("\n".join(main) + "\n")
+    exe = tmp_path / "trig"
+    subprocess.run(["gcc", *STRICT_CFLAGS, str(src), "-o", str(exe)], check=True)
+    out = subprocess.run([str(exe)], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "0"
+
+
+def test_sine_and_cosine_of_one_angle_pair_up() -> None:
+    """``straightline._trig_pairs``: the sine and cosine of one value pair, not those of a slot
+    written again in between; only the trig functions a body calls are defined."""
+    from seadesign.embedded.codegen.straightline import _trig_pairs, trig32_source
+
+    x, z = ca.SX.sym("x"), ca.SX.sym("z")
+    f = ca.Function("f", [x, z], [ca.sin(x) * ca.cos(x) + ca.sin(z)], {"cse": True})
+    pairs = _trig_pairs(f)
+    assert len(pairs) == 2 and sorted(side for _, side in pairs.values()) == [0, 1]
+    only_sin = "\n".join(trig32_source("t", ["w[1] = t_sin(w[0]);"]))
+    assert "t_sin(float" in only_sin and "t_cos(" not in only_sin and "sincos" not in only_sin
+    assert trig32_source("t", ["w[1] = w[0];"]) == []

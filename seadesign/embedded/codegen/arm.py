@@ -13,22 +13,31 @@ reference holds the last torques and the state and returns ``FLAG_NONFINITE``.
 
 from __future__ import annotations
 
+from typing import Any
+
 import casadi as ca
 
 from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED
-from seadesign.embedded.codegen.straightline import TRIG32, print_function
+from seadesign.embedded.codegen.straightline import print_function, trig32_source
 from seadesign.embedded.codegen.target import Target, file_stamp, header_open
 from seadesign.spec.spec import Spec
 
 
-def _source_open(p: str, stamp: str, precision: str) -> tuple[list[str], tuple[str, str] | None]:
-    """A generated source's first lines and the sine and cosine its laws call: in float32 its
-    own (``straightline.TRIG32``: the same bits on every target), in float64 libm's."""
+def _source_open(p: str, stamp: str, precision: str) -> tuple[list[str], dict[str, Any]]:
+    """A generated source's first lines and the sine and cosine its laws call (the options of
+    ``print_function``): in float32 its own (``straightline.TRIG32``: the same bits on every
+    target; their definitions follow once the laws are printed, ``_with_trig``), with one
+    reduction for an angle's sine and cosine both; in float64 libm's."""
     c = [stamp, f'#include "{p}.h"', "#include <math.h>", ""]
     if precision != "float32":
-        return c, None
-    c += [*TRIG32.replace("@P@", p).strip("\n").split("\n"), ""]
-    return c, (f"{p}_sin", f"{p}_cos")
+        return c, {}
+    return c, {"trig": (f"{p}_sin", f"{p}_cos"), "sincos": f"{p}_sincos"}
+
+
+def _with_trig(p: str, c: list[str], body: list[str], precision: str) -> list[str]:
+    """``c``, then in float32 the ``TRIG32`` functions ``body`` calls, then ``body``."""
+    trig = trig32_source(p, body) if precision == "float32" else []
+    return c + trig + body
 
 
 def _finite_sum(P: str) -> list[str]:
@@ -141,7 +150,7 @@ def render_arm(
     law, slices, reset = colloc.step, colloc.slices, colloc.reset
     s, y, r, first = (ca.SX.sym(v, law.size1_in(i)) for i, v in enumerate(("s", "y", "r", "f")))
     u, s_next, raw, _ = law(s, y, r, first)
-    step = ca.Function("step", [s, y, r, first], [u, s_next, raw])
+    step = ca.Function("step", [s, y, r, first], [u, s_next, raw], {"cse": True})
     t = Target(precision)
     p = f"{name}_arm"
     n, ns = len(spec.joints), law.size1_in(0)
@@ -150,12 +159,12 @@ def render_arm(
     h = _arm_header(p, stamp, t, spec, ns, lag)
     c, trig = _source_open(p, stamp, precision)
     io = (["s", "y", "r", "first"], ["u", "s_next", "raw"])
-    c += print_function(step, f"{p}_law", t, *io, trig)
-    c.append("")
-    c += print_function(reset, f"{p}_initial", t, ["y"], ["s"], trig)
-    c.append("")
-    c += _arm_entry_points(p, t, slices["u"].start)
-    return "\n".join(h), "\n".join(c)
+    body = print_function(step, f"{p}_law", t, *io, **trig)
+    body.append("")
+    body += print_function(reset, f"{p}_initial", t, ["y"], ["s"], **trig)
+    body.append("")
+    body += _arm_entry_points(p, t, slices["u"].start)
+    return "\n".join(h), "\n".join(_with_trig(p, c, body, precision))
 
 
 def render_arm_force(
@@ -197,9 +206,10 @@ def render_arm_force(
         "",
     ]
     c, trig = _source_open(p, stamp, precision)
-    c += print_function(init, f"{p}_init", t, ["y", "centre"], ["par"], trig)
-    c.append("")
-    c += print_function(outer, f"{p}_outer", t, ["y", "r", "par"], ["ref"], trig)
+    body = print_function(init, f"{p}_init", t, ["y", "centre"], ["par"], **trig)
+    body.append("")
+    body += print_function(outer, f"{p}_outer", t, ["y", "r", "par"], ["ref"], **trig)
+    c = _with_trig(p, c, body, precision)
     zero = t.lit(0.0)
     c += [
         "",

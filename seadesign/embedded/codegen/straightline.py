@@ -16,6 +16,7 @@ the ``f`` variants.
 from __future__ import annotations
 
 import math
+import re
 from typing import Any
 
 import casadi as ca
@@ -58,6 +59,28 @@ _UNARY = {
 }
 
 
+def _trig_pairs(f: ca.Function) -> dict[int, tuple[int, int]]:
+    """Instruction ``k`` -> ``(first, side)`` for each sine (side 0) and cosine (side 1) of one
+    value (one work slot between two writes to it) whose partner is taken too, ``first`` the
+    pair's earlier instruction."""
+    version = [0] * f.sz_w()
+    seen: dict[tuple[int, int], dict[int, int]] = {}
+    for k in range(f.n_instructions()):
+        op = f.instruction_id(k)
+        if op in (ca.OP_SIN, ca.OP_COS):
+            slot = f.instruction_input(k)[0]
+            seen.setdefault((slot, version[slot]), {})[int(op == ca.OP_COS)] = k
+        if op != ca.OP_OUTPUT:
+            version[f.instruction_output(k)[0]] += 1
+    pairs: dict[int, tuple[int, int]] = {}
+    for sides in seen.values():
+        if len(sides) == 2:
+            first = min(sides.values())
+            for side, k in sides.items():
+                pairs[k] = (first, side)
+    return pairs
+
+
 class UnsupportedOperationError(ValueError):
     """The Function uses an operation this printer does not know (a bug to fix here, not an
     input error)."""
@@ -70,11 +93,14 @@ def print_function(
     inputs: list[str],
     outputs: list[str],
     trig: tuple[str, str] | None = None,
+    sincos: str | None = None,
 ) -> list[str]:
     """``static void name(const real *<inputs>..., real *<outputs>...)``: the instructions of
     ``f`` (an SX Function) over a local work array. ``inputs``/``outputs``: the C parameter
     names of ``f``'s inputs and outputs, in order; ``trig``: the sine and cosine functions to
-    call (default libm's, ``sin``/``cos`` or ``sinf``/``cosf``)."""
+    call (default libm's, ``sin``/``cos`` or ``sinf``/``cosf``); ``sincos``: a function
+    ``void sincos(real x, real *s, real *c)`` computing both to the bits of ``trig``'s, which
+    then serves each angle whose sine and cosine are both taken (``_trig_pairs``)."""
     if not f.is_a("SXFunction"):
         raise UnsupportedOperationError(f"{f.name()}: only SX Functions print as C here")
     real = t.ctype
@@ -95,10 +121,18 @@ def print_function(
             raise UnsupportedOperationError(f"{f.name()}: input {i} is not dense")
     sin, cos = trig if trig is not None else (f"sin{sfx}", f"cos{sfx}")
     fmt: dict[str, Any] = {"f": sfx, "one": one, "zero": zero, "sin": sin, "cos": cos}
+    pairs = _trig_pairs(f) if sincos is not None else {}
     for k in range(f.n_instructions()):
         op = f.instruction_id(k)
         ins, outs = f.instruction_input(k), f.instruction_output(k)
-        if op == ca.OP_CONST:
+        if k in pairs:  # sin and cos of one angle: both at the first, kept in sc<first>[]
+            first, side = pairs[k]
+            if k == first:
+                lines.append(
+                    f"    {real} sc{first}[2]; {sincos}(w[{ins[0]}], &sc{first}[0], &sc{first}[1]);"
+                )
+            lines.append(f"    w[{outs[0]}] = sc{first}[{side}];")
+        elif op == ca.OP_CONST:
             value = float(f.instruction_constant(k))
             if not math.isfinite(value):  # C99 has no literal for it; nothing here needs one
                 raise UnsupportedOperationError(f"{f.name()}: non-finite constant {value}")
@@ -167,4 +201,38 @@ static float @P@_cos(float x)
     if (j > 1) { s = -s; }
     return s * @P@_poly(r, (j == 1 || j == 2) ? 0 : 1);
 }
+
+/* sin x and cos x with one reduction: the operations of @P@_sin and @P@_cos, the same bits. */
+static void @P@_sincos(float x, float *sn, float *cs)
+{
+    float s = 1.0f, c = 1.0f, r;
+    int j;
+    if (x < 0.0f) { x = -x; s = -1.0f; }
+    r = @P@_reduce(x, &j);
+    if (j > 3) { s = -s; c = -c; j -= 4; }
+    *sn = s * @P@_poly(r, j);
+    if (j > 1) { c = -c; }
+    *cs = c * @P@_poly(r, (j == 1 || j == 2) ? 0 : 1);
+}
 """
+
+
+def trig32_source(p: str, body: list[str]) -> list[str]:
+    """The functions of ``TRIG32`` (prefix ``p``) that the printed ``body`` calls, with the
+    reduction and polynomial they share: a static function left uncalled would not compile
+    under ``-Werror`` (``-Wunused-function``)."""
+    parts = TRIG32.replace("@P@", p).strip("\n").split("\n\n")
+    text = "\n".join(body)
+    called = [q for q in parts if re.search(rf"static \w+ {p}_(sin|cos|sincos)\(", q)]
+    used = [q for q in called if re.search(rf"{p}_{_name(q, p)}\(", text)]
+    if not used:
+        return []
+    shared = [q for q in parts if q not in called]
+    return [line for q in shared + used for line in (*q.split("\n"), "")]
+
+
+def _name(part: str, p: str) -> str:
+    """The name, after ``p_``, of the function a part of ``TRIG32`` defines."""
+    m = re.search(rf"static \w+ {p}_(\w+)\(", part)
+    assert m is not None
+    return m.group(1)

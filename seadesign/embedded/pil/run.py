@@ -254,9 +254,9 @@ def _counter_options(
     # The step function and the kernels it calls (static: local symbols of the object).
     # GCC may emit clones of a kernel (.isra.0, .constprop.0, .part.0): counted too.
     # The arm-level law's step calls its straight-line law (codegen.arm), its sine and
-    # cosine (codegen.straightline.TRIG32) and the C library's fmin/fmax.
+    # cosine (codegen.straightline.TRIG32, both at once: sincos) and the C library's fmin/fmax.
     counted = re.compile(
-        rf"({re.escape(name)}((_k\d+|_obs\d+)?_step|_law|_sin|_cos|_poly|_reduce)"
+        rf"({re.escape(name)}((_k\d+|_obs\d+)?_step|_law|_sin|_cos|_sincos|_poly|_reduce)"
         r"|fminf?|fmaxf?)(\.\w+)*"
     )
     args = []
@@ -311,10 +311,10 @@ def _stack_depth(name: str, su: Path) -> int:
             r"(\.\w+)*"
         )
         callee += max([v for f, v in frames.items() if shared.fullmatch(f)], default=0)
-        # The straight-line law calls its sine or cosine, which call their reduction and
-        # polynomial (codegen.straightline.TRIG32): the deepest chain below it.
+        # The straight-line law calls its sine, cosine or both (sincos), which call their
+        # reduction and polynomial (codegen.straightline.TRIG32): the deepest chain below it.
         trig = [
-            rf"{re.escape(name)}_(sin|cos)(\.\w+)*",
+            rf"{re.escape(name)}_(sin|cos|sincos)(\.\w+)*",
             rf"{re.escape(name)}_(poly|reduce)(\.\w+)*",
         ]
         for pattern in trig:
