@@ -130,6 +130,11 @@ def _rounded(P: np.ndarray, scale: float) -> np.ndarray:
     return P
 
 
+def _nonzeros(F: JointForm) -> int:
+    """The nonzero entries of ``F``'s rotation (``A, B, C``; dense DMs hold explicit zeros)."""
+    return sum(int(np.count_nonzero(np.asarray(P.full()))) for P in (F.A, F.B, F.C))
+
+
 def _trig_form(X: ca.SX, x: ca.SX) -> JointForm:
     """``JointForm`` of the transform ``X(x)``, from ``X`` at ``0, pi, pi/2`` and checked at
     two more angles."""
@@ -146,7 +151,7 @@ def _trig_form(X: ca.SX, x: ca.SX) -> JointForm:
         form = JointForm(
             ca.DM(_rounded(X0, float(abs(X0).max()))), ca.DM(A), ca.DM(B), ca.DM(C), left
         )
-        if best is None or sum(P.nnz() for P in form[1:4]) < sum(P.nnz() for P in best[1:4]):
+        if best is None or _nonzeros(form) < _nonzeros(best):
             best = form
     assert best is not None
     scale = float(abs(X0).max())
