@@ -360,7 +360,7 @@ def urdf_mass_matrix(p: ArmParameters, q: ca.SX, w: ca.SX) -> ca.SX:
 
 def mass_matrix(p: ArmParameters, q: ca.SX, w: ca.SX) -> ca.SX:
     """The nominal arm's ``M(q)`` as the arm-level law forms it: ``urdf_mass_matrix`` for a URDF
-    arm (on the transforms of its reference dynamics; adam's own costs 1.8 times the
+    arm (on the transforms of its reference dynamics; adam's own costs 1.7-2.2 times the
     operations), the plants' ``link_side.chain`` for a planar one."""
     if p.urdf is None:
         return build_arm(p).mass_matrix(q, w)
