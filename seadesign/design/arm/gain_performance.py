@@ -50,12 +50,12 @@ from seadesign.spec.spec import Mode, Spec
 
 Array = NDArray[np.float64]
 
-#: How long after the step the peak is looked for (s): planar3's and UR5's peak within 0.2 s,
-#: and the integral and payload estimate have taken the load over within ~1 s.
-PEAK_HORIZON = 1.0
+#: How long after the step the peak is looked for (s): planar3's and UR5's links peak within
+#: 0.2 s, before the integral and the payload estimate take the load over.
+PEAK_HORIZON = 0.5
 #: Loaded postures the measure is taken at (evenly spread over the scenarios' postures with
-#: their full payload).
-PERFORMANCE_POSTURES = 6
+#: their full payload: each costs a loop per free gain and a response per step).
+PERFORMANCE_POSTURES = 3
 
 
 @dataclass(frozen=True)

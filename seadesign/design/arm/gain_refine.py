@@ -17,7 +17,7 @@ the merit ``p + NOISE_PENALTY max(r - 1, 0)`` falls, no ``r_i`` rises above ``ma
 the active loops keep their floors to ``FEASIBILITY_TOL``), then checks the whole bank; loops
 that fell below their floor join the active set and the next round goes on from the last
 accepted point they hold at (the first point, which the bank holds, at worst), at most
-``REFINE_ROUNDS`` rounds. A result the bank does not confirm is dropped for ``u1``.
+``REFINE_ROUNDS`` rounds. A result the whole bank does not confirm is dropped for ``u1``.
 """
 
 from __future__ import annotations
@@ -46,12 +46,16 @@ Array = NDArray[np.float64]
 #: (``gain_search.DAMPING_MARGIN``) on top of the requirement.
 FEASIBILITY_TOL = 1e-3
 #: LP iterations per round and rounds (bank checks) at most.
-REFINE_ITERATIONS = 25
+REFINE_ITERATIONS = 15
 REFINE_ROUNDS = 3
 #: Loops near their floor (within ``NEAR_FLOOR`` of damping ratio) added to the active set at
 #: the start, at most ``NEAR_LOOPS`` of the nominal arm's and of the corners' each.
 NEAR_FLOOR = 0.005
-NEAR_LOOPS = 6
+NEAR_LOOPS = 4
+#: The loops each round's end is checked on, the least damped against their floor at the
+#: start (a full bank check costs an eigenvalue problem per loop: UR5's 410 loops ~40 % of the
+#: stage when it ran every round); the whole bank is checked once, on the result.
+WATCH_LOOPS = 48
 #: The noise torque enters the LP once a joint's 3 sigma reaches this share of its limit (its
 #: gradient costs a loop sum per free gain), and an excess over the limit costs this much
 #: error per unit (the limit comes first: 10 is more than the error of any design that holds).
@@ -118,17 +122,28 @@ class Refinement:
         values = s.bank_values(u1)
         floors = self._floors(values)
         self.active += self._near(values, floors)
+        self.watch = self._watch(values, floors)
         first = here = self.point(u1)
         for _ in range(REFINE_ROUNDS):
             path = self._slp(here, floors)
-            short = self._below(s.bank_values(path[-1].u), floors)
+            short = self._below(path[-1].u, floors)
             if not short:
-                if path[-1].merit < first.merit:
+                if path[-1].merit < first.merit and not self._below(path[-1].u, floors, True):
                     return self._result(first, path[-1], floors)
                 break
             self.active += short
             here = self.point(self._last_feasible([p.u for p in path], short, floors))
         return self._result(first, first, floors)
+
+    def _watch(self, values: Array, floors: tuple[float, float]) -> list[Model]:
+        """The loops a round's end is checked on: the ``WATCH_LOOPS`` least damped relative to
+        their floor (the whole bank is checked once, at the end)."""
+        margin = [
+            z - (floors[0] if m.nominal else floors[1])
+            for m, z in zip(self.search.bank, values, strict=True)
+        ]
+        order = np.argsort(margin, kind="stable")[:WATCH_LOOPS]
+        return [self.search.bank[int(i)] for i in order]
 
     @staticmethod
     def _result(first: Point, last: Point, floors: tuple[float, float]) -> Refined:
@@ -180,14 +195,23 @@ class Refinement:
     def _is_active(self, i: int) -> bool:
         return any(self.search.bank[i] is a for a in self.active)
 
-    def _below(self, values: Array, floors: tuple[float, float]) -> list[Model]:
-        """The bank's loops below their floor that are not active yet, the ``NEAR_LOOPS``
-        least damped of the nominal arm's and of the corners' each."""
+    def _below(self, u: Array, floors: tuple[float, float], bank: bool = False) -> list[Model]:
+        """The loops below their floor under ``u`` that are not active yet (of the watch list,
+        or of the whole ``bank``), the ``NEAR_LOOPS`` least damped of the nominal arm's and of
+        the corners' each."""
+        s = self.search
+        loops = s.bank if bank else self.watch
+        if bank:
+            values = s.bank_values(u)
+        else:
+            theta = s.space.theta(u)
+            values = np.array([least_damping(s.spec, s.law, m, theta) for m in loops])
         out: list[Model] = []
         for want, floor in zip((True, False), floors, strict=True):
-            order = [int(i) for i in np.argsort(values) if self.search.bank[i].nominal is want]
+            order = [int(i) for i in np.argsort(values) if loops[i].nominal is want]
             short = [i for i in order if values[i] < floor - FEASIBILITY_TOL]
-            out += [self.search.bank[i] for i in short if not self._is_active(i)][:NEAR_LOOPS]
+            fresh = [loops[i] for i in short if not any(loops[i] is a for a in self.active)]
+            out += fresh[:NEAR_LOOPS]
         return out
 
     def _feasible(self, modes: list[Modes], floors: tuple[float, float]) -> bool:

@@ -215,6 +215,7 @@ class Search:
     ) -> None:
         self.spec, self.law, self.bank, self.space, self.goal = spec, law, bank, space, goal
         self.evaluations = 0
+        self._bank_cache: tuple[bytes, Array] | None = None
         nominal = [m for m in bank if m.nominal]
         corners = [m for m in bank if not m.nominal]
         self.active = spread(nominal, ACTIVE_POSTURES) + spread(corners, ACTIVE_POSTURES)
@@ -238,8 +239,14 @@ class Search:
         return -score + REGULARISATION * float(np.sum((u - u0) ** 2))
 
     def bank_values(self, u: Array) -> Array:
-        theta = self.space.theta(u)
-        return np.array([least_damping(self.spec, self.law, m, theta) for m in self.bank])
+        """Every loop's least damping under ``u`` (kept for the last ``u`` asked: the design
+        checks its result again, and the second stage starts from it)."""
+        key = u.tobytes()
+        if self._bank_cache is None or self._bank_cache[0] != key:
+            theta = self.space.theta(u)
+            values = np.array([least_damping(self.spec, self.law, m, theta) for m in self.bank])
+            self._bank_cache = (key, values)
+        return self._bank_cache[1]
 
     def bank_damping(self, u: Array) -> tuple[tuple[float, Model], tuple[float, Model]]:
         """The least damping and its loop, on the nominal arm and over the corners."""
