@@ -6,16 +6,16 @@ The first stage maximises the least damping up to the goal and then stays near t
 which gains of the damped set it lands on says nothing about the error or the noise. This
 stage solves, from its result ``u1``,
 
-    minimise   p(u) + NOISE_PENALTY s               (p: the weighted peak link error)
+    minimise   p(u) + NOISE_PENALTY sum_i s_i         (p: the weighted peak link error)
     s.t.       zeta_nominal(u) >= min(goal, zeta_nominal(u1))
                zeta_corners(u) >= min(goal, zeta_corners(u1))
-               r_i(u) <= 1 + s,  s >= 0              (r: the noise torque's share of the limit)
+               r_i(u) <= 1 + s_i,  s_i >= 0           (r_i: joint i's noise torque / limit)
 
 by the same sequential LP (first-order models of ``p``'s terms, of the active loops' modes and,
 once a joint's ``r_i`` passes ``NOISE_ACTIVE``, of ``r``; a trust region; a step is taken when
-the merit ``p + NOISE_PENALTY max(r - 1, 0)`` falls, no ``r_i`` rises above ``max(1, r_i)``, and
-the active loops keep their floors to ``FEASIBILITY_TOL``), then checks the whole bank; loops
-that fell below their floor join the active set and the next round goes on from the last
+the merit ``p + NOISE_PENALTY sum_i max(r_i - 1, 0)`` falls and the active loops keep their
+floors to ``FEASIBILITY_TOL``), then checks a watch list of the bank's least damped loops;
+loops that fell below their floor join the active set and the next round goes on from the last
 accepted point they hold at (the first point, which the bank holds, at worst), at most
 ``REFINE_ROUNDS`` rounds. A result the whole bank does not confirm is dropped for ``u1``.
 """
@@ -86,7 +86,10 @@ class Point:
 
     @property
     def excess(self) -> float:
-        return max(self.noise.worst - 1.0, 0.0) if self.noise is not None else 0.0
+        """The noise shares' excess over the limits, summed over the joints."""
+        if self.noise is None:
+            return 0.0
+        return float(np.sum(np.maximum(self.noise.value - 1.0, 0.0)))
 
     @property
     def merit(self) -> float:
@@ -241,39 +244,36 @@ class Refinement:
         return path
 
     def _better(self, trial: Point, here: Point, floors: tuple[float, float]) -> bool:
-        """``trial`` lowers the merit, raises no noise share above ``max(1, its own)`` and
-        keeps the active loops' floors."""
-        if trial.merit >= here.merit - 1e-9 or not self._feasible(trial.modes, floors):
-            return False
-        if trial.noise is not None and here.noise is not None:
-            cap = np.maximum(here.noise.value, 1.0)
-            if np.any(trial.noise.value > cap + 1e-9):
-                return False
-        return True
+        """``trial`` lowers the merit and keeps the active loops' floors."""
+        return trial.merit < here.merit - 1e-9 and self._feasible(trial.modes, floors)
 
     def _lp_step(self, here: Point, floors: tuple[float, float], rho: float) -> Array | None:
-        """The LP of the module docstring over ``[du, t, s]``, ``|du| <= rho`` inside
-        ``[0, 1]``; None when it fails or does not move."""
+        """The LP of the module docstring over ``[du, t, s_i]`` (a slack per noise share),
+        ``|du| <= rho`` inside ``[0, 1]``; None when it fails or does not move."""
         from scipy.optimize import linprog
 
         d = here.u.size
-        rows = [np.concatenate([g, [-1.0, 0.0]]) for g in here.peaks.gradient]  # G du - t <= -p
-        rhs = [-p for p in here.peaks.value]
+        noise = here.noise if here.noise is not None and here.noise.gradient is not None else None
+        k = 0 if noise is None else noise.value.size
+        rows = [np.concatenate([g, [-1.0], np.zeros(k)]) for g in here.peaks.gradient]
+        rhs = [-p for p in here.peaks.value]  # G du - t <= -p
         for m, md in zip(self.active, here.modes, strict=True):
             floor = floors[0] if m.nominal else floors[1]
             for z, g in zip(md.damping, md.gradient, strict=True):
-                rows.append(np.concatenate([-g, [0.0, 0.0]]))  # -g du <= z - floor
+                rows.append(np.concatenate([-g, np.zeros(1 + k)]))  # -g du <= z - floor
                 rhs.append(max(z - floor, 0.0))
-        if here.noise is not None and here.noise.gradient is not None:
-            for r, g in zip(here.noise.value, here.noise.gradient, strict=True):
-                rows.append(np.concatenate([g, [0.0, -1.0]]))  # g du - s <= 1 - r
+        if noise is not None and noise.gradient is not None:
+            for i, (r, g) in enumerate(zip(noise.value, noise.gradient, strict=True)):
+                slack = np.zeros(k)
+                slack[i] = -1.0
+                rows.append(np.concatenate([g, [0.0], slack]))  # g du - s_i <= 1 - r_i
                 rhs.append(1.0 - r)
-        c = np.zeros(d + 2)
-        c[d], c[d + 1] = 1.0, NOISE_PENALTY
-        t_bounds = (None, None) if here.peaks.value.size else (0.0, 0.0)
-        bounds = [(max(-rho, -x), min(rho, 1.0 - x)) for x in here.u] + [t_bounds, (0.0, None)]
         if not rows:
             return None
+        c = np.concatenate([np.zeros(d), [1.0], np.full(k, NOISE_PENALTY)])
+        t_bounds = (None, None) if here.peaks.value.size else (0.0, 0.0)
+        bounds = [(max(-rho, -x), min(rho, 1.0 - x)) for x in here.u]
+        bounds += [t_bounds] + [(0.0, None)] * k
         res = linprog(c, A_ub=np.array(rows), b_ub=np.array(rhs), bounds=bounds, method="highs")
         if res.status != 0:
             return None
