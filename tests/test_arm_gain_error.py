@@ -94,3 +94,34 @@ def test_peak_gradient_matches_differences() -> None:
         lo = step_peaks(spec, law, steps, space.theta, u - e, h).value[i]
         fd = (hi - lo) / (2 * h)
         assert p.gradient[i, j] == pytest.approx(fd, rel=PEAK_GRADIENT_TOL, abs=1e-6), j
+
+
+@pytest.mark.slow
+def test_noise_torque_over_the_limit_is_said() -> None:
+    """Angle noise of 2e-5 rad on planar3 with only the motor damping free: the noise torque the
+    design reports is the arm loop's (recomputed at the designed gains), and where 3 sigma
+    passes a joint's limit the design warns and names the ways out."""
+    from seadesign.design.arm.gain_models import model_bank
+    from seadesign.design.arm.gain_noise import noise_loops, noise_torques
+    from seadesign.design.arm.gains import design_gains
+    from seadesign.design.pipeline import NOISE_SIGMAS
+
+    data = spec_data("planar3")
+    data["implementation"].update(motor_angle_noise=2e-5, link_angle_noise=2e-5)
+    hand = {k: v for k, v in data["robot"]["control"].items() if k != "damping"}
+    data["robot"]["control"] = {**hand, "min_damping": 0.1}
+    spec = validate_spec(data)
+    g = design_gains(spec)
+    assert g.designed == ("damping",)
+    law = _law(spec)
+    loops = noise_loops(spec, model_bank(spec, law))
+    assert loops is not None
+    sigma = noise_torques(spec, law, loops, np.array([g.settings["damping"]]))
+    assert np.array(g.noise_torque) == pytest.approx(sigma, rel=1e-9)
+    limits = np.array([j.torque_limit for j in spec.joints])
+    over = NOISE_SIGMAS * sigma > limits
+    assert over.any()
+    text = [w for w in g.warnings if "angle measurements' errors" in w]
+    assert len(text) == 1 and "more encoder bits" in text[0]
+    for j, o in zip(spec.joints, over, strict=True):
+        assert (j.name in text[0]) == o
