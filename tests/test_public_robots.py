@@ -255,3 +255,50 @@ def test_mujoco_loads_ur5_without_its_meshes(tmp_path: Path) -> None:
     data["robot"]["package_dirs"] = ["."]
     model = build_spec(nominal_arm(validate_spec(data, str(tmp_path / "s.yaml"))))[0].compile()
     assert model.nmesh > 0 and model.njnt == 12
+
+
+def _panda_loop(data: dict[str, Any], tmp_path: Path) -> tuple[Any, Any, Any, np.ndarray]:
+    """The Panda's coupled sampled loop at the zero posture and the largest delay, the
+    collocated law with every gain free, at the search's start (``Space.start``)."""
+    from seadesign.design.arm.gain_models import ParametricLaw, link_arms, make_models
+    from seadesign.design.arm.gain_space import Space
+    from seadesign.design.arm.law import LawParts
+    from seadesign.design.arm.postures import Posture
+    from seadesign.spec.arm_control import ArmControl
+
+    data["robot"]["control"] = {"mode": "collocated"}
+    spec = validate_spec(data, str(tmp_path / "panda.yaml"))
+    given = ArmControl.of(spec.data)
+    law = ParametricLaw(spec, given, given.free, LawParts(True, True, True))
+    arm = link_arms(spec, ())[(1.0, 1.0)]
+    p = Posture(0.0, np.zeros(7), np.zeros(0))
+    delay = spec.joints[0].implementation.max_delay
+    (m,) = make_models(law, spec, ((1.0, 1.0), arm), [(1.0, 1.0)], p, [delay])
+    space = Space(given.free, (30.0, 760.0), 0.2)  # the Rayleigh terms start at 0: band unused
+    return spec, law, m, space.theta(space.start())
+
+
+def test_panda_mode_no_gains_damp_is_named(tmp_path: Path) -> None:
+    """The Panda at 3000 N m/rad everywhere (``sized_spec``), 1 ms sample and delay,
+    differenced velocities: the loop's unstable mode at the upright posture is the links of
+    the coaxial joints 1, 3 and 5 ringing on their springs at ~530 rad/s with the motors still
+    (not the wrist), and the diagnosis says so with the lags; measured velocities (the lag
+    cut from 76 to 46 deg) make the same loop stable: the velocity path's lag is the cause."""
+    from seadesign.design.arm.gain_limits import explain, least_damped_mode
+    from seadesign.design.arm.gain_models import least_damping
+
+    spec, law, m, theta = _panda_loop(sized_spec("panda"), tmp_path)
+    cause = least_damped_mode(spec, law, m, theta)
+    assert cause.damping == pytest.approx(least_damping(spec, law, m, theta), abs=1e-9)
+    assert cause.damping < 0.0 and cause.locked_motor
+    assert set(cause.links) == {"panda_joint1", "panda_joint3", "panda_joint5"}
+    assert 500.0 < cause.frequency < 560.0
+    assert 70.0 < cause.velocity_lag < 80.0 and 40.0 < cause.position_lag < 50.0
+    text = explain(spec, cause)
+    assert text.startswith("the least damped mode (-0.0")
+    assert "softer springs at panda_joint3, panda_joint5, panda_joint1" in text
+    data = sized_spec("panda")
+    data["robot"]["control"] = {"mode": "collocated"}
+    data["implementation"] = {"velocity": "measured"}  # the law is the same (it reads max_delay)
+    measured = validate_spec(data, str(tmp_path / "panda.yaml"))
+    assert least_damping(measured, law, m, theta) > 0.0
