@@ -132,3 +132,36 @@ def sized_spec(robot: str, duration: float = 0.2) -> dict[str, Any]:
     M = np.array(kindyn(urdf, 9.81).mass_matrix_fun()(np.eye(4), np.zeros(urdf.n)))[6:, 6:]
     inertias = [max(float(M[i, i]), MIN_LINK_INERTIA) for i in range(urdf.n)]
     return robot_spec(robot, duration, inertias)
+
+
+#: A light distal actuator (the bundled UR5's wrists): a 5e-6 kg m^2 rotor behind the same gear
+#: (reflected 0.05 kg m^2), its viscous damping scaled with it, and a spring of 300 N m/rad.
+LIGHT_ROTOR_INERTIA = 5e-6
+LIGHT_MOTOR_DAMPING = 0.25
+LIGHT_STIFFNESS = 300.0
+
+
+def resized(
+    data: dict[str, Any], joints: range | list[int], stiffness: float, light: bool = False
+) -> dict[str, Any]:
+    """``data`` with the springs of ``joints`` (indices) set to ``stiffness`` N m/rad, and their
+    motors the light actuator's (``LIGHT_ROTOR_INERTIA``, ``LIGHT_MOTOR_DAMPING``) if ``light``."""
+    for i in joints:
+        nominal = data["joints"][i]["nominal"]
+        nominal["stiffness"] = stiffness
+        if light:
+            nominal["motor_inertia"] = GEAR**2 * LIGHT_ROTOR_INERTIA
+            nominal["motor_damping"] = LIGHT_MOTOR_DAMPING
+    return data
+
+
+def panda_for_seas(duration: float = 0.2) -> dict[str, Any]:
+    """``sized_spec("panda")`` with SEAs sized as a user would for the Panda, whose own drives
+    are 87 N m at joints 1-4 and 12 N m at 5-7 (its URDF's ``<limit effort>``): springs of
+    1500 N m/rad at 1-4 (58 mrad at full torque) and the light actuator at 5-7
+    (``LIGHT_STIFFNESS``: 40 mrad at 12 N m). At 3000 N m/rad everywhere the links of the
+    coaxial joints 1, 3 and 5 ring on their springs at ~530 rad/s at the upright posture,
+    where the 1 ms delay, the hold and the differenced velocities lag the motors' feedback by
+    46 / 76 deg: no gains of the collocated family hold it (``gain_limits``)."""
+    data = resized(sized_spec("panda", duration), range(4), 1500.0)
+    return resized(data, range(4, 7), LIGHT_STIFFNESS, light=True)

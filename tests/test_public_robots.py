@@ -20,7 +20,7 @@ import yaml
 from seadesign.errors import SpecError
 from seadesign.spec.spec import validate_spec
 
-from .public_robots import PACKAGE, ROBOTS, needs_robots, robot_spec, sized_spec
+from .public_robots import PACKAGE, ROBOTS, needs_robots, panda_for_seas, robot_spec, sized_spec
 from .test_cli import assert_no_traceback, invoke
 
 pytestmark = needs_robots
@@ -302,3 +302,50 @@ def test_panda_mode_no_gains_damp_is_named(tmp_path: Path) -> None:
     data["implementation"] = {"velocity": "measured"}  # the law is the same (it reads max_delay)
     measured = validate_spec(data, str(tmp_path / "panda.yaml"))
     assert least_damping(measured, law, m, theta) > 0.0
+
+
+#: The gains the full design of all eight found for ``panda_for_seas`` (``design_gains``: least
+#: damping 0.0599 on its 33 loops, 153 evaluations, 6 min of CPU), rounded; the test leaves
+#: ``damping`` to the design.
+PANDA_GAINS = {
+    "motor_stiffness": 3.0,
+    "integral_rate": 1.0,
+    "lag_stiffness": 1.3,
+    "lag_frequency": 1.4,
+    "rayleigh_alpha": 0.0,
+    "rayleigh_beta": 1e-4,
+    "payload_gain": 3.0,
+}
+
+
+@pytest.mark.slow
+def test_panda_gains_designed_for_plausible_seas(tmp_path: Path) -> None:
+    """The Panda with SEAs sized for its drives (``panda_for_seas``), held at the upright
+    posture (where the coaxial joints ring fastest; the loops are its three delays: with the
+    0.2 s step's 33 loops the same design took 137 s of CPU, least damping 0.0592): synth's
+    gain design (the motor damping free) holds its loops at the design's floor, and the
+    designed gains, given to a law with no free gain, hold every loop of the bank again (a
+    numeric law, not the searched Function of the gains)."""
+    from seadesign.design.arm.gain_models import ParametricLaw, least_damping, model_bank
+    from seadesign.design.arm.gains import DAMPING_FLOOR, design_gains, spec_with_control
+    from seadesign.design.arm.law import LawParts
+    from seadesign.spec.arm_control import ArmControl
+
+    data = panda_for_seas()
+    data["scenarios"][0]["references"] = [  # held at the upright posture
+        {"type": "constant", "value": 0.0, "relative": True} for _ in range(7)
+    ]
+    data["robot"]["control"] = {"mode": "collocated", **PANDA_GAINS}
+    spec = validate_spec(data, str(tmp_path / "panda.yaml"))
+    g = design_gains(spec)
+    assert g.designed == ("damping",)
+    assert g.least_damping >= DAMPING_FLOOR, g.summary()
+    fixed = spec_with_control(spec, g.settings)
+    given = ArmControl.of(fixed.data)
+    assert given.free == ()
+    law = ParametricLaw(fixed, given, (), LawParts.of(given))
+    bank = model_bank(fixed, law)
+    assert len(bank) == g.loops
+    worst = min(least_damping(fixed, law, m, np.zeros(0)) for m in bank)
+    assert worst == pytest.approx(g.least_damping, abs=1e-6)
+    print(g.summary(), f"{g.evaluations} evaluations, {g.seconds:.1f} s")
