@@ -4,7 +4,8 @@ built in the tests: an SEA of plausible size at every chain joint, one short pos
 Sizes: a motor rotor of ``ROTOR_INERTIA`` behind a ``GEAR``:1 gearbox (reflected motor inertia
 ``J = r^2 J_rotor``), a spring scaled to the robot (``stiffness``, N m/rad), and a nominal link
 inertia per joint from the URDF arm's own mass matrix at the zero posture (its diagonal,
-floored at ``MIN_LINK_INERTIA``: the decentralised law designs each joint for it).
+floored at ``MIN_LINK_INERTIA``: the decentralised law designs each joint for it);
+``panda_for_seas`` sizes the Panda's SEAs joint by joint (``resized``), as its drives suggest.
 """
 
 from __future__ import annotations

@@ -4,7 +4,9 @@ arm (the double pendulum), UR5 (massless frame links, 6 spatial joints), Panda (
 joints, massless link8) and Z1 (its tip at the last joint's origin, a gripper joint outside the
 chain); the MuJoCo plant loads UR5 without its meshes; the two adam-robotics 0.5.0 failures
 worked around (``urdf_text``, ``urdf_dynamics.frame_jacobian``) are pinned, so that a release
-that fixes them is noticed. The specs are built here (``public_robots``)."""
+that fixes them is noticed; the Panda's arm-level gains: at 3000 N m/rad everywhere the mode no
+gains damp is named (``gain_limits``), with SEAs sized for its drives they are designed. The
+specs are built here (``public_robots``)."""
 
 from __future__ import annotations
 
