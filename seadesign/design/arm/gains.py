@@ -194,16 +194,19 @@ def design_gains(spec: Spec) -> GainDesign:
     required = given.min_damping
     goal = max(required, DAMPING_FLOOR) + DAMPING_MARGIN
     search = Search(spec, law, bank, space, goal)
-    u, error = _refine(spec, law, search, search.run())
+    u, error = _refine(spec, law, search, search.run(), required)
     (zeta, worst), (corner_zeta, corner_worst) = search.bank_damping(u)
     corners = any(not m.nominal for m in bank)
     settings = {**given.given(), **dict(zip(free, map(float, space.theta(u)), strict=True))}
     if zeta < required or zeta <= 0.0 or corner_zeta <= 0.0:
         z, m = (zeta, worst) if zeta < required or zeta <= 0.0 else (corner_zeta, corner_worst)
+        from seadesign.design.arm.gain_limits import explain, least_damped_mode
+
+        cause = explain(spec, least_damped_mode(spec, law, m, space.theta(u)))
         raise ArmDesignError(
             f"no gains of the collocated family hold the coupled sampled loop stable at least "
             f"damping {required:g} (best found {z:.3g}, {_describe(m)})",
-            search.diagnosis(u, required),
+            "; ".join(d for d in (cause, search.diagnosis(u, required)) if d),
         )
     noise = _noise_torque(spec, law, search.bank, space.theta(u))
     warnings = _warnings(spec, noise, (corner_zeta, corner_worst), required)
@@ -226,7 +229,7 @@ def design_gains(spec: Spec) -> GainDesign:
 
 
 def _refine(
-    spec: Spec, law: ParametricLaw, search: Search, u: Array
+    spec: Spec, law: ParametricLaw, search: Search, u: Array, required: float
 ) -> tuple[Array, tuple[float, float] | None]:
     """The second stage (``gain_refine``) from the first's ``u``, where a position scenario
     carries a payload or the noise torque passes a limit; the gains and the weighted peak
@@ -235,8 +238,8 @@ def _refine(
     from seadesign.design.arm.gain_performance import payload_steps
     from seadesign.design.arm.gain_refine import Refinement
 
-    if not search.space.free:
-        return u, None
+    if not search.space.free or not _holds(search, u, required):
+        return u, None  # nothing to refine, or a refusal follows
     steps = payload_steps(spec, law)
     loops = noise_loops(spec, search.bank)
     noisy = loops is not None and (
@@ -246,6 +249,14 @@ def _refine(
         return u, None
     refined = Refinement(search, steps, loops).run(u)
     return refined.u, (refined.before, refined.after) if steps else None
+
+
+def _holds(search: Search, u: Array, required: float) -> bool:
+    """The first stage's gains hold the requirement on the bank (its nominal loops, and every
+    corner stable)."""
+    values = search.bank_values(u)
+    nominal = np.array([m.nominal for m in search.bank])
+    return bool(values[nominal].min() >= required and values.min() > 0.0)
 
 
 def _noise_torque(
