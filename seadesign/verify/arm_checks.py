@@ -10,7 +10,13 @@
   (``ARM_FLOAT32_RTOL`` of the rms link error, or ``ARM_FLOAT32_COUNTS`` encoder counts);
 * ``pil[arm/float32]``: the float32 C on the emulated Cortex-M4F equals the host's float32
   build bit for bit (its sine and cosine are basic IEEE operations, ``straightline.TRIG32``);
-  flash, stack, state and instructions per step reported.
+  flash, stack, state and instructions per step reported;
+* ``moving[scenario]``, per position scenario of the law: the loop along the motion
+  (``design.arm.motion.perturbation_growth``: two runs of the law on the scenario's arm, ideal
+  encoders, a perturbation of the angles renormalised every ``MOTION_WINDOW``): its growth
+  rate over every window at most ``MOTION_RATE_LIMIT``. The frozen-posture ``coupled[...]``
+  cannot see a loop that fails only while it moves (a 2-joint chain at least damping 0.06 on
+  every frozen posture diverged on its 0.2 rad step).
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from seadesign.design.controller import FLAG_NONFINITE
-from seadesign.verify.check import Check, Session
+from seadesign.verify.check import Check, Session, timed
 from seadesign.verify.code_checks import PIL_STEPS, check_compile, check_sanitizers, check_symbols
 
 #: The float32 C in closed loop against the float64 law: relative rms link error (measured
@@ -67,6 +73,9 @@ def arm_checks(
     sc = next((s for s in spec.scenarios if primary_controller(spec, s) == ARM_COLLOCATED), None)
     if sc is None:
         return out
+    for s in spec.scenarios:
+        if primary_controller(spec, s) == ARM_COLLOCATED:
+            out.append(timed(f"moving[{s.name}]", lambda s=s: check_moving(session, s)))
     run = session.python_run(sc)
     Y, R = run.y, run.r
     out.append(_back_to_back(spec, name, Y, R))
@@ -163,4 +172,32 @@ def _pil(spec: Any, name: str, Y: np.ndarray, R: np.ndarray, d: Path, root: Path
         f"({res.text_bytes / n:.0f} B/joint), state {res.state_bytes} B, stack "
         f"{res.stack_bytes} B, "
         + (f"{ins:.0f} instructions per step ({ins / n:.0f} per joint)" if ins else "not counted"),
+    )
+
+
+def check_moving(session: Session, sc: Any) -> Check:
+    """``moving[scenario]``: the largest window growth rate of a perturbation along the
+    scenario's run (``motion.perturbation_growth``, on the scenario's CasADi arm: the loop the
+    simulations run, with ideal encoders) against ``motion.MOTION_RATE_LIMIT``."""
+    from seadesign.design.arm.collocated_controller import CollocatedController
+    from seadesign.design.arm.motion import (
+        MOTION_ERROR_SHARE,
+        MOTION_RATE_LIMIT,
+        MOTION_WINDOW,
+        perturbation_growth,
+    )
+
+    d, plant = session.setup(sc, model=True)
+    pair = (CollocatedController(d.spec), CollocatedController(d.spec))
+    g = perturbation_growth(d.spec, pair, plant.arms[0], sc)
+    rate, at = g.worst_rate, g.worst_rate_time
+    followed = g.error_share <= MOTION_ERROR_SHARE
+    return Check(
+        f"moving[{sc.name}]",
+        rate <= MOTION_RATE_LIMIT and followed,
+        rate,
+        MOTION_RATE_LIMIT,
+        f"growth rate of a perturbation along the run, windows of {1e3 * MOTION_WINDOW:.3g} ms: "
+        f"worst {rate:.3g} 1/s at t = {at:.3g} s; {g.summary()}"
+        + ("" if followed else f"; the run left its reference (> {MOTION_ERROR_SHARE:g} of it)"),
     )
