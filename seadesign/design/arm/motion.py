@@ -115,12 +115,6 @@ def _measurement_map(spec: Spec, n: int, N: int) -> Array:
     return Y
 
 
-def _measure(Y: Array, x: Array, prev: Array, ns: int, nd: int) -> Array:
-    """``y_k = Y z_k`` at the trajectory (only the plant's state and ``y_{k-1}`` enter)."""
-    nx = x.size
-    return np.asarray(Y[:, :nx] @ x + Y[:, nx + ns + nd :] @ prev, dtype=np.float64)
-
-
 @dataclass
 class _Start:
     """The scenario's run as the simulator starts it: times, references (position joints:
@@ -258,25 +252,25 @@ def _segment_arms(arm: Arm, schedule: Schedule, T: float) -> list[Arm]:
 def perturbation_growth(
     spec: Spec, controllers: tuple[Any, Any], arm: Arm, sc: Scenario, window: float = MOTION_WINDOW
 ) -> PerturbationGrowth:
-    """The loop along ``sc`` twice, in lockstep (``motion_growth``'s loop without the
-    Jacobians: the arm's period with the delayed torques, the differenced velocities, the
-    payloads), the second run's initial motor and link angles moved by ``PERTURBATION`` times
-    a seeded unit direction. ``controllers``: two instances of the same law (they hold
-    state). What it shows: the growth of one perturbation along this trajectory (a generic
-    direction: with probability 1 it has a component along the most growing one, which
-    dominates once it grows); not a bound over every direction or trajectory."""
+    """The loop along ``sc`` twice, in lockstep (module docstring: the arm's period with the
+    delayed torques, the differenced velocities, the payloads), the second run's initial motor
+    and link angles moved by ``PERTURBATION`` times a seeded direction, the difference scaled
+    back to it every ``window``. ``controllers``: two instances of the same law (they hold
+    state; ``reset``, ``step``, an assignable ``state``), ``arm`` the plant they run on (the
+    scenario's actual arm, or the nominal one a design expects); position scenarios (the
+    references are link angles)."""
     n, T = len(spec.joints), spec.sample_time
     st = _start(spec, arm, sc)
     sched = Schedule.of([j.implementation.max_delay for j in spec.joints], T)
     arms, lags = _segment_arms(arm, sched, T), sched.lags()
-    D = sched.depth
-    ns = controllers[0].state.size
-    Y = _measurement_map(spec, n, arm.n_states + ns + n * D + 4 * n)
+    D, ns, nx = sched.depth, controllers[0].state.size, arm.n_states
+    Y = _measurement_map(spec, n, nx + ns + n * D + 4 * n)
+    Yx, Yp = Y[:, :nx], Y[:, nx + ns + n * D :]  # y_k from x_k and y_{k-1}
     angles = np.r_[np.arange(n), 2 * n + np.arange(n)]  # qJ, qm in the arm's state
     direction = np.random.default_rng(VECTOR_SEED).standard_normal(angles.size)
     x = [st.x.copy(), st.x.copy()]
     x[1][angles] += PERTURBATION * direction / np.abs(direction).max()
-    ring = [np.tile(st.held, (D, 1)) for _ in range(2)]
+    hist = [np.tile(st.held, (D + 1, 1)) for _ in range(2)]  # hist[l]: u_{k-l} once stepped
     y = [arm.measurement(xi) for xi in x]
     for c, yi in zip(controllers, y, strict=True):
         c.reset(yi)
@@ -292,18 +286,20 @@ def perturbation_growth(
             # second run from the first, plant, torques in flight, law and measurement alike
             f = 1.0 / ratio[k]
             x[1] = x[0] + f * (x[1] - x[0])
-            ring[1] = ring[0] + f * (ring[1] - ring[0])
+            hist[1] = hist[0] + f * (hist[1] - hist[0])
             y[1] = y[0] + f * (y[1] - y[0])
             b, a = controllers[1], controllers[0]
             b.state = a.state + f * (b.state - a.state)
         errors = np.fmax(errors, np.abs(x[0][2 * n : 3 * n] - st.R[k, 0::5]))
         for i, c in enumerate(controllers):
-            hist = np.vstack([c.step(y[i], st.R[k])[None, :], ring[i]])
+            h = hist[i]
+            h[1:] = h[:-1]
+            h[0] = c.step(y[i], st.R[k])
             xi = x[i]
             for a, lag in zip(arms, lags, strict=True):
-                xi = a.step(xi, hist[lag, cols], w if a.n_payloads else None)
-            x[i], ring[i] = xi, hist[:D]
-            y[i] = _measure(Y, xi, y[i], ns, n * D)
+                xi = a.step(xi, h[lag, cols], w if a.n_payloads else None)
+            x[i] = xi
+            y[i] = Yx @ xi + Yp @ y[i]
     excursion = np.maximum(np.ptp(st.R[:, 0::5], axis=0), MIN_EXCURSION)
     share = float(np.max(errors / excursion)) if np.isfinite(errors).all() else math.inf
     return PerturbationGrowth(sc.name, st.t, ratio, float(errors.max()), per, share)
