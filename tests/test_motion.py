@@ -19,11 +19,31 @@ from seadesign.design.arm.motion import (
     perturbation_growth,
 )
 from seadesign.sim.actual_plant import build_plant
+from seadesign.spec.spec import validate_spec
 from tests.test_arm_c_spatial import spatial_spec
 
+#: The gains synth designed for the bench's 2-joint chain (``bench/bench_joints.py``, ``robot.
+#: control: {mode: collocated, min_damping: 0.02}``) with the payload floor off, as the law had
+#: them when the chain's step diverged (least damping 0.06 on every frozen posture), printed
+#: from ``CollocatedController(spec).gains`` and given here so that the test designs nothing.
+DESIGNED = {
+    "motor_stiffness": 3.0,
+    "damping": 0.7059927515,
+    "integral_rate": 1.0,
+    "payload_gain": 3.0,
+    "lag_stiffness": 3.01822689693,
+    "lag_frequency": 2.0081740536823482,
+    "rayleigh_alpha": 34.20755150348933,
+    "rayleigh_beta": 6.687609507208893e-05,
+}
 
-def _growth(tmp_path: Path) -> object:
+
+def _growth(tmp_path: Path, gains: dict[str, float] | None = None) -> object:
     spec = spatial_spec(tmp_path, 2)
+    if gains is not None:
+        data = spec.data
+        data["robot"]["control"] = {"mode": "collocated", **gains}
+        spec = validate_spec(data, str(tmp_path / "designed.yaml"))
     sc = spec.scenarios[0]
     pair = (CollocatedController(spec), CollocatedController(spec))
     return perturbation_growth(spec, pair, build_plant(spec, sc).arms[0], sc)
@@ -39,12 +59,25 @@ def test_the_chain_without_the_payload_floor_fails(
     assert g.peak_error > 1.0  # type: ignore[attr-defined]
 
 
-def test_the_chain_with_the_payload_floor_passes(tmp_path: Path) -> None:
-    g = _growth(tmp_path)
+def test_the_designed_chain_without_the_payload_floor_grows_a_perturbation(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(law, "PAYLOAD_OBSERVABILITY", 0.0)
+    g = _growth(tmp_path, DESIGNED)
+    # measured: +101 1/s over the last 0.1 s window (the estimate driven to -1 kg), 2 rad off
+    assert g.worst_rate > MOTION_RATE_LIMIT  # type: ignore[attr-defined]
+    assert g.error_share > MOTION_ERROR_SHARE  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("gains", [None, DESIGNED], ids=["planar3_gains", "designed"])
+def test_the_chain_with_the_payload_floor_passes(
+    tmp_path: Path, gains: dict[str, float] | None
+) -> None:
+    g = _growth(tmp_path, gains)
     assert g.worst_rate <= MOTION_RATE_LIMIT  # type: ignore[attr-defined]
     assert g.error_share <= MOTION_ERROR_SHARE  # type: ignore[attr-defined]
-    # the perturbation starts at PERTURBATION and decays over the run (measured 0.9x after
-    # the last renormalisation, rates -15, -2.8, -7.7 1/s)
+    # the perturbation starts at PERTURBATION and decays over the run (measured rates -15,
+    # -2.8, -7.7 1/s with planar3's gains, -48, -5.4, -1.2 with the designed ones)
     assert g.ratio[0] == pytest.approx(1.0)  # type: ignore[attr-defined]
     assert np.all(g.rates < 0.0)  # type: ignore[attr-defined]
     assert PERTURBATION < 1e-3
