@@ -15,7 +15,9 @@ from seadesign.design.arm.motion import (
     MOTION_ERROR_SHARE,
     MOTION_RATE_LIMIT,
     PERTURBATION,
+    PerturbationGrowth,
     Schedule,
+    nominal_motion,
     perturbation_growth,
 )
 from seadesign.sim.actual_plant import build_plant
@@ -38,7 +40,7 @@ DESIGNED = {
 }
 
 
-def _growth(tmp_path: Path, gains: dict[str, float] | None = None) -> object:
+def _growth(tmp_path: Path, gains: dict[str, float] | None = None) -> PerturbationGrowth:
     spec = spatial_spec(tmp_path, 2)
     if gains is not None:
         data = spec.data
@@ -55,8 +57,8 @@ def test_the_chain_without_the_payload_floor_fails(
     monkeypatch.setattr(law, "PAYLOAD_OBSERVABILITY", 0.0)
     g = _growth(tmp_path)
     # the run leaves its 0.2 rad step by radians (measured 2.4 rad)
-    assert g.error_share > MOTION_ERROR_SHARE  # type: ignore[attr-defined]
-    assert g.peak_error > 1.0  # type: ignore[attr-defined]
+    assert g.error_share > MOTION_ERROR_SHARE
+    assert g.peak_error > 1.0
 
 
 def test_the_designed_chain_without_the_payload_floor_grows_a_perturbation(
@@ -65,8 +67,8 @@ def test_the_designed_chain_without_the_payload_floor_grows_a_perturbation(
     monkeypatch.setattr(law, "PAYLOAD_OBSERVABILITY", 0.0)
     g = _growth(tmp_path, DESIGNED)
     # measured: +101 1/s over the last 0.1 s window (the estimate driven to -1 kg), 2 rad off
-    assert g.worst_rate > MOTION_RATE_LIMIT  # type: ignore[attr-defined]
-    assert g.error_share > MOTION_ERROR_SHARE  # type: ignore[attr-defined]
+    assert g.worst_rate > MOTION_RATE_LIMIT
+    assert g.error_share > MOTION_ERROR_SHARE
 
 
 @pytest.mark.parametrize("gains", [None, DESIGNED], ids=["planar3_gains", "designed"])
@@ -74,12 +76,12 @@ def test_the_chain_with_the_payload_floor_passes(
     tmp_path: Path, gains: dict[str, float] | None
 ) -> None:
     g = _growth(tmp_path, gains)
-    assert g.worst_rate <= MOTION_RATE_LIMIT  # type: ignore[attr-defined]
-    assert g.error_share <= MOTION_ERROR_SHARE  # type: ignore[attr-defined]
+    assert g.worst_rate <= MOTION_RATE_LIMIT
+    assert g.error_share <= MOTION_ERROR_SHARE
     # the perturbation starts at PERTURBATION and decays over the run (measured rates -15,
     # -2.8, -7.7 1/s with planar3's gains, -48, -5.4, -1.2 with the designed ones)
-    assert g.ratio[0] == pytest.approx(1.0)  # type: ignore[attr-defined]
-    assert np.all(g.rates < 0.0)  # type: ignore[attr-defined]
+    assert g.ratio[0] == pytest.approx(1.0)
+    assert np.all(g.rates < 0.0)
     assert PERTURBATION < 1e-3
 
 
@@ -93,3 +95,14 @@ def test_schedule_splits_the_period_where_a_fractional_delay_ends() -> None:
     # joint 0 sees u_{k-1} until 0.25 T, then u_k; joint 1 u_{k-2} until 0.5 T, then u_{k-1}
     assert [lag.tolist() for lag in frac.lags()] == [[1, 2], [0, 2], [0, 1]]
     assert frac.depth == 2
+
+
+def test_nominal_motion_is_the_check_on_the_nominal_arm(tmp_path: Path) -> None:
+    """What synth can call: the chain has no ``actual`` section, so its nominal arm is the
+    simulated one and the two agree (to the model's round-off: the nominal arm's parameters
+    are built by another path)."""
+    spec = spatial_spec(tmp_path, 2)
+    g = nominal_motion(spec, spec.scenarios[0])
+    ref = _growth(tmp_path)
+    np.testing.assert_allclose(g.rates, ref.rates, rtol=1e-6)
+    assert g.peak_error == pytest.approx(ref.peak_error, rel=1e-6)

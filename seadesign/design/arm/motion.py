@@ -303,3 +303,19 @@ def perturbation_growth(
     excursion = np.maximum(np.ptp(st.R[:, 0::5], axis=0), MIN_EXCURSION)
     share = float(np.max(errors / excursion)) if np.isfinite(errors).all() else math.inf
     return PerturbationGrowth(sc.name, st.t, ratio, float(errors.max()), per, share)
+
+
+def nominal_motion(spec: Spec, sc: Scenario, window: float = MOTION_WINDOW) -> PerturbationGrowth:
+    """``perturbation_growth`` of the spec's arm-level position law (its gains as designed,
+    ``gains.collocated_gains``) on the nominal arm (``plants.nominal.nominal_arm``: the nominal
+    actuators, no friction) with the scenario's payloads at their places: what synth can run on
+    the gains it designs, before it writes them (design may not import the simulator)."""
+    from dataclasses import replace
+
+    from seadesign.design.arm.collocated_controller import CollocatedController
+    from seadesign.plants.nominal import nominal_arm
+    from seadesign.plants.parameters import PayloadSlot
+
+    params = replace(nominal_arm(spec), payload_slots=tuple(PayloadSlot.of(p) for p in sc.payloads))
+    pair = (CollocatedController(spec), CollocatedController(spec))
+    return perturbation_growth(spec, pair, Arm(params, spec.sample_time), sc, window)
