@@ -309,6 +309,9 @@ def test_verify_passes_on_the_papers_arm(tmp_path: Path) -> None:
         assert checks[f"closed_loop[{sc}]"]["passed"]
     for name in ("back_to_back[arm/float64]", "closed_loop[arm/float32]", "sanitizers[arm]"):
         assert checks[name]["passed"]
+    for sc in ("regulation", "tracking"):  # the arm-level law along its motions (measured 6.1,
+        moving = checks[f"moving[{sc}]"]  # 5.8 1/s: the first step's transient)
+        assert moving["passed"] and moving["value"] <= moving["limit"]
     assert (
         checks["requirements[regulation]"]["passed"] and checks["requirements[tracking]"]["passed"]
     )
