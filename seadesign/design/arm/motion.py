@@ -158,11 +158,11 @@ PERTURBATION = 1e-6
 
 #: The largest growth rate of a perturbation a loop may show over a window (1/s). A stable loop
 #: amplifies a perturbation transiently while it moves (its feedback, the spring's winding, the
-#: coupled joints): measured at most 6.1 1/s on planar3 (regulation, during the first step), UR5
-#: MEASURED_UR5, -1.2 1/s on the 2-joint chain with the payload estimate's floor; the chain
-#: without it +101 1/s over its last window (the estimate driven to -1 kg, the arm 2 rad off).
-#: 30 1/s (a growth of e^3 = 20x per window) leaves the stable loops a factor of 5 and fails
-#: the divergence by a factor of 3.
+#: coupled joints): measured at most 6.1 1/s on planar3 (regulation, during the first step;
+#: tracking 5.8), 8.0 on UR5 (payload_step), -1.2 on the 2-joint chain with the payload
+#: estimate's floor; the chain without it +101 1/s over its last window (the estimate driven
+#: to -1 kg, the arm 2 rad off). 30 1/s (a growth of e^3 = 20x per window) leaves the stable
+#: loops a factor of 3.7 and fails the divergence by a factor of 3.
 MOTION_RATE_LIMIT = 30.0
 
 #: The largest link error the first run may show, as a share of what its reference moves (its
