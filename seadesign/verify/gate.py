@@ -27,7 +27,11 @@ Checks (each with a measured value and the limit it is held to):
    With ``robot.control.mode: collocated`` also ``energy[arm]``: the energy certificate of the
    nonlinear arm under the design's motor PD (``arm_energy``: the potential of springs, PD and
    gravity strictly convex, ``K_s + dg/dq > 0``, at every posture or in the scenarios' box,
-   for every mass vertex of the declared ranges, with the grid's Lipschitz bound).
+   for every mass vertex of the declared ranges, with the grid's Lipschitz bound), and
+   ``moving[scenario]``: the loop along the scenario's motion (``design.arm.motion``: a
+   renormalised 1e-6 rad perturbation's growth rate per 0.1 s window between two lockstep
+   runs with ideal encoders, and the run's error against its reference's excursion), which
+   frozen postures cannot see.
 8. ``closed_loop[scenario]``: the C controller in the loop with the plant (SIL) against the
    Python closed loop, per scenario of the spec.
 9. ``requirements[scenario]``: the compiled controller's closed-loop metrics against the
