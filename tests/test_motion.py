@@ -106,3 +106,29 @@ def test_nominal_motion_is_the_check_on_the_nominal_arm(tmp_path: Path) -> None:
     ref = _growth(tmp_path)
     np.testing.assert_allclose(g.rates, ref.rates, rtol=1e-6)
     assert g.peak_error == pytest.approx(ref.peak_error, rel=1e-6)
+
+
+def test_synth_warns_when_the_loop_fails_along_the_motion(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """synth records the check on the nominal arm in design.json and says on stderr that
+    verify's ``moving[...]`` will fail: the chain with the law as it was before the floor."""
+    import json
+
+    from seadesign.cli.synth import _arm_notes
+    from seadesign.design.arm.record import _moving
+
+    monkeypatch.setattr(law, "PAYLOAD_OBSERVABILITY", 0.0)
+    spec = spatial_spec(tmp_path, 2)
+    data = spec.data
+    data["robot"]["control"] = {"mode": "collocated", **DESIGNED}
+    spec = validate_spec(data, str(tmp_path / "designed.yaml"))
+    sc = spec.scenarios[0]
+    record = _moving(spec, sc)
+    assert record["holds"] is False
+    doc = json.loads(
+        json.dumps({"arm_control": {"coupled_nominal_arm": {sc.name: {"moving": record}}}})
+    )
+    _arm_notes(doc)
+    out = capsys.readouterr().err
+    assert f"moving[{sc.name}] fails it" in out and "fails along the motion" in out

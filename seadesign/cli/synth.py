@@ -166,8 +166,14 @@ def _report_and_document(
 
 def _arm_notes(doc: dict[str, Any]) -> None:
     """The arm-level gains synth designed (each with its value), the constraint that binds,
-    and any warning (on stderr)."""
-    designed = (doc.get("arm_control") or {}).get("designed")
+    and any warning (on stderr), a loop that fails along a scenario's motion among them."""
+    arm = doc.get("arm_control") or {}
+    for name, check in (arm.get("coupled_nominal_arm") or {}).items():
+        moving = check.get("moving") or {}
+        if moving and not moving["holds"]:
+            err(f"warning: {name}: the arm-level law fails along the motion on the nominal arm")
+            err(f"  ({moving['summary']}): verify's moving[{name}] fails it")
+    designed = arm.get("designed")
     if not designed:
         return
     from seadesign.design.arm.gains import GainDesign

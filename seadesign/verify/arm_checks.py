@@ -191,13 +191,12 @@ def check_moving(session: Session, sc: Any) -> Check:
     pair = (CollocatedController(d.spec), CollocatedController(d.spec))
     g = perturbation_growth(d.spec, pair, plant.arms[0], sc)
     rate, at = g.worst_rate, g.worst_rate_time
-    followed = g.error_share <= MOTION_ERROR_SHARE
     return Check(
         f"moving[{sc.name}]",
-        rate <= MOTION_RATE_LIMIT and followed,
+        g.holds,
         rate,
         MOTION_RATE_LIMIT,
         f"growth rate of a perturbation along the run, windows of {1e3 * MOTION_WINDOW:.3g} ms: "
         f"worst {rate:.3g} 1/s at t = {at:.3g} s; {g.summary()}"
-        + ("" if followed else f"; the run left its reference (> {MOTION_ERROR_SHARE:g} of it)"),
+        + ("" if g.followed else f"; the run left its reference (> {MOTION_ERROR_SHARE:g} of it)"),
     )

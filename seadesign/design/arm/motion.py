@@ -208,6 +208,17 @@ class PerturbationGrowth:
         return float(r.max()) if r.size else -math.inf
 
     @property
+    def followed(self) -> bool:
+        """The first run stayed within ``MOTION_ERROR_SHARE`` of its reference's excursion."""
+        return self.error_share <= MOTION_ERROR_SHARE
+
+    @property
+    def holds(self) -> bool:
+        """The verdict: no window grows faster than ``MOTION_RATE_LIMIT`` and the run follows
+        its reference."""
+        return self.worst_rate <= MOTION_RATE_LIMIT and self.followed
+
+    @property
     def worst_rate_time(self) -> float:
         """When the window of ``worst_rate`` starts (s)."""
         r = self.rates

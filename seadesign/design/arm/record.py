@@ -53,6 +53,7 @@ def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
             "slowest_time": res.time,
             "least_damping": res.least_damped.damping,
             "summary": res.summary(),
+            "moving": _moving(d.spec, sc),
         }
     return {
         "mode": control.mode,
@@ -134,3 +135,17 @@ def arm_report(doc: dict[str, Any]) -> list[str]:
 def _tuples(v: Any) -> Any:
     """JSON lists back to the tuples of a dataclass."""
     return tuple(_tuples(x) for x in v) if isinstance(v, list) else v
+
+
+def _moving(spec: Spec, sc: Any) -> dict[str, Any]:
+    """The loop along the scenario's motion on the nominal arm (``motion.nominal_motion``):
+    the check verify repeats on the actual plant (``moving[scenario]``)."""
+    from seadesign.design.arm.motion import nominal_motion
+
+    g = nominal_motion(spec, sc)
+    return {
+        "holds": g.holds,
+        "worst_rate": g.worst_rate if np.isfinite(g.worst_rate) else None,
+        "error_share": g.error_share,
+        "summary": g.summary(),
+    }
