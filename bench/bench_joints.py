@@ -35,9 +35,19 @@ JOINTS = range(1, 8)
 ENCODER_BITS = 20
 
 
+#: The step: 0.2 rad at every joint over ``TRANSITION`` s. The test chains' 0.2 s transition
+#: asks n = 7's second joint for 428 N m of its 175 N m for 0.11 s; saturated that long, the
+#: arm-level law diverges (3 rad off; verify's moving[step] says so). Over 0.5 s no joint
+#: saturates and every error stays below 1 mrad, which ``MAX_ERROR`` requires with margin.
+TRANSITION = 0.5
+DURATION = 0.8
+MAX_ERROR = 0.005
+
+
 def chain_spec(tmp: Path, n: int) -> Path:
     """The spec file of the n-joint chain (in its own folder: the URDF's name is fixed), all
-    arm-level gains left to synth."""
+    arm-level gains left to synth, the step slow enough for the torque limits and its errors
+    required."""
     from tests.test_arm_c_spatial import spatial_spec
 
     folder = tmp / f"chain{n}"
@@ -45,6 +55,14 @@ def chain_spec(tmp: Path, n: int) -> Path:
     data = spatial_spec(folder, n).data
     data["robot"]["control"] = {"mode": "collocated", "min_damping": MIN_DAMPING}
     data["implementation"] = {"encoder_bits": ENCODER_BITS}
+    sc = data["scenarios"][0]
+    sc["duration"] = DURATION
+    for r in sc["references"]:
+        r["transition"] = TRANSITION
+    sc["requirements"] = [
+        {"joint": j["name"], "max_error": MAX_ERROR, "max_saturation_time": 0.0}
+        for j in data["joints"]
+    ]
     path = folder / f"chain{n}.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
