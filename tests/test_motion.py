@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from seadesign.design.actuation import Actuation
 from seadesign.design.arm import law
 from seadesign.design.arm.collocated_controller import CollocatedController
 from seadesign.design.arm.motion import (
@@ -16,7 +17,6 @@ from seadesign.design.arm.motion import (
     MOTION_RATE_LIMIT,
     PERTURBATION,
     PerturbationGrowth,
-    Schedule,
     nominal_motion,
     perturbation_growth,
 )
@@ -87,10 +87,10 @@ def test_the_chain_with_the_payload_floor_passes(
 
 def test_schedule_splits_the_period_where_a_fractional_delay_ends() -> None:
     T = 1e-3
-    whole = Schedule.of([T, T], T)  # one sample: u_{k-1} over the whole period
+    whole = Actuation.of([T, T], T)  # one sample: u_{k-1} over the whole period
     assert whole.whole.tolist() == [1, 1] and len(whole.segments) == 1
     assert [lag.tolist() for lag in whole.lags()] == [[1, 1]]
-    frac = Schedule.of([0.25 * T, 1.5 * T], T)
+    frac = Actuation.of([0.25 * T, 1.5 * T], T)
     assert [round(length / T, 12) for length, _ in frac.segments] == [0.25, 0.25, 0.5]
     # joint 0 sees u_{k-1} until 0.25 T, then u_k; joint 1 u_{k-2} until 0.5 T, then u_{k-1}
     assert [lag.tolist() for lag in frac.lags()] == [[1, 2], [0, 2], [0, 1]]

@@ -334,7 +334,7 @@ def test_coupled_arm_check_flags_the_planar3_design_unstable() -> None:
 
 
 def test_actuation_splits_the_period_at_each_fractional_delay() -> None:
-    from seadesign.sim.actuation import Actuation
+    from seadesign.design.actuation import Actuation
 
     T = 0.001
     a = Actuation.of([0.0, 0.001, 0.0025, 0.0004], T)

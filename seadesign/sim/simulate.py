@@ -23,11 +23,11 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from seadesign.design.actuation import Actuation
 from seadesign.plants import Arm
 from seadesign.plants.engines import resized
 from seadesign.results import Controller, SimulationResult, internals
 from seadesign.sim.actual_plant import BENCH_LINK_LENGTH, Plant, build_plant
-from seadesign.sim.actuation import Actuation
 from seadesign.sim.demand import reference_demand
 from seadesign.sim.sensors import SensorModel, Sensors
 from seadesign.spec.modes import scenario_modes

@@ -34,7 +34,6 @@ transient growth of stable loops as large as the failure's before it blew up.
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -42,6 +41,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from seadesign.design.actuation import Actuation
 from seadesign.plants import Arm
 from seadesign.spec.references import sample
 from seadesign.spec.spec import Spec
@@ -61,36 +61,6 @@ MOTION_WINDOW = 0.1
 #: The seed of the perturbation's direction (any: a random direction has a component along the
 #: most growing one with probability 1; fixed, so that the check is reproducible).
 VECTOR_SEED = 0
-
-
-@dataclass(frozen=True)
-class Schedule:
-    """When each joint's torque reaches its motor (``sim.actuation.Actuation``'s schedule, the
-    one the simulator integrates): joint ``j`` sees ``u_{k-m_j-1}`` until ``delta_j`` into the
-    period, ``u_{k-m_j}`` after; the period split at the distinct ``delta_j``."""
-
-    whole: NDArray[np.intp]  # m per joint
-    segments: tuple[tuple[float, NDArray[np.bool_]], ...]  # (length, joint still on u_old)
-
-    @classmethod
-    def of(cls, delays: list[float], T: float) -> Schedule:
-        d = np.array(delays, dtype=np.float64)
-        m = np.floor(d / T + 1e-9).astype(np.intp)
-        delta = np.where(np.abs(d - m * T) <= 1e-9 * T, 0.0, d - m * T)
-        cuts = sorted({0.0, *(float(x) for x in delta if x > 0.0), T})
-        segs = tuple(
-            (b - a, np.asarray(delta > a, dtype=bool)) for a, b in itertools.pairwise(cuts)
-        )
-        return cls(m, segs)
-
-    @property
-    def depth(self) -> int:
-        """How many past torques the loop's state holds (``u_{k-1}, ..., u_{k-depth}``)."""
-        return int(self.whole.max()) + 1 if self.whole.size else 1
-
-    def lags(self) -> list[NDArray[np.intp]]:
-        """Per segment, the lag of the torque each joint sees (0: the one just computed)."""
-        return [np.where(on_old, self.whole + 1, self.whole) for _, on_old in self.segments]
 
 
 def _measurement_map(spec: Spec, n: int, N: int) -> Array:
@@ -249,7 +219,7 @@ class PerturbationGrowth:
         )
 
 
-def _segment_arms(arm: Arm, schedule: Schedule, T: float) -> list[Arm]:
+def _segment_arms(arm: Arm, schedule: Actuation, T: float) -> list[Arm]:
     """The arm stepping each segment of the period (itself for a whole period)."""
     out = []
     for length, _ in schedule.segments:
@@ -272,7 +242,7 @@ def perturbation_growth(
     references are link angles)."""
     n, T = len(spec.joints), spec.sample_time
     st = _start(spec, arm, sc)
-    sched = Schedule.of([j.implementation.max_delay for j in spec.joints], T)
+    sched = Actuation.of([j.implementation.max_delay for j in spec.joints], T)
     arms, lags = _segment_arms(arm, sched, T), sched.lags()
     D, ns, nx = sched.depth, controllers[0].state.size, arm.n_states
     Y = _measurement_map(spec, n, nx + ns + n * D + 4 * n)

@@ -1,5 +1,6 @@
 """When the torque a controller computes reaches the motors: the actuation delay schedule of a
-simulated period (``simulate``), the same fractional-delay hold the sampled certificates use
+period, as the simulator integrates it (``sim.simulate``) and the loop along the motion runs it
+(``design.arm.motion``), the same fractional-delay hold the sampled certificates use
 (``design.sampled``)."""
 
 from __future__ import annotations
@@ -36,3 +37,12 @@ class Actuation:
     @property
     def immediate(self) -> bool:
         return len(self.segments) == 1 and not self.whole.any()
+
+    @property
+    def depth(self) -> int:
+        """How many past torques the loop's state holds (``u_{k-1}, ..., u_{k-depth}``)."""
+        return int(self.whole.max()) + 1 if self.whole.size else 1
+
+    def lags(self) -> list[NDArray[np.intp]]:
+        """Per segment, the lag of the torque each joint sees (0: the one just computed)."""
+        return [np.where(on_old, self.whole + 1, self.whole) for _, on_old in self.segments]
