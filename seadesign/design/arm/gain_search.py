@@ -198,6 +198,11 @@ CORNER_WEIGHT = 0.02
 #: loops added per round (of the nominal arm's and of the corners' each).
 MAX_ROUNDS = 6
 ADDED_PER_ROUND = 4
+#: A round that raises the bank's score by no more than this ends the search: measured on
+#: planar3 (reduced) and UR5, no round after a stalled one ever raised it (UR5: five rounds,
+#: none above the starts' 0.05475), and on a refusal the rounds only add loops (the Panda at
+#: 3000 N m/rad: more than 10 CPU minutes).
+STALL = 1e-6
 #: The global phase: Sobol points scored, and the local searches started (the defaults and the
 #: best points), with the Sobol sequence's seed.
 GLOBAL_SAMPLES = 64
@@ -292,7 +297,8 @@ class Search:
 
     def run(self) -> Array:
         """The best gains on the bank over every round (a round optimises on the active loops,
-        which may lose damping at a loop not yet active)."""
+        which may lose damping at a loop not yet active), until a round does not raise the
+        bank's score (``STALL``) or no loop of the bank falls short of the goal."""
         u0 = self.space.start()
         if not self.space.free:
             return u0
@@ -305,8 +311,9 @@ class Search:
             if round_ > 0:
                 u = local(best, u0)
                 score, values = self.bank_score(u, u0)
-                if score > best_score:
-                    best, best_score = u, score
+                if score <= best_score + STALL:
+                    break  # the active set already holds what binds (engineering notes)
+                best, best_score = u, score
             fresh = self._fresh(values)
             if not fresh:
                 break
