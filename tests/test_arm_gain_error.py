@@ -41,19 +41,15 @@ def test_payload_torque_enters_as_the_linearised_arm_integrates_it() -> None:
     payload's share of the static load."""
     from scipy.integrate import solve_ivp
 
-    from seadesign.design.arm.gain_models import design_postures
-    from seadesign.design.arm.gain_performance import (
-        _nominal_link_side,
-        disturbance_input,
-        payload_steps,
-    )
+    from seadesign.design.arm.gain_models import design_postures, link_side
+    from seadesign.design.arm.gain_performance import disturbance_input, payload_steps
 
     spec = _reduced()
     steps = payload_steps(spec, _law(spec))
     assert steps, "planar3's position scenarios carry payloads"
     s = steps[0]
     slots, _ = design_postures(spec)
-    arm = _nominal_link_side(spec, slots)
+    arm = link_side(spec, slots)
     M, _, load = arm.at(s.model.posture.q, s.model.posture.payload)
     empty = arm.at(s.model.posture.q, np.zeros_like(s.model.posture.payload))[2]
     assert s.torque == pytest.approx(load - empty, rel=1e-12)

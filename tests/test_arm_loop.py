@@ -6,6 +6,7 @@ rejects diverges)."""
 from __future__ import annotations
 
 import warnings
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -14,7 +15,7 @@ import yaml
 
 from seadesign.design.arm.loop import (
     LinearController,
-    coupled_closed_loop,
+    coupled_loop,
     linearised_arm,
     spectrum,
 )
@@ -33,11 +34,21 @@ from .conftest import SPECS
 EIG_RTOL = 1e-12
 
 
-def test_one_joint_is_the_single_joint_certified_loop(bench_design: Design) -> None:
-    """For one joint on a rigid link of its nominal inertia (no gravity), the arm loop has the
-    eigenvalues of ``design.sampled.closed_loop``, at no delay, fractional and over a sample."""
-    from seadesign.design import sampled
+@dataclass(frozen=True)
+class OneJoint:
+    """The bench joint's paper law on a rigid link of its nominal inertia, as the arm loop
+    takes it (``linearised_arm``, its linear map as a ``LinearController``)."""
 
+    design: Any
+    joint: Any
+    T: float
+    A: Any
+    B: Any
+    ctrl: LinearController
+    vf: float | None
+
+
+def one_joint(bench_design: Design) -> OneJoint:
     jd = bench_design.joints[0]
     T = bench_design.spec.sample_time
     joint = discretise(jd, T, jd.spec.torque_limit)
@@ -45,10 +56,21 @@ def test_one_joint_is_the_single_joint_certified_loop(bench_design: Design) -> N
     nom, impl = jd.spec.nominal, jd.spec.implementation
     act = Actuator(nom.motor_inertia, nom.motor_damping, nom.stiffness, nom.link_damping)
     A, B = linearised_arm([act], np.array([[nom.link_inertia]]), np.zeros((1, 1)))
-    As, bs = sampled.plant_matrices(nom)
     vf = impl.velocity_filter if impl.velocity == "difference" else None
+    return OneJoint(jd, joint, T, A, B, LinearController(Ac, Bc, Cc, Dc), vf)
+
+
+def test_one_joint_is_the_single_joint_certified_loop(bench_design: Design) -> None:
+    """For one joint on a rigid link of its nominal inertia (no gravity), the arm loop has the
+    eigenvalues of ``design.sampled.closed_loop``, at no delay, fractional and over a sample."""
+    from seadesign.design import sampled
+
+    j = one_joint(bench_design)
+    T, joint, A, B, ctrl, vf = j.T, j.joint, j.A, j.B, j.ctrl, j.vf
+    As, bs = sampled.plant_matrices(j.design.spec.nominal)
+    impl = j.design.spec.implementation
     for delay in (0.0, 0.3 * T, T, 1.7 * T):
-        ours = coupled_closed_loop(A, B, T, delay, LinearController(Ac, Bc, Cc, Dc), [vf])
+        ours = coupled_loop(A, B, T, delay, ctrl, [vf]).A
         ref = sampled.closed_loop(As, bs, T, delay, sampled.ControllerMap.of(joint), impl)
         a, b = np.sort(np.abs(np.linalg.eigvals(ours))), np.sort(np.abs(np.linalg.eigvals(ref)))
         assert a.shape == b.shape
@@ -66,7 +88,7 @@ def test_gravity_stiffness_destabilises_an_upright_link() -> None:
     T = 1e-3
     for G, stable in ((0.0, True), (-80.0, False)):
         A, B = linearised_arm([act], M, np.array([[G]]))
-        z, _ = spectrum(coupled_closed_loop(A, B, T, 0.0, ctrl, [None]), T)
+        z, _ = spectrum(coupled_loop(A, B, T, 0.0, ctrl, [None]).A, T)
         assert (max(abs(z)) < 1.0) == stable, G
         # The continuous link alone: k - |G| < 0 is a negative stiffness, an unstable pole.
         assert (max(np.linalg.eigvals(A).real) < 1e-9) == (-act.stiffness < G)

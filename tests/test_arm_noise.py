@@ -7,13 +7,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from seadesign.design.arm.loop import LinearController, coupled_loop, linearised_arm
+from seadesign.design.arm.loop import coupled_loop
 from seadesign.design.arm.noise import error_covariance, torque_noise
-from seadesign.design.controller import ProposedController
 from seadesign.design.loop_performance import measurement_variance
 from seadesign.design.loop_performance import torque_noise as joint_torque_noise
-from seadesign.design.pipeline import Design, discretise
-from seadesign.plants.parameters import Actuator
+from seadesign.design.pipeline import Design
+from tests.test_arm_loop import one_joint
 
 #: The doubling sum against the impulse-response sum (both converge to ~1e-12 relative).
 NOISE_RTOL = 1e-8
@@ -24,16 +23,9 @@ SIMULATION_SEED = 7
 
 
 def _one_joint_loop(bench_design: Design):  # type: ignore[no-untyped-def]
-    jd = bench_design.joints[0]
-    T = bench_design.spec.sample_time
-    joint = discretise(jd, T, jd.spec.torque_limit)
-    Ac, Bc, _, Cc, Dc, _ = ProposedController([joint]).linear_map()
-    nom, impl = jd.spec.nominal, jd.spec.implementation
-    act = Actuator(nom.motor_inertia, nom.motor_damping, nom.stiffness, nom.link_damping)
-    A, B = linearised_arm([act], np.array([[nom.link_inertia]]), np.zeros((1, 1)))
-    vf = impl.velocity_filter if impl.velocity == "difference" else None
-    loop = coupled_loop(A, B, T, impl.max_delay, LinearController(Ac, Bc, Cc, Dc), [vf])
-    return jd, joint, loop
+    j = one_joint(bench_design)
+    impl = j.design.spec.implementation
+    return j.design, j.joint, coupled_loop(j.A, j.B, j.T, impl.max_delay, j.ctrl, [j.vf])
 
 
 def test_one_joint_equals_the_single_joint_noise_torque(bench_design: Design) -> None:

@@ -25,7 +25,7 @@ from seadesign.design.arm.law import CollocatedGains, LawParts, collocated_law
 from seadesign.design.arm.loop import (
     LinearController,
     continuous,
-    coupled_closed_loop,
+    coupled_loop,
     linearised_arm,
     spectrum,
     without_idle_states,
@@ -123,14 +123,27 @@ def link_arms(spec: Spec, slots: tuple[PayloadSlot, ...]) -> dict[tuple[float, f
     unc = (spec.data.get("actual") or {}).get("uncertainty") or {}
     levels = [_levels(float(unc.get(k, 0.0))) for k in CORNER_KEYS[2:]]
     base = nominal_arm(spec)
-    n = base.n_joints
     arms: dict[tuple[float, float], LinkSide] = {}
     for ms, ins in [(1.0, 1.0), *itertools.product(*levels)]:
         if (ms, ins) not in arms:
-            body = robot_links(spec, np.full(n, ms), np.full(n, ins))
-            params = dataclasses.replace(base, payload_slots=slots, **body)
-            arms[(ms, ins)] = LinkSide(params, build_arm(params))
+            arms[(ms, ins)] = link_side(spec, slots, ms, ins, base)
     return arms
+
+
+def link_side(
+    spec: Spec,
+    slots: tuple[PayloadSlot, ...],
+    mass: float = 1.0,
+    inertia: float = 1.0,
+    base: Any = None,
+) -> LinkSide:
+    """The link side with every link's mass and inertia scaled by ``mass``/``inertia`` and the
+    payload slots ``slots`` (``base``: ``nominal_arm(spec)`` when already built)."""
+    base = nominal_arm(spec) if base is None else base
+    n = base.n_joints
+    body = robot_links(spec, np.full(n, mass), np.full(n, inertia))
+    params = dataclasses.replace(base, payload_slots=slots, **body)
+    return LinkSide(params, build_arm(params))
 
 
 def actuator_corners(spec: Spec) -> list[tuple[float, float]]:
@@ -228,7 +241,7 @@ def loop_matrix(spec: Spec, law: ParametricLaw, m: Model, theta: Array) -> Array
         for j in spec.joints
     ]
     ctrl = law.linear(m, theta)
-    return coupled_closed_loop(m.A, m.B, spec.sample_time, m.delay, ctrl, filters, m.hold)
+    return coupled_loop(m.A, m.B, spec.sample_time, m.delay, ctrl, filters, m.hold).A
 
 
 def least_damping(spec: Spec, law: ParametricLaw, m: Model, theta: Array) -> float:

@@ -33,18 +33,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from seadesign.design.arm.gain_models import (
-    LinkSide,
     Model,
     ParametricLaw,
     design_postures,
+    link_side,
     loop_matrix,
     make_models,
     spread,
 )
 from seadesign.design.arm.postures import Posture
-from seadesign.plants import PayloadSlot
-from seadesign.plants.nominal import nominal_arm
-from seadesign.plants.symbolic import build_arm
 from seadesign.spec.modes import scenario_modes
 from seadesign.spec.spec import Mode, Spec
 
@@ -81,7 +78,7 @@ def payload_steps(spec: Spec, law: ParametricLaw) -> list[PayloadStep]:
     ]
     if not full:
         return []
-    arm = _nominal_link_side(spec, slots)
+    arm = link_side(spec, slots)
     delay = max(j.implementation.max_delay for j in spec.joints)
     weight = 1.0 / _error_scale(spec)
     out = []
@@ -91,12 +88,6 @@ def payload_steps(spec: Spec, law: ParametricLaw) -> list[PayloadStep]:
         (m,) = make_models(law, spec, ((1.0, 1.0), arm), [(1.0, 1.0)], p, [delay])
         out.append(PayloadStep(m, torque, weight))
     return out
-
-
-def _nominal_link_side(spec: Spec, slots: tuple[PayloadSlot, ...]) -> LinkSide:
-    """The nominal arm's link side with the scenarios' payload slots."""
-    params = dataclasses.replace(nominal_arm(spec), payload_slots=slots)
-    return LinkSide(params, build_arm(params))
 
 
 def _full(postures: list[Posture]) -> Array:

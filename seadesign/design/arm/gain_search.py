@@ -6,7 +6,7 @@ outer approximation).
 
 For a loop ``x+ = A_cl(u) x`` with a simple eigenvalue ``z`` (right vector ``v``, left ``w``),
 ``dz = w^H dA_cl v / (w^H v)`` (e.g. Golub and Van Loan, Matrix Computations, 7.2.2). The loop
-matrix is affine in the controller's matrices (``loop.coupled_closed_loop``), so ``dA_cl / du_j``
+matrix is affine in the controller's matrices (``loop.coupled_loop``), so ``dA_cl / du_j``
 is the loop of the controller's derivative, taken by a forward difference of the law's
 linearisation (``DIFFERENCE_STEP``). With ``s = ln(z) / T`` and ``zeta = -Re(s) / |s|``:
 

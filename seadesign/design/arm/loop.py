@@ -160,19 +160,6 @@ class CoupledLoop:
     torque: slice
 
 
-def coupled_closed_loop(
-    A: Array,
-    B: Array,
-    T: float,
-    delay: float,
-    ctrl: LinearController,
-    velocity_filter: Sequence[float | None],
-    hold: tuple[Array, Array, Array] | None = None,
-) -> Array:
-    """``coupled_loop``'s closed-loop matrix."""
-    return coupled_loop(A, B, T, delay, ctrl, velocity_filter, hold).A
-
-
 def coupled_loop(
     A: Array,
     B: Array,

@@ -96,7 +96,7 @@ def sampled_check(spec: Spec, controller: Any, arm: Arm, p: Posture, delay: floa
     from seadesign.design.arm.loop import (
         contact_stiffness,
         continuous,
-        coupled_closed_loop,
+        coupled_loop,
         linearised_arm,
         spectrum,
     )
@@ -121,7 +121,7 @@ def sampled_check(spec: Spec, controller: Any, arm: Arm, p: Posture, delay: floa
         j.implementation.velocity_filter if j.implementation.velocity == "difference" else None
         for j in spec.joints
     ]
-    Acl = coupled_closed_loop(A, B, spec.sample_time, delay, controller, filters)
+    Acl = coupled_loop(A, B, spec.sample_time, delay, controller, filters).A
     exempt = marginal_modes(spec) if controller.marginal is None else controller.marginal
     z, _ = spectrum(Acl, spec.sample_time, exempt)
     s, damping = continuous(z, spec.sample_time)
