@@ -1,6 +1,7 @@
 """The loop along the motion (``design.arm.motion``): the 2-joint chain whose loop diverged
-while moving fails it with the payload estimate's floor off (``law.PAYLOAD_OBSERVABILITY``, the
-law as it was before the fix) and passes it with the floor."""
+while moving fails it with the payload estimate's floor off
+(``payload_estimate.PAYLOAD_OBSERVABILITY``, the law as it was before the fix) and passes it
+with the floor."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import numpy as np
 import pytest
 
 from seadesign.design.actuation import Actuation
-from seadesign.design.arm import law
+from seadesign.design.arm import payload_estimate
 from seadesign.design.arm.collocated_controller import CollocatedController
 from seadesign.design.arm.motion import (
     MOTION_ERROR_SHARE,
@@ -54,7 +55,7 @@ def _growth(tmp_path: Path, gains: dict[str, float] | None = None) -> Perturbati
 def test_the_chain_without_the_payload_floor_fails(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(law, "PAYLOAD_OBSERVABILITY", 0.0)
+    monkeypatch.setattr(payload_estimate, "PAYLOAD_OBSERVABILITY", 0.0)
     g = _growth(tmp_path)
     # the run leaves its 0.2 rad step by radians (measured 2.4 rad)
     assert g.error_share > MOTION_ERROR_SHARE
@@ -64,7 +65,7 @@ def test_the_chain_without_the_payload_floor_fails(
 def test_the_designed_chain_without_the_payload_floor_grows_a_perturbation(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(law, "PAYLOAD_OBSERVABILITY", 0.0)
+    monkeypatch.setattr(payload_estimate, "PAYLOAD_OBSERVABILITY", 0.0)
     g = _growth(tmp_path, DESIGNED)
     # measured: +101 1/s over the last 0.1 s window (the estimate driven to -1 kg), 2 rad off
     assert g.worst_rate > MOTION_RATE_LIMIT
@@ -118,7 +119,7 @@ def test_synth_warns_when_the_loop_fails_along_the_motion(
     from seadesign.cli.synth import _arm_notes
     from seadesign.design.arm.record import _moving
 
-    monkeypatch.setattr(law, "PAYLOAD_OBSERVABILITY", 0.0)
+    monkeypatch.setattr(payload_estimate, "PAYLOAD_OBSERVABILITY", 0.0)
     spec = spatial_spec(tmp_path, 2)
     data = spec.data
     data["robot"]["control"] = {"mode": "collocated", **DESIGNED}

@@ -141,6 +141,11 @@ class CompiledArmController(CompiledController):
         n = len(spec.joints)
         ns = _defined(h, f"{arm.upper()}_NUM_STATES")
         self._load(lib, arm, arm, precision, n, 8 * ns + 4 * n + 64)
+        #: Samples of preview: ``step``'s ``r`` holds the jets at t and at t + preview.
+        self.preview = _defined(h, f"{arm.upper()}_PREVIEW")
+        if self.preview:
+            self._r = np.zeros(10 * n, dtype=self._dt)
+            self._pr = self._r.ctypes.data_as(ctypes.POINTER(self._ct))
 
 
 class CompiledArmForceController(CompiledController):

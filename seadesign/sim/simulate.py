@@ -207,6 +207,9 @@ def simulate(
     y = sensors.reset(state[perm])
     # References start where the robot is: the link angle, or the measured spring torque.
     R = _references(spec, sc, modes, t, y)
+    ahead = int(getattr(controller, "preview", 0))
+    if ahead:  # a controller with preview gets the jet at t + preview beside it
+        R = np.hstack([R, _references(spec, sc, modes, t + ahead * T, y)])
     controller.reset(y)
     log = _Log(N, n, controller)
     events: dict[int, list[int]] = {}
@@ -269,7 +272,7 @@ def _result(
     n = len(spec.joints)
     T = spec.sample_time
     nom = [j.nominal for j in spec.joints]
-    ref = R[:, 0::5]
+    ref = R[:, 0 : 5 * n : 5]  # the jets at t (with a preview, the jets ahead follow)
     qJ, dqJ, qm, dqm = (X[:, c::4] for c in range(4))
     ddqJ = np.gradient(dqJ, T, axis=0)
     ddqm = np.gradient(dqm, T, axis=0)
@@ -316,7 +319,9 @@ def _result(
         plant_steps_per_sample=plant.arms[0].substeps,
         info=_info(t, X, wall),
         r=R,
-        demand=reference_demand(plant.arms, plant.joint_of_arm, modes, sc, t, R, plant.demands),
+        demand=reference_demand(
+            plant.arms, plant.joint_of_arm, modes, sc, t, R[:, : 5 * n], plant.demands
+        ),
         torque_limit=np.array([j.torque_limit for j in spec.joints], dtype=np.float64),
     )
 

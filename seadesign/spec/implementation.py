@@ -15,7 +15,13 @@ and what the simulations apply, one definition for both:
 * ``tolerance``: relative deviation of the actual stiffness, motor and link inertia from the
   nominal values that the sampled-loop certificate covers;
 * ``min_decay_rate``: the decay rate the sampled loop must keep in the worst case, i.e. its
-  spectral radius is at most ``exp(-min_decay_rate * T)``.
+  spectral radius is at most ``exp(-min_decay_rate * T)``;
+* ``preview`` (spec level only, default 0): how far ahead of ``t`` the controller receives its
+  reference, in seconds (a whole number of samples). Robot controllers get their trajectories
+  from a planner, so a look-ahead of tens of milliseconds is ordinary; the arm-level law uses it
+  to plan the torque through the limits (``design.arm.preview``). Like the delay, it is an
+  assumption about the firmware: the exported step then takes the reference jet at
+  ``t + preview`` beside the one at ``t``.
 
 Defaults are those of a typical microcontroller loop, stated and conservative: differenced
 velocities filtered at ``1 / sample_time`` rad/s, up to one sample of delay, 16-bit encoders,
@@ -41,8 +47,15 @@ DEFAULT_DECAY_FRACTION = 0.5
 #: Longest delay accepted, in samples: beyond a few samples a loop this fast is not a design
 #: the tool can certify (and the delay states would dominate the analysis).
 MAX_DELAY_SAMPLES = 8.0
+#: Longest preview accepted, s: beyond a second a reference is a plan, not a look-ahead, and
+#: the law's ring of predicted excess (``design.arm.preview``) would outgrow a microcontroller.
+MAX_PREVIEW = 1.0
 #: Largest relative tolerance accepted (a parameter off by half is a different actuator).
 MAX_TOLERANCE = 0.5
+
+#: How far from a whole number of samples a preview may be (the seconds a YAML file writes are
+#: decimal: 0.04 / 0.0005 is 80 to 1e-14).
+PREVIEW_SAMPLE_TOL = 1e-6
 
 TOLERANCE_KEYS = ("stiffness", "motor_inertia", "link_inertia")
 
@@ -87,7 +100,17 @@ IMPLEMENTATION_FORMAT = Record(
         "How the controller runs (velocity estimation, encoders, delay, actuator tolerances): "
         "what synth designs for, verify checks and simulate applies."
     ),
-    fields={**_FIELDS, "seed": Number("", "sensor noise seed (simulations)", ge=0, integer=True)},
+    fields={
+        **_FIELDS,
+        "seed": Number("", "sensor noise seed (simulations)", ge=0, integer=True),
+        "preview": Number(
+            "s",
+            "how far ahead the controller receives its reference (a whole number of samples; "
+            "default 0)",
+            ge=0.0,
+            le=MAX_PREVIEW,
+        ),
+    },
 )
 
 #: The per-joint override: the same fields but the noise seed (one per spec).
@@ -182,6 +205,28 @@ def check_implementation(
             Problem(
                 join(path, "velocity_filter"),
                 "only used with velocity: difference (a measured velocity is not filtered)",
+            )
+        )
+
+
+def preview_samples(data: dict[str, Any], sample_time: float) -> int:
+    """``implementation.preview`` in whole samples (0 without one)."""
+    h = float((data.get("implementation") or {}).get("preview", 0.0))
+    return round(h / sample_time)
+
+
+def check_preview(data: dict[str, Any], sample_time: float, problems: list[Problem]) -> None:
+    """``implementation.preview`` is a whole number of samples (the law's ring holds samples)."""
+    h = (data.get("implementation") or {}).get("preview")
+    if h is None:
+        return
+    n = h / sample_time
+    if abs(n - round(n)) > PREVIEW_SAMPLE_TOL:
+        problems.append(
+            Problem(
+                "implementation.preview",
+                f"must be a whole number of samples of {sample_time:g} s, got {h:g} s "
+                f"({n:.4g} samples); e.g. {round(n) * sample_time:g}",
             )
         )
 

@@ -22,7 +22,13 @@ from pathlib import Path
 from typing import Any
 
 from seadesign.errors import Problem, SpecError
-from seadesign.spec.implementation import Implementation, check_implementation, resolve
+from seadesign.spec.implementation import (
+    Implementation,
+    check_implementation,
+    check_preview,
+    preview_samples,
+    resolve,
+)
 from seadesign.spec.loading import parse_yaml, read_text
 from seadesign.spec.scenarios import Scenario, scenario
 from seadesign.spec.schema import INVALID, Number, check_unique, join
@@ -149,6 +155,12 @@ class Spec:
         return int((self.data.get("actual") or {}).get("seed", 0))
 
     @property
+    def preview(self) -> int:
+        """``implementation.preview`` in samples (0: the controller gets its reference at ``t``
+        only)."""
+        return preview_samples(self.data, self.sample_time)
+
+    @property
     def sha256(self) -> str:
         """Of the canonical data, and of the URDF's XML if the robot is a URDF (the file is
         part of what the spec says)."""
@@ -225,6 +237,7 @@ def validate_spec(raw: Any, source: str = "", urdf_text: str | None = None) -> S
             notes = apply_effort_limits(data, urdf) + limit_warnings(data, urdf)
         T = data["sample_time"]
         check_implementation("implementation", data.get("implementation"), T, problems)
+        check_preview(data, T, problems)
         for i, j in enumerate(data["joints"]):
             check_implementation(
                 join(join("joints", i), "implementation"), j.get("implementation"), T, problems

@@ -42,6 +42,10 @@ from seadesign.verify.code_checks import PIL_STEPS, check_compile, check_sanitiz
 #: every joint of UR5's law by 3-16 urad rms (16-bit encoders: q = 96 urad, q / sqrt(12) = 28
 #: urad), up to 5 % of the error of a joint held at its reference (6.5e-5 rad).
 ARM_FLOAT32_RTOL = 1e-3
+#: The same with a preview (``design.arm.preview``): its bang is an event, and float32 round-off
+#: can move the sample it triggers on, which moves a clipped joint's error. Measured on planar3's
+#: regulation: 1.1 % on the wrist for a one-sample shift (with the bang off, 4.5e-6).
+ARM_FLOAT32_EVENT_RTOL = 2e-2
 ARM_FLOAT32_COUNTS = 1.0 / math.sqrt(12.0)
 
 
@@ -123,8 +127,9 @@ def _back_to_back(spec: Any, name: str, Y: np.ndarray, R: np.ndarray) -> Check:
 
 def _float32(session: Session, sc: Any, name: str) -> Check:
     """The float32 C in the loop against the float64 law's loop (Python): the rms link errors'
-    difference per joint as a share of what it may be (``ARM_FLOAT32_RTOL`` of the error, or
-    ``ARM_FLOAT32_COUNTS`` encoder counts); at most 1 passes."""
+    difference per joint as a share of what it may be (``ARM_FLOAT32_RTOL`` of the error, with
+    a preview ``ARM_FLOAT32_EVENT_RTOL``, or ``ARM_FLOAT32_COUNTS`` encoder counts); at most 1
+    passes."""
     from seadesign.embedded.sil import CompiledArmController
     from seadesign.sim.metrics import metrics
     from seadesign.sim.simulate import simulate
@@ -135,8 +140,10 @@ def _float32(session: Session, sc: Any, name: str) -> Check:
     c = metrics(simulate(d.spec, sc, CompiledArmController(name, spec, "float32"), plant))["joints"]
     counts = {j.name: j.implementation.resolution for j in spec.joints}
 
+    rtol = ARM_FLOAT32_EVENT_RTOL if spec.preview else ARM_FLOAT32_RTOL
+
     def share(j: str, m: dict[str, Any]) -> float:  # of what the joint may differ by
-        allowed = max(ARM_FLOAT32_RTOL * m["rms_error"], ARM_FLOAT32_COUNTS * counts[j])
+        allowed = max(rtol * m["rms_error"], ARM_FLOAT32_COUNTS * counts[j])
         return float(abs(c[j]["rms_error"] - m["rms_error"]) / allowed)
 
     worst, where = max((share(j, m), j) for j, m in py.items())
@@ -146,7 +153,7 @@ def _float32(session: Session, sc: Any, name: str) -> Check:
         worst,
         1.0,
         f"{sc.name}: rms link error of the float32 C vs the float64 law in closed loop, as a "
-        f"share of {ARM_FLOAT32_RTOL:g} of it or {ARM_FLOAT32_COUNTS:.3g} encoder counts "
+        f"share of {rtol:g} of it or {ARM_FLOAT32_COUNTS:.3g} encoder counts "
         f"(worst joint {where})",
     )
 

@@ -38,7 +38,12 @@ class CollocatedController:
         ns = self._law.size1_in(0)
         self.state = np.zeros(ns)
         self._lag = (self.slices["u"].stop - self.slices["u"].start) // n - 1
-        self._s_in, self._y_in, self._r_in = np.zeros(ns), np.zeros(4 * n), np.zeros(5 * n)
+        #: Samples of preview: ``step``'s ``r`` is the jet at ``t`` then, with a preview, the
+        #: jet at ``t + preview`` (``implementation.preview``).
+        self.preview = spec.preview
+        self.limits = np.array([j.torque_limit for j in spec.joints])
+        nr = self._law.size1_in(2)
+        self._s_in, self._y_in, self._r_in = np.zeros(ns), np.zeros(4 * n), np.zeros(nr)
         self._first_in = np.zeros(1)
         self._u, self._s_out = np.zeros(n), np.zeros(ns)
         self._raw, self._shown = np.zeros(n), np.zeros(5 * n)
@@ -77,7 +82,9 @@ class CollocatedController:
         self._eval()
         self.state = self._s_out.copy()
         self._first = False
-        self.flags = (self._u != self._raw).astype(np.int32) * FLAG_SATURATED
+        # Saturated where clipped, or at the limit by choice (the preview's bang).
+        at_limit = np.abs(self._u) >= self.limits
+        self.flags = ((self._u != self._raw) | at_limit).astype(np.int32) * FLAG_SATURATED
         return self._u.copy()
 
     def estimates(self) -> None:

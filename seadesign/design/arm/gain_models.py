@@ -215,6 +215,7 @@ def make_models(
     M, G, load = arm.at(p.q, p.payload)
     r0 = np.zeros(5 * len(p.q))
     r0[0::5] = p.q
+    r0 = np.tile(r0, 2 if spec.preview else 1)  # at rest: the same jet ahead
     out = []
     for ks, js in acts:
         actuators = tuple(

@@ -162,12 +162,19 @@ class CollocatedLaw:
     reset: ca.Function  # y -> s
 
 
-def _state_layout(n: int, lag: int, lagged_error: bool) -> tuple[dict[str, slice], int]:
-    """The slices of the law's state ``s`` (``tI, z, u, yp, m, rf`` and, with the lag, ``ef``)
-    and its size."""
+def _state_layout(
+    n: int, lag: int, lagged_error: bool, preview: int
+) -> tuple[dict[str, slice], int]:
+    """The slices of the law's state ``s`` (``tI, z, u, yp, m, rf``, with the lag ``ef``, with
+    a preview the bang's and the motor identification's ``pv``, ``preview.STATE_PER_JOINT``
+    per joint) and its size."""
+    from seadesign.design.arm.preview import STATE_PER_JOINT
+
     sizes = {"tI": n, "z": 3 * n, "u": n * (lag + 1), "yp": 4 * n, "m": 1, "rf": n}
     if lagged_error:
         sizes["ef"] = n
+    if preview:
+        sizes["pv"] = STATE_PER_JOINT * n
     sl: dict[str, slice] = {}
     o = 0
     for key, size in sizes.items():
@@ -222,50 +229,6 @@ def _matched_observers(
     return _Observers(ca.vertcat(*parts), z0, dm)
 
 
-#: The payload estimate's normalisation floor, as a share of the most torque a unit tip mass
-#: can put on a joint (gravity times the chain's length): below 5 % of it the estimate slows
-#: instead of speeding up. planar3's postures stay above it (its estimate is unchanged).
-PAYLOAD_OBSERVABILITY = 0.05
-
-
-def _phi_floor(spec: Spec) -> float:
-    """``PAYLOAD_OBSERVABILITY`` times the most torque a unit tip mass can put on a joint
-    (gravity times the chain's length), N m/kg."""
-    arm = nominal_arm(spec)
-    return PAYLOAD_OBSERVABILITY * arm.gravity * sum(arm.link_lengths)
-
-
-def _payload_estimate(
-    model: ca.Function,
-    s: ca.SX,
-    sl: dict[str, slice],
-    q: ca.SX,
-    m: ca.SX,
-    residual_terms: tuple[ca.SX, ca.SX, ca.SX],
-    g: CollocatedGains,
-    T: float,
-    phi_floor: float,
-) -> tuple[ca.SX, ca.SX]:
-    """``(m+, rho_f+)``: ``rho = tau_s - (tau_d - g0(q_d) + g0(q))`` (``residual_terms`` are
-    ``tau_s, tau_d, g0(q_d)``), ``rho_f+ = a rho_f + (1 - a) rho``, ``a = exp(-w_f T)``, and
-    ``m+ = m + T gamma phi^T rho_f+ / max(phi^T phi, phi_floor^2)``, ``phi = dg0/dm (q)``.
-    The floor slows the estimate where gravity hardly sees the payload (an arm standing up:
-    ``phi -> 0``): normalised by ``phi^T phi`` alone its gain grows as ``1 / |phi|``, and the
-    residual's inertial errors during a motion then drive it away (a 2-joint chain upright
-    diverged on a 0.2 rad step; ``PAYLOAD_OBSERVABILITY``)."""
-    n = q.shape[0]
-    tau_s, tau, g_d = residual_terms
-    jet_q = ca.SX.zeros(5 * n)
-    jet_q[0::5] = q
-    _, _, _, g_q, phi = model(jet_q, m)
-    rho = tau_s - (tau - g_d + g_q)
-    a_f = _exp(-g.payload_filter * T)
-    rf_next = a_f * s[sl["rf"]] + (1.0 - a_f) * rho
-    scale = ca.fmax(ca.dot(phi, phi), phi_floor**2)
-    m_next = m + T * g.payload_gain * ca.dot(phi, rf_next) / scale
-    return m_next, rf_next
-
-
 def _rayleigh_damping(
     spec: Spec, y: ca.SX, q: ca.SX, m: ca.SX, dqd: ca.SX, dthd: ca.SX, g: CollocatedGains
 ) -> ca.SX:
@@ -300,10 +263,13 @@ def _clipped(raw: ca.SX, limits: list[float]) -> tuple[ca.SX, ca.SX]:
     return u, clipping
 
 
-def _reset_function(y: ca.SX, k: ca.DM, z0: Array, lag: int, lagged_error: bool) -> ca.Function:
+def _reset_function(
+    y: ca.SX, k: ca.DM, z0: Array, lag: int, lagged_error: bool, preview: Array
+) -> ca.Function:
     """``y -> s``: the link integral zero, the observers at ``z = z0 y`` (no disturbance
     estimated), the torque history at the springs' torque (the static load), the last
-    measurement ``y``, the payload estimate, the residual and the lagged error zero."""
+    measurement ``y``, the payload estimate, the residual and the lagged error zero, then the
+    preview's reset state (``preview.reset_state``; empty without a preview)."""
     n = y.shape[0] // 4
     held = k * (y[0::4] - y[2::4])  # the springs' torque: the static load
     s_reset = ca.vertcat(
@@ -312,8 +278,30 @@ def _reset_function(y: ca.SX, k: ca.DM, z0: Array, lag: int, lagged_error: bool)
         ca.repmat(held, lag + 1, 1),
         y,
         ca.SX.zeros(1 + n + (n if lagged_error else 0)),  # the lag starts at the error (``first``)
+        ca.DM(preview),
     )
     return ca.Function("collocated_reset", [y], [s_reset], ["y"], ["s"])
+
+
+def _lagged_stiffness(
+    g: CollocatedGains, e: ca.SX, ef: ca.SX | None, first: ca.SX, T: float
+) -> tuple[ca.SX, list[ca.SX]]:
+    """``(Kp e, [])``, or with the lag ``(Kp_fast e + (Kp - Kp_fast) ef+, [ef+])``, ``ef+ = a
+    ef + (1 - a) e`` the error low-passed (``a = exp(-w_l T)``; ``ef = e`` on the first step)."""
+    if ef is None:
+        return _const(g.Kp) * e, []
+    a_l = _exp(-g.lag_frequency * T)
+    ef_next = a_l * ca.if_else(first > 0.5, e, ef) + (1.0 - a_l) * e
+    return _const(g.Kp_fast) * e + _const(g.Kp - g.Kp_fast) * ef_next, [ef_next]
+
+
+def _step_function(inputs: list[ca.SX], theta: ca.SX | None, outputs: list[ca.SX]) -> ca.Function:
+    """``collocated_step (s, y, r, first[, theta]) -> (u, s_next, raw, shown)``."""
+    names = ["s", "y", "r", "first", *(["theta"] if theta is not None else [])]
+    extra = [] if theta is None else [theta]
+    return ca.Function(
+        "collocated_step", [*inputs, *extra], outputs, names, ["u", "s_next", "raw", "shown"]
+    )
 
 
 def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -> CollocatedLaw:
@@ -331,6 +319,8 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
     the ones it leaves free designed), numbers, or expressions of the symbols ``theta``, which
     then are the step's fifth input."""
     from seadesign.design.arm.jets import reference_dynamics
+    from seadesign.design.arm.payload_estimate import payload_estimate, phi_floor
+    from seadesign.design.arm.preview import previewed, reset_state
 
     n, T = len(spec.joints), spec.sample_time
     k = ca.DM([j.nominal.stiffness for j in spec.joints])
@@ -338,17 +328,18 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
     bJ = ca.DM([j.nominal.motor_damping for j in spec.joints])
     limits = [j.torque_limit for j in spec.joints]
     lag = max(round(j.implementation.max_delay / T) for j in spec.joints)
-    sl, o = _state_layout(n, lag, g.lag)
+    P = spec.preview
+    sl, o = _state_layout(n, lag, g.lag, P)
     s, y, r, first = (
         ca.SX.sym("s", o),
         ca.SX.sym("y", 4 * n),
-        ca.SX.sym("r", 5 * n),
+        ca.SX.sym("r", 5 * n * (2 if P else 1)),  # with a preview: the jets at t and t + H
         ca.SX.sym("first"),
     )
     model = reference_dynamics(nominal_arm(spec))
     th, dth, q = y[0::4], y[1::4], y[2::4]
     m = s[sl["m"]][0]
-    tau, d1, d2, g_d, _ = model(r, m)
+    tau, d1, d2, g_d, _ = model(r[: 5 * n], m)
     tau_s = k * (th - q)
     obs = (
         _matched_observers(spec, s, y, first, sl, lag, J)
@@ -358,19 +349,13 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
     m_next, rf_next = s[sl["m"]], s[sl["rf"]]
     if g.payload:
         terms = (tau_s, tau, g_d)
-        m_next, rf_next = _payload_estimate(model, s, sl, q, m, terms, g, T, _phi_floor(spec))
+        m_next, rf_next = payload_estimate(model, s, sl, q, m, terms, g, T, phi_floor(spec))
     tI = s[sl["tI"]]
     tau_L = tau + tI
-    qd, dqd, ddqd = r[0::5], r[1::5], r[2::5]
+    qd, dqd, ddqd = r[0 : 5 * n : 5], r[1 : 5 * n : 5], r[2 : 5 * n : 5]
     thd, dthd, ddthd = qd + tau_L / k, dqd + d1 / k, ddqd + d2 / k
     e = thd - th
-    stiff = _const(g.Kp) * e
-    extra: list[ca.SX] = []
-    if g.lag:  # Kp_fast e + (Kp - Kp_fast) ef, ef the error low-passed
-        a_l = _exp(-g.lag_frequency * T)
-        ef_next = a_l * ca.if_else(first > 0.5, e, s[sl["ef"]]) + (1.0 - a_l) * e
-        stiff = _const(g.Kp_fast) * e + _const(g.Kp - g.Kp_fast) * ef_next
-        extra.append(ef_next)
+    stiff, extra = _lagged_stiffness(g, e, s[sl["ef"]] if g.lag else None, first, T)
     u0 = tau_L + stiff + _const(g.Kd) * (dthd - dth)
     u0 = u0 + J / (1.0 + g.Kt) * ddthd + bJ * dthd
     raw = (1.0 + g.Kt) * u0 - g.Kt * tau_s + obs.dm
@@ -379,18 +364,19 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
     # Clipped to each joint's limit (a joint without one is not clipped, and its integral is
     # never held); the integral holds while its joint clips.
     u, clipping = _clipped(raw, limits)
+    if P:  # the bang ahead of a predicted excess: the law clipping by choice (preview.py)
+        motion = (dthd, ddthd, obs.dm)
+        raw, clipping, pv_next = previewed(
+            spec, s[sl["pv"]], r, m, tI, motion, first, clipping, raw
+        )
+        u, _ = _clipped(raw, limits)
+        extra.append(pv_next)
     tI_next = ca.if_else(clipping, tI, tI + T * _const(g.Ki) * (qd - q))
     hist = s[sl["u"]]
     hist_next = ca.vertcat(u, hist[: lag * n]) if lag else u
     s_next = ca.vertcat(tI_next, obs.z_next, hist_next, y, m_next, rf_next, *extra)
     shown = ca.vertcat(thd, tau_L, obs.dm, tI, ca.repmat(m, n, 1))
-    reset = _reset_function(y, k, obs.z0, lag, bool(extra))
-    extra_in = [] if theta is None else [theta]
-    f = ca.Function(
-        "collocated_step",
-        [s, y, r, first, *extra_in],
-        [u, s_next, raw, shown],
-        ["s", "y", "r", "first", *(["theta"] if extra_in else [])],
-        ["u", "s_next", "raw", "shown"],
+    reset = _reset_function(y, k, obs.z0, lag, g.lag, reset_state(n) if P else np.zeros(0))
+    return CollocatedLaw(
+        _step_function([s, y, r, first], theta, [u, s_next, raw, shown]), sl, reset
     )
-    return CollocatedLaw(f, sl, reset)

@@ -111,9 +111,12 @@ def _start(spec: Spec, arm: Arm, sc: Scenario) -> _Start:
     w = np.where(attach <= 0.0, masses, 0.0)
     wa = w if arm.n_payloads else None
     x = arm.rest_state(q0, wa)
-    R = np.zeros((N, 5 * n))
+    R = np.zeros((N, 5 * n * (2 if spec.preview else 1)))
     for i, ref in enumerate(sc.references):
         R[:, 5 * i : 5 * i + 5] = sample(ref, t, float(q0[i]))
+        if spec.preview:  # the jet at t + preview beside it
+            ahead = sample(ref, t + spec.preview * T, float(q0[i]))
+            R[:, 5 * (n + i) : 5 * (n + i) + 5] = ahead
     events: dict[int, list[int]] = {}
     for idx, k in enumerate(np.searchsorted(t, attach - 1e-12)):
         events.setdefault(int(k), []).append(idx)
@@ -271,7 +274,7 @@ def perturbation_growth(
             y[1] = y[0] + f * (y[1] - y[0])
             b, a = controllers[1], controllers[0]
             b.state = a.state + f * (b.state - a.state)
-        errors = np.fmax(errors, np.abs(x[0][2 * n : 3 * n] - st.R[k, 0::5]))
+        errors = np.fmax(errors, np.abs(x[0][2 * n : 3 * n] - st.R[k, 0 : 5 * n : 5]))
         for i, c in enumerate(controllers):
             h = hist[i]
             h[1:] = h[:-1]
@@ -281,7 +284,7 @@ def perturbation_growth(
                 xi = a.step(xi, h[lag, cols], w if a.n_payloads else None)
             x[i] = xi
             y[i] = Yx @ xi + Yp @ y[i]
-    excursion = np.maximum(np.ptp(st.R[:, 0::5], axis=0), MIN_EXCURSION)
+    excursion = np.maximum(np.ptp(st.R[:, 0 : 5 * n : 5], axis=0), MIN_EXCURSION)
     share = float(np.max(errors / excursion)) if np.isfinite(errors).all() else math.inf
     return PerturbationGrowth(sc.name, st.t, ratio, float(errors.max()), per, share)
 

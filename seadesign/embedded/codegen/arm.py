@@ -13,6 +13,7 @@ reference holds the last torques and the state and returns ``FLAG_NONFINITE``.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import casadi as ca
@@ -40,12 +41,13 @@ def _with_trig(p: str, c: list[str], body: list[str], precision: str) -> list[st
     return c + trig + body
 
 
-def _finite_sum(P: str) -> list[str]:
-    """``nf`` += ``x - x`` over the measurements and references: +0 exactly when all are
-    finite (one comparison tests them all)."""
+def _finite_sum(P: str, references: str = "") -> list[str]:
+    """``nf`` += ``x - x`` over the measurements and references (``references`` values, default
+    ``5 * <P>_NUM_JOINTS``): +0 exactly when all are finite (one comparison tests them all)."""
+    references = references or f"5 * {P}_NUM_JOINTS"
     return [
         f"    for (i = 0; i < 4 * {P}_NUM_JOINTS; ++i) {{ nf = nf + (y[i] - y[i]); }}",
-        f"    for (i = 0; i < 5 * {P}_NUM_JOINTS; ++i) {{ nf = nf + (r[i] - r[i]); }}",
+        f"    for (i = 0; i < {references}; ++i) {{ nf = nf + (r[i] - r[i]); }}",
     ]
 
 
@@ -61,6 +63,10 @@ def _arm_header(p: str, stamp: str, t: Target, spec: Spec, ns: int, lag: int) ->
         f"#define {P}_SAMPLE_TIME {t.lit(spec.sample_time)}",
         f"#define {P}_FLAG_SATURATED {FLAG_SATURATED}",
         f"#define {P}_FLAG_NONFINITE {FLAG_NONFINITE}",
+        "/* Samples of preview: r holds the reference jet at t and, with a preview, at t + "
+        f"{P}_PREVIEW samples. */",
+        f"#define {P}_PREVIEW {spec.preview}",
+        f"#define {P}_REFERENCE_SIZE ({2 if spec.preview else 1} * 5 * {P}_NUM_JOINTS)",
         "",
         f"typedef {t.ctype} {p}_real;",
         "",
@@ -77,11 +83,13 @@ def _arm_header(p: str, stamp: str, t: Target, spec: Spec, ns: int, lag: int) ->
         "   velocity), at rest: the observers start with no disturbance estimated. */",
         f"void {p}_reset({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS]);",
         "",
-        "/* r: per joint the link reference and its first four derivatives. u: motor torques.",
-        "   Returns the OR of the joints' flags; a non-finite measurement or reference holds",
-        "   the last torques and the state (FLAG_NONFINITE). */",
+        "/* r: per joint the link reference and its first four derivatives at t, then (with a",
+        f"   preview, {P}_PREVIEW > 0) the same jets at t + {P}_PREVIEW samples, as the",
+        "   planner has them. u: motor torques. Returns the OR of the joints' flags (saturated:",
+        "   clipped, or at the limit by choice ahead of a predicted excess); a non-finite",
+        "   measurement or reference holds the last torques and the state (FLAG_NONFINITE). */",
         f"int {p}_step({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS],",
-        f"    const {p}_real r[5 * {P}_NUM_JOINTS], {p}_real u[{P}_NUM_JOINTS]);",
+        f"    const {p}_real r[{P}_REFERENCE_SIZE], {p}_real u[{P}_NUM_JOINTS]);",
         "",
         "/* The flags of one joint (0-based, spec order) at the last step; 0 out of range. */",
         f"int {p}_joint_flags(const {p}_state *s, int joint);",
@@ -91,7 +99,18 @@ def _arm_header(p: str, stamp: str, t: Target, spec: Spec, ns: int, lag: int) ->
     ]
 
 
-def _arm_entry_points(p: str, t: Target, u_start: int) -> list[str]:
+def _at_limit(P: str, t: Target, limits: list[float]) -> list[str]:
+    """Each joint with a limit flagged saturated where its torque is at the limit (the law's
+    own bang, ``design.arm.preview``, asks for exactly the limit: clipping by choice)."""
+    return [
+        f"    if (u[{i}] >= {t.lit(L)} || u[{i}] <= -{t.lit(L)}) {{ s->flags[{i}] = "
+        f"{P}_FLAG_SATURATED; }}"
+        for i, L in enumerate(limits)
+        if math.isfinite(L)
+    ]
+
+
+def _arm_entry_points(p: str, t: Target, u_start: int, limits: list[float]) -> list[str]:
     """``<name>_arm_reset``, ``<name>_arm_step`` (the finiteness check, then the law, its state
     stored and each joint's saturation flagged; the last torques at ``s[u_start:]``) and
     ``<name>_arm_joint_flags``."""
@@ -107,12 +126,12 @@ def _arm_entry_points(p: str, t: Target, u_start: int) -> list[str]:
         "}",
         "",
         f"int {p}_step({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS],",
-        f"    const {p}_real r[5 * {P}_NUM_JOINTS], {p}_real u[{P}_NUM_JOINTS])",
+        f"    const {p}_real r[{P}_REFERENCE_SIZE], {p}_real u[{P}_NUM_JOINTS])",
         "{",
         "    int i, flags = 0;",
         f"    {p}_real nf = {zero}, first, next[{P}_NUM_STATES], raw[{P}_NUM_JOINTS];",
         "    /* x - x is +0 for a finite x and NaN otherwise: one sum tests every input. */",
-        *_finite_sum(P),
+        *_finite_sum(P, f"{P}_REFERENCE_SIZE"),
         f"    if (!(nf == {zero})) {{",
         f"        for (i = 0; i < {P}_NUM_JOINTS; ++i) {{",
         f"            u[i] = s->s[{u_start} + i]; /* hold the last torques */",
@@ -125,8 +144,9 @@ def _arm_entry_points(p: str, t: Target, u_start: int) -> list[str]:
         f"    for (i = 0; i < {P}_NUM_STATES; ++i) {{ s->s[i] = next[i]; }}",
         f"    for (i = 0; i < {P}_NUM_JOINTS; ++i) {{",
         f"        s->flags[i] = (u[i] != raw[i]) ? {P}_FLAG_SATURATED : 0;",
-        "        flags |= s->flags[i];",
         "    }",
+        *_at_limit(P, t, limits),
+        f"    for (i = 0; i < {P}_NUM_JOINTS; ++i) {{ flags |= s->flags[i]; }}",
         "    s->first = 0;",
         "    return flags;",
         "}",
@@ -163,7 +183,7 @@ def render_arm(
     body.append("")
     body += print_function(reset, f"{p}_initial", t, ["y"], ["s"], **trig)
     body.append("")
-    body += _arm_entry_points(p, t, slices["u"].start)
+    body += _arm_entry_points(p, t, slices["u"].start, [j.torque_limit for j in spec.joints])
     return "\n".join(h), "\n".join(_with_trig(p, c, body, precision))
 
 

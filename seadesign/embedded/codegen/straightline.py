@@ -56,6 +56,8 @@ _UNARY = {
     ca.OP_FABS: "fabs{f}({a})",
     ca.OP_TANH: "tanh{f}({a})",
     ca.OP_NOT: "({a} == {zero}) ? {one} : {zero}",
+    ca.OP_SIGN: "({a} > {zero}) ? {one} : (({a} < {zero}) ? -{one} : {zero})",
+    ca.OP_FLOOR: "floor{f}({a})",
 }
 
 
