@@ -76,8 +76,7 @@ class SimulationResult:
     wall_time: float = 0.0
     plant_steps_per_sample: int = 1
     info: dict[str, float] = field(default_factory=dict)
-    #: (N, 5n) the full reference given to the controller (10n with a preview: the jets at t,
-    #: then at t + preview)
+    #: (N, 5n) the reference given to the controller (with a preview: the jets at t + preview)
     r: Array | None = None
     internals: dict[str, Array] = field(default_factory=dict)  # name -> (N, n), see internals()
     contact_normal_force: Array | None = None  # (N,) contact force along the ball's normal, N

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import yaml
 
+from seadesign.design.arm import preview
 from seadesign.design.arm.collocated_controller import CollocatedController
 from seadesign.design.arm.preview import BANG_STATES, STATE_PER_JOINT
 from seadesign.errors import SpecError
@@ -104,3 +105,29 @@ def test_the_motor_identification_recovers_the_draw(runs: dict[float, Any]) -> N
     assert abs(J_nominal * (1.0 + theta) / drawn["wrist.motor_inertia"] - 1.0) < INERTIA_TOL
     shoulder = pv[:, :STATE_PER_JOINT]
     assert np.all(shoulder[:, 2] < 0)  # no bang pending, ever
+
+
+#: How far the law with a preview (its bang off) may differ from the law without one, per step
+#: on the same measurements, N m: the delay line's ``tau_0 + m tau_1`` against ``tau(m)`` is a
+#: different order of the same sums (measured 1e-9 N m after 2 s of motion).
+ROUND_OFF = 1e-7
+
+
+def test_with_the_bang_off_the_delay_line_changes_nothing(
+    runs: dict[float, Any], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Given the jet ``P`` samples ahead, the law's torques equal those of the law given the jet
+    of ``t`` to round-off (``reference_delay``): the delay line carries the inverse dynamics
+    exactly, the payload estimate of ``t`` included."""
+    monkeypatch.setattr(preview, "LEAD_SHARE", 0.0)  # no lead: the bang never fires
+    res, _, _ = runs[0.0]
+    spec0, spec = _planar3(0.0), _planar3(0.04)
+    plain, ahead = CollocatedController(spec0), CollocatedController(spec)
+    P = ahead.preview
+    Y, R = res.y, res.r
+    plain.reset(Y[0])
+    ahead.reset(Y[0])
+    worst = 0.0
+    for k in range(0, Y.shape[0] - P):
+        worst = max(worst, float(np.abs(plain.step(Y[k], R[k]) - ahead.step(Y[k], R[k + P])).max()))
+    assert worst < ROUND_OFF

@@ -140,12 +140,18 @@ class CompiledArmController(CompiledController):
         lib = compile_library(Path(self._tmp.name), files, [f"{arm}.c"], f"lib{arm}_{precision}.so")
         n = len(spec.joints)
         ns = _defined(h, f"{arm.upper()}_NUM_STATES")
-        self._load(lib, arm, arm, precision, n, 8 * ns + 4 * n + 64)
-        #: Samples of preview: ``step``'s ``r`` holds the jets at t and at t + preview.
-        self.preview = _defined(h, f"{arm.upper()}_PREVIEW")
-        if self.preview:
-            self._r = np.zeros(10 * n, dtype=self._dt)
-            self._pr = self._r.ctypes.data_as(ctypes.POINTER(self._ct))
+        #: Samples of preview: ``step``'s ``r`` is then the jet at t + preview (the C's state
+        #: holds the delay line, ``design.arm.reference_delay``).
+        self.preview = spec.preview
+        ring = _defined(h, f"{arm.upper()}_SLOT_SIZE") * self.preview if self.preview else 0
+        self._load(lib, arm, arm, precision, n, 8 * (ns + ring) + 4 * n + 64)
+        self._preload = getattr(self._lib, f"{arm}_preload") if self.preview else None
+
+    def preload(self, r: Array) -> None:
+        """``<name>_arm_preload``: the next of the reference's first jets after a reset."""
+        if self._preload is not None:
+            self._r[:] = r
+            self._preload(self._state, self._pr)
 
 
 class CompiledArmForceController(CompiledController):

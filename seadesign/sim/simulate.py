@@ -207,10 +207,13 @@ def simulate(
     y = sensors.reset(state[perm])
     # References start where the robot is: the link angle, or the measured spring torque.
     R = _references(spec, sc, modes, t, y)
+    # A controller with a preview is given the reference that far ahead (its delay line holds
+    # the jets of t: design.arm.reference_delay).
     ahead = int(getattr(controller, "preview", 0))
-    if ahead:  # a controller with preview gets the jet at t + preview beside it
-        R = np.hstack([R, _references(spec, sc, modes, t + ahead * T, y)])
+    fed = _references(spec, sc, modes, t + ahead * T, y) if ahead else R
     controller.reset(y)
+    for k in range(min(ahead, N)):  # the planner's first jets (design.arm.reference_delay)
+        controller.preload(R[k])  # type: ignore[attr-defined]
     log = _Log(N, n, controller)
     events: dict[int, list[int]] = {}
     for idx, k in enumerate(np.searchsorted(t, attach_at - 1e-12)):
@@ -222,7 +225,7 @@ def simulate(
         if k in events:
             for idx in events[k]:
                 w[idx] = masses[idx]
-        u = controller.step(y, R[k])
+        u = controller.step(y, fed[k])
         log.record(k, x_true, y, u, controller)
         state = drives.period(state, u)
         x_true = state[perm]
@@ -232,7 +235,7 @@ def simulate(
     wall = time.perf_counter() - t_start
     if progress is not None:
         progress(1.0)
-    res = _result(spec, sc, controller, plant, modes, t, R, log, wall)
+    res = _result(spec, sc, controller, plant, modes, t, (R, fed), log, wall)
     return dataclasses.replace(res, internals=log.shown) if log.shown else res
 
 
@@ -260,19 +263,21 @@ def _result(
     plant: Plant,
     modes: tuple[Mode, ...],
     t: Array,
-    R: Array,
+    references: tuple[Array, Array],
     log: _Log,
     wall: float,
 ) -> SimulationResult:
     """The run's ``SimulationResult`` from what it recorded (the module docstring's true
-    disturbances, the geometry, the contact and its normal force)."""
+    disturbances, the geometry, the contact and its normal force); ``references``: the jets at
+    ``t`` and what the controller was given (``simulate``)."""
     from seadesign.design.controller import FLAG_SATURATED
 
     X, Y, U, flags, E = log.X, log.Y, log.U, log.flags, log.E
     n = len(spec.joints)
     T = spec.sample_time
     nom = [j.nominal for j in spec.joints]
-    ref = R[:, 0 : 5 * n : 5]  # the jets at t (with a preview, the jets ahead follow)
+    R, fed = references
+    ref = R[:, 0::5]
     qJ, dqJ, qm, dqm = (X[:, c::4] for c in range(4))
     ddqJ = np.gradient(dqJ, T, axis=0)
     ddqm = np.gradient(dqm, T, axis=0)
@@ -318,10 +323,8 @@ def _result(
         wall_time=wall,
         plant_steps_per_sample=plant.arms[0].substeps,
         info=_info(t, X, wall),
-        r=R,
-        demand=reference_demand(
-            plant.arms, plant.joint_of_arm, modes, sc, t, R[:, : 5 * n], plant.demands
-        ),
+        r=fed,
+        demand=reference_demand(plant.arms, plant.joint_of_arm, modes, sc, t, R, plant.demands),
         torque_limit=np.array([j.torque_limit for j in spec.joints], dtype=np.float64),
     )
 

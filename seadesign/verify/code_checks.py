@@ -31,16 +31,11 @@ HARNESS = r"""
 #include <math.h>
 #include <stdio.h>
 #include "@N@.h"
-#ifdef @P@_REFERENCE_SIZE
-#define NR @P@_REFERENCE_SIZE /* the arm-level law: the jets at t (and t + preview) */
-#else
-#define NR (5 * @P@_NUM_JOINTS)
-#endif
 int main(void) {
-    @N@_state s; @N@_real y[4 * @P@_NUM_JOINTS], r[NR], u[@P@_NUM_JOINTS];
+    @N@_state s; @N@_real y[4 * @P@_NUM_JOINTS], r[5 * @P@_NUM_JOINTS], u[@P@_NUM_JOINTS];
     int k, i, flags = 0;
     for (i = 0; i < 4 * @P@_NUM_JOINTS; ++i) { y[i] = 0; }
-    for (i = 0; i < NR; ++i) { r[i] = 0; }
+    for (i = 0; i < 5 * @P@_NUM_JOINTS; ++i) { r[i] = 0; }
     @N@_reset(&s, y);
     for (k = 0; k < 2000; ++k) {
         for (i = 0; i < @P@_NUM_JOINTS; ++i) {
@@ -126,7 +121,7 @@ def trajectory(spec: Spec, n: int, session: Session | None = None) -> tuple[np.n
     if spec.scenarios:
         res = (session or Session(spec)).python_run(spec.scenarios[0])
         assert res.r is not None
-        return res.y, res.r[:, : 5 * n]  # the jets at t (an arm law's preview has more)
+        return res.y, res.r
     N = 4000
     t = np.arange(N) * spec.sample_time
     Y, R = np.zeros((N, 4 * n)), np.zeros((N, 5 * n))

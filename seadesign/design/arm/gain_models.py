@@ -85,8 +85,9 @@ class ParametricLaw:
         control = dataclasses.replace(given, **symbols)
         law = collocated_law(spec, CollocatedGains.of(spec, control, parts), theta)
         self.free, self.slices, self.reset = free, law.slices, law.reset
+        self.slot = law.slot
         s, y, r = (ca.SX.sym(name, law.step.size1_in(i)) for i, name in enumerate("syr"))
-        _, s_next, raw, _ = law.step(s, y, r, 0.0, theta)
+        _, s_next, raw, _, _ = law.step(s, y, r, 0.0, theta)
         self.jacobians = ca.Function(
             "collocated_gain_jacobians",
             [s, y, r, theta],
@@ -215,7 +216,8 @@ def make_models(
     M, G, load = arm.at(p.q, p.payload)
     r0 = np.zeros(5 * len(p.q))
     r0[0::5] = p.q
-    r0 = np.tile(r0, 2 if spec.preview else 1)  # at rest: the same jet ahead
+    if law.slot is not None:  # with a preview: the delay line at the same jet (at rest)
+        r0 = np.concatenate([r0, np.asarray(law.slot(r0), dtype=np.float64).ravel()])
     out = []
     for ks, js in acts:
         actuators = tuple(

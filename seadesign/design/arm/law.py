@@ -157,9 +157,12 @@ def _exp(x: Any) -> Any:
 class CollocatedLaw:
     """``collocated_law``'s CasADi definition: one step, its state's layout and its reset."""
 
-    step: ca.Function  # (s, y, r, first) -> (u, s_next, raw, shown)
+    step: ca.Function  # (s, y, r, first) -> (u, s_next, raw, shown, ahead)
     slices: dict[str, slice]  # the parts of the state s (``collocated_law``)
     reset: ca.Function  # y -> s
+    #: With a preview, ``r -> slot`` of ``reference_delay`` (a reset fills the ring with the
+    #: slot of the reference at rest); None without one.
+    slot: ca.Function | None = None
 
 
 def _state_layout(
@@ -295,12 +298,30 @@ def _lagged_stiffness(
     return _const(g.Kp_fast) * e + _const(g.Kp - g.Kp_fast) * ef_next, [ef_next]
 
 
+def _reference_terms(
+    model: ca.Function, r: ca.SX, m: ca.SX, n: int, preview: int
+) -> tuple[Any, ca.SX]:
+    """``(jets at t, slot of t + H)``: without a preview the inverse dynamics along ``r``
+    (and an empty slot); with one, the slot ``r`` carries after the jet at ``t + H``, and the
+    slot of that jet (``reference_delay``)."""
+    from seadesign.design.arm.reference_delay import Jets, jets, slot_of
+
+    if not preview:
+        tau, d1, d2, g_d, _ = model(r, m)
+        return Jets(r[0::5], r[1::5], r[2::5], tau, d1, d2, g_d), ca.SX(0, 1)
+    return jets(r[5 * n :], m), slot_of(model, r[: 5 * n])
+
+
 def _step_function(inputs: list[ca.SX], theta: ca.SX | None, outputs: list[ca.SX]) -> ca.Function:
-    """``collocated_step (s, y, r, first[, theta]) -> (u, s_next, raw, shown)``."""
+    """``collocated_step (s, y, r, first[, theta]) -> (u, s_next, raw, shown, ahead)``."""
     names = ["s", "y", "r", "first", *(["theta"] if theta is not None else [])]
     extra = [] if theta is None else [theta]
     return ca.Function(
-        "collocated_step", [*inputs, *extra], outputs, names, ["u", "s_next", "raw", "shown"]
+        "collocated_step",
+        [*inputs, *extra],
+        outputs,
+        names,
+        ["u", "s_next", "raw", "shown", "ahead"],
     )
 
 
@@ -321,6 +342,7 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
     from seadesign.design.arm.jets import reference_dynamics
     from seadesign.design.arm.payload_estimate import payload_estimate, phi_floor
     from seadesign.design.arm.preview import previewed, reset_state
+    from seadesign.design.arm.reference_delay import SLOT_PER_JOINT, jets, slot_function
 
     n, T = len(spec.joints), spec.sample_time
     k = ca.DM([j.nominal.stiffness for j in spec.joints])
@@ -333,13 +355,15 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
     s, y, r, first = (
         ca.SX.sym("s", o),
         ca.SX.sym("y", 4 * n),
-        ca.SX.sym("r", 5 * n * (2 if P else 1)),  # with a preview: the jets at t and t + H
+        # with a preview: the jet at t + H, then the delay line's slot of t (reference_delay)
+        ca.SX.sym("r", 5 * n + (SLOT_PER_JOINT * n if P else 0)),
         ca.SX.sym("first"),
     )
     model = reference_dynamics(nominal_arm(spec))
     th, dth, q = y[0::4], y[1::4], y[2::4]
     m = s[sl["m"]][0]
-    tau, d1, d2, g_d, _ = model(r[: 5 * n], m)
+    now, fresh = _reference_terms(model, r, m, n, P)
+    qd, dqd, ddqd, tau, d1, d2, g_d = now
     tau_s = k * (th - q)
     obs = (
         _matched_observers(spec, s, y, first, sl, lag, J)
@@ -352,7 +376,6 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
         m_next, rf_next = payload_estimate(model, s, sl, q, m, terms, g, T, phi_floor(spec))
     tI = s[sl["tI"]]
     tau_L = tau + tI
-    qd, dqd, ddqd = r[0 : 5 * n : 5], r[1 : 5 * n : 5], r[2 : 5 * n : 5]
     thd, dthd, ddthd = qd + tau_L / k, dqd + d1 / k, ddqd + d2 / k
     e = thd - th
     stiff, extra = _lagged_stiffness(g, e, s[sl["ef"]] if g.lag else None, first, T)
@@ -366,8 +389,9 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
     u, clipping = _clipped(raw, limits)
     if P:  # the bang ahead of a predicted excess: the law clipping by choice (preview.py)
         motion = (dthd, ddthd, obs.dm)
+        ahead = jets(fresh, m)
         raw, clipping, pv_next = previewed(
-            spec, s[sl["pv"]], r, m, tI, motion, first, clipping, raw
+            spec, s[sl["pv"]], ahead, tI, motion, first, clipping, raw
         )
         u, _ = _clipped(raw, limits)
         extra.append(pv_next)
@@ -377,6 +401,6 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
     s_next = ca.vertcat(tI_next, obs.z_next, hist_next, y, m_next, rf_next, *extra)
     shown = ca.vertcat(thd, tau_L, obs.dm, tI, ca.repmat(m, n, 1))
     reset = _reset_function(y, k, obs.z0, lag, g.lag, reset_state(n) if P else np.zeros(0))
-    return CollocatedLaw(
-        _step_function([s, y, r, first], theta, [u, s_next, raw, shown]), sl, reset
-    )
+    outputs = [u, s_next, raw, shown, fresh]
+    slot = slot_function(model, n) if P else None
+    return CollocatedLaw(_step_function([s, y, r, first], theta, outputs), sl, reset, slot)

@@ -90,7 +90,8 @@ class _Start:
     """The scenario's run as the simulator starts it: times, references (position joints:
     the link angle's jet from where the arm is), the arm at rest at its initial posture with
     the payloads of ``t <= 0`` attached, the drives holding the static load, the payloads'
-    attachment samples."""
+    attachment samples; ``fed`` what the law is given (with a preview the jets at ``t +
+    preview``, else ``R``)."""
 
     t: Array
     R: Array
@@ -99,6 +100,7 @@ class _Start:
     w: Array
     masses: Array
     events: dict[int, list[int]]
+    fed: Array
 
 
 def _start(spec: Spec, arm: Arm, sc: Scenario) -> _Start:
@@ -111,16 +113,14 @@ def _start(spec: Spec, arm: Arm, sc: Scenario) -> _Start:
     w = np.where(attach <= 0.0, masses, 0.0)
     wa = w if arm.n_payloads else None
     x = arm.rest_state(q0, wa)
-    R = np.zeros((N, 5 * n * (2 if spec.preview else 1)))
+    R, fed = np.zeros((N, 5 * n)), np.zeros((N, 5 * n))
     for i, ref in enumerate(sc.references):
         R[:, 5 * i : 5 * i + 5] = sample(ref, t, float(q0[i]))
-        if spec.preview:  # the jet at t + preview beside it
-            ahead = sample(ref, t + spec.preview * T, float(q0[i]))
-            R[:, 5 * (n + i) : 5 * (n + i) + 5] = ahead
+        fed[:, 5 * i : 5 * i + 5] = sample(ref, t + spec.preview * T, float(q0[i]))
     events: dict[int, list[int]] = {}
     for idx, k in enumerate(np.searchsorted(t, attach - 1e-12)):
         events.setdefault(int(k), []).append(idx)
-    return _Start(t, R, x, arm.holding_torque(q0, wa), w, masses, events)
+    return _Start(t, R, x, arm.holding_torque(q0, wa), w, masses, events, fed)
 
 
 #: The initial perturbation of the plant's angles (rad): far above float64 round-off of the
@@ -258,6 +258,8 @@ def perturbation_growth(
     y = [arm.measurement(xi) for xi in x]
     for c, yi in zip(controllers, y, strict=True):
         c.reset(yi)
+        for k in range(min(spec.preview, st.t.size)):  # the planner's first jets
+            c.preload(st.R[k])
     w, N, cols = st.w, st.t.size, np.arange(n)
     ratio, errors = np.empty(N), np.zeros(n)
     per = max(1, round(window / T))
@@ -274,17 +276,17 @@ def perturbation_growth(
             y[1] = y[0] + f * (y[1] - y[0])
             b, a = controllers[1], controllers[0]
             b.state = a.state + f * (b.state - a.state)
-        errors = np.fmax(errors, np.abs(x[0][2 * n : 3 * n] - st.R[k, 0 : 5 * n : 5]))
+        errors = np.fmax(errors, np.abs(x[0][2 * n : 3 * n] - st.R[k, 0::5]))
         for i, c in enumerate(controllers):
             h = hist[i]
             h[1:] = h[:-1]
-            h[0] = c.step(y[i], st.R[k])
+            h[0] = c.step(y[i], st.fed[k])
             xi = x[i]
             for a, lag in zip(arms, lags, strict=True):
                 xi = a.step(xi, h[lag, cols], w if a.n_payloads else None)
             x[i] = xi
             y[i] = Yx @ xi + Yp @ y[i]
-    excursion = np.maximum(np.ptp(st.R[:, 0 : 5 * n : 5], axis=0), MIN_EXCURSION)
+    excursion = np.maximum(np.ptp(st.R[:, 0::5], axis=0), MIN_EXCURSION)
     share = float(np.max(errors / excursion)) if np.isfinite(errors).all() else math.inf
     return PerturbationGrowth(sc.name, st.t, ratio, float(errors.max()), per, share)
 

@@ -43,13 +43,12 @@ away from the clip with the estimates frozen.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.plants.nominal import nominal_arm
 from seadesign.spec.spec import Spec
 
 Array = NDArray[np.float64]
@@ -164,18 +163,18 @@ def _bang(
 def preview_step(
     nom: Nominal,
     s: ca.SX,
-    ahead: tuple[ca.SX, ca.SX],
+    ahead: tuple[ca.SX, ca.SX, ca.SX],
     motion: tuple[ca.SX, ca.SX, ca.SX],
     first: ca.SX,
     clipping: ca.SX,
     P: int,
     T: float,
 ) -> PreviewStep:
-    """The preview's part of one step. ``s`` its state; ``ahead = (r_a, tau_a)``:
-    the reference jet at ``t + H`` (5 per joint), the springs' torque it plans there and its
-    two derivatives (stacked ``[tau, tau', tau'']``, 3 n); ``motion = (th_d', th_d'', dhat_m)``
+    """The preview's part of one step. ``s`` its state; ``ahead = (q_a', q_a'', tau_a)``:
+    the reference's rate and acceleration at ``t + H``, the springs' torque it plans there and
+    its two derivatives (stacked ``[tau, tau', tau'']``, 3 n); ``motion = (th_d', th_d'', dhat_m)``
     at ``t``; ``clipping`` per joint."""
-    r_a, tau3 = ahead[0], ahead[1]
+    dq_a, ddq_a, tau3 = ahead
     dthd, ddthd, dm = motion
     n = len(nom.limits)
     lam = 1.0 - T / ID_FORGET_TIME
@@ -186,8 +185,8 @@ def preview_step(
         F = COULOMB_SCALE * L if math.isfinite(L) else 1.0
         theta = si[BANG_STATES : BANG_STATES + 3]
         tau, d1, d2 = tau3[i], tau3[n + i], tau3[2 * n + i]
-        dth_a = r_a[5 * i + 1] + d1 / k
-        ddth_a = r_a[5 * i + 2] + d2 / k
+        dth_a = dq_a[i] + d1 / k
+        ddth_a = ddq_a[i] + d2 / k
         D = J * (1 + theta[0]) * ddth_a + bJ * (1 + theta[1]) * dth_a
         D = D + F * theta[2] * ca.sign(dth_a) + tau
         if math.isfinite(L):
@@ -208,19 +207,17 @@ def preview_step(
 def previewed(
     spec: Spec,
     pv: ca.SX,
-    r: ca.SX,
-    m: ca.SX,
+    ahead: Any,
     tI: ca.SX,
     motion: tuple[ca.SX, ca.SX, ca.SX],
     first: ca.SX,
     clipping: ca.SX,
     raw: ca.SX,
 ) -> tuple[ca.SX, ca.SX, ca.SX]:
-    """``(raw, held, pv+)`` with the preview (``preview.preview_step``): the bang's torque where
-    it fires, the integral held where the joint clips or the bang fires, the preview's next
-    state. ``r``: the jets at ``t`` and ``t + H``; ``motion``: ``th_d', th_d'', dhat_m``."""
-    from seadesign.design.arm.jets import reference_dynamics
-
+    """``(raw, held, pv+)`` with the preview (``preview_step``): the bang's torque where it
+    fires, the integral held where the joint clips or the bang fires, the preview's next state.
+    ``ahead``: the reference and the springs' torque jets at ``t + H`` (``reference_delay.Jets``
+    at the current payload estimate); ``motion``: ``th_d', th_d'', dhat_m`` at ``t``."""
     n = len(spec.joints)
     nom = Nominal(
         ca.DM([j.nominal.stiffness for j in spec.joints]),
@@ -228,9 +225,7 @@ def previewed(
         ca.DM([j.nominal.motor_damping for j in spec.joints]),
         [j.torque_limit for j in spec.joints],
     )
-    r_a = r[5 * n :]
-    tau_a, d1_a, d2_a, _, _ = reference_dynamics(nominal_arm(spec))(r_a, m)
-    ahead = (r_a, ca.vertcat(tau_a + tI, d1_a, d2_a))
-    step = preview_step(nom, pv, ahead, motion, first, clipping, spec.preview, spec.sample_time)
+    planned = (ahead.dq, ahead.ddq, ca.vertcat(ahead.tau + tI, ahead.d1, ahead.d2))
+    step = preview_step(nom, pv, planned, motion, first, clipping, spec.preview, spec.sample_time)
     held = ca.vertcat(*[ca.logic_or(clipping[i], step.firing[i]) for i in range(n)])
     return ca.if_else(step.firing, step.torque, raw), held, step.s_next

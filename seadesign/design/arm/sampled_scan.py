@@ -49,7 +49,6 @@ def arm_linear_map(controller: Any, arm: Arm, p: Posture) -> Any:
     y0 = arm.measurement(arm.rest_state(p.q, w))
     r0 = np.zeros(5 * len(p.q))
     r0[0::5] = p.q
-    r0 = np.tile(r0, 2 if controller.preview else 1)  # at rest: the same jet ahead
     controller.reset(y0)
     s0 = controller.state.copy()
     s0[controller.slices["m"]] = float(np.sum(p.payload))

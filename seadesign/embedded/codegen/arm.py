@@ -41,21 +41,42 @@ def _with_trig(p: str, c: list[str], body: list[str], precision: str) -> list[st
     return c + trig + body
 
 
-def _finite_sum(P: str, references: str = "") -> list[str]:
-    """``nf`` += ``x - x`` over the measurements and references (``references`` values, default
-    ``5 * <P>_NUM_JOINTS``): +0 exactly when all are finite (one comparison tests them all)."""
-    references = references or f"5 * {P}_NUM_JOINTS"
+def _finite_sum(P: str) -> list[str]:
+    """``nf`` += ``x - x`` over the measurements and references: +0 exactly when all are
+    finite (one comparison tests them all)."""
     return [
         f"    for (i = 0; i < 4 * {P}_NUM_JOINTS; ++i) {{ nf = nf + (y[i] - y[i]); }}",
-        f"    for (i = 0; i < {references}; ++i) {{ nf = nf + (r[i] - r[i]); }}",
+        f"    for (i = 0; i < 5 * {P}_NUM_JOINTS; ++i) {{ nf = nf + (r[i] - r[i]); }}",
     ]
 
 
-def _arm_header(p: str, stamp: str, t: Target, spec: Spec, ns: int, lag: int) -> list[str]:
+def _preview_lines(P: str, spec: Spec, width: int) -> tuple[list[str], list[str]]:
+    """The header's preview constants and the state's delay line (none without a preview)."""
+    if not spec.preview:
+        return [], []
+    constants = [
+        "/* Samples of preview: r is the reference jet at t + PREVIEW samples; the state's",
+        "   delay line holds what the law computed from it until t reaches it. */",
+        f"#define {P}_PREVIEW {spec.preview}",
+        f"#define {P}_SLOT_SIZE {width}",
+    ]
+    ring = [
+        f"    {P.lower()}_real ring[{P}_PREVIEW][{P}_SLOT_SIZE];",
+        "    int32_t head, loaded;",
+    ]
+    return constants, ring
+
+
+def _arm_header(
+    p: str, stamp: str, t: Target, spec: Spec, ns: int, lag: int, width: int
+) -> list[str]:
     """``<name>_arm.h``: the constants, the real type, the law's state (``ns`` values, the last
-    ``lag + 1`` torques among them) and the three functions."""
+    ``lag + 1`` torques among them; with a preview the delay line of ``width`` per sample) and
+    the three functions."""
     P = p.upper()
     n = len(spec.joints)
+    constants, ring = _preview_lines(P, spec, width)
+    when = "t + PREVIEW samples" if spec.preview else "t"
     return [
         *header_open(P, stamp, "<stdint.h>"),
         f"#define {P}_NUM_JOINTS {n}",
@@ -63,10 +84,7 @@ def _arm_header(p: str, stamp: str, t: Target, spec: Spec, ns: int, lag: int) ->
         f"#define {P}_SAMPLE_TIME {t.lit(spec.sample_time)}",
         f"#define {P}_FLAG_SATURATED {FLAG_SATURATED}",
         f"#define {P}_FLAG_NONFINITE {FLAG_NONFINITE}",
-        "/* Samples of preview: r holds the reference jet at t and, with a preview, at t + "
-        f"{P}_PREVIEW samples. */",
-        f"#define {P}_PREVIEW {spec.preview}",
-        f"#define {P}_REFERENCE_SIZE ({2 if spec.preview else 1} * 5 * {P}_NUM_JOINTS)",
+        *constants,
         "",
         f"typedef {t.ctype} {p}_real;",
         "",
@@ -77,20 +95,31 @@ def _arm_header(p: str, stamp: str, t: Target, spec: Spec, ns: int, lag: int) ->
         f"    {p}_real s[{P}_NUM_STATES];",
         f"    int32_t flags[{P}_NUM_JOINTS];",
         "    int32_t first;",
+        *ring,
         f"}} {p}_state;",
         "",
         "/* y: per joint qJ, qJ', qm, qm' (motor angle, motor velocity, link angle, link",
         "   velocity), at rest: the observers start with no disturbance estimated. */",
         f"void {p}_reset({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS]);",
         "",
-        "/* r: per joint the link reference and its first four derivatives at t, then (with a",
-        f"   preview, {P}_PREVIEW > 0) the same jets at t + {P}_PREVIEW samples, as the",
-        "   planner has them. u: motor torques. Returns the OR of the joints' flags (saturated:",
-        "   clipped, or at the limit by choice ahead of a predicted excess); a non-finite",
-        "   measurement or reference holds the last torques and the state (FLAG_NONFINITE). */",
+        f"/* r: per joint the link reference and its first four derivatives at {when}.",
+        "   u: motor torques. Returns the OR of the joints' flags (saturated: clipped, or at the",
+        "   limit by choice ahead of a predicted excess); a non-finite measurement or reference",
+        "   holds the last torques and the state (FLAG_NONFINITE). */",
         f"int {p}_step({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS],",
-        f"    const {p}_real r[{P}_REFERENCE_SIZE], {p}_real u[{P}_NUM_JOINTS]);",
+        f"    const {p}_real r[5 * {P}_NUM_JOINTS], {p}_real u[{P}_NUM_JOINTS]);",
         "",
+        *(
+            [
+                "/* After a reset, a reference that moves within PREVIEW samples: its jets at the",
+                "   first PREVIEW samples, one call each, before the first step (else the law",
+                "   holds the reference at rest there). */",
+                f"void {p}_preload({p}_state *s, const {p}_real r[5 * {P}_NUM_JOINTS]);",
+                "",
+            ]
+            if spec.preview
+            else []
+        ),
         "/* The flags of one joint (0-based, spec order) at the last step; 0 out of range. */",
         f"int {p}_joint_flags(const {p}_state *s, int joint);",
         "",
@@ -110,28 +139,74 @@ def _at_limit(P: str, t: Target, limits: list[float]) -> list[str]:
     ]
 
 
-def _arm_entry_points(p: str, t: Target, u_start: int, limits: list[float]) -> list[str]:
-    """``<name>_arm_reset``, ``<name>_arm_step`` (the finiteness check, then the law, its state
-    stored and each joint's saturation flagged; the last torques at ``s[u_start:]``) and
-    ``<name>_arm_joint_flags``."""
+def _arm_reset(p: str, t: Target, preview: bool) -> list[str]:
+    """``<name>_arm_reset``: the law's reset and, with a preview, every slot of the delay line
+    at the reference at rest where the links are (``<name>_arm_slot``)."""
     P = p.upper()
-    zero, one = t.lit(0.0), t.lit(1.0)
+    ring = [
+        f"    {p}_real rest[5 * {P}_NUM_JOINTS];",
+        f"    for (i = 0; i < 5 * {P}_NUM_JOINTS; ++i) {{ rest[i] = {t.lit(0.0)}; }}",
+        f"    for (i = 0; i < {P}_NUM_JOINTS; ++i) {{ rest[5 * i] = y[4 * i + 2]; }}",
+        f"    {p}_slot(rest, s->ring[0]);",
+        f"    for (k = 1; k < {P}_PREVIEW; ++k) {{",
+        f"        for (i = 0; i < {P}_SLOT_SIZE; ++i) {{ s->ring[k][i] = s->ring[0][i]; }}",
+        "    }",
+        "    s->head = 0;",
+        "    s->loaded = 0;",
+    ]
     return [
         f"void {p}_reset({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS])",
         "{",
-        "    int i;",
+        "    int i;" if not preview else "    int i, k;",
+        *(ring if preview else []),
         f"    {p}_initial(y, s->s);",
         f"    for (i = 0; i < {P}_NUM_JOINTS; ++i) {{ s->flags[i] = 0; }}",
         "    s->first = 1;",
         "}",
         "",
+    ]
+
+
+def _arm_preload(p: str) -> list[str]:
+    """``<name>_arm_preload``: the slot of one of the reference's first jets after a reset."""
+    P = p.upper()
+    return [
+        f"void {p}_preload({p}_state *s, const {p}_real r[5 * {P}_NUM_JOINTS])",
+        "{",
+        f"    if (s->loaded < {P}_PREVIEW) {{",
+        "        int k = s->head + s->loaded;",
+        f"        {p}_slot(r, s->ring[k >= {P}_PREVIEW ? k - {P}_PREVIEW : k]);",
+        "        s->loaded = s->loaded + 1;",
+        "    }",
+        "}",
+        "",
+    ]
+
+
+def _arm_step(p: str, t: Target, u_start: int, limits: list[float], preview: bool) -> list[str]:
+    """``<name>_arm_step``: the finiteness check, then the law (with a preview, on the delay
+    line's oldest slot, which it then overwrites with the newest), its state stored and each
+    joint's saturation flagged; the last torques at ``s[u_start:]``."""
+    P = p.upper()
+    zero, one = t.lit(0.0), t.lit(1.0)
+    law = (
+        [
+            f"    {p}_law(s->s, y, r, s->ring[s->head], &first, u, next, raw, ahead);",
+            f"    for (i = 0; i < {P}_SLOT_SIZE; ++i) {{ s->ring[s->head][i] = ahead[i]; }}",
+            f"    s->head = (s->head + 1 == {P}_PREVIEW) ? 0 : s->head + 1;",
+        ]
+        if preview
+        else [f"    {p}_law(s->s, y, r, &first, u, next, raw);"]
+    )
+    return [
         f"int {p}_step({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS],",
-        f"    const {p}_real r[{P}_REFERENCE_SIZE], {p}_real u[{P}_NUM_JOINTS])",
+        f"    const {p}_real r[5 * {P}_NUM_JOINTS], {p}_real u[{P}_NUM_JOINTS])",
         "{",
         "    int i, flags = 0;",
         f"    {p}_real nf = {zero}, first, next[{P}_NUM_STATES], raw[{P}_NUM_JOINTS];",
+        *([f"    {p}_real ahead[{P}_SLOT_SIZE];"] if preview else []),
         "    /* x - x is +0 for a finite x and NaN otherwise: one sum tests every input. */",
-        *_finite_sum(P, f"{P}_REFERENCE_SIZE"),
+        *_finite_sum(P),
         f"    if (!(nf == {zero})) {{",
         f"        for (i = 0; i < {P}_NUM_JOINTS; ++i) {{",
         f"            u[i] = s->s[{u_start} + i]; /* hold the last torques */",
@@ -140,7 +215,7 @@ def _arm_entry_points(p: str, t: Target, u_start: int, limits: list[float]) -> l
         f"        return {P}_FLAG_NONFINITE;",
         "    }",
         f"    first = s->first ? {one} : {zero};",
-        f"    {p}_law(s->s, y, r, &first, u, next, raw);",
+        *law,
         f"    for (i = 0; i < {P}_NUM_STATES; ++i) {{ s->s[i] = next[i]; }}",
         f"    for (i = 0; i < {P}_NUM_JOINTS; ++i) {{",
         f"        s->flags[i] = (u[i] != raw[i]) ? {P}_FLAG_SATURATED : 0;",
@@ -159,6 +234,23 @@ def _arm_entry_points(p: str, t: Target, u_start: int, limits: list[float]) -> l
     ]
 
 
+def _law_function(colloc: Any, n: int) -> tuple[ca.Function, list[str], list[str]]:
+    """The law as C prints it, with its parameter names: ``(s, y, r, first) -> (u, s_next,
+    raw)``, with a preview ``(s, y, r, slot, first) -> (u, s_next, raw, ahead)`` (the jet at
+    ``t + H`` and the delay line's slot apart, so that the slot is read where it lies)."""
+    law = colloc.step
+    s, y, first = ca.SX.sym("s", law.size1_in(0)), ca.SX.sym("y", 4 * n), ca.SX.sym("f")
+    r = ca.SX.sym("r", 5 * n)
+    if colloc.slot is None:
+        u, s_next, raw, _, _ = law(s, y, r, first)
+        f = ca.Function("step", [s, y, r, first], [u, s_next, raw], {"cse": True})
+        return f, ["s", "y", "r", "first"], ["u", "s_next", "raw"]
+    slot = ca.SX.sym("slot", law.size1_in(2) - 5 * n)
+    u, s_next, raw, _, ahead = law(s, y, ca.vertcat(r, slot), first)
+    f = ca.Function("step", [s, y, r, slot, first], [u, s_next, raw, ahead], {"cse": True})
+    return f, ["s", "y", "r", "slot", "first"], ["u", "s_next", "raw", "ahead"]
+
+
 def render_arm(
     name: str, spec: Spec, precision: str, design_sha: str, spec_sha: str
 ) -> tuple[str, str]:
@@ -168,22 +260,27 @@ def render_arm(
 
     colloc = collocated_law(spec, collocated_gains(spec))
     law, slices, reset = colloc.step, colloc.slices, colloc.reset
-    s, y, r, first = (ca.SX.sym(v, law.size1_in(i)) for i, v in enumerate(("s", "y", "r", "f")))
-    u, s_next, raw, _ = law(s, y, r, first)
-    step = ca.Function("step", [s, y, r, first], [u, s_next, raw], {"cse": True})
     t = Target(precision)
     p = f"{name}_arm"
     n, ns = len(spec.joints), law.size1_in(0)
+    step, ins, outs = _law_function(colloc, n)
     lag = (slices["u"].stop - slices["u"].start) // n - 1
     stamp = file_stamp(design_sha, spec_sha, precision)
-    h = _arm_header(p, stamp, t, spec, ns, lag)
+    h = _arm_header(p, stamp, t, spec, ns, lag, law.size1_out(4))
     c, trig = _source_open(p, stamp, precision)
-    io = (["s", "y", "r", "first"], ["u", "s_next", "raw"])
-    body = print_function(step, f"{p}_law", t, *io, **trig)
+    body = print_function(step, f"{p}_law", t, ins, outs, **trig)
     body.append("")
     body += print_function(reset, f"{p}_initial", t, ["y"], ["s"], **trig)
     body.append("")
-    body += _arm_entry_points(p, t, slices["u"].start, [j.torque_limit for j in spec.joints])
+    if colloc.slot is not None:
+        body += print_function(colloc.slot, f"{p}_slot", t, ["r"], ["slot"], **trig)
+        body.append("")
+    preview = colloc.slot is not None
+    body += _arm_reset(p, t, preview)
+    if preview:
+        body += _arm_preload(p)
+    limits = [j.torque_limit for j in spec.joints]
+    body += _arm_step(p, t, slices["u"].start, limits, preview)
     return "\n".join(h), "\n".join(_with_trig(p, c, body, precision))
 
 

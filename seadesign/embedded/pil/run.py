@@ -53,15 +53,10 @@ HARNESS = r"""
 #include <stdio.h>
 #include "@N@.h"
 #define NJ @P@_NUM_JOINTS
-#ifdef @P@_REFERENCE_SIZE
-#define NR @P@_REFERENCE_SIZE /* the arm-level law: the jets at t (and t + preview) */
-#else
-#define NR (5 * NJ)
-#endif
 @N@_state pil_state; /* the controller state, where firmware keeps it: its size is measured */
 int main(void) {
     @N@_state *s = &pil_state;
-    @N@_real y[4 * NJ], r[NR], u[NJ];
+    @N@_real y[4 * NJ], r[5 * NJ], u[NJ];
     int steps = 0, k, flags;
     FILE *in = fopen("in.bin", "rb");
     FILE *out = fopen("out.bin", "wb");
