@@ -4,6 +4,7 @@ excess of the wrist's torque on a drawn planar3 whose regulation reference needs
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
@@ -131,3 +132,15 @@ def test_with_the_bang_off_the_delay_line_changes_nothing(
     for k in range(0, Y.shape[0] - P):
         worst = max(worst, float(np.abs(plain.step(Y[k], R[k]) - ahead.step(Y[k], R[k + P])).max()))
     assert worst < ROUND_OFF
+
+
+def test_the_yardstick_is_below_the_law(runs: dict[float, Any]) -> None:
+    """The report's yardstick: on the worst draw the least any law with the preview reaches
+    (an LP) is below what the law reached, and below the bound without preview."""
+    from seadesign.sim.torque_bound import yardstick_notes
+
+    res, _, _ = runs[0.04]
+    notes = yardstick_notes(sample_spec(_planar3(0.04), 7, WORST_DRAW), [res])
+    assert len(notes) == 1 and "wrist" in notes[0]
+    law, bound, without = (float(w) for w in re.findall(r"([\d.]+) (?:mrad|without)", notes[0]))
+    assert bound < law < without

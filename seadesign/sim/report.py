@@ -111,9 +111,12 @@ def _coupling_lines(group: list[Run]) -> list[str]:
     return lines
 
 
-def _metrics_lines(name: str, group: list[Run]) -> list[str]:
-    """The scenario's figure, its metrics table per controller and joint, and the demand's
-    notes."""
+def _metrics_lines(spec: Spec, name: str, group: list[Run]) -> list[str]:
+    """The scenario's figure, its metrics table per controller and joint, the demand's notes
+    and, where the reference needs more than a joint has, the law's error against the least
+    any law with the spec's preview reaches (``torque_bound.yardstick_notes``)."""
+    from seadesign.sim.torque_bound import yardstick_notes
+
     lines = [
         f"![{name}]({name}.png)",
         "",
@@ -130,6 +133,7 @@ def _metrics_lines(name: str, group: list[Run]) -> list[str]:
                 f"{_fmt(m['rms_torque'])} | {_fmt(m['saturation_time'])} |"
             )
     notes = list(dict.fromkeys(n for r in group for n in demand_notes(r.result)))
+    notes += yardstick_notes(spec, [r.result for r in group])
     if notes:
         lines += ["", *(f"Note: {n}." for n in notes)]
     return lines
@@ -218,7 +222,7 @@ def markdown(spec: Spec, runs: list[Run]) -> str:
     for name, group in by_scenario.items():
         lines += [f"## Scenario `{name}`", ""]
         lines += _coupling_lines(group)
-        lines += _metrics_lines(name, group)
+        lines += _metrics_lines(spec, name, group)
         lines += _contact_lines(name, group)
         lines += _ratio_lines(group)
         lines += _runtime_lines(group)

@@ -49,6 +49,7 @@ from seadesign.spec.references import sample
 from seadesign.spec.spec import Spec
 
 if TYPE_CHECKING:
+    from seadesign.results import SimulationResult
     from seadesign.spec.scenarios import Scenario
 
 Array = NDArray[np.float64]
@@ -223,3 +224,45 @@ def _replayed_max_error(u: Array, jw: _JointWindow) -> float:
         th += T * dth
         worst = max(worst, abs(e))
     return worst
+
+
+#: The window of the yardstick around an excess of the reference's demand (s before its start,
+#: after its end): the bang's lead and the recovery after the clip fall within it.
+YARDSTICK_BEFORE, YARDSTICK_AFTER = 0.3, 0.5
+
+
+def yardstick_notes(spec: Spec, results: Sequence[SimulationResult]) -> list[str]:
+    """Per joint whose reference needs more than its limit on this plant (one scenario's runs,
+    one per controller): each controller's max error around the excess against the bound of
+    this module for the spec's preview (the least any law that sees the reference that far
+    ahead reaches; one LP per joint) and without one."""
+    from seadesign.spec.spec import Mode
+
+    res = results[0] if results else None
+    sc = next((s for s in spec.scenarios if res is not None and s.name == res.scenario), None)
+    if res is None or sc is None or sc.ball is not None or res.demand is None:
+        return []
+    if res.torque_limit is None or any(m != Mode.POSITION.value for m in res.modes):
+        return []
+    H = spec.preview * spec.sample_time
+    out = []
+    for i, name in enumerate(res.joint_names):
+        over = np.flatnonzero(np.abs(res.demand[:, i]) > res.torque_limit[i])
+        if not over.size or not np.isfinite(res.demand[:, i]).all():
+            continue
+        t0 = max(float(res.t[over[0]]) - YARDSTICK_BEFORE, float(res.t[0]))
+        t1 = min(float(res.t[over[-1]]) + YARDSTICK_AFTER, float(res.t[-1]))
+        b = torque_bound(spec, sc.name, name, (t0, t1), (0.0, H) if H else (0.0,))
+        bound = f"{1e3 * b.max_error[H]:.3g} mrad" + (
+            f" ({1e3 * b.max_error[0.0]:.3g} without preview)" if H else ""
+        )
+        for r in results:
+            inside = (r.t >= t0) & (r.t <= t1)
+            law = float(np.abs(r.error[inside, i]).max())
+            out.append(
+                f"{sc.name}: `{r.controller}`'s max {name} error over {t0:.3g}-{t1:.3g} s is "
+                f"{1e3 * law:.3g} mrad; the least any law that sees the reference "
+                f"{1e3 * H:g} ms ahead reaches there is {bound} (sim.torque_bound, an LP on "
+                "this plant)"
+            )
+    return out
