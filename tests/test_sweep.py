@@ -381,6 +381,27 @@ def test_yield_gate(short: Spec) -> None:
         assert c.passed == (c.value >= 0.95)
 
 
+def test_the_yield_gate_fails_a_requirement_tightened_beyond_the_sweep(
+    short: Spec, local_records: list[dict[str, Any]], tmp_path: Path
+) -> None:
+    """The gate measures, it does not echo: with regulation's max_error set below the best
+    sample's error, no sample meets it and ``yield[regulation.joint1]`` fails, while the
+    tracking requirement, untouched, passes as before."""
+    from seadesign.verify.sweep import yield_checks
+
+    errors = [r["scenarios"]["regulation"]["joints"]["joint1"]["max_error"] for r in local_records]
+    data = short.data
+    data["scenarios"][0]["requirements"][0]["max_error"] = 0.5 * min(errors)
+    tight = tmp_path / "tight.yaml"
+    tight.write_text(yaml.safe_dump(data, sort_keys=False))
+    before = {c.name: c for c in yield_checks(short, SAMPLES, SEED)}
+    after = {c.name: c for c in yield_checks(load_spec(tight), SAMPLES, SEED)}
+    assert before["yield[regulation.joint1]"].passed
+    assert not after["yield[regulation.joint1]"].passed
+    assert after["yield[regulation.joint1]"].value == 0.0
+    assert after["yield[tracking.joint1]"].passed == before["yield[tracking.joint1]"].passed
+
+
 def test_verify_sweep_without_min_yield_is_refused(tmp_path: Path) -> None:
     data = yaml.safe_load(short_spec(tmp_path).read_text())
     for sc in data["scenarios"]:
