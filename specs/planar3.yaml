@@ -111,6 +111,8 @@ implementation:
   velocity: difference
   velocity_filter: 2000.0
   seed: 1
+  preview: 0.04          # the planner's trajectory 40 ms ahead: the arm law plans the torque
+                         # through the limits over it (seadesign/design/arm/preview.py)
 scenarios:
   - name: regulation     # the paper's Fig. 3: steps at every joint, payloads added at 3 s
     duration: 10.0
@@ -123,12 +125,15 @@ scenarios:
     payloads:
       - {link: 1, position: 0.175, mass: 1.0, time: 3.0}   # between joints 2 and 3
       - {link: 2, position: 0.30, mass: 2.5, time: 3.0}    # at the tip
-    requirements:        # what the paper's figures show: millimetre-class link errors
-      - {joint: shoulder, max_error: 0.01, max_saturation_time: 0.0}
-      - {joint: elbow, max_error: 0.01, max_saturation_time: 0.0}
-      - {joint: wrist, max_error: 0.01, max_saturation_time: 0.1}   # the reference needs
-        # 41.4 N m of the wrist's 40 N m near t = 7.2 s with the tip payload: even a controller
-        # that knows the payload saturates ~0.09 s there
+    requirements:        # what the paper's figures show: millimetre-class link errors, on
+      # 95 % of the robots built from actual.uncertainty's batch (seadesign verify --sweep 200)
+      - {joint: shoulder, max_error: 0.01, max_saturation_time: 0.0, min_yield: 0.95}
+      - {joint: elbow, max_error: 0.01, max_saturation_time: 0.0, min_yield: 0.95}
+      - {joint: wrist, max_error: 0.01, max_saturation_time: 0.2, min_yield: 0.95}
+        # the clip time is the reference's and the preview's: near t = 7.2 s with the tip
+        # payload the reference needs 41.4 N m of the wrist's 40 N m for 0.048 s (up to 45 N m
+        # for 0.092 s on the batch), and the law clips by choice ahead of that excess (its lead,
+        # a fifth of the excess) and through it: 0.095 s here, up to 0.164 s over 40 draws
   - name: tracking       # the paper's Fig. 4: sinusoids, payloads added at 3 s
     duration: 10.0
     settle: 1.0
@@ -141,9 +146,9 @@ scenarios:
       - {link: 1, position: 0.175, mass: 1.0, time: 3.0}
       - {link: 2, position: 0.30, mass: 2.5, time: 3.0}
     requirements:        # what the paper's figures show: millimetre-class link errors
-      - {joint: shoulder, max_error: 0.01, max_saturation_time: 0.0}
-      - {joint: elbow, max_error: 0.01, max_saturation_time: 0.0}
-      - {joint: wrist, max_error: 0.01, max_saturation_time: 0.0}
+      - {joint: shoulder, max_error: 0.01, max_saturation_time: 0.0, min_yield: 0.95}
+      - {joint: elbow, max_error: 0.01, max_saturation_time: 0.0, min_yield: 0.95}
+      - {joint: wrist, max_error: 0.01, max_saturation_time: 0.0, min_yield: 0.95}
   - name: force_soft    # the paper's Fig. 5: force regulation against a soft ball
     duration: 10.0
     settle: 1.5

@@ -36,14 +36,13 @@ def operations(f: ca.Function) -> int:
 
 
 def _step_operations(spec: Any) -> int:
-    """``operations`` of the step the C exports (``codegen.arm.render_arm``'s Function)."""
+    """``operations`` of the step the C exports (``codegen.arm.exported_law``)."""
     from seadesign.design.arm.gains import collocated_gains
     from seadesign.design.arm.law import collocated_law
+    from seadesign.embedded.codegen.arm import exported_law
 
-    law = collocated_law(spec, collocated_gains(spec)).step
-    s, y, r, first = (ca.SX.sym(v, law.size1_in(i)) for i, v in enumerate(("s", "y", "r", "f")))
-    u, s_next, raw, _ = law(s, y, r, first)
-    return operations(ca.Function("step", [s, y, r, first], [u, s_next, raw], {"cse": True}))
+    law = collocated_law(spec, collocated_gains(spec))
+    return operations(exported_law(law, len(spec.joints))[0])
 
 
 def test_the_step_stays_within_its_operation_budget(tmp_path: Path) -> None:

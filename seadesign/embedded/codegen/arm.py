@@ -234,7 +234,7 @@ def _arm_step(p: str, t: Target, u_start: int, limits: list[float], preview: boo
     ]
 
 
-def _law_function(colloc: Any, n: int) -> tuple[ca.Function, list[str], list[str]]:
+def exported_law(colloc: Any, n: int) -> tuple[ca.Function, list[str], list[str]]:
     """The law as C prints it, with its parameter names: ``(s, y, r, first) -> (u, s_next,
     raw)``, with a preview ``(s, y, r, slot, first) -> (u, s_next, raw, ahead)`` (the jet at
     ``t + H`` and the delay line's slot apart, so that the slot is read where it lies)."""
@@ -263,7 +263,7 @@ def render_arm(
     t = Target(precision)
     p = f"{name}_arm"
     n, ns = len(spec.joints), law.size1_in(0)
-    step, ins, outs = _law_function(colloc, n)
+    step, ins, outs = exported_law(colloc, n)
     lag = (slices["u"].stop - slices["u"].start) // n - 1
     stamp = file_stamp(design_sha, spec_sha, precision)
     h = _arm_header(p, stamp, t, spec, ns, lag, law.size1_out(4))
