@@ -23,8 +23,10 @@ MASS_MATRIX_RTOL = 1e-12
 
 #: Operations of the exported step (after common-subexpression elimination, as GCC sees them),
 #: measured when they were cut (planar3 1,318 -> 1,015, the 7-joint spatial arm 9,730 -> 6,473)
-#: with ~3 % headroom: a change that costs more must say so here.
-STEP_OPERATIONS = {"planar3": 1_050, "spatial": 6_650}
+#: with ~3 % headroom: a change that costs more must say so here. planar3's preview (40 ms:
+#: the delay line's split inverse dynamics, the demand's prediction, the bang, the motor
+#: identification) costs 794 more: 1,809.
+STEP_OPERATIONS = {"planar3": 1_865, "spatial": 6_650}
 
 _NOT_OPERATIONS = (ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST)
 
