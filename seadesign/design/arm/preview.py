@@ -77,9 +77,11 @@ EXCITATION_RATE = 0.05
 #: sample moves them most of the way.
 ID_PRIOR = 0.25
 #: Per joint: the bang's ``D_prev, s_f, count, lead, sign, x_prev, left``, then the
-#: identification's ``theta`` (3) and ``P`` (9).
+#: identification's ``theta`` (3) and ``P``'s upper triangle (``_SYMMETRIC``: 6).
 BANG_STATES = 7
-STATE_PER_JOINT = BANG_STATES + 12
+STATE_PER_JOINT = BANG_STATES + 9
+#: ``(i, j)`` of the stored entries of the symmetric ``P``, in order.
+_SYMMETRIC = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 
 
 class PreviewStep(NamedTuple):
@@ -98,7 +100,7 @@ def reset_state(n: int) -> Array:
     for i in range(n):
         o = STATE_PER_JOINT * i
         s[o + 2] = s[o + 6] = -1.0
-        s[o + BANG_STATES + 3 : o + STATE_PER_JOINT] = (ID_PRIOR * np.eye(3)).ravel()
+        s[o + BANG_STATES + 3 : o + STATE_PER_JOINT] = [ID_PRIOR * (i == j) for i, j in _SYMMETRIC]
     return s
 
 
@@ -112,19 +114,20 @@ class Nominal(NamedTuple):
 
 
 def _identified(si: ca.SX, phi: ca.SX, dm: ca.SX, update: ca.SX, lam: float) -> tuple[ca.SX, ca.SX]:
-    """One joint's RLS step (module docstring): ``(theta+, P+)``, unchanged unless ``update``."""
+    """One joint's RLS step (module docstring): ``(theta+, P+)``, unchanged unless ``update``;
+    ``P`` symmetric, its upper triangle stored (``_SYMMETRIC``), and updated as such:
+    ``P+_ij = (P_ij - K_i (P phi)_j) / lambda``."""
     o = BANG_STATES
-    theta, Pm = si[o : o + 3], ca.reshape(si[o + 3 : o + 12], 3, 3)
-    Pphi = Pm @ phi
-    K = Pphi / (lam + ca.dot(phi, Pphi))
+    theta, stored = si[o : o + 3], si[o + 3 : o + 9]
+    Pm = [[stored[_SYMMETRIC.index((min(i, j), max(i, j)))] for j in range(3)] for i in range(3)]
+    g = ca.vertcat(*[sum(Pm[i][j] * phi[j] for j in range(3)) for i in range(3)])
+    K = g / (lam + ca.dot(phi, g))
     upd = theta + K * (dm - ca.dot(phi, theta))
     lo = ca.DM([-ID_BOUND, -ID_BOUND, 0.0])
     hi = ca.DM([ID_BOUND, ID_BOUND, 1.0])
     upd = ca.fmin(ca.fmax(upd, lo), hi)
-    P_upd = (Pm - K @ Pphi.T) / lam
-    theta_next = ca.if_else(update, upd, theta)
-    P_next = ca.if_else(update, ca.reshape(P_upd, 9, 1), si[o + 3 : o + 12])
-    return theta_next, P_next
+    P_upd = ca.vertcat(*[(Pm[i][j] - K[i] * g[j]) * (1.0 / lam) for i, j in _SYMMETRIC])
+    return ca.if_else(update, upd, theta), ca.if_else(update, P_upd, stored)
 
 
 def _bang(
