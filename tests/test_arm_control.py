@@ -68,9 +68,11 @@ def test_linear_map_is_the_jacobian_of_the_step() -> None:
     s0[ctrl.slices["m"]] = 1.5
     A, B, C, D = ctrl.linear_map(s0, y0, r0)
     law = ctrl._law  # the symbolic step, unclipped output "raw"
+    if ctrl._slot is not None:  # with a preview: the delay line at the same jet (at rest)
+        r0 = np.concatenate([r0, np.asarray(ctrl._slot(r0)).ravel()])
 
     def f(s: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        _, s1, raw, _ = law(s, y, r0, 0.0)
+        _, s1, raw, _, _ = law(s, y, r0, 0.0)
         return np.asarray(s1).ravel(), np.asarray(raw).ravel()
 
     for j in rng.choice(s0.size, 6, replace=False):
@@ -374,7 +376,7 @@ def test_arm_c_compiles_for_joints_without_a_torque_limit(tmp_path: Any) -> None
     assert all(j.torque_limit == float("inf") for j in spec.joints)
     for prec in ("float32", "float64"):
         h, c = render_arm("planar3", spec, prec, "a", "b")
-        assert "inf" not in c
+        assert not re.search(r"\binf|INFINITY|HUGE_VAL", c)  # fminf is not a literal
         (tmp_path / "planar3_arm.h").write_text(h)
         (tmp_path / "planar3_arm.c").write_text(c)
         r = subprocess.run(

@@ -34,10 +34,17 @@ WINDOW = (6.9, 7.8)  # the wrist's last reference step in regulation
 
 @pytest.fixture(scope="module")
 def worst_draw() -> object:
-    """Sample 5 of the campaign with seed 7 (``seadesign sweep specs/planar3.yaml``)."""
-    from seadesign.sim.sweep_samples import sample_spec
+    """Sample 5 of the campaign with seed 7 (``seadesign sweep specs/planar3.yaml``), its
+    controller without preview (the bundled spec has 40 ms: ``test_preview``)."""
+    import yaml
 
-    return sample_spec(load_spec(SPECS / "planar3.yaml"), 7, 5)
+    from seadesign.sim.sweep_samples import sample_spec
+    from seadesign.spec.spec import validate_spec
+
+    data = yaml.safe_load((SPECS / "planar3.yaml").read_text())
+    data["robot"]["urdf"] = str(SPECS / data["robot"]["urdf"])
+    data["implementation"].pop("preview")
+    return sample_spec(validate_spec(data, str(SPECS / "planar3.yaml")), 7, 5)
 
 
 def test_the_bound_is_zero_where_the_reference_is_feasible() -> None:

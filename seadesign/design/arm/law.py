@@ -298,20 +298,6 @@ def _lagged_stiffness(
     return _const(g.Kp_fast) * e + _const(g.Kp - g.Kp_fast) * ef_next, [ef_next]
 
 
-def _reference_terms(
-    model: ca.Function, r: ca.SX, m: ca.SX, n: int, preview: int
-) -> tuple[Any, ca.SX]:
-    """``(jets at t, slot of t + H)``: without a preview the inverse dynamics along ``r``
-    (and an empty slot); with one, the slot ``r`` carries after the jet at ``t + H``, and the
-    slot of that jet (``reference_delay``)."""
-    from seadesign.design.arm.reference_delay import Jets, jets, slot_of
-
-    if not preview:
-        tau, d1, d2, g_d, _ = model(r, m)
-        return Jets(r[0::5], r[1::5], r[2::5], tau, d1, d2, g_d), ca.SX(0, 1)
-    return jets(r[5 * n :], m), slot_of(model, r[: 5 * n])
-
-
 def _step_function(inputs: list[ca.SX], theta: ca.SX | None, outputs: list[ca.SX]) -> ca.Function:
     """``collocated_step (s, y, r, first[, theta]) -> (u, s_next, raw, shown, ahead)``."""
     names = ["s", "y", "r", "first", *(["theta"] if theta is not None else [])]
@@ -339,10 +325,10 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
     and C reset alike. ``g``: the gains (``design.arm.gains.collocated_gains``: the spec's, with
     the ones it leaves free designed), numbers, or expressions of the symbols ``theta``, which
     then are the step's fifth input."""
+    from seadesign.design.arm import reference_delay as rd
     from seadesign.design.arm.jets import reference_dynamics
     from seadesign.design.arm.payload_estimate import payload_estimate, phi_floor
     from seadesign.design.arm.preview import previewed, reset_state
-    from seadesign.design.arm.reference_delay import SLOT_PER_JOINT, jets, slot_function
 
     n, T = len(spec.joints), spec.sample_time
     k = ca.DM([j.nominal.stiffness for j in spec.joints])
@@ -356,13 +342,13 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
         ca.SX.sym("s", o),
         ca.SX.sym("y", 4 * n),
         # with a preview: the jet at t + H, then the delay line's slot of t (reference_delay)
-        ca.SX.sym("r", 5 * n + (SLOT_PER_JOINT * n if P else 0)),
+        ca.SX.sym("r", 5 * n + (rd.SLOT_PER_JOINT * n if P else 0)),
         ca.SX.sym("first"),
     )
     model = reference_dynamics(nominal_arm(spec))
     th, dth, q = y[0::4], y[1::4], y[2::4]
     m = s[sl["m"]][0]
-    now, fresh = _reference_terms(model, r, m, n, P)
+    now, fresh = rd.reference_terms(model, r, m, n, P)
     qd, dqd, ddqd, tau, d1, d2, g_d = now
     tau_s = k * (th - q)
     obs = (
@@ -389,7 +375,7 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
     u, clipping = _clipped(raw, limits)
     if P:  # the bang ahead of a predicted excess: the law clipping by choice (preview.py)
         motion = (dthd, ddthd, obs.dm)
-        ahead = jets(fresh, m)
+        ahead = rd.jets(fresh, m)
         raw, clipping, pv_next = previewed(
             spec, s[sl["pv"]], ahead, tI, motion, first, clipping, raw
         )
@@ -402,5 +388,5 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
     shown = ca.vertcat(thd, tau_L, obs.dm, tI, ca.repmat(m, n, 1))
     reset = _reset_function(y, k, obs.z0, lag, g.lag, reset_state(n) if P else np.zeros(0))
     outputs = [u, s_next, raw, shown, fresh]
-    slot = slot_function(model, n) if P else None
+    slot = rd.slot_function(model, n) if P else None
     return CollocatedLaw(_step_function([s, y, r, first], theta, outputs), sl, reset, slot)

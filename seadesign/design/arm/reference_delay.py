@@ -74,6 +74,18 @@ def jets(slot: ca.SX, m: ca.SX) -> Jets:
     return Jets(cols[0], cols[1], cols[2], *parts)
 
 
+def reference_terms(
+    model: ca.Function, r: ca.SX, m: ca.SX, n: int, preview: int
+) -> tuple[Jets, ca.SX]:
+    """``(jets at t, slot of t + H)``: without a preview the inverse dynamics along ``r``
+    (and an empty slot); with one, the slot ``r`` carries after the jet at ``t + H``, and the
+    slot of that jet (``reference_delay``)."""
+    if not preview:
+        tau, d1, d2, g_d, _ = model(r, m)
+        return Jets(r[0::5], r[1::5], r[2::5], tau, d1, d2, g_d), ca.SX(0, 1)
+    return jets(r[5 * n :], m), slot_of(model, r[: 5 * n])
+
+
 def slot_function(model: ca.Function, n: int) -> ca.Function:
     """``r -> slot`` (a reset fills the ring with the slot of the reference at rest)."""
     r = ca.SX.sym("r", 5 * n)
