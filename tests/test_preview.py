@@ -144,3 +144,13 @@ def test_the_yardstick_is_below_the_law(runs: dict[float, Any]) -> None:
     assert len(notes) == 1 and "wrist" in notes[0]
     law, bound, without = (float(w) for w in re.findall(r"([\d.]+) (?:mrad|without)", notes[0]))
     assert bound < law < without
+
+
+def test_a_preview_no_law_uses_is_noted() -> None:
+    """The per-joint laws take the reference at ``t``: a preview on such a spec is said, not
+    silently ignored."""
+    data = yaml.safe_load((SPECS / "bench_sea.yaml").read_text())
+    data.setdefault("implementation", {})["preview"] = 10 * data["sample_time"]
+    spec = validate_spec(data, str(SPECS / "bench_sea.yaml"))
+    assert any("implementation.preview" in n for n in spec.notes)
+    assert not any("preview" in n for n in _planar3(0.04).notes)

@@ -231,6 +231,19 @@ def check_preview(data: dict[str, Any], sample_time: float, problems: list[Probl
         )
 
 
+def preview_notes(data: dict[str, Any]) -> list[str]:
+    """A ``note:`` where a preview is given that no law of the spec uses: only the arm-level
+    law (``robot.control.mode: collocated``) takes the reference ahead."""
+    h = (data.get("implementation") or {}).get("preview") or 0.0
+    control = ((data.get("robot") or {}).get("control") or {}).get("mode")
+    if h > 0.0 and control != "collocated":
+        return [
+            "note: implementation.preview is used by the arm-level law (robot.control.mode: "
+            "collocated) only; the per-joint laws get the reference at t"
+        ]
+    return []
+
+
 def describe_implementation(impl: Implementation) -> str:
     """One line of what a joint's assumptions are (for messages and reports)."""
     vel = (

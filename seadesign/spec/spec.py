@@ -26,6 +26,7 @@ from seadesign.spec.implementation import (
     Implementation,
     check_implementation,
     check_preview,
+    preview_notes,
     preview_samples,
     resolve,
 )
@@ -238,6 +239,7 @@ def validate_spec(raw: Any, source: str = "", urdf_text: str | None = None) -> S
         T = data["sample_time"]
         check_implementation("implementation", data.get("implementation"), T, problems)
         check_preview(data, T, problems)
+        notes += preview_notes(data)
         for i, j in enumerate(data["joints"]):
             check_implementation(
                 join(join("joints", i), "implementation"), j.get("implementation"), T, problems
