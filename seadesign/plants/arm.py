@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from seadesign.plants.compiled import compiled, rk4_step
+from seadesign.plants.compiled import compiled, lifted, rk4_step
 from seadesign.plants.parameters import ArmParameters, PlantSizes
 from seadesign.plants.symbolic import ArmSymbolic, build_arm
 
@@ -138,11 +138,18 @@ class Arm(PlantSizes):
         self.dt, self.substeps = Arm.period(params, dt, substeps)
         self._sym: ArmSymbolic = build_arm(params)
         n, P = params.n_joints, params.n_payloads
-        self._step_fn = compiled(rk4_step(self._sym, self.dt, self.substeps))
+        period = rk4_step(self._sym, self.dt, self.substeps)
         self._x_in = np.zeros(5 * n)
         self._u_in = np.zeros(n)
         self._w_in = np.zeros(P)
         self._x_out = np.zeros(5 * n)
+        # One compiled template for every parameter set of this structure (a sweep's samples
+        # compile nothing), else a compiled Function of these numbers, else CasADi's VM.
+        self._lifted = lifted(period)
+        if self._lifted is not None:
+            self._eval = self._lifted.bind([self._x_in, self._u_in, self._w_in], [self._x_out])
+            return
+        self._step_fn = compiled(period)
         # The buffer holds raw pointers into the arrays above: both live as long as self. Typed
         # Any: casadi's stub declares a byte-size argument that the binding takes from the
         # memoryview itself (and refuses if given).

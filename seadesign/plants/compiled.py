@@ -8,19 +8,36 @@ compiles twice, and a changed plant can never load a stale library. No ``-ffast-
 ``-ffp-contract=off``: the compiled step performs the same IEEE operations as the VM.
 
 Set ``SEADESIGN_COMPILE=0`` to disable (or when no C compiler is found it is skipped).
+
+**Lifted constants** (``lifted``): the generated C of an SX Function sets every number it uses
+in a statement of its own, ``aNNN=<17 significant digits>;``. Two plants that differ only in
+their parameter values (the samples of a sweep) therefore generate the same text once those
+statements read ``aNNN=arg[n_in][i];`` instead: one *template*, compiled once (cached like
+above, keyed by the template), its numbers passed at run time. The values are parsed back
+exactly (17 significant digits round-trip a double; C's literal and Python's ``float`` both
+round correctly) and gcc without ``-ffast-math`` folds no constant in a way that changes a
+result, so the template computes bit for bit what the literal source, and the VM, computes
+(``tests/test_compiled.py`` checks both). A template with a number in any other form is not
+lifted (the caller falls back to ``compiled``).
 """
 
 from __future__ import annotations
 
+import ctypes
+import functools
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
 
 from seadesign.cache import cache_dir
 from seadesign.plants.symbolic import ArmSymbolic
@@ -36,12 +53,8 @@ def compiled(f: ca.Function) -> ca.Function:
     """``f`` as a compiled external Function (cached), or ``f`` itself if that is not possible."""
     if not enabled():
         return f
-    with tempfile.TemporaryDirectory() as tmp:
-        name = f"{f.name()}.c"
-        gen = ca.CodeGenerator(name, {"with_header": False})
-        gen.add(f)
-        gen.generate(tmp + os.sep)
-        source = Path(tmp, name).read_bytes()
+    name = f"{f.name()}.c"
+    source = generated_source(f)
     key = hashlib.sha256(source + " ".join(CFLAGS).encode()).hexdigest()[:24]
     lib = cache_dir("plants") / f"{f.name()}_{key}.so"
     if not cached_library(lib, name, source, CFLAGS):
@@ -50,6 +63,16 @@ def compiled(f: ca.Function) -> ca.Function:
         return ca.external(f.name(), str(lib))
     except RuntimeError:
         return f
+
+
+def generated_source(f: ca.Function) -> bytes:
+    """CasADi's C of ``f`` (no header), as ``compiled`` builds it."""
+    name = f"{f.name()}.c"
+    with tempfile.TemporaryDirectory() as tmp:
+        gen = ca.CodeGenerator(name, {"with_header": False})
+        gen.add(f)
+        gen.generate(tmp + os.sep)
+        return Path(tmp, name).read_bytes()
 
 
 def cached_library(
@@ -94,3 +117,145 @@ def rk4_step(sym: ArmSymbolic, dt: float, substeps: int) -> ca.Function:
         k4 = sym.ode(x + h * k3, u, w)
         x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return ca.Function("arm_step", [x0, u, w], [x], ["x", "u", "w"], ["x_next"])
+
+
+#: A statement of CasADi's generated SX code that sets a work variable to a number (``%.16e``,
+#: or ``1.`` for an integer).
+_CONSTANT = re.compile(rb"^(  a\d+=)(-?\d+\.\d*(?:e[+-]\d+)?);$", re.M)
+#: Numbers that are part of an operation's printed form, the same in every template: ``twice``
+#: (``(2.*a1)``) and ``inv`` (``(1./a1)``).
+_OPERATION_NUMBER = re.compile(rb"\((?:2\.\*|1\./)a\d+\)")
+#: Any other number in a generated body (a decimal point, an exponent, inf or nan): not lifted.
+_OTHER_NUMBER = re.compile(rb"\d\.|\.\d|\de[+-]?\d|\binf\b|\bnan\b|INFINITY|NAN")
+#: The generated body of an SX Function: from its signature to the closing brace.
+_BODY = re.compile(rb"^static int casadi_f0\(.*?^}$", re.M | re.S)
+
+_WRAPPER = """
+/* seadesign: f0 at `count` points, arguments and results `stride` apart (in doubles), with the
+   lifted numbers `c` as its last argument. */
+CASADI_SYMBOL_EXPORT int seadesign_points(const casadi_real** arg, casadi_real** res,
+    const long long* arg_stride, const long long* res_stride, long long count,
+    const casadi_real* c) {
+  const casadi_real* a[%(n_arg)d];
+  casadi_real* r[%(n_res)d];
+  long long k;
+  int i;
+  for (k = 0; k < count; ++k) {
+    for (i = 0; i < %(n_in)d; ++i) a[i] = arg[i] ? arg[i] + k * arg_stride[i] : 0;
+    a[%(n_in)d] = c;
+    for (i = 0; i < %(n_out)d; ++i) r[i] = res[i] ? res[i] + k * res_stride[i] : 0;
+    if (casadi_f0(a, r, 0, 0, 0)) return 1;
+  }
+  return 0;
+}
+"""
+
+
+def _template(f: ca.Function) -> tuple[bytes, NDArray[np.float64]] | None:
+    """``f``'s generated C with its numbers read from the extra argument ``n_in``, and those
+    numbers (module docstring); None where that is not the whole story (a body that is not one
+    ``casadi_f0`` or uses the work arrays, a number in another form)."""
+    if not f.is_a("SXFunction"):
+        return None
+    source = generated_source(f)
+    bodies = _BODY.findall(source)
+    if len(bodies) != 1 or re.search(rb"\bi?w\[", bodies[0]):
+        return None  # not one body, or one that uses the work arrays the template passes as 0
+    values: list[float] = []
+    slot = f"arg[{f.n_in()}]".encode()
+
+    def lift(m: re.Match[bytes]) -> bytes:
+        values.append(float(m.group(2)))
+        return m.group(1) + slot + b"[%d];" % (len(values) - 1)
+
+    body = _CONSTANT.sub(lift, bodies[0])
+    if _OTHER_NUMBER.search(_OPERATION_NUMBER.sub(b"", body.split(b"{", 1)[1])):
+        return None
+    wrapper = _WRAPPER % {
+        "n_in": f.n_in(),
+        "n_out": f.n_out(),
+        "n_arg": f.n_in() + 1,
+        "n_res": max(1, f.n_out()),
+    }
+    source = source.replace(bodies[0], body) + wrapper.encode()
+    return source, np.array(values, dtype=np.float64)
+
+
+class Lifted:
+    """A compiled template of an SX Function with its numbers (``lifted``): ``bind`` gives a
+    call over preallocated float64 arrays."""
+
+    def __init__(self, f: ca.Function, library: ctypes.CDLL, constants: NDArray[np.float64]):
+        self.n_in, self.n_out = f.n_in(), f.n_out()
+        self.nnz_in = [f.nnz_in(i) for i in range(self.n_in)]
+        self.nnz_out = [f.nnz_out(i) for i in range(self.n_out)]
+        self.constants = constants
+        self._fn = library.seadesign_points
+        self._fn.restype = ctypes.c_int
+        self._kept: list[Any] = []
+
+    def bind(
+        self, inputs: Sequence[NDArray[np.float64]], outputs: Sequence[NDArray[np.float64]]
+    ) -> Callable[[], int]:
+        """A call evaluating the Function at every point of ``inputs`` into ``outputs``: each a
+        C-contiguous float64 array of ``count`` rows of that argument's entries (or of just
+        them, ``count`` = 1); the call returns non-zero on failure. ``self`` keeps the arrays
+        alive (the call holds raw pointers into them)."""
+        arrays = [*inputs, *outputs]
+        sizes = [*self.nnz_in, *self.nnz_out]
+        if len(inputs) != self.n_in or len(outputs) != self.n_out:
+            raise ValueError(f"{self.n_in} inputs and {self.n_out} outputs expected")
+        counts = set()
+        for a, nnz in zip(arrays, sizes, strict=True):
+            if a.dtype != np.float64 or not a.flags.c_contiguous:
+                raise ValueError("arguments must be C-contiguous float64 arrays")
+            if nnz:
+                if a.size % nnz:
+                    raise ValueError(f"an argument of {a.size} entries for rows of {nnz}")
+                counts.add(a.size // nnz)
+        if len(counts) > 1:
+            raise ValueError(f"arguments of different point counts: {sorted(counts)}")
+        count = counts.pop() if counts else 1
+        P = ctypes.POINTER(ctypes.c_double)
+
+        def pointers(group: Sequence[NDArray[np.float64]]) -> ctypes.Array[Any]:
+            return (P * max(1, len(group)))(*(a.ctypes.data_as(P) for a in group))
+
+        stride = ctypes.c_longlong * max(1, len(sizes))
+        keep = (
+            pointers(inputs),
+            pointers(outputs),
+            stride(*self.nnz_in),
+            stride(*self.nnz_out),
+            self.constants.ctypes.data_as(P),
+        )
+        self._kept.append((keep, arrays))  # what the pointers point into lives with self
+        return functools.partial(
+            self._fn, keep[0], keep[1], keep[2], keep[3], ctypes.c_longlong(count), keep[4]
+        )
+
+
+#: Template libraries loaded by this process, by path.
+_LOADED: dict[Path, ctypes.CDLL] = {}
+
+
+def lifted(f: ca.Function) -> Lifted | None:
+    """``f`` as its compiled template and numbers (module docstring), or None where that is not
+    possible (compilation disabled or failing, a source the template does not cover)."""
+    if not enabled():
+        return None
+    made = _template(f)
+    if made is None:
+        return None
+    source, constants = made
+    name = f"{f.name()}_lifted.c"
+    key = hashlib.sha256(source + " ".join(CFLAGS).encode()).hexdigest()[:24]
+    lib = cache_dir("plants") / f"{f.name()}_lifted_{key}.so"
+    if lib not in _LOADED:
+        if not cached_library(lib, name, source, CFLAGS):
+            return None
+        try:
+            _LOADED[lib] = ctypes.CDLL(str(lib))
+        except OSError:
+            return None
+    return Lifted(f, _LOADED[lib], constants)

@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from seadesign.plants import ArmParameters
+from seadesign.plants.compiled import lifted
 from seadesign.plants.symbolic import friction_torque, inverse_dynamics_jets
 from seadesign.spec.scenarios import Scenario
 from seadesign.spec.spec import Mode
@@ -89,8 +90,20 @@ def reference_demand(
             W = np.where(t[:, None] >= attach_at[None, :] - 1e-12, masses[None, :], 0.0)
         else:
             W = np.zeros((t.size, 0))
-        f = drive_demand(arm.params).map(t.size)
-        out[:, list(js)] = np.asarray(f(jets.T, W.T), dtype=np.float64).T
+        out[:, list(js)] = _along(drive_demand(arm.params), jets, W)
     if cache is not None:
         cache[key] = out
     return out
+
+
+def _along(f: ca.Function, jets: Array, W: Array) -> Array:
+    """``f(r, w)`` at every row of ``jets`` and ``W``, (N, n): in the compiled template
+    (``plants.compiled.lifted``: the same arithmetic, a few ms for 20,001 samples against
+    ~0.2 s in CasADi's VM) where there is one."""
+    fn = lifted(f)
+    if fn is None:
+        return np.asarray(f.map(jets.shape[0])(jets.T, W.T), dtype=np.float64).T
+    u = np.empty((jets.shape[0], f.nnz_out(0)))
+    if fn.bind([np.ascontiguousarray(jets), np.ascontiguousarray(W)], [u])() != 0:
+        raise RuntimeError(f"{f.name()} failed in its compiled template")
+    return u
