@@ -11,6 +11,7 @@ import ctypes
 import shutil
 import subprocess
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +28,21 @@ Array = NDArray[np.float64]
 HOST_CFLAGS = (*STRICT_CFLAGS, "-shared", "-fPIC")
 #: Bytes reserved for the C state struct (its size is 8 * (6+3+4+5+6+1) + 8 per joint).
 STATE_BYTES_PER_JOINT = 256
+
+
+@dataclass(frozen=True)
+class NativeStep:
+    """A compiled controller's step as a compiled loop calls it (``CompiledController.native``):
+    function and state addresses, the real type and the argument buffers ``y``, ``r``, ``u``."""
+
+    step: int
+    flags: int
+    state: int
+    flags_state: int
+    float32: bool
+    y: NDArray[Any]
+    r: NDArray[Any]
+    u: NDArray[Any]
 
 
 class CompileError(SeadesignError, RuntimeError):
@@ -101,6 +117,26 @@ class CompiledController:
     def _flags_state(self) -> Any:
         """The state ``<flags_api>_joint_flags`` reads."""
         return self._state
+
+    def native(self) -> NativeStep:
+        """The step for a compiled caller (``sim.native_loop``): the addresses of
+        ``<api>_step``, ``<flags_api>_joint_flags`` and the states they take, and the argument
+        buffers (this controller's, so that they read as after ``step``)."""
+        flags_state = ctypes.addressof(self._state) + self._flags_offset()
+        return NativeStep(
+            step=int(ctypes.cast(self._step, ctypes.c_void_p).value or 0),
+            flags=int(ctypes.cast(self._joint_flags, ctypes.c_void_p).value or 0),
+            state=ctypes.addressof(self._state),
+            flags_state=flags_state,
+            float32=self._dt is np.float32,
+            y=self._y,
+            r=self._r,
+            u=self._u,
+        )
+
+    def _flags_offset(self) -> int:
+        """Bytes from the state to what ``<flags_api>_joint_flags`` reads."""
+        return 0
 
     def reset(self, y: Array) -> None:
         self._y[:] = y
@@ -188,6 +224,9 @@ class CompiledArmForceController(CompiledController):
 
     def _flags_state(self) -> Any:
         return ctypes.byref(self._state, self._inner_offset)
+
+    def _flags_offset(self) -> int:
+        return int(self._inner_offset)
 
     def reset(self, y: Array) -> None:
         self._y[:] = y

@@ -182,6 +182,13 @@ class Arm(PlantSizes):
         self._eval()
         return self._x_out.copy()
 
+    def native(self) -> tuple[int, NDArray[np.float64]] | None:
+        """The compiled period for a compiled caller: the address of the template's
+        ``seadesign_points`` and its constants (``plants.compiled.lifted``), or None."""
+        if self._lifted is None:
+            return None
+        return self._lifted.address, self._lifted.constants
+
     def derivative(self, x: ArrayLike, u: ArrayLike, payload: ArrayLike | None = None) -> Array:
         """The ODE's right-hand side ``x'`` (5n)."""
         return self._flat(self._sym.ode(*self._args(x, u, payload)))

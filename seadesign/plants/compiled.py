@@ -194,6 +194,12 @@ class Lifted:
         self._fn.restype = ctypes.c_int
         self._kept: list[Any] = []
 
+    @property
+    def address(self) -> int:
+        """Where ``seadesign_points`` is (for a compiled caller; the constants are its last
+        argument)."""
+        return int(ctypes.cast(self._fn, ctypes.c_void_p).value or 0)
+
     def bind(
         self, inputs: Sequence[NDArray[np.float64]], outputs: Sequence[NDArray[np.float64]]
     ) -> Callable[[], int]:

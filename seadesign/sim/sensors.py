@@ -101,6 +101,24 @@ class Sensors:
         self._prev, self._vel = q, v
         return self._compose(q, v)
 
+    def native(self) -> dict[str, NDArray[np.generic]]:
+        """The arrays a compiled loop measures with (``sim.native_loop``), by its field names:
+        the noise, the resolution, its inverse, the filter's ``a`` and ``1 - a`` (as
+        ``measure`` computes them), the measured-velocity mask and the state ``prev``, ``vel``
+        (from now on the loop's: it updates them in place)."""
+        self._prev = np.array(self._prev, dtype=np.float64)
+        self._vel = np.array(self._vel, dtype=np.float64)
+        return {
+            "noise": np.ascontiguousarray(self._noise),
+            "res": np.ascontiguousarray(self._res),
+            "inv_res": 1.0 / self._res,
+            "a": np.ascontiguousarray(self._a),
+            "oma": 1.0 - self._a,
+            "measured": self._measured.astype(np.uint8),
+            "prev": self._prev,
+            "vel": self._vel,
+        }
+
     def _compose(self, q: Array, v: Array) -> Array:
         y = np.empty(4 * self.n)
         y[0::2] = q  # angles sit at even indices: [qJ, qJ', qm, qm'] per joint

@@ -29,6 +29,7 @@ from seadesign.plants.engines import resized
 from seadesign.results import Controller, SimulationResult, internals
 from seadesign.sim.actual_plant import BENCH_LINK_LENGTH, Plant, build_plant
 from seadesign.sim.demand import reference_demand
+from seadesign.sim.native_loop import Run, native_loop
 from seadesign.sim.sensors import SensorModel, Sensors
 from seadesign.spec.modes import scenario_modes
 from seadesign.spec.references import sample
@@ -187,8 +188,11 @@ def simulate(
     controller: Controller,
     plant: Plant | None = None,
     progress: Callable[[float], None] | None = None,
+    native: bool = True,
 ) -> SimulationResult:
-    """Run ``sc`` with ``controller`` on the spec's actual plant; everything sampled at T."""
+    """Run ``sc`` with ``controller`` on the spec's actual plant; everything sampled at T. With
+    ``native``, the loop runs in C where controller and plant are compiled (``native_loop``:
+    the same arithmetic, bit-identical results)."""
     plant = plant if plant is not None else build_plant(spec, sc)
     n = len(spec.joints)
     modes = scenario_modes(spec, sc)
@@ -221,7 +225,10 @@ def simulate(
     every = max(1, N // 100)
     x_true = state[perm]
     t_start = time.perf_counter()
-    for k in range(N):
+    loop = native_loop(controller, drives, sensors, log, Run(R, state, perm, y)) if native else None
+    if loop is not None:
+        loop.run_all(N, events, w, masses, progress, every)
+    for k in range(N if loop is None else 0):
         if k in events:
             for idx in events[k]:
                 w[idx] = masses[idx]
