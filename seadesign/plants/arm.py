@@ -43,12 +43,13 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from seadesign.plants.compiled import compiled, lifted, rk4_step
+from seadesign.plants.compiled import Lifted, compiled, lifted, rk4_step
 from seadesign.plants.parameters import ArmParameters, PlantSizes
 from seadesign.plants.symbolic import ArmSymbolic, build_arm
 
@@ -124,6 +125,14 @@ def _vector(value: ArrayLike, size: int, name: str) -> Array:
     return out
 
 
+@lru_cache(maxsize=16)
+def _period(params: ArmParameters, dt: float, substeps: int) -> tuple[Any, Lifted | None]:
+    """The period's Function and its compiled template (``plants.compiled.lifted``), once per
+    parameter set and sampling (the scenarios of one sweep sample share them)."""
+    f = rk4_step(build_arm(params), dt, substeps)
+    return f, lifted(f)
+
+
 class Arm(PlantSizes):
     """The simulated arm: ``step`` advances one controller period ``dt`` with ``u`` held.
 
@@ -138,14 +147,13 @@ class Arm(PlantSizes):
         self.dt, self.substeps = Arm.period(params, dt, substeps)
         self._sym: ArmSymbolic = build_arm(params)
         n, P = params.n_joints, params.n_payloads
-        period = rk4_step(self._sym, self.dt, self.substeps)
+        period, self._lifted = _period(params, self.dt, self.substeps)
         self._x_in = np.zeros(5 * n)
         self._u_in = np.zeros(n)
         self._w_in = np.zeros(P)
         self._x_out = np.zeros(5 * n)
         # One compiled template for every parameter set of this structure (a sweep's samples
         # compile nothing), else a compiled Function of these numbers, else CasADi's VM.
-        self._lifted = lifted(period)
         if self._lifted is not None:
             self._eval = self._lifted.bind([self._x_in, self._u_in, self._w_in], [self._x_out])
             return
@@ -342,6 +350,7 @@ class Arm(PlantSizes):
         return max(float(np.abs(ev).max()) for ev, _ in Arm.sampled_modes(params))
 
     @staticmethod
+    @lru_cache(maxsize=64)
     def suggest_substeps(params: ArmParameters, dt: float) -> int:
         """Substeps per ``dt`` that keep ``|lambda| dt / substeps`` below its limit for every
         eigenvalue lambda of ``sampled_modes(params)``: RK4_DECAY_STEP for the overdamped ones

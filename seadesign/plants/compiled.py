@@ -192,7 +192,6 @@ class Lifted:
         self.constants = constants
         self._fn = library.seadesign_points
         self._fn.restype = ctypes.c_int
-        self._kept: list[Any] = []
 
     @property
     def address(self) -> int:
@@ -205,8 +204,8 @@ class Lifted:
     ) -> Callable[[], int]:
         """A call evaluating the Function at every point of ``inputs`` into ``outputs``: each a
         C-contiguous float64 array of ``count`` rows of that argument's entries (or of just
-        them, ``count`` = 1); the call returns non-zero on failure. ``self`` keeps the arrays
-        alive (the call holds raw pointers into them)."""
+        them, ``count`` = 1); the call returns non-zero on failure and keeps the arrays alive
+        (it holds raw pointers into them)."""
         arrays = [*inputs, *outputs]
         sizes = [*self.nnz_in, *self.nnz_out]
         if len(inputs) != self.n_in or len(outputs) != self.n_out:
@@ -235,10 +234,11 @@ class Lifted:
             stride(*self.nnz_out),
             self.constants.ctypes.data_as(P),
         )
-        self._kept.append((keep, arrays))  # what the pointers point into lives with self
-        return functools.partial(
+        call = functools.partial(
             self._fn, keep[0], keep[1], keep[2], keep[3], ctypes.c_longlong(count), keep[4]
         )
+        call.keep = (keep, arrays, self.constants)  # type: ignore[attr-defined]
+        return call
 
 
 #: Template libraries loaded by this process, by path.

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from seadesign.plants import ArmParameters
-from seadesign.plants.compiled import lifted
+from seadesign.plants.compiled import Lifted, lifted
 from seadesign.plants.symbolic import friction_torque, inverse_dynamics_jets
 from seadesign.spec.scenarios import Scenario
 from seadesign.spec.spec import Mode
@@ -90,17 +90,23 @@ def reference_demand(
             W = np.where(t[:, None] >= attach_at[None, :] - 1e-12, masses[None, :], 0.0)
         else:
             W = np.zeros((t.size, 0))
-        out[:, list(js)] = _along(drive_demand(arm.params), jets, W)
+        out[:, list(js)] = _along(arm.params, jets, W)
     if cache is not None:
         cache[key] = out
     return out
 
 
-def _along(f: ca.Function, jets: Array, W: Array) -> Array:
-    """``f(r, w)`` at every row of ``jets`` and ``W``, (N, n): in the compiled template
-    (``plants.compiled.lifted``: the same arithmetic, a few ms for 20,001 samples against
-    ~0.2 s in CasADi's VM) where there is one."""
-    fn = lifted(f)
+@lru_cache(maxsize=16)
+def _compiled_demand(p: ArmParameters) -> Lifted | None:
+    """``drive_demand(p)`` as its compiled template (``plants.compiled.lifted``), or None."""
+    return lifted(drive_demand(p))
+
+
+def _along(p: ArmParameters, jets: Array, W: Array) -> Array:
+    """``drive_demand(p)(r, w)`` at every row of ``jets`` and ``W``, (N, n): in the compiled
+    template (the same arithmetic, a few ms for 20,001 samples against ~0.2 s in CasADi's VM)
+    where there is one."""
+    f, fn = drive_demand(p), _compiled_demand(p)
     if fn is None:
         return np.asarray(f.map(jets.shape[0])(jets.T, W.T), dtype=np.float64).T
     u = np.empty((jets.shape[0], f.nnz_out(0)))
