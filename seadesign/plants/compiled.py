@@ -193,6 +193,16 @@ class Lifted:
         self._fn = library.seadesign_points
         self._fn.restype = ctypes.c_int
 
+    def rows(self, inputs: Sequence[NDArray[np.float64]]) -> list[NDArray[np.float64]]:
+        """The Function at every row of ``inputs`` (each (N, its entries)): its outputs, (N,
+        their entries) each, a matrix's entries column by column as CasADi stores them."""
+        count = inputs[0].shape[0]
+        outputs = [np.empty((count, nnz)) for nnz in self.nnz_out]
+        args = [np.ascontiguousarray(a, dtype=np.float64) for a in inputs]
+        if self.bind(args, outputs)() != 0:
+            raise RuntimeError("a compiled template failed")
+        return outputs
+
     @property
     def address(self) -> int:
         """Where ``seadesign_points`` is (for a compiled caller; the constants are its last

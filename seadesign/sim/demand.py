@@ -106,10 +106,8 @@ def _along(p: ArmParameters, jets: Array, W: Array) -> Array:
     """``drive_demand(p)(r, w)`` at every row of ``jets`` and ``W``, (N, n): in the compiled
     template (the same arithmetic, a few ms for 20,001 samples against ~0.2 s in CasADi's VM)
     where there is one."""
-    f, fn = drive_demand(p), _compiled_demand(p)
+    fn = _compiled_demand(p)
     if fn is None:
-        return np.asarray(f.map(jets.shape[0])(jets.T, W.T), dtype=np.float64).T
-    u = np.empty((jets.shape[0], f.nnz_out(0)))
-    if fn.bind([np.ascontiguousarray(jets), np.ascontiguousarray(W)], [u])() != 0:
-        raise RuntimeError(f"{f.name()} failed in its compiled template")
-    return u
+        f = drive_demand(p).map(jets.shape[0])
+        return np.asarray(f(jets.T, W.T), dtype=np.float64).T
+    return fn.rows([jets, W])[0]

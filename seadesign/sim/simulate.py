@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from seadesign.design.actuation import Actuation
 from seadesign.plants import Arm
+from seadesign.plants.arm import points_along
 from seadesign.plants.engines import resized
 from seadesign.results import Controller, SimulationResult, internals
 from seadesign.sim.actual_plant import BENCH_LINK_LENGTH, Plant, build_plant
@@ -353,12 +354,8 @@ def _geometry(plant: Plant, qm: Array, X: Array, n: int) -> tuple[Array, Array]:
     if len(plant.arms) == 1 and plant.joint_of_arm[0] == tuple(range(n)) and n > 0:
         arm = plant.arms[0]
         if arm.params.urdf is not None:
-            from seadesign.plants.symbolic import build_arm
-
             # The URDF's forward kinematics (plane of contact x-z), (n+1, 2) per sample.
-            f = build_arm(arm.params).kinematics.map(N)
-            flat = np.array(f(qm.T)[0])  # (n+1, 2N): column blocks per sample
-            points = flat.reshape(n + 1, N, 2).transpose(1, 0, 2)
+            points = points_along(arm.params, qm)
         else:
             lengths = np.array([lk.length for lk in arm.params.links])
             angles = np.cumsum(qm, axis=1)
