@@ -17,8 +17,8 @@ above, keyed by the template), its numbers passed at run time. The values are pa
 exactly (17 significant digits round-trip a double; C's literal and Python's ``float`` both
 round correctly) and gcc without ``-ffast-math`` folds no constant in a way that changes a
 result, so the template computes bit for bit what the literal source, and the VM, computes
-(``tests/test_compiled.py`` checks both). A template with a number in any other form is not
-lifted (the caller falls back to ``compiled``).
+(``tests/test_compiled.py`` checks both). A number printed in another form stays in the
+text, and so in the template's key.
 """
 
 from __future__ import annotations
@@ -122,11 +122,6 @@ def rk4_step(sym: ArmSymbolic, dt: float, substeps: int) -> ca.Function:
 #: A statement of CasADi's generated SX code that sets a work variable to a number (``%.16e``,
 #: or ``1.`` for an integer).
 _CONSTANT = re.compile(rb"^(  a\d+=)(-?\d+\.\d*(?:e[+-]\d+)?);$", re.M)
-#: Numbers that are part of an operation's printed form, the same in every template: ``twice``
-#: (``(2.*a1)``) and ``inv`` (``(1./a1)``).
-_OPERATION_NUMBER = re.compile(rb"\((?:2\.\*|1\./)a\d+\)")
-#: Any other number in a generated body (a decimal point, an exponent, inf or nan): not lifted.
-_OTHER_NUMBER = re.compile(rb"\d\.|\.\d|\de[+-]?\d|\binf\b|\bnan\b|INFINITY|NAN")
 #: The generated body of an SX Function: from its signature to the closing brace.
 _BODY = re.compile(rb"^static int casadi_f0\(.*?^}$", re.M | re.S)
 
@@ -154,7 +149,9 @@ CASADI_SYMBOL_EXPORT int seadesign_points(const casadi_real** arg, casadi_real**
 def _template(f: ca.Function) -> tuple[bytes, NDArray[np.float64]] | None:
     """``f``'s generated C with its numbers read from the extra argument ``n_in``, and those
     numbers (module docstring); None where that is not the whole story (a body that is not one
-    ``casadi_f0`` or uses the work arrays, a number in another form)."""
+    ``casadi_f0``, or one that uses the work arrays). Numbers in another form (``casadi_inf``,
+    the ``2.`` of ``(2.*a1)``) stay in the text, so in the template's key: it is shared only
+    by Functions that have them too."""
     if not f.is_a("SXFunction"):
         return None
     source = generated_source(f)
@@ -169,8 +166,6 @@ def _template(f: ca.Function) -> tuple[bytes, NDArray[np.float64]] | None:
         return m.group(1) + slot + b"[%d];" % (len(values) - 1)
 
     body = _CONSTANT.sub(lift, bodies[0])
-    if _OTHER_NUMBER.search(_OPERATION_NUMBER.sub(b"", body.split(b"{", 1)[1])):
-        return None
     wrapper = _WRAPPER % {
         "n_in": f.n_in(),
         "n_out": f.n_out(),
