@@ -100,6 +100,19 @@ def read_stream(path: Path, plan: Plan) -> dict[int, dict[str, Any]]:
     return {int(r["k"]): r for r in records}
 
 
+#: A local pool worker's job (``_keep_job``): sent once per worker, not with every sample
+#: (unpickling a planar3 job, its spec validated again, costs ~20 ms).
+_JOB: list[Job] = []
+
+
+def _keep_job(job: Job) -> None:
+    _JOB[:] = [job]
+
+
+def _run_kept(k: int) -> dict[str, Any]:
+    return run_sample(k, _JOB[0])
+
+
 def local_results(job: Job, ks: list[int], workers: int) -> Iterator[dict[str, Any]]:
     """Samples ``ks`` on ``workers`` local processes (in this process for one), as they end."""
     if workers <= 1:
@@ -111,9 +124,11 @@ def local_results(job: Job, ks: list[int], workers: int) -> Iterator[dict[str, A
 
     # spawn: a fresh interpreter per worker (nothing inherited from a caller's threads).
     ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(ks)), mp_context=ctx)
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, len(ks)), mp_context=ctx, initializer=_keep_job, initargs=(job,)
+    )
     try:
-        futures = [pool.submit(run_sample, k, job) for k in ks]
+        futures = [pool.submit(_run_kept, k) for k in ks]
         for f in as_completed(futures):
             yield f.result()
     finally:
