@@ -133,23 +133,6 @@ def _period(params: ArmParameters, dt: float, substeps: int) -> tuple[Any, Lifte
     return f, lifted(f)
 
 
-@lru_cache(maxsize=16)
-def _kinematics(params: ArmParameters) -> Lifted | None:
-    return lifted(build_arm(params).kinematics)
-
-
-def points_along(params: ArmParameters, qm: Array) -> Array:
-    """Base, joints and tip in the plane at every row of the link angles ``qm`` (N, n): (N,
-    n + 1, 2), from ``build_arm(params).kinematics`` (its compiled template where there is one:
-    the same arithmetic as CasADi's VM, ~100x faster over a 10 s run)."""
-    N, n = qm.shape
-    fn = _kinematics(params)
-    if fn is None:
-        flat = np.array(build_arm(params).kinematics.map(N)(qm.T)[0])  # (n+1, 2N)
-        return np.asarray(flat.reshape(n + 1, N, 2).transpose(1, 0, 2), dtype=np.float64)
-    return np.asarray(fn.rows([qm])[0].reshape(N, 2, n + 1).transpose(0, 2, 1), dtype=np.float64)
-
-
 class Arm(PlantSizes):
     """The simulated arm: ``step`` advances one controller period ``dt`` with ``u`` held.
 

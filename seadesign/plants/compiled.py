@@ -40,7 +40,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from seadesign.cache import cache_dir
-from seadesign.plants.symbolic import ArmSymbolic
+from seadesign.plants.parameters import ArmParameters
+from seadesign.plants.symbolic import ArmSymbolic, build_arm
 
 CFLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off")
 
@@ -270,3 +271,21 @@ def lifted(f: ca.Function) -> Lifted | None:
         except OSError:
             return None
     return Lifted(f, _LOADED[lib], constants)
+
+
+@functools.lru_cache(maxsize=16)
+def _kinematics(params: ArmParameters) -> Lifted | None:
+    """The arm's kinematics Function as its compiled template (cached per parameter set)."""
+    return lifted(build_arm(params).kinematics)
+
+
+def points_along(params: ArmParameters, qm: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Base, joints and tip in the plane at every row of the link angles ``qm`` (N, n): (N,
+    n + 1, 2), from ``build_arm(params).kinematics`` (its compiled template where there is one:
+    the same arithmetic as CasADi's VM, ~100x faster over a 10 s run)."""
+    N, n = qm.shape
+    fn = _kinematics(params)
+    if fn is None:
+        flat = np.array(build_arm(params).kinematics.map(N)(qm.T)[0])  # (n+1, 2N)
+        return np.asarray(flat.reshape(n + 1, N, 2).transpose(1, 0, 2), dtype=np.float64)
+    return np.asarray(fn.rows([qm])[0].reshape(N, 2, n + 1).transpose(0, 2, 1), dtype=np.float64)

@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from seadesign.design.actuation import Actuation
 from seadesign.plants import Arm
-from seadesign.plants.arm import points_along
+from seadesign.plants.compiled import points_along
 from seadesign.plants.engines import resized
 from seadesign.results import Controller, SimulationResult, internals
 from seadesign.sim.actual_plant import BENCH_LINK_LENGTH, Plant, build_plant
