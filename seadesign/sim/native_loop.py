@@ -49,7 +49,7 @@ typedef int (*plant_fn)(const double **arg, double **res, const long long *as,
                         const long long *rs, long long count, const double *c);
 
 typedef struct {
-    long long n, nx;
+    long long n, nx, nr;
     void *step, *flags, *cstate, *fstate;
     long long f32;
     void *cy, *cr, *cu;
@@ -91,14 +91,14 @@ int seadesign_loop(loop_t *L, long long k0, long long k1)
     const long long n = L->n, m = 2 * n;
     long long k, i, s;
     for (k = k0; k < k1; ++k) {
-        const double *r = L->R + k * 5 * n;
+        const double *r = L->R + k * L->nr;
         double *u = L->U + k * n;
         if (L->f32) {
             for (i = 0; i < 4 * n; ++i) ((float *)L->cy)[i] = (float)L->y[i];
-            for (i = 0; i < 5 * n; ++i) ((float *)L->cr)[i] = (float)r[i];
+            for (i = 0; i < L->nr; ++i) ((float *)L->cr)[i] = (float)r[i];
         } else {
             memcpy(L->cy, L->y, (size_t)(4 * n) * sizeof(double));
-            memcpy(L->cr, r, (size_t)(5 * n) * sizeof(double));
+            memcpy(L->cr, r, (size_t)L->nr * sizeof(double));
         }
         L->returned = ((step_fn)L->step)(L->cstate, L->cy, L->cr, L->cu);
         for (i = 0; i < n; ++i)
@@ -141,7 +141,7 @@ int seadesign_loop(loop_t *L, long long k0, long long k1)
 
 _P = ctypes.c_void_p
 _FIELDS: list[tuple[str, Any]] = (
-    [("n", ctypes.c_longlong), ("nx", ctypes.c_longlong)]
+    [(f, ctypes.c_longlong) for f in ("n", "nx", "nr")]
     + [(f, _P) for f in ("step", "flags", "cstate", "fstate")]
     + [("f32", ctypes.c_longlong)]
     + [(f, _P) for f in ("cy", "cr", "cu")]
@@ -198,7 +198,8 @@ class NativeLoop:
         self.fn, self.ctrl, self.drives, self.sensors, self.log = fn, ctrl, drives, sensors, log
         seg = [a.native() for (a,) in drives.seg_arms]
         self.keep: list[Any] = [native, run, seg]
-        L = _Loop(n=n, nx=state.size, f32=int(native.float32), T=sensors.T, sk=sensors._k)
+        L = _Loop(n=n, nx=state.size, nr=R.shape[1], f32=int(native.float32), T=sensors.T)
+        L.sk = sensors._k
         L.step, L.flags, L.cstate, L.fstate = (
             native.step,
             native.flags,
@@ -288,6 +289,9 @@ def native_loop(
     templates, no compiler)."""
     if not hasattr(controller, "native") or log.E is not None or hasattr(controller, "internals"):
         return None
+    step = controller.native()
+    if step.y.size != 4 * log.n or step.r.size != run.R.shape[1]:
+        return None  # arguments of another shape than the loop's y (4n) and reference rows
     if not drives.single or any(
         not hasattr(a, "native") or a.native() is None for (a,) in drives.seg_arms
     ):

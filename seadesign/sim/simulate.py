@@ -226,7 +226,8 @@ def simulate(
     every = max(1, N // 100)
     x_true = state[perm]
     t_start = time.perf_counter()
-    loop = native_loop(controller, drives, sensors, log, Run(R, state, perm, y)) if native else None
+    run = Run(fed, state, perm, y)  # the loop steps the controller on what it is given
+    loop = native_loop(controller, drives, sensors, log, run) if native else None
     if loop is not None:
         loop.run_all(N, events, w, masses, progress, every)
     for k in range(N if loop is None else 0):
