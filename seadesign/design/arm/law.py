@@ -327,7 +327,7 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
     then are the step's fifth input."""
     from seadesign.design.arm import reference_delay as rd
     from seadesign.design.arm.jets import reference_dynamics
-    from seadesign.design.arm.payload_estimate import payload_estimate, phi_floor
+    from seadesign.design.arm.payload_estimate import floors, payload_estimate
     from seadesign.design.arm.preview import previewed, reset_state
 
     n, T = len(spec.joints), spec.sample_time
@@ -359,7 +359,7 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
     m_next, rf_next = s[sl["m"]], s[sl["rf"]]
     if g.payload:
         terms = (tau_s, tau, g_d)
-        m_next, rf_next = payload_estimate(model, s, sl, q, m, terms, g, T, phi_floor(spec))
+        m_next, rf_next = payload_estimate(model, s, sl, q, m, terms, g, T, floors(spec))
     tI = s[sl["tI"]]
     tau_L = tau + tI
     thd, dthd, ddthd = qd + tau_L / k, dqd + d1 / k, ddqd + d2 / k
