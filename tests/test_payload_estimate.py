@@ -37,7 +37,7 @@ def test_the_floor_keeps_half_the_arms_inertia() -> None:
     least = {1.0: np.inf, 2.0: np.inf}
     for qi in rng.uniform(-np.pi, np.pi, (400, 3)):
         M0 = np.array(M(qi, 0.0))
-        for factor in least:
+        for factor in (1.0, 2.0):
             Mf = np.array(M(qi, factor * m_floor))
             least[factor] = min(least[factor], scipy.linalg.eigh(Mf, M0, eigvals_only=True).min())
     assert least[1.0] >= PAYLOAD_INERTIA_SHARE - 1e-9
