@@ -43,10 +43,15 @@ def arm_linear_map(controller: Any, arm: Arm, p: Posture) -> Any:
     rest at posture ``p``: measurement of the arm held there, reference jet at the posture, its
     state as a reset there leaves it with the payload estimate at the attached payloads' total
     (the law is affine in its states at rest; the payload enters through the model's gravity)."""
+    w = p.payload if arm.n_payloads else None
+    return linear_map_at(controller, arm.measurement(arm.rest_state(p.q, w)), p)
+
+
+def linear_map_at(controller: Any, y0: Any, p: Posture) -> Any:
+    """``arm_linear_map`` with the measurement ``y0`` of the arm at rest given (the box
+    certificate's arms, ``box_model``, are not built as ``Arm``s)."""
     from seadesign.design.arm.loop import LinearController, without_idle_states
 
-    w = p.payload if arm.n_payloads else None
-    y0 = arm.measurement(arm.rest_state(p.q, w))
     r0 = np.zeros(5 * len(p.q))
     r0[0::5] = p.q
     controller.reset(y0)
