@@ -17,6 +17,12 @@
   rate over every window at most ``MOTION_RATE_LIMIT``. The frozen-posture ``coupled[...]``
   cannot see a loop that fails only while it moves (a 2-joint chain at least damping 0.06 on
   every frozen posture diverged on its 0.2 rad step).
+* ``coupled_box[scenario]``, per position scenario of the law: the loops of ``coupled[...]``
+  over the whole tolerance box of ``actual.uncertainty`` instead of the one drawn plant
+  (``design.arm.box_certificate``: a worst-case search, the worst point re-checked on an arm
+  built there). Passes when at the worst point found every loop is stable and damped at least
+  ``robot.control.min_damping`` (the rule ``coupled[...]`` applies to the draw) and the
+  re-check agrees; a spec without a box passes with nothing to cover.
 """
 
 from __future__ import annotations
@@ -80,6 +86,7 @@ def arm_checks(
     for s in spec.scenarios:
         if primary_controller(spec, s) == ARM_COLLOCATED:
             out.append(timed(f"moving[{s.name}]", lambda s=s: check_moving(session, s)))
+            out.append(timed(f"coupled_box[{s.name}]", lambda s=s: check_coupled_box(session, s)))
     run = session.python_run(sc)
     Y, R = run.y, run.r
     out.append(_back_to_back(spec, name, Y, R))
@@ -206,4 +213,34 @@ def check_moving(session: Session, sc: Any) -> Check:
         f"growth rate of a perturbation along the run, windows of {1e3 * MOTION_WINDOW:.3g} ms: "
         f"worst {rate:.3g} 1/s at t = {at:.3g} s; {g.summary()}"
         + ("" if g.followed else f"; the run left its reference (> {MOTION_ERROR_SHARE:g} of it)"),
+    )
+
+
+def check_coupled_box(session: Session, sc: Any) -> Check:
+    """``coupled_box[scenario]`` (module docstring)."""
+    from seadesign.design.arm.box_certificate import RECHECK_TOL, box_certificate, recheck_worst
+    from seadesign.design.arm.box_model import scenario_loops, tolerance_box
+    from seadesign.design.arm.collocated_controller import CollocatedController
+    from seadesign.plants import PayloadSlot
+    from seadesign.spec.arm_control import ArmControl
+
+    name = f"coupled_box[{sc.name}]"
+    spec = session.designs.for_scenario(sc).spec
+    required = ArmControl.of(spec.data).min_damping
+    if tolerance_box(spec).dim == 0:
+        return Check(name, True, None, required, "no tolerance box declared (actual.uncertainty)")
+    ctrl = CollocatedController(spec)
+    loops = scenario_loops(spec, sc, ctrl)
+    res = box_certificate(loops)
+    gap = recheck_worst(loops, res, ctrl, tuple(PayloadSlot.of(p) for p in sc.payloads))
+    agreed = gap <= RECHECK_TOL
+    return Check(
+        name,
+        res.holds(required) and agreed,
+        res.worst_damping,
+        required,
+        f"{res.summary()}; rule: every loop stable and damped >= robot.control.min_damping "
+        f"{required:g} at the worst point found ({'holds' if res.holds(required) else 'FAILS'}); "
+        f"re-checked on an arm built there: {gap:.2g} apart"
+        + ("" if agreed else f" (> {RECHECK_TOL:g}: the box model is wrong)"),
     )

@@ -8,7 +8,7 @@ payloads and delays (the loops of ``sampled_scan``). The search (a multi-start l
 as worst-case robustness analysis by optimisation, Apkarian and Noll, IEEE TAC 51(1), 2006;
 the box's vertices first, where a monotone objective has its minimum):
 
-1. at the box's centre (the nominal plant) every loop; the ``ACTIVE_LOOPS`` least damped, at
+1. at the box's centre (the nominal plant) ``SCREEN_LOOPS`` loops spread over the scenario; the ``ACTIVE_LOOPS`` least damped, at
    distinct postures, are the active set;
 2. the corners that move every joint's key together (``2^keys``), and the vertex that the
    objective's first-order model (forward differences at the centre) puts lowest,
@@ -46,13 +46,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from seadesign.design.arm.box_model import Box, BoxLoops
+from seadesign.design.arm.gain_models import spread
 from seadesign.design.arm.loop import continuous, spectrum
 from seadesign.design.arm.sampled_scan import STABLE_RADIUS_MARGIN
 
 Array = NDArray[np.float64]
 
-#: Loops of the active set, at distinct postures (step 1).
+#: Loops of the active set, at distinct postures (step 1), chosen among ``SCREEN_LOOPS`` spread
+#: over the scenario (``gain_models.spread``); step 4 runs every loop.
 ACTIVE_LOOPS = 3
+SCREEN_LOOPS = 48
 #: Coordinate-search passes (step 3) and active-set rounds (step 4).
 MAX_PASSES = 3
 MAX_ROUNDS = 3
@@ -96,7 +99,8 @@ class BoxResult:
     worst_radius: float  # largest spectral radius over every loop at p*
     worst_slowest: tuple[float, float]  # the slowest mode at p* (1/s)
     worst_loop: str  # where: posture, payload, delay
-    nominal_damping: float  # at the box's centre, every loop
+    worst_index: int  # that loop's index in ``BoxLoops.loops``
+    nominal_damping: float  # at the box's centre, the screened loops
     corner_damping: float  # the worst of the corners moving each key together (active set)
     lyapunov_contraction: float  # ||A*||_P of the worst loop
     radius: float  # the cell half-width about p* the first-order bound covers
@@ -158,15 +162,17 @@ class Search:
     def scan(self, p: Array) -> list[LoopValue]:
         return [loop_value(self.loops, i, p) for i in range(len(self.loops.loops))]
 
-    def add_active(self, values: list[LoopValue], count: int) -> None:
-        """The ``count`` least damped loops not yet active, at postures not yet active."""
+    def add_active(self, values: list[LoopValue], count: int, index: list[int] | None) -> None:
+        """The ``count`` least damped loops not yet active, at postures not yet active
+        (``values[j]`` of loop ``index[j]``, every loop in order when None)."""
         seen = {self.loops.loops[i].posture.q.tobytes() for i in self.active}
-        for i in np.argsort([v.damping for v in values], kind="stable"):
-            q = self.loops.loops[int(i)].posture.q.tobytes()
+        for j in np.argsort([v.damping for v in values], kind="stable"):
+            i = int(j) if index is None else index[int(j)]
+            q = self.loops.loops[i].posture.q.tobytes()
             if count == 0:
                 break
-            if q not in seen and int(i) not in self.active:
-                self.active.append(int(i))
+            if q not in seen and i not in self.active:
+                self.active.append(i)
                 seen.add(q)
                 count -= 1
 
@@ -208,9 +214,10 @@ class Search:
 
     def run(self) -> tuple[Array, list[LoopValue], float, float]:
         """Steps 1-4: the worst point, every loop there, the centre's and the corners' worst."""
-        centre = self.scan(np.zeros(self.box.dim))
+        screen = spread(list(range(len(self.loops.loops))), SCREEN_LOOPS)
+        centre = [loop_value(self.loops, i, np.zeros(self.box.dim)) for i in screen]
         nominal = min(v.damping for v in centre)
-        self.add_active(centre, ACTIVE_LOOPS)
+        self.add_active(centre, ACTIVE_LOOPS, screen)
         starts, corner = self.starts()
         values = [self.value(s) for s in starts]
         best = int(np.argmin(values))
@@ -220,7 +227,9 @@ class Search:
             there = self.scan(p)
             if min(v.damping for v in there) >= f - IMPROVEMENT_TOL:
                 break
-            self.add_active(there, 1)  # a loop off the active set is worse at p: search it too
+            self.add_active(
+                there, 1, None
+            )  # a loop off the active set is worse at p: search it too
             f = self.value(p)
         return p, there, nominal, corner
 
@@ -242,6 +251,7 @@ def box_certificate(loops: BoxLoops) -> BoxResult:
         worst_radius=rho,
         worst_slowest=(w.slowest.real, w.slowest.imag),
         worst_loop=_where(loops, worst),
+        worst_index=worst,
         nominal_damping=nominal,
         corner_damping=corner,
         lyapunov_contraction=contraction,
@@ -306,3 +316,27 @@ def lyapunov_cell(loops: BoxLoops, i: int, p: Array) -> tuple[float, float, bool
 #: The Lyapunov equation's residual relative to ``P`` (scipy's Bartels-Stewart solve on ~60-130
 #: states: ~1e-13 where ``P`` is well conditioned; a lightly damped loop's ``P`` is not).
 LYAPUNOV_RTOL = 1e-6
+
+
+#: The worst loop's least damping from the box model (Eq. 1 of ``box_model``) against the same
+#: loop on an ``Arm`` built at the worst point through ``sampled_scan.sampled_check`` (its own
+#: rest state, mass matrix and gravity stiffness; measured ~1e-12 apart on planar3).
+RECHECK_TOL = 1e-6
+
+
+def recheck_worst(loops: BoxLoops, result: BoxResult, controller: Any, slots: Any) -> float:
+    """The worst point's worst loop again, independently of the box model: the arm built at
+    ``p*`` (``box_model.box_arm_parameters``), linearised by ``sampled_scan``; the difference of
+    least damping (raises nothing: the caller compares with ``RECHECK_TOL``)."""
+    from seadesign.design.arm.box_model import box_arm_parameters
+    from seadesign.design.arm.sampled_scan import arm_linear_map, sampled_check
+    from seadesign.plants import Arm
+
+    spec = loops.spec
+    p = np.array(result.worst_point)
+    arm = Arm(box_arm_parameters(spec, slots, p), spec.sample_time)
+    lp = loops.loops[result.worst_index]
+    chk = sampled_check(
+        spec, arm_linear_map(controller, arm, lp.posture), arm, lp.posture, lp.delay
+    )
+    return abs(chk.damping - result.worst_damping)

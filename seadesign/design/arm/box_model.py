@@ -203,24 +203,81 @@ class BoxLoops:
         ]
         self.actuators = basis.base.actuators
         self.evaluations = 0
+        self._last: tuple[Any, ...] | None = None
 
     def matrix(self, i: int, p: Array) -> Array:
         """``A_cl`` of loop ``i`` at ``p`` (``loop.coupled_loop``)."""
         lp = self.loops[i]
-        q, w = lp.posture.q, lp.posture.payload
-        f = self.basis.box.factors(p)
-        acts = tuple(
-            dataclasses.replace(
-                a, **{k: getattr(a, k) * float(f[k][j]) for k in ACTUATOR_KEYS}
-            )
-            for j, a in enumerate(self.actuators)
-        )
-        M, G, load = self.basis.at(q, w, p)
-        k = np.array([a.stiffness for a in acts])
-        n = len(k)
-        y0 = np.column_stack([q + load / k, np.zeros(n), q, np.zeros(n)]).reshape(-1)
-        A, B = linearised_arm(acts, M, G)
+        key = (lp.posture.q.tobytes(), lp.posture.payload.tobytes(), p.tobytes())
+        if self._last is None or self._last[0] != key:  # the delays of a posture share these
+            q, w = lp.posture.q, lp.posture.payload
+            acts = scaled_actuators(self.actuators, self.basis.box.factors(p))
+            M, G, load = self.basis.at(q, w, p)
+            k = np.array([a.stiffness for a in acts])
+            n = len(k)
+            y0 = np.column_stack([q + load / k, np.zeros(n), q, np.zeros(n)]).reshape(-1)
+            self._last = (key, *linearised_arm(acts, M, G), self.law(y0, lp.posture))
+        _, A, B, law = self._last
         T = self.spec.sample_time
         hold = delayed_hold(A, B, T, split_delay(lp.delay, T)[1])
         self.evaluations += 1
-        return coupled_loop(A, B, T, lp.delay, self.law(y0, lp.posture), self.filters, hold).A
+        return coupled_loop(A, B, T, lp.delay, law, self.filters, hold).A
+
+
+def scaled_actuators(actuators: Any, f: dict[str, Array]) -> tuple[Any, ...]:
+    """The actuators with each of ``ACTUATOR_KEYS`` scaled by its factor ``f[key][joint]``."""
+    return tuple(
+        dataclasses.replace(a, **{k: getattr(a, k) * float(f[k][j]) for k in ACTUATOR_KEYS})
+        for j, a in enumerate(actuators)
+    )
+
+
+#: Link bases per spec and payload slots, built once per process (``link_basis``).
+_BASES: dict[tuple[str, tuple[PayloadSlot, ...]], LinkBasis] = {}
+
+
+def link_basis(spec: Spec, slots: tuple[PayloadSlot, ...]) -> LinkBasis:
+    """``LinkBasis`` of the spec's box with the payload slots ``slots``, once per process, Eq.
+    (1) re-checked at the zero posture (``LinkBasis.recheck``) when built."""
+    key = (spec.sha256, slots)
+    if key not in _BASES:
+        basis = LinkBasis(spec, slots, tolerance_box(spec))
+        n = len(spec.joints)
+        basis.recheck(np.zeros(n), np.full(len(slots), 1.0))
+        _BASES[key] = basis
+    return _BASES[key]
+
+
+def scenario_loops(spec: Spec, sc: Any, controller: Any) -> BoxLoops:
+    """The loops of ``sampled_scan.sampled_scan`` for scenario ``sc`` (every posture with its
+    payload fractions, the delays ``DELAY_FRACTIONS`` of the largest ``max_delay``) around
+    ``controller`` (an arm-level law with ``reset``/``linear_map``: ``linear_map_at``)."""
+    from seadesign.design.arm.postures import scenario_postures
+    from seadesign.design.arm.sampled_scan import DELAY_FRACTIONS, linear_map_at
+
+    slots = tuple(PayloadSlot.of(p) for p in sc.payloads)
+    max_delay = max(j.implementation.max_delay for j in spec.joints)
+    delays = [f * max_delay for f in DELAY_FRACTIONS] if max_delay > 0 else [0.0]
+    seen: set[tuple[bytes, bytes]] = set()
+    loops = []
+    for p in scenario_postures(spec, sc, payload_range=True):
+        key = (p.q.tobytes(), np.asarray(p.payload).tobytes())
+        if key not in seen:  # a held reference revisits its posture: the same loops
+            seen.add(key)
+            loops += [Loop(p, d) for d in delays]
+    law = lambda y0, p: linear_map_at(controller, y0, p)  # noqa: E731
+    return BoxLoops(spec, law, link_basis(spec, slots), loops)
+
+
+def box_arm_parameters(spec: Spec, slots: tuple[PayloadSlot, ...], p: Array) -> Any:
+    """The nominal arm (``plants.nominal.nominal_arm``) moved to box point ``p``, built directly
+    from the scaled links and actuators (not from Eq. 1), with the payload slots ``slots``: the
+    plant the worst point is re-checked and simulated on."""
+    from seadesign.plants.nominal import nominal_arm, robot_links
+
+    box = tolerance_box(spec)
+    f = box.factors(p)
+    base = nominal_arm(spec)
+    acts = scaled_actuators(base.actuators, f)
+    body = robot_links(spec, f["link_mass"], f["link_inertia"])
+    return dataclasses.replace(base, actuators=acts, payload_slots=slots, **body)
