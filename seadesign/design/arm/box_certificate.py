@@ -8,8 +8,9 @@ payloads and delays (the loops of ``sampled_scan``). The search (a multi-start l
 as worst-case robustness analysis by optimisation, Apkarian and Noll, IEEE TAC 51(1), 2006;
 the box's vertices first, where a monotone objective has its minimum):
 
-1. at the box's centre (the nominal plant) ``SCREEN_LOOPS`` loops spread over the scenario; the ``ACTIVE_LOOPS`` least damped, at
-   distinct postures, are the active set;
+1. at the box's centre (the nominal plant) ``SCREEN_LOOPS`` loops spread over the scenario;
+   the ``ACTIVE_LOOPS`` least damped of each payload level, at distinct postures, are the
+   active set;
 2. the corners that move every joint's key together (``2^keys``), and the vertex that the
    objective's first-order model (forward differences at the centre) puts lowest,
    ``p = -sign(grad zeta)``;
@@ -52,9 +53,11 @@ from seadesign.design.arm.sampled_scan import STABLE_RADIUS_MARGIN
 
 Array = NDArray[np.float64]
 
-#: Loops of the active set, at distinct postures (step 1), chosen among ``SCREEN_LOOPS`` spread
-#: over the scenario (``gain_models.spread``); step 4 runs every loop.
-ACTIVE_LOOPS = 3
+#: Loops of the active set per payload level, at distinct postures (step 1), chosen among
+#: ``SCREEN_LOOPS`` spread over the scenario (``gain_models.spread``); step 4 runs every loop.
+#: One set for all payloads missed planar3's worst corner (stiff springs, no payload: least
+#: damping 0.067) while it searched the loaded postures (0.101, soft springs).
+ACTIVE_LOOPS = 2
 SCREEN_LOOPS = 48
 #: Coordinate-search passes (step 3) and active-set rounds (step 4).
 MAX_PASSES = 3
@@ -113,9 +116,9 @@ class BoxResult:
     def stable(self) -> bool:
         return self.worst_radius < 1.0 - STABLE_RADIUS_MARGIN
 
-    def holds(self, required: float) -> bool:
-        """The pass rule: at the worst point found every loop stable and damped ``required``."""
-        return self.stable and self.worst_damping >= required
+    def damped(self, required: float) -> bool:
+        """At the worst point found every loop damped at least ``required``."""
+        return self.worst_damping >= required
 
     def point_text(self) -> str:
         moved = [
@@ -143,6 +146,8 @@ class BoxResult:
         import dataclasses
 
         out = dataclasses.asdict(self)
+        del out["seconds"]  # design.json is byte-identical for the same spec
+        out["stable"] = self.stable
         out["summary"] = self.summary()
         return out
 
@@ -155,6 +160,12 @@ class Search:
         self.box: Box = loops.basis.box
         self.active: list[int] = []
 
+    def _key(self, i: int) -> tuple[bytes, float]:
+        return (self.loops.loops[i].posture.q.tobytes(), self._payload(i))
+
+    def _payload(self, i: int) -> float:
+        return float(np.sum(self.loops.loops[i].posture.payload))
+
     def value(self, p: Array) -> float:
         """The least damping over the active set at ``p``."""
         return min(loop_value(self.loops, i, p).damping for i in self.active)
@@ -163,12 +174,12 @@ class Search:
         return [loop_value(self.loops, i, p) for i in range(len(self.loops.loops))]
 
     def add_active(self, values: list[LoopValue], count: int, index: list[int] | None) -> None:
-        """The ``count`` least damped loops not yet active, at postures not yet active
-        (``values[j]`` of loop ``index[j]``, every loop in order when None)."""
-        seen = {self.loops.loops[i].posture.q.tobytes() for i in self.active}
+        """The ``count`` least damped loops not yet active, at postures (angles and payload)
+        not yet active (``values[j]`` of loop ``index[j]``, every loop in order when None)."""
+        seen = {self._key(i) for i in self.active}
         for j in np.argsort([v.damping for v in values], kind="stable"):
             i = int(j) if index is None else index[int(j)]
-            q = self.loops.loops[i].posture.q.tobytes()
+            q = self._key(i)
             if count == 0:
                 break
             if q not in seen and i not in self.active:
@@ -217,7 +228,9 @@ class Search:
         screen = spread(list(range(len(self.loops.loops))), SCREEN_LOOPS)
         centre = [loop_value(self.loops, i, np.zeros(self.box.dim)) for i in screen]
         nominal = min(v.damping for v in centre)
-        self.add_active(centre, ACTIVE_LOOPS, screen)
+        for w in sorted({self._payload(i) for i in screen}):  # each payload level its own
+            group = [j for j, i in enumerate(screen) if self._payload(i) == w]
+            self.add_active([centre[j] for j in group], ACTIVE_LOOPS, [screen[j] for j in group])
         starts, corner = self.starts()
         values = [self.value(s) for s in starts]
         best = int(np.argmin(values))

@@ -148,7 +148,7 @@ class LinkBasis:
             terms = [base]
             for side in self.moved:
                 terms.append(tuple(a - b for a, b in zip(side.at(q, w), base, strict=True)))
-            self._cache[key] = terms  # type: ignore[assignment]
+            self._cache[key] = terms
         return self._cache[key]
 
     def at(self, q: Array, w: Array, p: Array) -> tuple[Array, Array, Array]:

@@ -18,6 +18,7 @@ from seadesign.spec.spec import Spec
 
 def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
     """``None`` unless ``robot.control.mode`` is collocated. ``designs``: a ``runs.Designs``."""
+    from seadesign.design.arm.collocated_controller import CollocatedController
     from seadesign.design.arm.energy import spec_energy_certificate
     from seadesign.design.arm.gains import collocated_control, gain_design
     from seadesign.design.arm.law import CollocatedGains
@@ -34,6 +35,7 @@ def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
     g = CollocatedGains.of(spec, control)
     checks = {}
     laws: dict[int, Any] = {}  # one linearised law per design (scenarios of the same modes)
+    controllers: dict[int, Any] = {}  # and one law for the box certificate
     for sc in spec.scenarios:
         if primary_controller(spec, sc) != ARM_COLLOCATED:
             continue  # contact scenarios: verify's coupled[...] (their force-mode designs)
@@ -45,6 +47,8 @@ def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
             laws[id(d)] = linear_controller(d.spec, d, ARM_COLLOCATED)
         law = laws[id(d)]
         res = sampled_scan(d.spec, law, arm, postures)
+        if id(d) not in controllers:
+            controllers[id(d)] = CollocatedController(d.spec)
         z = res.worst.worst
         checks[sc.name] = {
             "stable": res.stable,
@@ -54,6 +58,7 @@ def arm_document(spec: Spec, designs: Any) -> dict[str, Any] | None:
             "least_damping": res.least_damped.damping,
             "summary": res.summary(),
             "moving": _moving(d.spec, sc),
+            "box": _box(d.spec, sc, controllers[id(d)]),
         }
     return {
         "mode": control.mode,
@@ -115,6 +120,13 @@ def arm_report(doc: dict[str, Any]) -> list[str]:
     for name, c in doc["coupled_nominal_arm"].items():
         verdict = "stable" if c["stable"] else "UNSTABLE"
         lines.append(f"- `{name}`: **{verdict}**; {c['summary']}")
+        box = c.get("box")
+        if box is not None:
+            verdict = "stable" if box["stable"] else "UNSTABLE"
+            lines.append(
+                f"  - over the tolerance box: **{verdict}** at the worst point found; "
+                f"{box['summary']}"
+            )
     if "energy" in doc:
         from seadesign.design.arm.energy import EnergyCertificate
 
@@ -149,3 +161,15 @@ def _moving(spec: Spec, sc: Any) -> dict[str, Any]:
         "error_share": g.error_share,
         "summary": g.summary(),
     }
+
+
+def _box(spec: Spec, sc: Any, controller: Any) -> dict[str, Any] | None:
+    """The coupled loop over the tolerance box (``box_certificate``: the worst point found, the
+    Lyapunov cell about it), which verify repeats (``coupled_box[scenario]``); None without a
+    box."""
+    from seadesign.design.arm.box_certificate import box_certificate
+    from seadesign.design.arm.box_model import scenario_loops, tolerance_box
+
+    if tolerance_box(spec).dim == 0:
+        return None
+    return box_certificate(scenario_loops(spec, sc, controller)).document()
