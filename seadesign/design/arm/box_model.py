@@ -248,10 +248,12 @@ def link_basis(spec: Spec, slots: tuple[PayloadSlot, ...]) -> LinkBasis:
     return _BASES[key]
 
 
-def scenario_loops(spec: Spec, sc: Any, controller: Any) -> BoxLoops:
+def scenario_loops(spec: Spec, sc: Any, controller: Any, limit: int | None = None) -> BoxLoops:
     """The loops of ``sampled_scan.sampled_scan`` for scenario ``sc`` (every posture with its
     payload fractions, the delays ``DELAY_FRACTIONS`` of the largest ``max_delay``) around
-    ``controller`` (an arm-level law with ``reset``/``linear_map``: ``linear_map_at``)."""
+    ``controller`` (an arm-level law with ``reset``/``linear_map``: ``linear_map_at``); with
+    ``limit`` at most that many, spread over the scenario (``gain_models.spread``)."""
+    from seadesign.design.arm.gain_models import spread
     from seadesign.design.arm.postures import scenario_postures
     from seadesign.design.arm.sampled_scan import DELAY_FRACTIONS, linear_map_at
 
@@ -265,6 +267,8 @@ def scenario_loops(spec: Spec, sc: Any, controller: Any) -> BoxLoops:
         if key not in seen:  # a held reference revisits its posture: the same loops
             seen.add(key)
             loops += [Loop(p, d) for d in delays]
+    if limit is not None:
+        loops = spread(loops, limit)
     law = lambda y0, p: linear_map_at(controller, y0, p)  # noqa: E731
     return BoxLoops(spec, law, link_basis(spec, slots), loops)
 

@@ -172,4 +172,9 @@ def _box(spec: Spec, sc: Any, controller: Any) -> dict[str, Any] | None:
 
     if tolerance_box(spec).dim == 0:
         return None
-    return box_certificate(scenario_loops(spec, sc, controller)).document()
+    return box_certificate(scenario_loops(spec, sc, controller, SYNTH_BOX_LOOPS)).document()
+
+
+#: synth's box search runs on this many of a scenario's loops, spread over it (verify's
+#: ``coupled_box[...]`` on all of them): planar3's 135 / 378 loops cost 6 / 16 s there.
+SYNTH_BOX_LOOPS = 48
