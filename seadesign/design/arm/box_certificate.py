@@ -11,7 +11,9 @@ the box's vertices first, where a monotone objective has its minimum):
 1. at the box's centre (the nominal plant) ``SCREEN_LOOPS`` loops spread over the scenario;
    the ``ACTIVE_LOOPS`` least damped of each payload level, at distinct postures, are the
    active set;
-2. the corners that move every joint's key together (``2^keys``), and the vertex that the
+2. the corners that move every joint's key together (``2^keys``); at the ``SCREEN_CORNERS``
+   worst of them the screened loops again, any below the corners' worst joining the active set
+   (a loop's worst corner need not be the nominal worst loop's); and the vertex that the
    objective's first-order model (forward differences at the centre) puts lowest,
    ``p = -sign(grad zeta)``;
 3. from the worst of these, coordinate search: each coordinate tried at ``-1, 0, 1``, a move
@@ -54,11 +56,14 @@ from seadesign.design.arm.sampled_scan import STABLE_RADIUS_MARGIN
 Array = NDArray[np.float64]
 
 #: Loops of the active set per payload level, at distinct postures (step 1), chosen among
-#: ``SCREEN_LOOPS`` spread over the scenario (``gain_models.spread``); step 4 runs every loop.
+#: ``SCREEN_LOOPS`` at postures spread over the scenario (``gain_models.spread``), every delay
+#: of each; step 4 runs every loop.
 #: One set for all payloads missed planar3's worst corner (stiff springs, no payload: least
 #: damping 0.067) while it searched the loaded postures (0.101, soft springs).
 ACTIVE_LOOPS = 2
 SCREEN_LOOPS = 48
+#: Step 2b: the screened loops at this many of the worst together corners.
+SCREEN_CORNERS = 4
 #: Coordinate-search passes (step 3) and active-set rounds (step 4).
 MAX_PASSES = 3
 MAX_ROUNDS = 3
@@ -138,7 +143,7 @@ class BoxResult:
             f"Lyapunov bound there: ||A||_P {self.lyapunov_contraction:.9f}, covers a cell of "
             f"{self.radius:.2e} of the half-width about it"
             f"{'' if self.radius_checked else ' (NOT confirmed at its vertices)'}; "
-            f"{self.loops} loops, {self.evaluations} loop evaluations, {self.seconds:.3g} s; "
+            f"{self.loops} loops, {self.evaluations} loop evaluations; "
             f"worst point: {self.point_text()}"
         )
 
@@ -187,14 +192,26 @@ class Search:
                 seen.add(q)
                 count -= 1
 
-    def starts(self) -> tuple[list[Array], float]:
-        """Step 2: the together corners and the first-order vertex; the corners' worst."""
+    def screen(self) -> list[int]:
+        """Every delay at postures spread over the scenario, ``SCREEN_LOOPS`` loops in all (the
+        worst loop can be at any delay: planar3's unloaded worst is at the largest)."""
+        groups: dict[tuple[bytes, float], list[int]] = {}
+        for i in range(len(self.loops.loops)):
+            groups.setdefault(self._key(i), []).append(i)
+        per = max(len(g) for g in groups.values())
+        chosen = spread(list(groups.values()), max(1, SCREEN_LOOPS // per))
+        return [i for g in chosen for i in g]
+
+    def corners(self) -> list[Array]:
+        """The corners that move every joint's key together (``2^keys``)."""
         keys = list(dict.fromkeys(self.box.keys))
-        corners = [
+        return [
             self.box.corner(dict(zip(keys, signs, strict=True)))
             for signs in itertools.product((-1.0, 1.0), repeat=len(keys))
         ]
-        values = [self.value(c) for c in corners]
+
+    def vertex(self) -> Array:
+        """The vertex the first-order model of the active set's value puts lowest."""
         f0 = self.value(np.zeros(self.box.dim))
         grad = np.zeros(self.box.dim)
         for c in range(self.box.dim):
@@ -203,7 +220,23 @@ class Search:
             grad[c] = (self.value(e) - f0) / GRADIENT_STEP
         vertex = -np.sign(grad)
         vertex[grad == 0.0] = 0.0
-        return [*corners, vertex], float(min(values))
+        return vertex
+
+    def widen(self, screen: list[int], corners: list[Array], values: list[float]) -> list[float]:
+        """Step 2b: the screened loops at the ``SCREEN_CORNERS`` worst corners; one below the
+        corners' worst joins the active set (a loop whose worst corner is another), and the
+        corners' values take it in."""
+        before = len(self.active)
+        worst = min(values)
+        for j in np.argsort(values, kind="stable")[:SCREEN_CORNERS]:
+            there = [loop_value(self.loops, i, corners[int(j)]) for i in screen]
+            below = [k for k, v in enumerate(there) if v.damping < worst - IMPROVEMENT_TOL]
+            self.add_active([there[k] for k in below], ACTIVE_LOOPS, [screen[k] for k in below])
+        new = self.active[before:]
+        return [
+            min([f, *(loop_value(self.loops, i, c).damping for i in new)])
+            for c, f in zip(corners, values, strict=True)
+        ]
 
     def descend(self, p: Array, f: float) -> tuple[Array, float]:
         """Step 3 from ``p`` (value ``f``)."""
@@ -225,14 +258,17 @@ class Search:
 
     def run(self) -> tuple[Array, list[LoopValue], float, float]:
         """Steps 1-4: the worst point, every loop there, the centre's and the corners' worst."""
-        screen = spread(list(range(len(self.loops.loops))), SCREEN_LOOPS)
+        screen = self.screen()
         centre = [loop_value(self.loops, i, np.zeros(self.box.dim)) for i in screen]
         nominal = min(v.damping for v in centre)
         for w in sorted({self._payload(i) for i in screen}):  # each payload level its own
             group = [j for j, i in enumerate(screen) if self._payload(i) == w]
             self.add_active([centre[j] for j in group], ACTIVE_LOOPS, [screen[j] for j in group])
-        starts, corner = self.starts()
-        values = [self.value(s) for s in starts]
+        corners = self.corners()
+        values = self.widen(screen, corners, [self.value(c) for c in corners])
+        corner = float(min(values))
+        vertex = self.vertex()
+        starts, values = [*corners, vertex], [*values, self.value(vertex)]
         best = int(np.argmin(values))
         p, f = starts[best], values[best]
         for _ in range(MAX_ROUNDS):
@@ -240,9 +276,7 @@ class Search:
             there = self.scan(p)
             if min(v.damping for v in there) >= f - IMPROVEMENT_TOL:
                 break
-            self.add_active(
-                there, 1, None
-            )  # a loop off the active set is worse at p: search it too
+            self.add_active(there, 1, None)  # a loop off the active set is worse at p
             f = self.value(p)
         return p, there, nominal, corner
 
