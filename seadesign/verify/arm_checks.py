@@ -21,8 +21,9 @@
   over the whole tolerance box of ``actual.uncertainty`` instead of the one drawn plant
   (``design.arm.box_certificate``: a worst-case search, the worst point re-checked on an arm
   built there). Passes when at the worst point found every loop is stable (spectral radius
-  below 1) and the re-check agrees: the rule synth's gain design applies to the box's corners
-  (``gains``). The least damping there is reported against ``robot.control.min_damping``, which
+  below 1; the value: its slowest decay rate ``ln(radius) / T``, 1/s) and the re-check
+  agrees: the rule synth's gain design applies to the box's corners (``gains``). The least
+  damping there is reported against ``robot.control.min_damping``, which
   ``coupled[...]`` requires of the drawn plant: planar3's box reaches 0.067 at its worst point
   found (stiff springs, heavy motors, no payload) against 0.1, stable. A spec without a box
   passes with nothing to cover.
@@ -240,8 +241,8 @@ def check_coupled_box(session: Session, sc: Any) -> Check:
     return Check(
         name,
         res.stable and agreed,
-        res.worst_radius,
-        1.0,
+        math.log(res.worst_radius) / spec.sample_time if res.worst_radius > 0.0 else -math.inf,
+        0.0,
         f"{res.summary()}; rule: every loop stable at the worst point found "
         f"({'holds' if res.stable else 'FAILS'}); its least damping "
         f"{'>=' if res.damped(required) else 'BELOW'} robot.control.min_damping {required:g}; "

@@ -23,8 +23,9 @@ the box's vertices first, where a monotone objective has its minimum):
 
 The Lyapunov bound at the worst point ``p*`` on its worst loop ``A* = A_cl(p*)``: ``P`` solves
 ``(A*/r)^T P (A*/r) - P = -I`` with ``r = (1 + rho(A*))/2``, so ``||A*||_P < r < 1`` in the norm
-``||X||_P = ||L X L^-1||_2``, ``P = L^T L`` (Kalman and Bertram, 1960; a stability radius in the
-P-norm, Hinrichsen and Pritchard, *Mathematical Systems Theory I*, 2005, Sec. 5.3); every point
+``||X||_P = ||L X L^-1||_2``, ``P = L^T L`` (Kalman and Bertram, J. Basic Eng. 82, 1960; an
+unstructured stability radius, Hinrichsen and Pritchard, *Mathematical Systems Theory I*, 2005);
+every point
 with ``||A(p) - A*||_P < 1 - ||A*||_P`` is stable. To first order in ``dp``,
 ``||A(p) - A*||_P <= sum_c ||L dA/dp_c L^-1|| |dp_c|``: ``radius`` is the half-width of the cell
 about ``p*`` (in units of the box's half-width) that this covers. It is checked at the cell's
@@ -35,7 +36,10 @@ link damping, link mass and inertia), at the scenario's frozen postures (the law
 there, at rest), with the payloads and delays of ``sampled_scan``. Not covered: friction and
 hysteresis (not in the linearisation), the motion between postures (``motion``), the sensor
 noise and quantisation (inputs, not modes), and points of the box the search does not visit: a
-search finds a worst point, it does not bound the box.
+search finds a worst point, it does not bound the box. The bound does not close that gap:
+planar3's cell is 2.3e-5 of the half-width (the slow integral mode leaves ``1 - ||A*||_P`` ~
+2e-4 per sample), and a common Lyapunov matrix over two vertices of its 64-state loop (cvxpy,
+Clarabel) failed after 420 s, over 65 it asked for 67 GB: neither is the verdict.
 """
 
 from __future__ import annotations
