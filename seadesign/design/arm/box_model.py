@@ -252,7 +252,7 @@ def scenario_loops(spec: Spec, sc: Any, controller: Any, limit: int | None = Non
     """The loops of ``sampled_scan.sampled_scan`` for scenario ``sc`` (every posture with its
     payload fractions, the delays ``DELAY_FRACTIONS`` of the largest ``max_delay``) around
     ``controller`` (an arm-level law with ``reset``/``linear_map``: ``linear_map_at``); with
-    ``limit`` at most that many, spread over the scenario (``gain_models.spread``)."""
+    ``limit`` at most that many, at postures spread over the scenario (``gain_models.spread``)."""
     from seadesign.design.arm.gain_models import spread
     from seadesign.design.arm.postures import scenario_postures
     from seadesign.design.arm.sampled_scan import DELAY_FRACTIONS, linear_map_at
@@ -261,14 +261,15 @@ def scenario_loops(spec: Spec, sc: Any, controller: Any, limit: int | None = Non
     max_delay = max(j.implementation.max_delay for j in spec.joints)
     delays = [f * max_delay for f in DELAY_FRACTIONS] if max_delay > 0 else [0.0]
     seen: set[tuple[bytes, bytes]] = set()
-    loops = []
+    postures = []
     for p in scenario_postures(spec, sc, payload_range=True):
         key = (p.q.tobytes(), np.asarray(p.payload).tobytes())
         if key not in seen:  # a held reference revisits its posture: the same loops
             seen.add(key)
-            loops += [Loop(p, d) for d in delays]
-    if limit is not None:
-        loops = spread(loops, limit)
+            postures.append(p)
+    if limit is not None:  # postures spread, each with every delay (the worst is at any)
+        postures = spread(postures, max(1, limit // len(delays)))
+    loops = [Loop(p, d) for p in postures for d in delays]
     law = lambda y0, p: linear_map_at(controller, y0, p)  # noqa: E731
     return BoxLoops(spec, law, link_basis(spec, slots), loops)
 
