@@ -37,11 +37,13 @@ def typecheck(session: nox.Session) -> None:
 
 @nox.session
 def verify(session: nox.Session) -> None:
-    """``seadesign verify`` on every bundled spec (all pass)."""
+    """``seadesign verify`` on every bundled spec; a spec whose requirements have a
+    ``min_yield`` with ``--sweep 200`` (the yield gate over 200 drawn plants)."""
     from pathlib import Path
 
     failed = []
     for spec in sorted(Path("specs").glob("*.yaml")):
+        gate = ["--sweep", "200"] if "min_yield" in spec.read_text() else []
         try:
             session.run(
                 sys.executable,
@@ -49,6 +51,7 @@ def verify(session: nox.Session) -> None:
                 "seadesign.cli.main",
                 "verify",
                 str(spec),
+                *gate,
                 "--junit",
                 f"build/verify/{spec.stem}.xml",
             )
