@@ -1,5 +1,5 @@
 /* QEMU TCG plugin: count the guest instructions executed inside a set of address ranges
-   (range=START:END, up to 16: the step function and the kernels it calls) and the number of
+   (range=START:END, up to 32: the step function and the kernels it calls) and the number of
    entries at entry=ADDR (the step function). QEMU 7.2 ships no plugin header here, so
    the few API functions used are declared below (plugin API version 1). Exact and repeatable:
    it counts instructions, not time. */
@@ -22,7 +22,7 @@ extern void qemu_plugin_register_vcpu_insn_exec_inline(struct qemu_plugin_insn *
 extern void qemu_plugin_register_atexit_cb(qemu_plugin_id_t id, qemu_plugin_udata_cb_t cb, void *userdata);
 extern void qemu_plugin_outs(const char *string);
 __attribute__((visibility("default"))) int qemu_plugin_version = 1;
-#define MAX_RANGES 16
+#define MAX_RANGES 32
 static uint64_t lo[MAX_RANGES], hi[MAX_RANGES], entry, insns, calls;
 static int n_ranges;
 static int counted(uint64_t a) {

@@ -213,7 +213,7 @@ def run_pil(
     _write_inputs(workdir / "in.bin", Y, R)
     plugin = _build_counter(workdir)
     symbols = _symbols(elf)
-    extra = _counter_options(name, plugin, symbols) if plugin is not None else []
+    extra = _counter_options(name, plugin, symbols, elf) if plugin is not None else []
     res = subprocess.run(
         [*QEMU, *extra, "-kernel", str(elf)],
         cwd=workdir,
@@ -243,37 +243,66 @@ def run_pil(
 
 
 #: Address ranges the counting plugin accepts (``MAX_RANGES`` in count_plugin.c).
-MAX_COUNTED_RANGES = 16
+MAX_COUNTED_RANGES = 32
+
+#: A direct call or tail call to a function's start in ``objdump -d`` output: ``bl <addr>
+#: <name>`` or ``b.w <addr> <name>`` (a branch to ``<name+0x..>`` stays inside a function).
+_CALL = re.compile(r"\s(?:bl|blx|b|b\.w|b\.n)\s+[0-9a-f]+ <([\w.]+)>$")
+_FUNCTION = re.compile(r"^[0-9a-f]+ <([\w.]+)>:$")
+
+
+def _reachable(elf: Path, entry: str) -> set[str]:
+    """The functions ``entry`` can reach through direct calls and tail calls (the static call
+    graph of ``objdump -d``): everything a step may execute, the C library's ``fminf``,
+    ``sqrtf``, ``memcpy`` and what they call included (the generated code calls no function
+    through a pointer)."""
+    dis = subprocess.run(
+        ["arm-none-eabi-objdump", "-d", str(elf)], capture_output=True, text=True, check=True
+    ).stdout
+    calls: dict[str, set[str]] = {}
+    current = None
+    for line in dis.splitlines():
+        m = _FUNCTION.match(line)
+        if m:
+            current = m.group(1)
+            calls.setdefault(current, set())
+            continue
+        c = _CALL.search(line)
+        if c and current is not None and c.group(1) != current:
+            calls[current].add(c.group(1))
+    seen, todo = {entry}, [entry]
+    while todo:
+        for callee in calls.get(todo.pop(), set()) - seen:
+            seen.add(callee)
+            todo.append(callee)
+    return seen
 
 
 def _counter_options(
-    name: str, plugin: Path, symbols: dict[str, tuple[int, int, str]]
+    name: str, plugin: Path, symbols: dict[str, tuple[int, int, str]], elf: Path
 ) -> list[str]:
     """QEMU's options loading the counting ``plugin`` over the functions a step runs (none if
-    the ELF has no ``<name>_step``)."""
-    # The step function and the kernels it calls (static: local symbols of the object).
-    # GCC may emit clones of a kernel (.isra.0, .constprop.0, .part.0): counted too.
-    # The arm-level law's step calls its straight-line law (codegen.arm), its sine and
-    # cosine (codegen.straightline.TRIG32, both at once: sincos) and the C library's fmin/fmax.
-    counted = re.compile(
-        rf"({re.escape(name)}((_k\d+|_obs\d+)?_step|_law|_sin|_cos|_sincos|_poly|_reduce)"
-        r"|fminf?|fmaxf?)(\.\w+)*"
-    )
+    the ELF has no ``<name>_step``): ``<name>_step`` and every function it reaches
+    (``_reachable``: its kernels, the arm-level law's straight-line code, sine and cosine, and
+    the C library functions they call, ``fminf``/``fmaxf`` with their ``__fpclassifyf``,
+    ``sqrtf``, ``memcpy``)."""
+    step = f"{name}_step"
+    if step not in symbols:
+        return []
+    counted = _reachable(elf, step)
     args = []
     for sym, (addr, length, kind) in symbols.items():
-        if kind in "tT" and counted.fullmatch(sym):
+        if kind in "tTW" and sym in counted:
             lo = addr & ~1  # Thumb: clear the interworking bit
             args.append(f"range={lo:#x}:{lo + length:#x}")
-            if sym == f"{name}_step":
+            if sym == step:
                 args.append(f"entry={lo:#x}")
     ranges = sum(a.startswith("range=") for a in args)
     if ranges > MAX_COUNTED_RANGES:
         raise RuntimeError(
             f"{ranges} functions to count, the plugin takes {MAX_COUNTED_RANGES} (MAX_RANGES)"
         )
-    if any(a.startswith("entry=") for a in args):
-        return ["-plugin", ",".join([str(plugin), *args]), "-d", "plugin"]
-    return []
+    return ["-plugin", ",".join([str(plugin), *args]), "-d", "plugin"]
 
 
 def _symbols(elf: Path) -> dict[str, tuple[int, int, str]]:
