@@ -83,6 +83,15 @@ def _trig_pairs(f: ca.Function) -> dict[int, tuple[int, int]]:
     return pairs
 
 
+#: ``fmin``/``fmax`` against a nonzero constant ``c`` as a comparison: ``fmin(x, c)`` is ``x <
+#: c ? x : c`` (C99 F.9.9.2: a NaN ``x`` gives ``c``, and so does the false comparison; a tie
+#: ``x == c != 0`` has one bit pattern), the same bits as the C library's without its call and
+#: classification (newlib's ``fminf`` calls ``__fpclassifyf`` twice: ~20 Cortex-M4F
+#: instructions). Against a variable or a zero the library's is kept: which of ``+0`` and
+#: ``-0`` a tie returns is the library's choice.
+_SELECT = {ca.OP_FMIN: "<", ca.OP_FMAX: ">"}
+
+
 class UnsupportedOperationError(ValueError):
     """The Function uses an operation this printer does not know (a bug to fix here, not an
     input error)."""
@@ -124,9 +133,13 @@ def print_function(
     sin, cos = trig if trig is not None else (f"sin{sfx}", f"cos{sfx}")
     fmt: dict[str, Any] = {"f": sfx, "one": one, "zero": zero, "sin": sin, "cos": cos}
     pairs = _trig_pairs(f) if sincos is not None else {}
+    consts: dict[int, float] = {}  # work slot -> the constant it holds
     for k in range(f.n_instructions()):
         op = f.instruction_id(k)
         ins, outs = f.instruction_input(k), f.instruction_output(k)
+        held = {i: consts.get(i) for i in ins} if op in _SELECT else {}
+        if op != ca.OP_OUTPUT:
+            consts.pop(outs[0], None)
         if k in pairs:  # sin and cos of one angle: both at the first, kept in sc<first>[]
             first, side = pairs[k]
             if k == first:
@@ -139,6 +152,10 @@ def print_function(
             if not math.isfinite(value):  # C99 has no literal for it; nothing here needs one
                 raise UnsupportedOperationError(f"{f.name()}: non-finite constant {value}")
             lines.append(f"    w[{outs[0]}] = {t.lit(value)};")
+            consts[outs[0]] = value
+        elif op in _SELECT and any(held.values()):  # against a nonzero constant
+            x, c = (ins[0], ins[1]) if held[ins[1]] else (ins[1], ins[0])
+            lines.append(f"    w[{outs[0]}] = (w[{x}] {_SELECT[op]} w[{c}]) ? w[{x}] : w[{c}];")
         elif op == ca.OP_INPUT:
             lines.append(f"    w[{outs[0]}] = {inputs[ins[0]]}[{ins[1]}];")
         elif op == ca.OP_OUTPUT:
@@ -204,33 +221,45 @@ static float @P@_cos(float x)
     return s * @P@_poly(r, (j == 1 || j == 2) ? 0 : 1);
 }
 
-/* sin x and cos x with one reduction: the operations of @P@_sin and @P@_cos, the same bits. */
+/* sin x and cos x with one reduction and both polynomials inline: the operations of @P@_sin
+   and @P@_cos (z = r r, then each polynomial as @P@_poly evaluates it), the same bits, without
+   the two calls and their octant tests. */
 static void @P@_sincos(float x, float *sn, float *cs)
 {
-    float s = 1.0f, c = 1.0f, r;
+    float s = 1.0f, c = 1.0f, r, z, ps, pc;
     int j;
     if (x < 0.0f) { x = -x; s = -1.0f; }
     r = @P@_reduce(x, &j);
     if (j > 3) { s = -s; c = -c; j -= 4; }
-    *sn = s * @P@_poly(r, j);
     if (j > 1) { c = -c; }
-    *cs = c * @P@_poly(r, (j == 1 || j == 2) ? 0 : 1);
+    z = r * r;
+    ps = ((-1.9515295891e-4f * z + 8.3321608736e-3f) * z - 1.6666654611e-1f) * z * r + r;
+    pc = ((2.443315711809948e-5f * z - 1.388731625493765e-3f) * z
+        + 4.166664568298827e-2f) * z * z - 0.5f * z + 1.0f;
+    if (j == 1 || j == 2) { *sn = s * pc; *cs = c * ps; } else { *sn = s * ps; *cs = c * pc; }
 }
 """
 
 
 def trig32_source(p: str, body: list[str]) -> list[str]:
-    """The functions of ``TRIG32`` (prefix ``p``) that the printed ``body`` calls, with the
-    reduction and polynomial they share: a static function left uncalled would not compile
-    under ``-Werror`` (``-Wunused-function``)."""
+    """The functions of ``TRIG32`` (prefix ``p``) that the printed ``body`` calls and those
+    they call in turn (the reduction, the polynomial), in ``TRIG32``'s order: a static function
+    left uncalled would not compile under ``-Werror`` (``-Wunused-function``)."""
     parts = TRIG32.replace("@P@", p).strip("\n").split("\n\n")
-    text = "\n".join(body)
-    called = [q for q in parts if re.search(rf"static \w+ {p}_(sin|cos|sincos)\(", q)]
-    used = [q for q in called if re.search(rf"{p}_{_name(q, p)}\(", text)]
-    if not used:
-        return []
-    shared = [q for q in parts if q not in called]
-    return [line for q in shared + used for line in (*q.split("\n"), "")]
+    names = [_name(q, p) for q in parts]
+
+    def calls(text: str) -> set[int]:
+        return {i for i, n in enumerate(names) if re.search(rf"\b{p}_{n}\(", text)}
+
+    needed = calls("\n".join(body))
+    todo = list(needed)
+    while todo:
+        q = parts[todo.pop()]
+        inner = q[q.index("{") :]  # the function's body: what it calls, not its own name
+        for i in calls(inner) - needed:
+            needed.add(i)
+            todo.append(i)
+    return [line for i, q in enumerate(parts) if i in needed for line in (*q.split("\n"), "")]
 
 
 def _name(part: str, p: str) -> str:
