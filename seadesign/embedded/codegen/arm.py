@@ -191,19 +191,19 @@ def _arm_step(p: str, t: Target, u_start: int, limits: list[float], preview: boo
     zero, one = t.lit(0.0), t.lit(1.0)
     law = (
         [
-            f"    {p}_law(s->s, y, r, s->ring[s->head], &first, u, next, raw, ahead);",
+            f"    {p}_law(s->s, y, r, s->ring[s->head], &first, u, s->s, raw, ahead);",
             f"    for (i = 0; i < {P}_SLOT_SIZE; ++i) {{ s->ring[s->head][i] = ahead[i]; }}",
             f"    s->head = (s->head + 1 == {P}_PREVIEW) ? 0 : s->head + 1;",
         ]
         if preview
-        else [f"    {p}_law(s->s, y, r, &first, u, next, raw);"]
+        else [f"    {p}_law(s->s, y, r, &first, u, s->s, raw); /* the state updated in place */"]
     )
     return [
         f"int {p}_step({p}_state *s, const {p}_real y[4 * {P}_NUM_JOINTS],",
         f"    const {p}_real r[5 * {P}_NUM_JOINTS], {p}_real u[{P}_NUM_JOINTS])",
         "{",
         "    int i, flags = 0;",
-        f"    {p}_real nf = {zero}, first, next[{P}_NUM_STATES], raw[{P}_NUM_JOINTS];",
+        f"    {p}_real nf = {zero}, first, raw[{P}_NUM_JOINTS];",
         *([f"    {p}_real ahead[{P}_SLOT_SIZE];"] if preview else []),
         "    /* x - x is +0 for a finite x and NaN otherwise: one sum tests every input. */",
         *_finite_sum(P),
@@ -216,7 +216,6 @@ def _arm_step(p: str, t: Target, u_start: int, limits: list[float], preview: boo
         "    }",
         f"    first = s->first ? {one} : {zero};",
         *law,
-        f"    for (i = 0; i < {P}_NUM_STATES; ++i) {{ s->s[i] = next[i]; }}",
         f"    for (i = 0; i < {P}_NUM_JOINTS; ++i) {{",
         f"        s->flags[i] = (u[i] != raw[i]) ? {P}_FLAG_SATURATED : 0;",
         "    }",
@@ -268,7 +267,7 @@ def render_arm(
     stamp = file_stamp(design_sha, spec_sha, precision)
     h = _arm_header(p, stamp, t, spec, ns, lag, law.size1_out(4))
     c, trig = _source_open(p, stamp, precision)
-    body = print_function(step, f"{p}_law", t, ins, outs, **trig)
+    body = print_function(step, f"{p}_law", t, ins, outs, **trig, inplace=(0, 1))
     body.append("")
     body += print_function(reset, f"{p}_initial", t, ["y"], ["s"], **trig)
     body.append("")

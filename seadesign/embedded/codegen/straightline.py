@@ -92,6 +92,17 @@ def _trig_pairs(f: ca.Function) -> dict[int, tuple[int, int]]:
 _SELECT = {ca.OP_FMIN: "<", ca.OP_FMAX: ">"}
 
 
+def _last_reads(f: ca.Function, index: int) -> dict[int, int]:
+    """Entry of input ``index`` -> the last instruction reading it."""
+    last: dict[int, int] = {}
+    for k in range(f.n_instructions()):
+        if f.instruction_id(k) == ca.OP_INPUT:
+            ins = f.instruction_input(k)
+            if ins[0] == index:
+                last[ins[1]] = k
+    return last
+
+
 class UnsupportedOperationError(ValueError):
     """The Function uses an operation this printer does not know (a bug to fix here, not an
     input error)."""
@@ -105,13 +116,18 @@ def print_function(
     outputs: list[str],
     trig: tuple[str, str] | None = None,
     sincos: str | None = None,
+    inplace: tuple[int, int] | None = None,
 ) -> list[str]:
     """``static void name(const real *<inputs>..., real *<outputs>...)``: the instructions of
     ``f`` (an SX Function) over a local work array. ``inputs``/``outputs``: the C parameter
     names of ``f``'s inputs and outputs, in order; ``trig``: the sine and cosine functions to
     call (default libm's, ``sin``/``cos`` or ``sinf``/``cosf``); ``sincos``: a function
     ``void sincos(real x, real *s, real *c)`` computing both to the bits of ``trig``'s, which
-    then serves each angle whose sine and cosine are both taken (``_trig_pairs``)."""
+    then serves each angle whose sine and cosine are both taken (``_trig_pairs``);
+    ``inplace``: ``(input, output)`` indices the caller passes one array for (the state updated
+    in place, no copy): an output entry the Function writes before its last read of the same
+    input entry is kept in a local until the end (``_last_reads``), and the output's structural
+    zeros are written last."""
     if not f.is_a("SXFunction"):
         raise UnsupportedOperationError(f"{f.name()}: only SX Functions print as C here")
     real = t.ctype
@@ -126,7 +142,10 @@ def print_function(
             raise UnsupportedOperationError(f"{f.name()}: output {i} is not a column vector")
         rows.append(sp.row())
         if sp.nnz() < sp.numel():
-            lines.append(f"    {{ int i; for (i = 0; i < {sp.numel()}; ++i) {out}[i] = {zero}; }}")
+            fill = f"    {{ int i; for (i = 0; i < {sp.numel()}; ++i) {out}[i] = {zero}; }}"
+            if inplace is not None and inplace[1] == i:
+                raise UnsupportedOperationError(f"{f.name()}: output {i} in place is not dense")
+            lines.append(fill)
     for i in range(f.n_in()):
         if not f.sparsity_in(i).is_dense():
             raise UnsupportedOperationError(f"{f.name()}: input {i} is not dense")
@@ -134,6 +153,8 @@ def print_function(
     fmt: dict[str, Any] = {"f": sfx, "one": one, "zero": zero, "sin": sin, "cos": cos}
     pairs = _trig_pairs(f) if sincos is not None else {}
     consts: dict[int, float] = {}  # work slot -> the constant it holds
+    late = _last_reads(f, inplace[0]) if inplace is not None else {}
+    deferred: list[str] = []
     for k in range(f.n_instructions()):
         op = f.instruction_id(k)
         ins, outs = f.instruction_input(k), f.instruction_output(k)
@@ -159,7 +180,13 @@ def print_function(
         elif op == ca.OP_INPUT:
             lines.append(f"    w[{outs[0]}] = {inputs[ins[0]]}[{ins[1]}];")
         elif op == ca.OP_OUTPUT:
-            lines.append(f"    {outputs[outs[0]]}[{rows[outs[0]][outs[1]]}] = w[{ins[0]}];")
+            row = int(rows[outs[0]][outs[1]])
+            target = f"{outputs[outs[0]]}[{row}]"
+            if inplace is not None and inplace[1] == outs[0] and late.get(row, -1) > k:
+                lines.append(f"    {real} d{row} = w[{ins[0]}]; /* {target}, read later */")
+                deferred.append(f"    {target} = d{row};")
+            else:
+                lines.append(f"    {target} = w[{ins[0]}];")
         elif op in _BINARY:
             expr = _BINARY[op].format(a=f"w[{ins[0]}]", b=f"w[{ins[1]}]", **fmt)
             lines.append(f"    w[{outs[0]}] = {expr};")
@@ -168,6 +195,7 @@ def print_function(
             lines.append(f"    w[{outs[0]}] = {expr};")
         else:
             raise UnsupportedOperationError(f"{f.name()}: CasADi operation {op} has no C form here")
+    lines += deferred
     lines.append("}")
     return lines
 
