@@ -21,6 +21,7 @@ import subprocess
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -247,19 +248,23 @@ MAX_COUNTED_RANGES = 32
 
 #: A direct call or tail call to a function's start in ``objdump -d`` output: ``bl <addr>
 #: <name>`` or ``b.w <addr> <name>`` (a branch to ``<name+0x..>`` stays inside a function).
-_CALL = re.compile(r"\s(?:bl|blx|b|b\.w|b\.n)\s+[0-9a-f]+ <([\w.]+)>$")
+_CALL = re.compile(r"^\s*([0-9a-f]+):.*\s(bl|blx|b|b\.w|b\.n)\s+[0-9a-f]+ <([\w.]+)>$")
 _FUNCTION = re.compile(r"^[0-9a-f]+ <([\w.]+)>:$")
 
 
-def _reachable(elf: Path, entry: str) -> set[str]:
-    """The functions ``entry`` can reach through direct calls and tail calls (the static call
-    graph of ``objdump -d``): everything a step may execute, the C library's ``fminf``,
-    ``sqrtf``, ``memcpy`` and what they call included (the generated code calls no function
-    through a pointer)."""
+class _CallGraph(NamedTuple):
+    calls: dict[str, set[str]]  # function -> the functions it calls or tail-calls
+    returns: dict[str, list[int]]  # function -> the return addresses of its calls (bl)
+
+
+def _call_graph(elf: Path) -> _CallGraph:
+    """The static call graph of ``objdump -d`` (the generated code and the harness call no
+    function through a pointer)."""
     dis = subprocess.run(
         ["arm-none-eabi-objdump", "-d", str(elf)], capture_output=True, text=True, check=True
     ).stdout
     calls: dict[str, set[str]] = {}
+    returns: dict[str, list[int]] = {}
     current = None
     for line in dis.splitlines():
         m = _FUNCTION.match(line)
@@ -267,12 +272,19 @@ def _reachable(elf: Path, entry: str) -> set[str]:
             current = m.group(1)
             calls.setdefault(current, set())
             continue
-        c = _CALL.search(line)
-        if c and current is not None and c.group(1) != current:
-            calls[current].add(c.group(1))
+        c = _CALL.match(line)
+        if c and current is not None and c.group(3) != current:
+            calls[current].add(c.group(3))
+            if c.group(2) == "bl":  # a 32-bit instruction: it returns 4 bytes on
+                returns.setdefault(c.group(3), []).append(int(c.group(1), 16) + 4)
+    return _CallGraph(calls, returns)
+
+
+def _reachable(graph: _CallGraph, entry: str, avoid: str = "") -> set[str]:
+    """The functions ``entry`` reaches through calls, not through ``avoid``."""
     seen, todo = {entry}, [entry]
     while todo:
-        for callee in calls.get(todo.pop(), set()) - seen:
+        for callee in graph.calls.get(todo.pop(), set()) - seen - {avoid}:
             seen.add(callee)
             todo.append(callee)
     return seen
@@ -282,22 +294,26 @@ def _counter_options(
     name: str, plugin: Path, symbols: dict[str, tuple[int, int, str]], elf: Path
 ) -> list[str]:
     """QEMU's options loading the counting ``plugin`` over the functions a step runs (none if
-    the ELF has no ``<name>_step``): ``<name>_step`` and every function it reaches
-    (``_reachable``: its kernels, the arm-level law's straight-line code, sine and cosine, and
-    the C library functions they call, ``fminf``/``fmaxf`` with their ``__fpclassifyf``,
-    ``sqrtf``, ``memcpy``)."""
+    the ELF has no ``<name>_step``): ``<name>_step`` and every function it reaches (its
+    kernels, the arm-level law's straight-line code, sine and cosine, and the C library
+    functions they call: ``sqrtf``, ``fminf``/``fmaxf`` with their ``__fpclassifyf``). Those
+    the harness reaches too (``memcpy`` under ``fread``) count only inside the step (between
+    its entry and the return addresses of its calls)."""
     step = f"{name}_step"
     if step not in symbols:
         return []
-    counted = _reachable(elf, step)
+    graph = _call_graph(elf)
+    counted = _reachable(graph, step)
+    harness = _reachable(graph, "Reset_Handler", avoid=step)
     args = []
     for sym, (addr, length, kind) in symbols.items():
         if kind in "tTW" and sym in counted:
             lo = addr & ~1  # Thumb: clear the interworking bit
-            args.append(f"range={lo:#x}:{lo + length:#x}")
+            args.append(f"{'shared' if sym in harness else 'range'}={lo:#x}:{lo + length:#x}")
             if sym == step:
                 args.append(f"entry={lo:#x}")
-    ranges = sum(a.startswith("range=") for a in args)
+    args += [f"exit={a:#x}" for a in graph.returns.get(step, [])]
+    ranges = sum(a.startswith(("range=", "shared=")) for a in args)
     if ranges > MAX_COUNTED_RANGES:
         raise RuntimeError(
             f"{ranges} functions to count, the plugin takes {MAX_COUNTED_RANGES} (MAX_RANGES)"
