@@ -136,68 +136,111 @@ def print_function(
     params = [f"const {real} *{a}" for a in inputs] + [f"{real} *{r}" for r in outputs]
     lines = [f"static void {name}({', '.join(params)})", "{", f"    {real} w[{max(f.sz_w(), 1)}];"]
     rows = []  # output nonzero -> dense index; structural zeros are written as zeros first
+    fills = []
     for i, out in enumerate(outputs):
         sp = f.sparsity_out(i)
         if not sp.is_column():
             raise UnsupportedOperationError(f"{f.name()}: output {i} is not a column vector")
         rows.append(sp.row())
         if sp.nnz() < sp.numel():
-            fill = f"    {{ int i; for (i = 0; i < {sp.numel()}; ++i) {out}[i] = {zero}; }}"
             if inplace is not None and inplace[1] == i:
                 raise UnsupportedOperationError(f"{f.name()}: output {i} in place is not dense")
-            lines.append(fill)
+            fills.append(f"    {{ int i; for (i = 0; i < {sp.numel()}; ++i) {out}[i] = {zero}; }}")
     for i in range(f.n_in()):
         if not f.sparsity_in(i).is_dense():
             raise UnsupportedOperationError(f"{f.name()}: input {i} is not dense")
     sin, cos = trig if trig is not None else (f"sin{sfx}", f"cos{sfx}")
     fmt: dict[str, Any] = {"f": sfx, "one": one, "zero": zero, "sin": sin, "cos": cos}
-    pairs = _trig_pairs(f) if sincos is not None else {}
-    consts: dict[int, float] = {}  # work slot -> the constant it holds
-    late = _last_reads(f, inplace[0]) if inplace is not None else {}
-    deferred: list[str] = []
+    printer = _Printer(f, t, inputs, outputs, rows, fmt, sincos, inplace)
     for k in range(f.n_instructions()):
-        op = f.instruction_id(k)
+        printer.statement(k)
+    return lines + printer.hoisted + fills + printer.body + printer.deferred + ["}"]
+
+
+class _Printer:
+    """The statements of ``print_function``, one instruction at a time: ``hoisted`` (the sine
+    and cosine of an input angle, called first, where no value is live across the call),
+    ``body``, ``deferred`` (in-place outputs written last)."""
+
+    def __init__(
+        self,
+        f: ca.Function,
+        t: Target,
+        inputs: list[str],
+        outputs: list[str],
+        rows: list[Any],
+        fmt: dict[str, Any],
+        sincos: str | None,
+        inplace: tuple[int, int] | None,
+    ) -> None:
+        self.f, self.t, self.inputs, self.outputs, self.rows, self.fmt = (
+            f,
+            t,
+            inputs,
+            outputs,
+            rows,
+            fmt,
+        )
+        self.sincos, self.inplace = sincos, inplace
+        self.pairs = _trig_pairs(f) if sincos is not None else {}
+        self.late = _last_reads(f, inplace[0]) if inplace is not None else {}
+        self.consts: dict[int, float] = {}  # work slot -> the constant it holds
+        self.source: dict[int, str] = {}  # work slot -> the input entry it holds
+        self.hoisted: list[str] = []
+        self.body: list[str] = []
+        self.deferred: list[str] = []
+
+    def statement(self, k: int) -> None:
+        """Instruction ``k`` as C."""
+        f, op = self.f, self.f.instruction_id(k)
         ins, outs = f.instruction_input(k), f.instruction_output(k)
-        held = {i: consts.get(i) for i in ins} if op in _SELECT else {}
+        held = {i: self.consts.get(i) for i in ins} if op in _SELECT else {}
+        angle = self.source.get(ins[0]) if k in self.pairs else None
         if op != ca.OP_OUTPUT:
-            consts.pop(outs[0], None)
-        if k in pairs:  # sin and cos of one angle: both at the first, kept in sc<first>[]
-            first, side = pairs[k]
+            self.consts.pop(outs[0], None)
+            self.source.pop(outs[0], None)
+        w, real = self.body.append, self.t.ctype
+        if k in self.pairs:  # sin and cos of one angle: both at the first, kept in sc<first>[]
+            first, side = self.pairs[k]
             if k == first:
-                lines.append(
-                    f"    {real} sc{first}[2]; {sincos}(w[{ins[0]}], &sc{first}[0], &sc{first}[1]);"
-                )
-            lines.append(f"    w[{outs[0]}] = sc{first}[{side}];")
+                call = f"    {real} sc{first}[2]; {self.sincos}(@, &sc{first}[0], &sc{first}[1]);"
+                if angle is not None:  # an input: before everything else
+                    self.hoisted.append(call.replace("@", angle))
+                else:
+                    w(call.replace("@", f"w[{ins[0]}]"))
+            w(f"    w[{outs[0]}] = sc{first}[{side}];")
         elif op == ca.OP_CONST:
             value = float(f.instruction_constant(k))
             if not math.isfinite(value):  # C99 has no literal for it; nothing here needs one
                 raise UnsupportedOperationError(f"{f.name()}: non-finite constant {value}")
-            lines.append(f"    w[{outs[0]}] = {t.lit(value)};")
-            consts[outs[0]] = value
+            w(f"    w[{outs[0]}] = {self.t.lit(value)};")
+            self.consts[outs[0]] = value
         elif op in _SELECT and any(held.values()):  # against a nonzero constant
             x, c = (ins[0], ins[1]) if held[ins[1]] else (ins[1], ins[0])
-            lines.append(f"    w[{outs[0]}] = (w[{x}] {_SELECT[op]} w[{c}]) ? w[{x}] : w[{c}];")
+            w(f"    w[{outs[0]}] = (w[{x}] {_SELECT[op]} w[{c}]) ? w[{x}] : w[{c}];")
         elif op == ca.OP_INPUT:
-            lines.append(f"    w[{outs[0]}] = {inputs[ins[0]]}[{ins[1]}];")
+            self.source[outs[0]] = f"{self.inputs[ins[0]]}[{ins[1]}]"
+            w(f"    w[{outs[0]}] = {self.source[outs[0]]};")
         elif op == ca.OP_OUTPUT:
-            row = int(rows[outs[0]][outs[1]])
-            target = f"{outputs[outs[0]]}[{row}]"
-            if inplace is not None and inplace[1] == outs[0] and late.get(row, -1) > k:
-                lines.append(f"    {real} d{row} = w[{ins[0]}]; /* {target}, read later */")
-                deferred.append(f"    {target} = d{row};")
-            else:
-                lines.append(f"    {target} = w[{ins[0]}];")
+            self._output(k, ins[0], outs)
         elif op in _BINARY:
-            expr = _BINARY[op].format(a=f"w[{ins[0]}]", b=f"w[{ins[1]}]", **fmt)
-            lines.append(f"    w[{outs[0]}] = {expr};")
+            a, b = f"w[{ins[0]}]", f"w[{ins[1]}]"
+            w(f"    w[{outs[0]}] = {_BINARY[op].format(a=a, b=b, **self.fmt)};")
         elif op in _UNARY:
-            expr = _UNARY[op].format(a=f"w[{ins[0]}]", **fmt)
-            lines.append(f"    w[{outs[0]}] = {expr};")
+            w(f"    w[{outs[0]}] = {_UNARY[op].format(a=f'w[{ins[0]}]', **self.fmt)};")
         else:
             raise UnsupportedOperationError(f"{f.name()}: CasADi operation {op} has no C form here")
-    lines += deferred
-    lines.append("}")
-    return lines
+
+    def _output(self, k: int, slot: int, outs: list[int]) -> None:
+        """``output[row] = w[slot]``, kept in a local to the end when it is an in-place output
+        whose input entry is read after instruction ``k``."""
+        row = int(self.rows[outs[0]][outs[1]])
+        target = f"{self.outputs[outs[0]]}[{row}]"
+        if self.inplace is not None and self.inplace[1] == outs[0] and self.late.get(row, -1) > k:
+            self.body.append(f"    {self.t.ctype} d{row} = w[{slot}]; /* {target}, read later */")
+            self.deferred.append(f"    {target} = d{row};")
+        else:
+            self.body.append(f"    {target} = w[{slot}];")
 
 
 #: Single-precision sine and cosine from basic IEEE operations only, so that every target
