@@ -355,6 +355,31 @@ def test_switched_off_features_leave_no_false_marginal_mode(off: dict[str, Any])
     assert chk.stable, chk
 
 
+def test_arm_c_compiles_without_observers_and_lag(tmp_path: Any) -> None:
+    """Without the observers and the lag the law does not read ``first``: the C still
+    compiles strictly (an unused parameter is a warning, an error under -Werror)."""
+    import shutil
+    import subprocess
+
+    from seadesign.embedded.codegen.arm import render_arm
+    from seadesign.embedded.codegen.emit import STRICT_CFLAGS
+
+    if shutil.which("gcc") is None:
+        pytest.skip("no C compiler")
+    data = spec_data("planar3")
+    data["robot"]["control"].update({"disturbance_observer": False, "lag_frequency": 0.0})
+    spec = validate_spec(data)
+    for prec in ("float32", "float64"):
+        h, c = render_arm("planar3", spec, prec, "a", "b")
+        assert "(void)first;" in c
+        (tmp_path / "planar3_arm.h").write_text(h)
+        (tmp_path / "planar3_arm.c").write_text(c)
+        src, obj = str(tmp_path / "planar3_arm.c"), str(tmp_path / "a.o")
+        cmd = ["gcc", *STRICT_CFLAGS, "-c", src, "-o", obj]
+        r = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        assert r.returncode == 0, r.stderr
+
+
 def test_arm_c_compiles_for_joints_without_a_torque_limit(tmp_path: Any) -> None:
     """No limit: the joint is not clipped (no infinite literal, which C99 does not have)."""
     import shutil

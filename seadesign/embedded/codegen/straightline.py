@@ -154,7 +154,11 @@ def print_function(
     printer = _Printer(f, t, inputs, outputs, rows, fmt, sincos, inplace)
     for k in range(f.n_instructions()):
         printer.statement(k)
-    return lines + printer.hoisted + fills + printer.body + printer.deferred + ["}"]
+    ops = range(f.n_instructions())
+    read = {f.instruction_input(k)[0] for k in ops if f.instruction_id(k) == ca.OP_INPUT}
+    # an input the Function does not read (the law's ``first`` without observers and lag)
+    unused = [f"    (void){a}; /* not read */" for i, a in enumerate(inputs) if i not in read]
+    return lines + unused + printer.hoisted + fills + printer.body + printer.deferred + ["}"]
 
 
 class _Printer:
