@@ -368,6 +368,7 @@ def test_arm_c_compiles_without_observers_and_lag(tmp_path: Any) -> None:
         pytest.skip("no C compiler")
     data = spec_data("planar3")
     data["robot"]["control"].update({"disturbance_observer": False, "lag_frequency": 0.0})
+    data["implementation"].pop("preview")  # the preview's bang reads first
     spec = validate_spec(data)
     for prec in ("float32", "float64"):
         h, c = render_arm("planar3", spec, prec, "a", "b")

@@ -1,10 +1,11 @@
 """The loop along the motion (``design.arm.motion``): the 2-joint chain whose loop diverged
-while moving fails it with the payload estimate's floor off
-(``payload_estimate.PAYLOAD_OBSERVABILITY``, the law as it was before the fix) and passes it
-with the floor."""
+while moving fails it with the payload estimate's floors off
+(``payload_estimate.PAYLOAD_OBSERVABILITY`` and ``payload_mass_floor``, the law as it was before
+the fixes) and passes it with them."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -52,10 +53,19 @@ def _growth(tmp_path: Path, gains: dict[str, float] | None = None) -> Perturbati
     return perturbation_growth(spec, pair, build_plant(spec, sc).arms[0], sc)
 
 
+def _without_payload_floors(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The law as it was before the fixes: neither the estimate's normalisation floor
+    (``PAYLOAD_OBSERVABILITY``) nor its mass floor (``payload_mass_floor``), which alone also
+    holds the chain's estimate up."""
+    monkeypatch.setattr(payload_estimate, "PAYLOAD_OBSERVABILITY", 0.0)
+    monkeypatch.setattr(payload_estimate, "PAYLOAD_INERTIA_SHARE", math.inf)
+    monkeypatch.setattr(payload_estimate, "_FLOORS", {})
+
+
 def test_the_chain_without_the_payload_floor_fails(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(payload_estimate, "PAYLOAD_OBSERVABILITY", 0.0)
+    _without_payload_floors(monkeypatch)
     g = _growth(tmp_path)
     # the run leaves its 0.2 rad step by radians (measured 2.4 rad)
     assert g.error_share > MOTION_ERROR_SHARE
@@ -65,7 +75,7 @@ def test_the_chain_without_the_payload_floor_fails(
 def test_the_designed_chain_without_the_payload_floor_grows_a_perturbation(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(payload_estimate, "PAYLOAD_OBSERVABILITY", 0.0)
+    _without_payload_floors(monkeypatch)
     g = _growth(tmp_path, DESIGNED)
     # measured: +101 1/s over the last 0.1 s window (the estimate driven to -1 kg), 2 rad off
     assert g.worst_rate > MOTION_RATE_LIMIT
@@ -119,7 +129,7 @@ def test_synth_warns_when_the_loop_fails_along_the_motion(
     from seadesign.cli.synth import _arm_notes
     from seadesign.design.arm.record import _moving
 
-    monkeypatch.setattr(payload_estimate, "PAYLOAD_OBSERVABILITY", 0.0)
+    _without_payload_floors(monkeypatch)
     spec = spatial_spec(tmp_path, 2)
     data = spec.data
     data["robot"]["control"] = {"mode": "collocated", **DESIGNED}
