@@ -148,3 +148,19 @@ def test_the_link_side_is_affine_in_its_factors(key: str) -> None:
     basis = LinkBasis(spec, (), tolerance_box(spec))
     assert basis.builds == 4
     assert basis.recheck(np.array(HELD), np.zeros(0)) < 1e-12
+
+
+def test_synth_warns_where_the_box_is_damped_below_the_requirement(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """synth says where the box's worst point found falls below ``min_damping`` (verify's
+    ``coupled[...]`` checks it on the drawn plant only), and where it is unstable."""
+    from seadesign.cli.synth import _box_note
+
+    _box_note("regulation", {"stable": True, "worst_damping": 0.0666, "summary": "s"}, 0.1)
+    _box_note("tracking", {"stable": True, "worst_damping": 0.12, "summary": "s"}, 0.1)
+    _box_note("step", {"stable": False, "worst_damping": -0.01, "summary": "s"}, 0.1)
+    out = capsys.readouterr().err
+    assert "regulation" in out and "0.0666, below robot.control.min_damping 0.1" in out
+    assert "tracking" not in out
+    assert "step: over actual.uncertainty's box the arm-level law is UNSTABLE" in out

@@ -168,11 +168,13 @@ def _arm_notes(doc: dict[str, Any]) -> None:
     """The arm-level gains synth designed (each with its value), the constraint that binds,
     and any warning (on stderr), a loop that fails along a scenario's motion among them."""
     arm = doc.get("arm_control") or {}
+    required = float((arm.get("settings") or {}).get("min_damping") or 0.0)
     for name, check in (arm.get("coupled_nominal_arm") or {}).items():
         moving = check.get("moving") or {}
         if moving and not moving["holds"]:
             err(f"warning: {name}: the arm-level law fails along the motion on the nominal arm")
             err(f"  ({moving['summary']}): verify's moving[{name}] fails it")
+        _box_note(name, check.get("box"), required)
     designed = arm.get("designed")
     if not designed:
         return
@@ -185,6 +187,24 @@ def _arm_notes(doc: dict[str, Any]) -> None:
     print(f"arm-level law (robot.control): {g.summary()}")
     for w in g.warnings:
         err(f"warning: {w}")
+
+
+def _box_note(name: str, box: dict[str, Any] | None, required: float) -> None:
+    """A warning where the tolerance box's worst point found is unstable, or damped below
+    ``robot.control.min_damping`` (which verify's ``coupled[...]`` checks on one drawn plant
+    only)."""
+    if box is None:
+        return
+    if not box["stable"]:
+        err(f"warning: {name}: over actual.uncertainty's box the arm-level law is UNSTABLE at")
+        err(f"  the worst point found ({box['summary']}): verify's coupled_box[{name}] fails it")
+    elif box["worst_damping"] < required:
+        err(
+            f"warning: {name}: over actual.uncertainty's box the least damping found is "
+            f"{box['worst_damping']:.3g}, below robot.control.min_damping {required:g} (which "
+            "verify's coupled[...] checks on the drawn plant only); narrow the box or design "
+            "the gains for it"
+        )
 
 
 def _summary_table(d: Design) -> str:
