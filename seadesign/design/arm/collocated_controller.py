@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 from seadesign.design.arm.gains import collocated_gains
 from seadesign.design.arm.law import collocated_law
-from seadesign.design.arm.reference_delay import Ring
+from seadesign.design.arm.reference_delay import Ring, rest_reference
 from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED
 from seadesign.spec.modes import ARM_COLLOCATED
 from seadesign.spec.spec import Spec
@@ -73,7 +73,7 @@ class CollocatedController:
         y = np.asarray(y, dtype=np.float64)
         self.state = np.asarray(self._reset(y), dtype=np.float64).ravel()
         if self._ring is not None and self._slot is not None:  # at rest where the links are
-            self._ring.fill(self._slot(self._rest_jet(y[2::4])))
+            self._ring.fill(self._slot(rest_reference(y[2::4])))
         self._first = True
         self.flags = np.zeros(self.n_joints, dtype=np.int32)
 
@@ -103,13 +103,6 @@ class CollocatedController:
         (``reference_delay``): what the law will follow until the jets it is given arrive."""
         if self._ring is not None and self._slot is not None:
             self._ring.load(self._slot(np.asarray(r, dtype=np.float64)))
-
-    @staticmethod
-    def _rest_jet(q: Array) -> Array:
-        """The reference jet at rest at the link angles ``q``."""
-        r = np.zeros(5 * len(q))
-        r[0::5] = q
-        return r
 
     def estimates(self) -> None:
         """The law uses the matched channel only; ``internals`` shows it."""
@@ -141,6 +134,6 @@ class CollocatedController:
                 [ca.jacobian(e, v) for e in (s_next, raw) for v in (s, y)],
             )
         if self._slot is not None:
-            r0 = np.concatenate([r0, np.asarray(self._slot(r0), dtype=np.float64).ravel()])
+            r0 = rest_reference(r0[0::5], self._slot)
         A, B, C, D = (np.array(M, dtype=np.float64) for M in self._jacobians(s0, y0, r0))
         return A, B, C, D

@@ -31,6 +31,7 @@ from seadesign.design.arm.loop import (
     without_idle_states,
 )
 from seadesign.design.arm.postures import Posture, scenario_postures
+from seadesign.design.arm.reference_delay import rest_reference
 from seadesign.design.sampled import delayed_hold, split_delay
 from seadesign.plants import PayloadSlot
 from seadesign.plants.nominal import nominal_arm, robot_links
@@ -214,10 +215,7 @@ def make_models(
     the reference at the posture, the payload estimate at the payload)."""
     (ms, ins), arm = link
     M, G, load = arm.at(p.q, p.payload)
-    r0 = np.zeros(5 * len(p.q))
-    r0[0::5] = p.q
-    if law.slot is not None:  # with a preview: the delay line at the same jet (at rest)
-        r0 = np.concatenate([r0, np.asarray(law.slot(r0), dtype=np.float64).ravel()])
+    r0 = rest_reference(p.q, law.slot)  # with a preview: the delay line at the same jet
     out = []
     for ks, js in acts:
         actuators = tuple(

@@ -328,7 +328,7 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
     from seadesign.design.arm import reference_delay as rd
     from seadesign.design.arm.jets import reference_dynamics
     from seadesign.design.arm.payload_estimate import floors, payload_estimate
-    from seadesign.design.arm.preview import previewed, reset_state
+    from seadesign.design.arm.preview import Nominal, previewed, reset_state
 
     n, T = len(spec.joints), spec.sample_time
     k = ca.DM([j.nominal.stiffness for j in spec.joints])
@@ -376,8 +376,9 @@ def collocated_law(spec: Spec, g: CollocatedGains, theta: ca.SX | None = None) -
     if P:  # the bang ahead of a predicted excess: the law clipping by choice (preview.py)
         motion = (dthd, ddthd, obs.dm)
         ahead = rd.jets(fresh, m)
+        nom = Nominal(k, J, bJ, limits)
         raw, clipping, pv_next = previewed(
-            spec, s[sl["pv"]], ahead, tI, motion, first, clipping, raw
+            nom, (P, T), s[sl["pv"]], ahead, tI, motion, first, clipping, raw
         )
         u, _ = _clipped(raw, limits)
         extra.append(pv_next)

@@ -49,8 +49,6 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.spec.spec import Spec
-
 Array = NDArray[np.float64]
 
 #: Share of the predicted excess's duration by which the bang leads it (the prototype round's
@@ -208,7 +206,8 @@ def preview_step(
 
 
 def previewed(
-    spec: Spec,
+    nom: Nominal,
+    timing: tuple[int, float],
     pv: ca.SX,
     ahead: Any,
     tI: ca.SX,
@@ -220,15 +219,10 @@ def previewed(
     """``(raw, held, pv+)`` with the preview (``preview_step``): the bang's torque where it
     fires, the integral held where the joint clips or the bang fires, the preview's next state.
     ``ahead``: the reference and the springs' torque jets at ``t + H`` (``reference_delay.Jets``
-    at the current payload estimate); ``motion``: ``th_d', th_d'', dhat_m`` at ``t``."""
-    n = len(spec.joints)
-    nom = Nominal(
-        ca.DM([j.nominal.stiffness for j in spec.joints]),
-        ca.DM([j.nominal.motor_inertia for j in spec.joints]),
-        ca.DM([j.nominal.motor_damping for j in spec.joints]),
-        [j.torque_limit for j in spec.joints],
-    )
+    at the current payload estimate); ``motion``: ``th_d', th_d'', dhat_m`` at ``t``;
+    ``timing``: the preview in samples and the sample time."""
+    n = len(nom.limits)
     planned = (ahead.dq, ahead.ddq, ca.vertcat(ahead.tau + tI, ahead.d1, ahead.d2))
-    step = preview_step(nom, pv, planned, motion, first, clipping, spec.preview, spec.sample_time)
+    step = preview_step(nom, pv, planned, motion, first, clipping, *timing)
     held = ca.vertcat(*[ca.logic_or(clipping[i], step.firing[i]) for i in range(n)])
     return ca.if_else(step.firing, step.torque, raw), held, step.s_next

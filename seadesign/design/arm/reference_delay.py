@@ -92,6 +92,16 @@ def slot_function(model: ca.Function, n: int) -> ca.Function:
     return ca.Function("reference_slot", [r], [slot_of(model, r)], ["r"], ["slot"])
 
 
+def rest_reference(q: Any, slot: ca.Function | None = None) -> Array:
+    """The law's reference input at rest at the link angles ``q``: the jet (``q``, no motion)
+    and, with a preview (``slot``: ``slot_function``), the delay line's slot of that same jet."""
+    r = np.zeros(5 * len(q))
+    r[0::5] = q
+    if slot is None:
+        return r
+    return np.concatenate([r, np.asarray(slot(r), dtype=np.float64).ravel()])
+
+
 class Ring:
     """The delay line as the simulation keeps it: ``P`` slots and the index of the oldest,
     which ``exchange`` reads and overwrites, as the C does."""

@@ -51,9 +51,9 @@ def linear_map_at(controller: Any, y0: Any, p: Posture) -> Any:
     """``arm_linear_map`` with the measurement ``y0`` of the arm at rest given (the box
     certificate's arms, ``box_model``, are not built as ``Arm``s)."""
     from seadesign.design.arm.loop import LinearController, without_idle_states
+    from seadesign.design.arm.reference_delay import rest_reference
 
-    r0 = np.zeros(5 * len(p.q))
-    r0[0::5] = p.q
+    r0 = rest_reference(p.q)
     controller.reset(y0)
     s0 = controller.state.copy()
     s0[controller.slices["m"]] = float(np.sum(p.payload))
