@@ -2,7 +2,7 @@
 
 * ``seadesign --help`` (target <= 0.3 s: heavy imports stay inside the commands);
 * ``seadesign synth specs/planar3.yaml`` with the report (target <= 2 s for three joints) and
-  with ``--no-report``, with the breakdown the command reports under ``--timings`` (imports,
+  with ``--no-report``, with the breakdown the command reports under ``--timings`` (load,
   design per joint, outputs);
 * cold import cost of the heavy libraries, each in a fresh interpreter.
 

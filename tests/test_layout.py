@@ -12,7 +12,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "seadesign"
 
 #: The pipeline's order. A module of stage k may import stages 0..k; stage 0 is what every
 #: stage shares (the top-level modules cache, cores, errors, outputs, results).
-STAGES = ("spec", "plants", "design", "sim", "embedded", "verify", "cli")
+STAGES = ("spec", "plants", "design", "sim", "embedded", "verify", "api", "cli")
 SHARED = ("cache", "cores", "errors", "outputs", "results")
 
 #: Longest module, in lines, before it is split along its concerns.
@@ -62,13 +62,18 @@ def imported(source: str, module: str, is_package: bool) -> list[tuple[int, str]
     return found
 
 
+#: The package itself re-exports the API (loaded on first use, PEP 562): its one import of a
+#: stage, so that ``seadesign.synthesize`` works without naming the stage.
+FACADE = ("seadesign", "seadesign.api")
+
+
 def upward_imports(source: str, module: str, is_package: bool = False) -> list[str]:
     """The imports of ``source`` that reach a later stage than ``module``'s own."""
     own = stage_of(module)
     return [
         f"{module}:{line} imports {target} (stage {STAGES[stage_of(target) - 1]})"
         for line, target in imported(source, module, is_package)
-        if stage_of(target) > own
+        if stage_of(target) > own and (module, target) != FACADE
     ]
 
 

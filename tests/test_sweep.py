@@ -308,7 +308,7 @@ def test_sweep_command_writes_stream_and_report(tmp_path: Path) -> None:
     )  # fmt: skip
     assert r.exit_code == 0, r.stderr
     assert "regulation.joint1" in r.stdout and "tracking.joint1" in r.stdout
-    assert "--sample" in r.stdout
+    assert "--draw" in r.stdout  # the command that re-runs the worst draw
     assert "yield so far" in r.stderr
     doc = json.loads((report / "summary.json").read_text())
     assert doc["samples"] == 3 and doc["seed"] == SEED

@@ -5,11 +5,14 @@ from __future__ import annotations
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import typer
 
+from seadesign.cli.internal import quiet_requested
 from seadesign.errors import SeadesignError
+
+T = TypeVar("T")
 
 if TYPE_CHECKING:
     from seadesign.spec.scenarios import Scenario
@@ -17,15 +20,44 @@ if TYPE_CHECKING:
 
 
 def err(text: str) -> None:
-    """Print to stderr."""
+    """Print to stderr: errors and warnings (also under ``--quiet``)."""
     sys.stderr.write(text.rstrip("\n") + "\n")
+
+
+def note(text: str) -> None:
+    """Print to stderr what informs without asking for action (notes, timings, progress):
+    nothing under ``--quiet``."""
+    if not quiet_requested():
+        err(text)
+
+
+def say(text: str) -> None:
+    """Print a command's report to stdout (tables, what was written): nothing under
+    ``--quiet``, where the exit code and the files are the answer."""
+    if not quiet_requested():
+        sys.stdout.write(text.rstrip("\n") + "\n")
 
 
 def spec_notes(spec: Spec) -> None:
     """The spec's notes and warnings (``Spec.notes``: a torque limit taken from the URDF, a
-    reference outside its joint limits) on stderr, as ``check`` prints them on stdout."""
-    for note in spec.notes:
-        err(note)
+    reference outside its joint limits) on stderr, as ``check`` prints them on stdout; the
+    notes are left out under ``--quiet``, the warnings are not."""
+    for line in spec.notes:
+        (err if line.startswith("warning") else note)(line)
+
+
+def renamed(old: str, new: str, old_value: T | None, value: T, default: T) -> tuple[T, str]:
+    """An option renamed from ``old`` to ``new`` (the old name is kept as a hidden alias): the
+    value given and the name it was given under. Using the old name prints a one-line
+    deprecation note; giving both with different values is refused (exit 2)."""
+    from seadesign.errors import Problem, SpecError
+
+    if old_value is None:
+        return value, new
+    if value not in (default, old_value):
+        raise SpecError([Problem(old, f"is the old name of {new}: give one of them")])
+    err(f"note: {old} is deprecated, use {new}")
+    return old_value, old
 
 
 @contextmanager
@@ -51,20 +83,6 @@ def table(headers: list[str], rows: list[list[str]]) -> str:
     out = [line(headers), line(["-" * w for w in widths])]
     out += [line(r) for r in rows]
     return "\n".join(out)
-
-
-def require_plant(plant: str) -> None:
-    """Refuse a ``--plant`` that names no engine of ``plants.engines.PLANTS``, and the MuJoCo
-    engine without its extra (``mujoco_plant.require``): both exit 2."""
-    from seadesign.errors import Problem, SpecError
-    from seadesign.plants.engines import PLANTS
-
-    if plant not in PLANTS:
-        raise SpecError([Problem("--plant", f"must be one of {', '.join(PLANTS)}, got {plant!r}")])
-    if plant == "mujoco":
-        from seadesign.plants.mujoco_plant import require
-
-        require()
 
 
 def select_scenarios(spec: Spec, scenario: list[str] | None, all_: bool) -> list[Scenario]:

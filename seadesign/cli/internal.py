@@ -53,6 +53,19 @@ def set_debug_option(value: bool) -> None:
     _debug_option[0] = value
 
 
+#: ``--quiet`` of the current invocation (set by the app's callback, as ``--debug``).
+_quiet_option = [False]
+
+
+def set_quiet_option(value: bool) -> None:
+    _quiet_option[0] = value
+
+
+def quiet_requested() -> bool:
+    """Whether the user asked for ``--quiet``: only errors and warnings, on stderr."""
+    return _quiet_option[0]
+
+
 def debug_requested() -> bool:
     """Whether the user asked for tracebacks: ``--debug`` or ``SEADESIGN_DEBUG``."""
     return _debug_option[0] or os.environ.get(DEBUG_ENV, "").strip().lower() in DEBUG_VALUES

@@ -9,7 +9,12 @@ from typing import Annotated
 import typer
 
 from seadesign.cli import check, codegen, schema, simulate, sweep, synth, verify
-from seadesign.cli.internal import DEBUG_ENV, guarded_command, set_debug_option
+from seadesign.cli.internal import (
+    DEBUG_ENV,
+    guarded_command,
+    set_debug_option,
+    set_quiet_option,
+)
 
 app = typer.Typer(
     name="seadesign",
@@ -17,12 +22,22 @@ app = typer.Typer(
         "Robust motion controller synthesis for compliant robots driven by series elastic "
         "actuators: spec -> Brunovsky form -> second-order DOb -> LMI-certified gains.\n\n"
         "Exit codes: 0 success, 1 design failed or a certificate did not re-check, 2 bad input, "
-        "3 internal error (a bug: the message says where its report is)."
+        "3 internal error (a bug: the message says where its report is), 130 interrupted.\n\n"
+        "Shell completion: seadesign --install-completion (bash, zsh, fish, PowerShell)."
     ),
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,
     pretty_exceptions_enable=False,
 )
+
+
+def _print_version(value: bool) -> None:
+    """``--version``: the version, then exit (eager: before any command's options)."""
+    if value:
+        from seadesign import __version__
+
+        typer.echo(f"seadesign {__version__}")
+        raise typer.Exit()
 
 
 @app.callback()
@@ -34,9 +49,28 @@ def main(
             help=f"On an internal error, print the full traceback (as {DEBUG_ENV}=1 does).",
         ),
     ] = False,
+    quiet: Annotated[
+        bool,
+        typer.Option(
+            "--quiet",
+            "-q",
+            help="Print only errors and warnings (on stderr): for scripts, which read the "
+            "exit code and the files written.",
+        ),
+    ] = False,
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version",
+            callback=_print_version,
+            is_eager=True,
+            help="Print the version and exit.",
+        ),
+    ] = False,
 ) -> None:
-    """Options of every command."""
+    """Options of every command (before the command's name: seadesign -q synth SPEC)."""
     set_debug_option(debug)
+    set_quiet_option(quiet)
 
 
 app.command("check")(guarded_command(check.check))

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import json
 import sys
-import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -13,21 +11,26 @@ import typer
 from seadesign.cli.common import (
     err,
     guarded,
-    require_plant,
+    note,
+    renamed,
+    say,
     select_scenarios,
     single_threaded_blas,
     spec_notes,
     table,
 )
+from seadesign.cli.internal import quiet_requested
+from seadesign.errors import Problem, SpecError
 
 if TYPE_CHECKING:  # types only: the spec and the runs load when the command runs
+    from seadesign.api import Simulation
     from seadesign.sim.runs import Run
     from seadesign.spec.spec import Spec
 
 
 def _progress(label: str, fraction: float) -> None:
     """A one-line progress bar on stderr (only on a terminal: logs stay clean)."""
-    if not sys.stderr.isatty():
+    if not sys.stderr.isatty() or quiet_requested():
         return
     width = 30
     done = int(width * fraction)
@@ -65,56 +68,60 @@ def simulate(
     report: Annotated[
         Path | None, typer.Option(help="Write report.md and figures into this directory.")
     ] = None,
-    sample: Annotated[
+    draw: Annotated[
         int | None,
-        typer.Option(help="Run sample K of a sweep (its drawn plant and noise) instead."),
+        typer.Option("--draw", help="Run draw K of a sweep (its drawn plant and noise) instead."),
     ] = None,
+    sample: Annotated[int | None, typer.Option("--sample", hidden=True)] = None,
     seed: Annotated[
         int | None, typer.Option(help="The sweep's seed (default: the spec's actual.seed).")
     ] = None,
-    plant: Annotated[
+    engine: Annotated[
         str,
         typer.Option(
+            "--engine",
             help="Physics engine of the plant: casadi (our model, RK4) or mujoco (the same "
             "arm as a MuJoCo model; needs the extra seadesign[mujoco]; exit 2 without it).",
         ),
     ] = "casadi",
+    plant: Annotated[str | None, typer.Option("--plant", hidden=True)] = None,
 ) -> None:
     """Simulate SPEC's scenarios on its actual plant (robot, payloads, friction, hysteresis,
     contact, sensors) with the primary controller (the arm-level design of robot.control on
-    position scenarios, else the paper's law per joint) and the baselines, print the metrics."""
+    position scenarios, else the paper's law per joint) and the baselines, print the metrics.
+    A spec without scenarios runs the default step and sine that verify closes every joint on."""
     single_threaded_blas()
     with guarded():
-        require_plant(plant)
-        s = _spec_to_run(spec, sample, seed)
-        chosen = select_scenarios(s, scenario, all_)
-        from seadesign.sim.runs import run_scenarios
+        from seadesign.api import simulate as run
+        from seadesign.api.engines import require_engine
+        from seadesign.api.simulation import drawn_spec
 
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            runs = run_scenarios(s, chosen, None, _progress, baselines, plant)
-        print(_metrics_table(runs))
-        _notes(runs, plant)
-        _write_outputs(s, runs, json_out, rrd, report)
+        engine, engine_option = renamed("--plant", "--engine", plant, engine, "casadi")
+        draw, draw_option = renamed("--sample", "--draw", sample, draw, None)
+        require_engine(engine, engine_option)
+        if draw is not None and draw < 0:
+            raise SpecError([Problem(draw_option, f"must be >= 0, got {draw}")])
+        s = drawn_spec(spec, draw, seed)
+        spec_notes(s)
+        sim = run(s, _scenario_names(s, scenario, all_), baselines=baselines, engine=engine,
+                  progress=_progress)  # fmt: skip
+        say(_metrics_table(list(sim.runs)))
+        _notes(list(sim.runs), engine)
+        _write_outputs(sim, json_out, rrd, report)
 
 
-def _spec_to_run(spec: Path, sample: int | None, seed: int | None) -> Spec:
-    """The spec of SPEC, or with ``--sample K`` the one with sweep sample K's plant and noise
-    seeds (``sim.sweep_samples.sample_spec``; the sweep's seed: ``--seed``, else actual.seed)."""
-    from seadesign.errors import Problem, SpecError
-    from seadesign.spec.spec import load_spec
-
-    s = load_spec(spec)
-    spec_notes(s)
-    if sample is not None:  # the spec with the sweep sample's seeds (sim.sweep_samples)
-        from seadesign.sim.sweep_samples import sample_spec, uncertainty
-
-        if sample < 0:
-            raise SpecError([Problem("--sample", f"must be >= 0, got {sample}")])
-        uncertainty(s)
-        default = s.actual_seed
-        s = sample_spec(s, seed if seed is not None else default, sample)
-    return s
+def _scenario_names(s: Spec, scenario: list[str] | None, all_: bool) -> list[str] | None:
+    """The names ``select_scenarios`` chooses; None for a spec without scenarios, which runs
+    the default ones (said in a note; ``--scenario`` is refused there)."""
+    if s.scenarios:
+        return [sc.name for sc in select_scenarios(s, scenario, all_)]
+    if scenario:
+        raise SpecError([Problem("--scenario", "the spec defines no scenarios")], s.source)
+    note(
+        "note: the spec defines no scenarios: running the default step and sine that "
+        "verify's running[...] checks close every joint on (default_step, default_sine)"
+    )
+    return None
 
 
 def _metric_rows(runs: list[Run]) -> list[list[str]]:
@@ -179,8 +186,8 @@ def _notes(runs: list[Run], plant: str) -> None:
     unstable on the coupled arm or its plant's state became non-finite, and its timing."""
     from seadesign.sim.metrics import demand_notes
 
-    for note in dict.fromkeys(n for r in runs for n in demand_notes(r.result)):
-        err(f"note: {note}")
+    for text in dict.fromkeys(n for r in runs for n in demand_notes(r.result)):
+        note(f"note: {text}")
     for r in runs:
         if r.coupling is not None and not r.coupling.stable:
             err(
@@ -196,7 +203,7 @@ def _notes(runs: list[Run], plant: str) -> None:
                 "per sample resolve; raise the scenario's substeps to follow it); its "
                 "metrics are null"
             )
-        err(
+        note(
             f"{r.scenario.name}/{r.result.controller}: {r.result.t[-1]:.3g} s simulated in "
             f"{r.result.wall_time:.3g} s ({r.result.info['real_time_factor']:.3g}x real "
             f"time, {r.result.plant_steps_per_sample} {plant} plant steps per sample)"
@@ -204,31 +211,18 @@ def _notes(runs: list[Run], plant: str) -> None:
 
 
 def _write_outputs(
-    s: Spec, runs: list[Run], json_out: Path | None, rrd: Path | None, report: Path | None
+    sim: Simulation, json_out: Path | None, rrd: Path | None, report: Path | None
 ) -> None:
     """The files asked for: the metrics as JSON (``--json``), the rerun recordings (``--rrd``:
     the file itself for one run, else one per scenario and controller) and the report."""
     from seadesign.outputs import write_files
-    from seadesign.sim.runs import metrics_document
 
     if json_out is not None:
-        doc = json.dumps(metrics_document(runs), indent=1, sort_keys=True, allow_nan=False)
-        doc += "\n"
-        write_files(json_out.parent, {json_out.name: doc.encode()})
-        print(f"wrote {json_out}")
+        write_files(json_out.parent, {json_out.name: sim.to_json().encode()})
+        say(f"wrote {json_out}")
     if rrd is not None:
-        from seadesign.sim.trace import write_rrd
-
-        for r in runs:
-            path = (
-                rrd
-                if len(runs) == 1
-                else rrd.with_name(f"{rrd.stem}_{r.scenario.name}_{r.result.controller}.rrd")
-            )
-            write_rrd(r.result, path)
-            print(f"wrote {path}")
+        for path in sim.write_rrd(rrd):
+            say(f"wrote {path}")
     if report is not None:
-        from seadesign.sim.report import report_files
-
-        write_files(report, report_files(s, runs))
-        print(f"wrote {report / 'report.md'}")
+        sim.write_report(report)
+        say(f"wrote {report / 'report.md'}")

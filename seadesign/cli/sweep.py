@@ -1,4 +1,4 @@
-"""``seadesign sweep SPEC --samples N``: a robustness campaign over the spec's uncertainty."""
+"""``seadesign sweep SPEC --draws N``: a robustness campaign over the spec's uncertainty."""
 
 from __future__ import annotations
 
@@ -10,18 +10,20 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from seadesign.cli.common import (
-    err,
     guarded,
+    note,
+    renamed,
+    say,
     select_scenarios,
     single_threaded_blas,
     spec_notes,
     table,
 )
+from seadesign.cli.internal import quiet_requested
 
 if TYPE_CHECKING:  # types only: the spec and the sweep load when the command runs
     from seadesign.spec.scenarios import Scenario
     from seadesign.spec.spec import Spec
-    from seadesign.verify.sweep import Campaign
 
 
 class Progress:
@@ -42,7 +44,7 @@ class Progress:
     def resumed(self, already: int) -> None:
         self.already = already
         if already:
-            err(f"resuming: {already} of {self.total} samples already in the stream")
+            note(f"resuming: {already} of {self.total} draws already in the stream")
 
     def __call__(self, record: dict[str, Any], done: int) -> None:
         from seadesign.verify.sweep.stats import sample_passes
@@ -58,22 +60,28 @@ class Progress:
             f"sweep [{'#' * fill}{'.' * (width - fill)}] {done}/{self.total}  yield so far "
             f"{self.passed}/{self.counted}  {left:5.0f} s left"
         )
+        if quiet_requested():
+            return
         if self.tty:
             end = "\n" if done >= self.total else ""
             sys.stderr.write(f"\r{text}{end}")
             sys.stderr.flush()
         elif (tenth := 10 * done // self.total) != self._last_tenth:
             self._last_tenth = tenth
-            err(text)
+            note(text)
 
 
 def sweep(
     spec: Annotated[
         Path, typer.Argument(help="Spec file (YAML).", metavar="SPEC", show_default=False)
     ],
-    samples: Annotated[
-        int, typer.Option("--samples", "-n", help="Number of plants to draw.", show_default=False)
-    ],
+    draws: Annotated[
+        int | None,
+        typer.Option(
+            "--draws", "-n", help="Number of plants to draw (required).", show_default=False
+        ),
+    ] = None,
+    samples: Annotated[int | None, typer.Option("--samples", hidden=True)] = None,
     scenario: Annotated[
         list[str] | None, typer.Option("--scenario", "-s", help="Scenario to run (repeatable).")
     ] = None,
@@ -112,41 +120,57 @@ def sweep(
         ),
     ] = "float64",
 ) -> None:
-    """Draw SAMPLES actual plants from SPEC's actual.uncertainty (and sensor-noise seeds), close
-    each around the compiled C controller on the chosen scenarios and report, per requirement,
-    the yield with its Wilson interval, the worst sample (re-run it with simulate --sample K)
-    and the parameters the metrics depend on most.
+    """Draw N actual plants from SPEC's actual.uncertainty (and sensor-noise seeds), close each
+    around the compiled C controller on the chosen scenarios and report, per requirement, the
+    yield with its Wilson interval, the worst draw (re-run it with simulate --draw K) and the
+    parameters the metrics depend on most.
 
-    Exit codes: 0 the sweep ran (whatever its yields: verify --sweep gates them), 2 bad input
-    (options, spec, a stream of another sweep, an unreachable scheduler), 130 interrupted (the
-    stream keeps every finished sample)."""
+    Exit codes: 0 the sweep ran (whatever its yields: verify --yield-draws gates them), 2 bad
+    input (options, spec, a stream of another sweep, an unreachable scheduler), 130
+    interrupted (the stream keeps every finished draw)."""
     single_threaded_blas()
     with guarded():
-        s, chosen = _checked_input(spec, samples, workers, scenario, all_)
+        given, option = renamed("--samples", "--draws", samples, draws, None)
+        s, chosen, n = _checked_input(spec, given, option, workers, scenario, all_)
         seed_ = seed if seed is not None else s.actual_seed
-        c, wall = _run_campaign(s, chosen, samples, seed_, json_out, workers, scheduler, precision)
-        _print_yields(c.summary, seed_)
-        err(f"sweep: {samples} samples x {len(chosen)} scenarios in {wall:.3g} s")
-        if report is not None:
-            from seadesign.outputs import write_files
-            from seadesign.verify.sweep.report import report_files
+        t0 = time.perf_counter()
+        names = [sc.name for sc in chosen]
+        from seadesign.api import sweep as run
+        from seadesign.verify.sweep.stats import requirements_of
 
-            write_files(report, report_files(c.summary, c.records, c.requirements))
-            print(f"wrote {report / 'report.md'}")
+        bar = Progress(n, requirements_of(chosen))
+
+        out = run(s, n, names, seed=seed_, stream=json_out, workers=workers,
+                  scheduler=scheduler, precision=precision, on_draw=bar,
+                  on_start=bar.resumed)  # fmt: skip
+        wall = time.perf_counter() - t0
+        _print_yields(out.summary, seed_)
+        note(f"sweep: {n} draws x {len(chosen)} scenarios in {wall:.3g} s")
+        if report is not None:
+            out.write_report(report)
+            say(f"wrote {report / 'report.md'}")
         if json_out is not None:
-            print(f"samples in {json_out}")
+            say(f"draws in {json_out}")
 
 
 def _checked_input(
-    spec: Path, samples: int, workers: int | None, scenario: list[str] | None, all_: bool
-) -> tuple[Spec, list[Scenario]]:
-    """The spec and its chosen scenarios (``select``); a ``SpecError`` (exit 2) on a
-    non-positive --samples or --workers, or a spec without actual.uncertainty."""
+    spec: Path,
+    draws: int | None,
+    draws_option: str,
+    workers: int | None,
+    scenario: list[str] | None,
+    all_: bool,
+) -> tuple[Spec, list[Scenario], int]:
+    """The spec, its chosen scenarios (``select_scenarios``) and the number of draws; a
+    ``SpecError`` (exit 2) on a missing or non-positive --draws or --workers, or a spec
+    without actual.uncertainty."""
     from seadesign.errors import Problem, SpecError
     from seadesign.spec.spec import load_spec
 
-    if samples <= 0:
-        raise SpecError([Problem("--samples", f"must be a positive integer, got {samples}")])
+    if draws is None:
+        raise SpecError([Problem("--draws", "missing: the number of plants to draw, -n N")])
+    if draws <= 0:
+        raise SpecError([Problem(draws_option, f"must be a positive integer, got {draws}")])
     if workers is not None and workers <= 0:
         raise SpecError([Problem("--workers", f"must be a positive integer, got {workers}")])
     s = load_spec(spec)
@@ -155,34 +179,7 @@ def _checked_input(
     from seadesign.sim.sweep_samples import uncertainty
 
     uncertainty(s)
-    return s, chosen
-
-
-def _run_campaign(
-    s: Spec,
-    chosen: list[Scenario],
-    samples: int,
-    seed: int,
-    json_out: Path | None,
-    workers: int | None,
-    scheduler: str | None,
-    precision: str,
-) -> tuple[Campaign, float]:
-    """The sweep (``verify.sweep.campaign``, on --workers local processes, default one per
-    core, or the --scheduler's) with its progress bar, and its wall time in seconds."""
-    from seadesign.verify.sweep import campaign
-    from seadesign.verify.sweep.stats import requirements_of
-
-    bar = Progress(samples, requirements_of(chosen))
-    from seadesign.cores import available_cores
-
-    n_workers = workers if workers is not None else available_cores()
-    t0 = time.perf_counter()
-    c = campaign(
-        s, chosen, samples, seed, json_out, n_workers, scheduler, bar, bar.resumed, precision
-    )
-    wall = time.perf_counter() - t0
-    return c, wall
+    return s, chosen, draws
 
 
 def _yield_rows(doc: dict[str, Any]) -> list[list[str]]:
@@ -214,7 +211,7 @@ def _print_yields(doc: dict[str, Any], seed: int) -> None:
     the seed), and the command that re-runs each requirement's worst sample."""
     rows = _yield_rows(doc)
     if rows:
-        print(
+        say(
             table(
                 [
                     "requirement",
@@ -230,12 +227,12 @@ def _print_yields(doc: dict[str, Any], seed: int) -> None:
             )
         )
     else:
-        print("the chosen scenarios have no requirements: no yields (metrics in the stream)")
+        say("the chosen scenarios have no requirements: no yields (metrics in the stream)")
     a = doc["all_requirements"]
-    print(
+    say(
         f"all requirements: {a['passed']}/{doc['samples']} samples "
         f"({100 * a['yield']:.1f} %), seed {seed}"
     )
     for y in doc["requirements"]:
         if "command" in y["worst"]:
-            print(f"worst of {y['scenario']}.{y['joint']}: {y['worst']['command']}")
+            say(f"worst of {y['scenario']}.{y['joint']}: {y['worst']['command']}")

@@ -13,11 +13,10 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from seadesign.cli.common import err, guarded, single_threaded_blas, spec_notes, table
+from seadesign.cli.common import err, guarded, note, say, single_threaded_blas, spec_notes, table
 
 if TYPE_CHECKING:  # types only: the design modules import cvxpy and CasADi
-    from seadesign.design.figure_workers import FigureWorkers
-    from seadesign.design.pipeline import Design
+    from seadesign.design.pipeline import Design as JointsDesign
 
 
 @contextmanager
@@ -37,34 +36,23 @@ def _without_collector() -> Iterator[None]:
             gc.enable()
 
 
-@contextmanager
-def _figure_workers(report: bool) -> Iterator[Any]:
-    """The report's figure processes, forked now so that they import matplotlib while this
-    process imports cvxpy and solves (``figure_workers.FigureWorkers``); stopped on the way out."""
-    if not report:
-        yield None
-        return
-    from seadesign.design.figure_workers import FigureWorkers
-
-    figures = FigureWorkers.start()
-    try:
-        yield figures
-    except BaseException:
-        if figures is not None:
-            figures.close(wait=False)
-        raise
-    if figures is not None:
-        figures.close()
-
-
 def synth(
     spec: Annotated[
         Path, typer.Argument(help="Spec file (YAML).", metavar="SPEC", show_default=False)
     ],
     out: Annotated[
-        Path, typer.Option("--out", "-o", help="Output directory for design.json and report.md.")
+        Path, typer.Option("--out", "-o", help="Output directory for design.json.")
     ] = Path("build/design"),
-    report: Annotated[bool, typer.Option(help="Also write report.md with PNG plots.")] = True,
+    report: Annotated[
+        Path | None,
+        typer.Option(
+            "--report",
+            help="Directory for report.md and its PNG plots (default: the --out directory).",
+        ),
+    ] = None,
+    no_report: Annotated[
+        bool, typer.Option("--no-report", help="Write no report.md (faster).")
+    ] = False,
     timings: Annotated[bool, typer.Option(help="Print a breakdown of where time went.")] = False,
     adjust: Annotated[
         bool,
@@ -90,7 +78,10 @@ def synth(
     if adjust and allow_fragile:
         err("error: --adjust and --allow-fragile exclude each other")
         raise typer.Exit(code=2)
-    with guarded(), _without_collector(), _figure_workers(report) as figures:
+    if report is not None and no_report:
+        err("error: --report DIR and --no-report exclude each other")
+        raise typer.Exit(code=2)
+    with guarded(), _without_collector():
         from seadesign.spec.spec import load_spec
 
         s = load_spec(spec)
@@ -98,70 +89,25 @@ def synth(
         from seadesign.outputs import check_destination
 
         check_destination(out)  # refuse a bad destination before the work, not after
+        if report is not None:
+            check_destination(report)
         t1 = time.perf_counter()
-        from seadesign.design.adjustment import robust_design
-        from seadesign.design.document import dumps
-        from seadesign.design.pipeline import design
-        from seadesign.outputs import write_files
+        from seadesign.api import synthesize
 
-        t2 = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            policy = "adjust" if adjust else "fragile" if allow_fragile else "refuse"
-            if figures is None:
-                d = robust_design(s, policy)
-            else:  # draw each joint's figures while the others are designed and certified
-                d = robust_design(s, policy, lambda sp: design(sp, on_joint=figures.submit))
+            d = synthesize(s, adjust=adjust, allow_fragile=allow_fragile, report=not no_report)
+        t2 = time.perf_counter()
+        d.write(out, report)
         t3 = time.perf_counter()
-        files, doc = _report_and_document(d, report, figures)
-        files["design.json"] = dumps(doc).encode()
-        t4 = time.perf_counter()
-        write_files(out, files)
-    print(_summary_table(d))
-    _joint_notes(d)
-    _arm_notes(doc)
-    print(f"wrote {out / 'design.json'}" + (f" and {out / 'report.md'}" if report else ""))
+    assert d.joints is not None  # synthesised here
+    say(_summary_table(d.joints))
+    _joint_notes(d.joints)
+    _arm_notes(d.document)
+    where = report if report is not None else out
+    say(f"wrote {out / 'design.json'}" + ("" if no_report else f" and {where / 'report.md'}"))
     if timings:
-        err(_timing_line(d, t0, t1, t2, t3, t4))
-
-
-def _report_and_document(
-    d: Design, report: bool, figures: FigureWorkers | None
-) -> tuple[dict[str, bytes], dict[str, Any]]:
-    """The report's files (``--report``: report.md and its figures) and the design document,
-    both with the arm-level law and its certificate where robot.control is collocated."""
-    from seadesign.design.document import document
-
-    files: dict[str, bytes] = {}
-    # The arm-level law and its certificate, in a thread while the figures are drawn. Not
-    # beside the joints' LMIs: their worker pool forks, and a fork while another thread
-    # runs can leave that thread's locks held in the children.
-    from concurrent.futures import ThreadPoolExecutor
-
-    from seadesign.spec.arm_control import ArmControl
-
-    arm = None
-    with ThreadPoolExecutor(max_workers=1) as pool:  # waited for, also on an error
-        if ArmControl.of(d.spec.data).collocated:
-            from seadesign.design.arm.record import arm_document
-            from seadesign.sim.runs import Designs
-
-            designs = Designs(d.spec)
-            designs.seed(d)
-            arm = pool.submit(arm_document, d.spec, designs)
-        if report:
-            from seadesign.design.report import report_files
-
-            files.update(report_files(d, figures=figures))
-        doc = document(d)
-        if arm is not None:
-            doc["arm_control"] = arm.result()
-            if "report.md" in files:
-                from seadesign.design.arm.record import arm_report
-
-                lines = ["", *arm_report(doc["arm_control"])]
-                files["report.md"] += "\n".join(lines).encode()
-    return files, doc
+        note(_timing_line(d.joints, t0, t1, t2, t3))
 
 
 def _arm_notes(doc: dict[str, Any]) -> None:
@@ -184,7 +130,7 @@ def _arm_notes(doc: dict[str, Any]) -> None:
         k: tuple(v) if isinstance(v, list) else v for k, v in designed.items()
     }
     g = GainDesign(**fields)
-    print(f"arm-level law (robot.control): {g.summary()}")
+    say(f"arm-level law (robot.control): {g.summary()}")
     for w in g.warnings:
         err(f"warning: {w}")
 
@@ -207,7 +153,7 @@ def _box_note(name: str, box: dict[str, Any] | None, required: float) -> None:
         )
 
 
-def _summary_table(d: Design) -> str:
+def _summary_table(d: JointsDesign) -> str:
     """Per joint: its gains, poles, ultimate bound, margins, certificate, sampled loop and
     torque noise, as the table synth prints."""
     rows = []
@@ -246,14 +192,14 @@ def _summary_table(d: Design) -> str:
     )
 
 
-def _joint_notes(d: Design) -> None:
+def _joint_notes(d: JointsDesign) -> None:
     """On stderr, per joint: its design's warnings, what --adjust changed, and a fragile
     sampled loop written on --allow-fragile."""
     for jd in d.joints:
         for w in jd.warnings:
             err(f"warning: joint {jd.spec.name}: {w}")
         if jd.adjustment:
-            err(f"note: joint {jd.spec.name}: {jd.adjustment}")
+            note(f"note: joint {jd.spec.name}: {jd.adjustment}")
         if jd.fragile and jd.sampled is not None:
             err(
                 f"warning: joint {jd.spec.name}: FRAGILE (written on --allow-fragile; verify "
@@ -261,18 +207,19 @@ def _joint_notes(d: Design) -> None:
             )
 
 
-def _timing_line(d: Design, t0: float, t1: float, t2: float, t3: float, t4: float) -> str:
-    """--timings' breakdown: load, imports, design (its symbolic model and each joint's model,
-    LMI and analysis) and outputs, from the clock at the start and after each phase."""
+def _timing_line(d: JointsDesign, t0: float, t1: float, t2: float, t3: float) -> str:
+    """--timings' breakdown: load, design (the imports, its symbolic model and each joint's
+    model, LMI and analysis, the arm-level law and the report) and outputs, from the clock at
+    the start and after each phase."""
     return (
-        f"timing: load {t1 - t0:.3f} s, imports {t2 - t1:.3f} s, design {t3 - t2:.3f} s "
+        f"timing: load {t1 - t0:.3f} s, design {t2 - t1:.3f} s "
         f"(symbolic model {d.timings['symbolic']:.3f} s; per joint: "
         + ", ".join(
             f"{jd.spec.name} model {jd.timings['model']:.3f} lmi {jd.timings['lmi']:.3f} "
             f"analysis {jd.timings['analysis']:.3f}"
             for jd in d.joints
         )
-        + f"), outputs {t4 - t3:.3f} s"
+        + f"), outputs {t3 - t2:.3f} s"
     )
 
 

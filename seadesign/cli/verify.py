@@ -3,15 +3,16 @@ if every check holds (1 if one fails, 2 on bad input)."""
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from seadesign.cli.common import err, guarded, require_plant, single_threaded_blas, table
+from seadesign.cli.common import err, guarded, renamed, say, single_threaded_blas, table
+from seadesign.errors import Problem, SpecError
 
 if TYPE_CHECKING:  # types only: the checks load when the command runs
+    from seadesign.api import Verification
     from seadesign.verify.check import Check
 
 
@@ -27,90 +28,60 @@ def verify(
         Path | None, typer.Option("--json", help="Write the checks as JSON.")
     ] = None,
     out: Annotated[Path | None, typer.Option(help="Keep the generated C here.")] = None,
-    pil: Annotated[
-        bool, typer.Option("--pil", help="Fail (not skip) without the Cortex-M toolchain/QEMU.")
+    require_pil: Annotated[
+        bool,
+        typer.Option(
+            "--require-pil",
+            help="Fail (not skip) the processor-in-the-loop checks without the Cortex-M "
+            "toolchain and QEMU.",
+        ),
     ] = False,
-    sweep: Annotated[
+    pil: Annotated[bool, typer.Option("--pil", hidden=True)] = False,
+    yield_draws: Annotated[
         int | None,
         typer.Option(
-            "--sweep",
+            "--yield-draws",
             help="Also sweep N drawn plants (seed: the spec's actual.seed) and gate each "
             "requirement's yield on its min_yield (yield[scenario.joint]).",
         ),
     ] = None,
-    plant: Annotated[
+    sweep: Annotated[int | None, typer.Option("--sweep", hidden=True)] = None,
+    engine: Annotated[
         str,
         typer.Option(
+            "--engine",
             help="Engine of the closed-loop checks (closed_loop, requirements): casadi or "
             "mujoco (needs seadesign[mujoco]; exit 2 without it).",
         ),
     ] = "casadi",
+    plant: Annotated[str | None, typer.Option("--plant", hidden=True)] = None,
 ) -> None:
     """Verify a design end to end: re-checked certificates and law, generated C compiled strictly
     and under sanitizers, back-to-back and closed-loop SIL against the Python reference."""
     single_threaded_blas()
     with guarded():
-        from seadesign.verify.gate import verify as run_verify
+        from seadesign.api import verify as run
+        from seadesign.api.engines import require_engine
 
-        require_plant(plant)
-        doc, sha = _design_document(target)
-        yields = _yield_checks(doc, target, sweep)
-        checks = run_verify(doc, sha, out, require_pil=pil, plant=plant) + yields
-        print(_checks_table(checks))
-        _write_formats(checks, doc, junit, json_out)
-        failed = [c for c in checks if not c.passed]
-        if failed:
+        engine, engine_option = renamed("--plant", "--engine", plant, engine, "casadi")
+        require_engine(engine, engine_option)
+        require_pil, _ = renamed("--pil", "--require-pil", pil or None, require_pil, False)
+        draws, draws_option = renamed("--sweep", "--yield-draws", sweep, yield_draws, None)
+        if draws is not None and draws <= 0:
+            message = f"must be a positive integer, got {draws}"
+            raise SpecError([Problem(draws_option, message)])
+        v = run(target, keep_c=out, require_pil=bool(require_pil), engine=engine,
+                yield_draws=draws)  # fmt: skip
+        say(_checks_table(list(v.checks)))
+        _write_formats(v, junit, json_out)
+        if not v.passed:
+            failed = v.failed
             err(
-                f"verify: {len(failed)} of {len(checks)} checks failed: "
+                f"verify: {len(failed)} of {len(v.checks)} checks failed: "
                 + ", ".join(c.name for c in failed)
             )
             raise typer.Exit(code=1)
-        print(f"verify: all {len(checks)} checks passed")
-
-
-def _design_document(target: Path) -> tuple[dict[str, Any], str]:
-    """The design document to verify and its SHA-256: a design.json as written (of its bytes),
-    or the document of a spec designed here, fragile joints kept (of its JSON text)."""
-    from seadesign.embedded.codegen.load import load_design
-
-    if target.suffix == ".json":
-        doc, sha = load_design(target)
-    else:
-        import hashlib
-
-        from seadesign.design.adjustment import robust_design
-        from seadesign.design.document import document, dumps
-        from seadesign.spec.spec import load_spec
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            # A joint whose sampled loop does not hold is designed anyway and marked
-            # fragile, so that every check runs and sampled[...] fails with the others.
-            text = dumps(document(robust_design(load_spec(target), "fragile")))
-        import json
-
-        doc, sha = json.loads(text), hashlib.sha256(text.encode()).hexdigest()
-    return doc, sha
-
-
-def _yield_checks(doc: dict[str, Any], target: Path, sweep: int | None) -> list[Check]:
-    """``--sweep N``: the yield checks of N drawn plants (seed: the spec's actual.seed, one
-    worker per core); none without it, a ``SpecError`` (exit 2) on N <= 0."""
-    if sweep is not None and sweep <= 0:
-        from seadesign.errors import Problem, SpecError
-
-        raise SpecError([Problem("--sweep", f"must be a positive integer, got {sweep}")])
-    yields = []
-    if sweep is not None:  # first: a spec without a min_yield is refused before the rest
-        from seadesign.spec.spec import validate_spec
-        from seadesign.verify.sweep import yield_checks
-
-        s = validate_spec(doc["spec"], str(target), doc.get("robot_urdf"))
-        seed = s.actual_seed
-        from seadesign.cores import available_cores
-
-        yields = yield_checks(s, sweep, seed, available_cores())
-    return yields
+        say(f"verify: all {len(v.checks)} checks passed")
 
 
 def _checks_table(checks: list[Check]) -> str:
@@ -129,15 +100,11 @@ def _checks_table(checks: list[Check]) -> str:
     return table(["check", "result", "value", "limit", "s", "detail"], rows)
 
 
-def _write_formats(
-    checks: list[Check], doc: dict[str, Any], junit: Path | None, json_out: Path | None
-) -> None:
+def _write_formats(v: Verification, junit: Path | None, json_out: Path | None) -> None:
     """The checks as JUnit XML (``--junit``) and as JSON (``--json``), where asked for."""
     from seadesign.outputs import write_files
-    from seadesign.verify.formats import as_json
-    from seadesign.verify.formats import junit as to_junit
 
     if junit is not None:
-        write_files(junit.parent, {junit.name: to_junit(checks, doc["spec"]["name"]).encode()})
+        write_files(junit.parent, {junit.name: v.to_junit().encode()})
     if json_out is not None:
-        write_files(json_out.parent, {json_out.name: as_json(checks).encode()})
+        write_files(json_out.parent, {json_out.name: v.to_json().encode()})

@@ -99,7 +99,7 @@ def require() -> None:
 
         raise MissingDependencyError(
             "the MuJoCo plant needs the mujoco package: pip install 'seadesign[mujoco]' "
-            "(or choose --plant casadi, the default)"
+            "(or choose --engine casadi, the default)"
         )
 
 

@@ -4,7 +4,7 @@ Sample ``k`` of a campaign with seed ``s`` is the spec with two seeds replaced: 
 (the draw of the uncertain parameters, ``actual_plant.actual_parameters``: uniform, relative, one
 draw per joint and key) and ``implementation.seed`` (the sensor noise). Both come from numpy's
 ``SeedSequence([s, k])``, so each sample is independent of the others and of how many samples
-a campaign has, and re-running sample ``k`` alone (``seadesign simulate SPEC --sample K``)
+a campaign has, and re-running sample ``k`` alone (``seadesign simulate SPEC --draw K``)
 builds exactly its plant and noise. The spec's own draw (its ``actual.seed``) is untouched:
 a sample is a spec like any other, which every command runs unchanged.
 """

@@ -161,6 +161,17 @@ class Spec:
         only)."""
         return preview_samples(self.data, self.sample_time)
 
+    def to_json(self) -> str:
+        """The validated spec, defaults filled in, as canonical JSON (what is hashed)."""
+        return self.canonical
+
+    def __repr__(self) -> str:
+        joints = ", ".join(j.name for j in self.joints)
+        return (
+            f"<Spec {self.name!r}: {len(self.joints)} joint(s) ({joints}), "
+            f"{len(self.scenarios)} scenario(s), sample time {self.sample_time:g} s>"
+        )
+
     @property
     def sha256(self) -> str:
         """Of the canonical data, and of the URDF's XML if the robot is a URDF (the file is

@@ -1,6 +1,6 @@
-"""Robustness campaigns (``seadesign sweep``, ``verify --sweep``): N actual plants drawn from the
-spec's uncertainty (``sim.sweep_samples``), each closed around the compiled C controller on the
-selected scenarios (``task``), run here, on a process pool or on a Dask cluster and streamed
+"""Robustness campaigns (``seadesign sweep``, ``verify --yield-draws``): N actual plants drawn
+from the spec's uncertainty (``sim.sweep_samples``), each closed around the compiled C controller
+on the selected scenarios (``task``), run here, on a process pool or on a Dask cluster and streamed
 to a resumable file (``engine``), summarised as yields, worst samples and sensitivities
 (``stats``, ``report``)."""
 
@@ -43,7 +43,7 @@ def campaign(
     from seadesign.verify.sweep import engine, report, stats, task
 
     if samples <= 0:
-        raise SpecError([Problem("--samples", f"must be a positive integer, got {samples}")])
+        raise SpecError([Problem("--draws", f"must be a positive integer, got {samples}")])
     if seed < 0:
         raise SpecError([Problem("--seed", f"must be >= 0, got {seed}")])
     if precision not in task.PRECISIONS:
@@ -68,7 +68,7 @@ def campaign(
 def yield_checks(
     spec: Spec, samples: int, seed: int, workers: int = 1, scheduler: str | None = None
 ) -> list[Any]:
-    """``verify --sweep N``: one check ``yield[scenario.joint]`` per requirement with a
+    """``verify --yield-draws N``: one check ``yield[scenario.joint]`` per requirement with a
     ``min_yield``, over a sweep of the scenarios that have one."""
     from seadesign.verify.check import Check
 
@@ -78,7 +78,7 @@ def yield_checks(
             [
                 Problem(
                     "scenarios[].requirements[].min_yield",
-                    "verify --sweep gates the yield of requirements that have a min_yield; "
+                    "verify --yield-draws gates the yield of requirements that have a min_yield; "
                     "the spec has none (e.g. min_yield: 0.95 beside max_error)",
                 )
             ],

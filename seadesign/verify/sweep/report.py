@@ -28,7 +28,7 @@ TOP_PARAMETERS = 3
 
 
 def rerun_command(spec: Spec, scenario: str, k: int, seed: int) -> str:
-    return f"seadesign simulate {spec.source} --scenario {scenario} --sample {k} --seed {seed}"
+    return f"seadesign simulate {spec.source} --scenario {scenario} --draw {k} --seed {seed}"
 
 
 def summary(
@@ -128,7 +128,7 @@ def markdown(doc: dict[str, Any], figures: list[str]) -> str:
         "## Yield per requirement",
         "",
         f"Yield = samples meeting every limit of the requirement / {n}; interval: Wilson score "
-        f"at {doc['level']:.0%}. The gate of `verify --sweep` holds when the yield reaches "
+        f"at {doc['level']:.0%}. The gate of `verify --yield-draws` holds when the yield reaches "
         "`min_yield`.",
         "",
         "Reference infeasible: of the samples failing the requirement, those whose plant "

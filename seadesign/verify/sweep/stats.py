@@ -130,7 +130,7 @@ class Yield:
 
     @property
     def holds(self) -> bool:
-        """The gate of ``verify --sweep``: the measured yield reaches ``min_yield``."""
+        """The gate of ``verify --yield-draws``: the measured yield reaches ``min_yield``."""
         m = self.requirement.min_yield
         return m is None or self.value >= m
 
