@@ -82,7 +82,7 @@ def _option(name: str, default: int) -> int:
 def planar3_in_process() -> dict[str, Any]:
     """CPU seconds per run of the arm's two scenarios in this process, and where they go."""
     from seadesign.spec.spec import load_spec
-    from seadesign.verify.sweep import task
+    from seadesign.verification.sweep import task
 
     warnings.simplefilter("ignore")
     spec = load_spec(PLANAR)

@@ -9,7 +9,7 @@ The pipeline, one package per stage; each stage imports only the stages before i
    ``design.json`` and ``report.md``;
 3. ``sim``: plants, closed-loop simulation, baselines, coupled-arm check, metrics, traces;
 4. ``embedded``: C export, software- and processor-in-the-loop;
-5. ``verify``: the checks of ``seadesign verify``;
+5. ``verification``: the checks of ``seadesign verify``, sweeps and their yields;
 6. ``api``: the Python API (``load_spec``, ``synthesize``, ``generate_c``, ``simulate``,
    ``verify``, ``sweep``), re-exported here and loaded on first use;
 7. ``cli``: the commands, thin layers over the API.

@@ -103,5 +103,10 @@ def test_import_is_light_and_the_api_loads_on_first_use() -> None:
         [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True
     ).stdout.split("\n")
     assert out[:3] == ["False False", "True", "[]"]
+    # No stage package shares a name with the API: importing every stage (as the commands do)
+    # leaves ``seadesign.verify`` and ``seadesign.sweep`` the functions.
+    import seadesign.verification.gate  # noqa: F401
+
+    assert callable(sd.verify) and callable(sd.sweep) and callable(sd.simulate)
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         sd.nope  # noqa: B018

@@ -12,7 +12,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "seadesign"
 
 #: The pipeline's order. A module of stage k may import stages 0..k; stage 0 is what every
 #: stage shares (the top-level modules cache, cores, errors, outputs, results).
-STAGES = ("spec", "plants", "design", "sim", "embedded", "verify", "api", "cli")
+STAGES = ("spec", "plants", "design", "sim", "embedded", "verification", "api", "cli")
 SHARED = ("cache", "cores", "errors", "outputs", "results")
 
 #: Longest module, in lines, before it is split along its concerns.
@@ -96,7 +96,7 @@ def test_the_check_sees_an_upward_import() -> None:
     # not.
     src = "from seadesign.sim.simulate import simulate\n"
     assert upward_imports(src, "seadesign.design.pipeline")
-    lazy = "def f():\n    import seadesign.verify.gate\n"
+    lazy = "def f():\n    import seadesign.verification.gate\n"
     assert upward_imports(lazy, "seadesign.embedded.sil")
     relative = "from ..embedded.codegen import emit\n"
     assert upward_imports(relative, "seadesign.sim.runs")

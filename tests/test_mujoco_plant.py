@@ -222,8 +222,8 @@ def test_verify_runs_the_compiled_controller_on_the_mujoco_plant() -> None:
     """``verify --plant mujoco``: the closed-loop checks close the compiled C around the MuJoCo
     arm (the session's plant is the engine's), and planar3_stiff's requirements hold there;
     the coupled checks keep linearising the CasADi model."""
-    from seadesign.verify.check import Session
-    from seadesign.verify.loop_checks import check_closed_loop, check_requirements
+    from seadesign.verification.check import Session
+    from seadesign.verification.loop_checks import check_closed_loop, check_requirements
 
     spec = load_spec(SPECS / "planar3_stiff.yaml")
     session = Session(spec, "mujoco")

@@ -18,7 +18,7 @@ from seadesign.sim import simulate as simulate_mod
 from seadesign.sim.actual_plant import build_plant
 from seadesign.sim.sweep_samples import sample_spec
 from seadesign.spec.spec import Spec, validate_spec
-from seadesign.verify.sweep import task
+from seadesign.verification.sweep import task
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 

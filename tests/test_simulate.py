@@ -302,7 +302,9 @@ def test_simulate_cli(tmp_path: Path) -> None:
     bad = runner.invoke(app, ["simulate", str(SPECS / "bench_scenarios.yaml"), "-s", "nope"])
     assert bad.exit_code == 2 and "unknown scenario nope" in bad.stderr
     assert "Traceback" not in bad.stderr
-    none = runner.invoke(app, ["simulate", str(SPECS / "bench_sea.yaml")])
+    # A spec without scenarios runs the default step and sine, and says so
+    # (tests/test_cli_conventions.py); asking it for a scenario is refused.
+    none = runner.invoke(app, ["simulate", str(SPECS / "bench_sea.yaml"), "-s", "regulation"])
     assert none.exit_code == 2 and "no scenarios" in none.stderr
 
 

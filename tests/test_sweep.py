@@ -24,7 +24,7 @@ from typer.testing import CliRunner, Result
 
 from seadesign.cli.main import app
 from seadesign.spec.spec import Spec, load_spec
-from seadesign.verify.sweep import campaign, engine, stats, task
+from seadesign.verification.sweep import campaign, engine, stats, task
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = ROOT / "specs"
@@ -280,7 +280,7 @@ def test_a_stream_of_another_sweep_is_refused(short: Spec, tmp_path: Path) -> No
 def test_simulate_sample_reruns_the_sweeps_plant(
     short: Spec, local_records: list[dict[str, Any]], tmp_path: Path
 ) -> None:
-    from seadesign.verify.loop_checks import CLOSED_LOOP_RTOL
+    from seadesign.verification.loop_checks import CLOSED_LOOP_RTOL
 
     out = tmp_path / "m.json"
     r = invoke(
@@ -372,7 +372,7 @@ def test_min_yield_is_validated_with_its_path(
 
 
 def test_yield_gate(short: Spec) -> None:
-    from seadesign.verify.sweep import yield_checks
+    from seadesign.verification.sweep import yield_checks
 
     checks = yield_checks(short, 3, SEED)
     assert [c.name for c in checks] == ["yield[regulation.joint1]", "yield[tracking.joint1]"]
@@ -387,7 +387,7 @@ def test_the_yield_gate_fails_a_requirement_tightened_beyond_the_sweep(
     """The gate measures, it does not echo: with regulation's max_error set below the best
     sample's error, no sample meets it and ``yield[regulation.joint1]`` fails, while the
     tracking requirement, untouched, passes as before."""
-    from seadesign.verify.sweep import yield_checks
+    from seadesign.verification.sweep import yield_checks
 
     errors = [r["scenarios"]["regulation"]["joints"]["joint1"]["max_error"] for r in local_records]
     data = short.data
@@ -444,7 +444,7 @@ def test_a_float32_sweep_runs_the_firmware_arithmetic_and_is_its_own_sweep(tmp_p
     another sweep's for a float64 resume (refused)."""
     from seadesign.errors import SpecError
     from seadesign.spec.spec import load_spec
-    from seadesign.verify.sweep import campaign
+    from seadesign.verification.sweep import campaign
 
     from .conftest import SPECS
 

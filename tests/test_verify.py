@@ -17,8 +17,8 @@ from seadesign.cli.main import app
 from seadesign.embedded.codegen.emit import render
 from seadesign.embedded.codegen.load import discrete_joints
 from seadesign.spec.spec import validate_spec
-from seadesign.verify.code_checks import check_back_to_back, trajectory
-from seadesign.verify.design_checks import check_certificate, check_law
+from seadesign.verification.code_checks import check_back_to_back, trajectory
+from seadesign.verification.design_checks import check_certificate, check_law
 
 from .conftest import SPECS
 
@@ -420,8 +420,8 @@ def test_force_bench_stays_within_the_torque_limit(tmp_path: Path) -> None:
     against the locked link asked for up to J w^2 / k times that (340 N m at 40 Hz on the
     shoulder) and each frequency switched at an arbitrary phase (a 6.9 N m step of the wrist's
     reference, which its clipped loop did not leave). Sized and faded sines agree."""
-    from seadesign.verify.check import Session
-    from seadesign.verify.running_checks import check_running
+    from seadesign.verification.check import Session
+    from seadesign.verification.running_checks import check_running
 
     d = _force_mode_planar3(tmp_path)
     spec = validate_spec(d["spec"], "design.json", d.get("robot_urdf"))

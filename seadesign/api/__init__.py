@@ -1,7 +1,7 @@
-"""Stage 7, the Python API the command line is built on: spec -> design -> C, simulation, verification
-and sweeps, each returning a typed result with ``to_json()`` and a readable ``repr``, and raising
-the exceptions of ``seadesign.errors`` (``SpecError`` for bad input, ``DesignError`` when no
-design holds), never ``SystemExit``.
+"""Stage 7, the Python API the command line is built on: spec -> design -> C, simulation,
+verification and sweeps, each returning a typed result with ``to_json()`` and a readable
+``repr``, and raising the exceptions of ``seadesign.errors`` (``SpecError`` for bad input,
+``DesignError`` when no design holds), never ``SystemExit``.
 
 May import: every earlier stage (``spec``, ``plants``, ``design``, ``sim``, ``embedded``,
 ``verify``) and the shared modules; heavy modules only inside the functions that need them, so

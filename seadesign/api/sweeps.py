@@ -63,7 +63,7 @@ class Sweep:
     def write_report(self, directory: str | Path) -> list[Path]:
         """Write report.md, summary.json and the distributions' figures into ``directory``."""
         from seadesign.outputs import write_files
-        from seadesign.verify.sweep.report import report_files
+        from seadesign.verification.sweep.report import report_files
 
         return write_files(
             Path(directory), report_files(self.summary, self.records, self.requirements)
@@ -100,7 +100,7 @@ def sweep(
     from seadesign.cores import available_cores
     from seadesign.errors import Problem, SpecError
     from seadesign.spec.spec import load_spec
-    from seadesign.verify.sweep import campaign
+    from seadesign.verification.sweep import campaign
 
     if draws <= 0:
         raise SpecError([Problem("draws", f"must be a positive integer, got {draws}")])

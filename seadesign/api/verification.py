@@ -1,6 +1,6 @@
 """``verify``: every check of a design, end to end (``Verification``).
 
-The checks (``seadesign.verify``): the design's certificates re-checked from the stored
+The checks (``seadesign.verification``): the design's certificates re-checked from the stored
 matrices, the law against its definition, the sampled loop (``sampled[joint]``) and the loop
 that runs (``running[joint]``), the generated C compiled strictly and under sanitizers,
 back-to-back and closed-loop software-in-the-loop against the Python reference,
@@ -21,7 +21,7 @@ from seadesign.api.designs import Design, is_design_file, load_design
 from seadesign.spec.spec import Spec
 
 if TYPE_CHECKING:
-    from seadesign.verify.check import Check
+    from seadesign.verification.check import Check
 
 
 @dataclass(frozen=True)
@@ -48,13 +48,13 @@ class Verification:
 
     def to_json(self) -> str:
         """The checks as JSON (what ``verify --json`` writes)."""
-        from seadesign.verify.formats import as_json
+        from seadesign.verification.formats import as_json
 
         return as_json(list(self.checks))
 
     def to_junit(self) -> str:
         """The checks as JUnit XML (what ``verify --junit`` writes)."""
-        from seadesign.verify.formats import junit
+        from seadesign.verification.formats import junit
 
         return junit(list(self.checks), self.name)
 
@@ -88,7 +88,7 @@ def verify(
     """
     from seadesign.api.engines import require_engine
     from seadesign.errors import Problem, SpecError
-    from seadesign.verify.gate import verify as run_verify
+    from seadesign.verification.gate import verify as run_verify
 
     require_engine(engine)
     if yield_draws is not None and yield_draws <= 0:
@@ -127,7 +127,7 @@ def _yield_checks(doc: dict[str, Any], draws: int) -> list[Check]:
     per core); refused first for a spec without a ``min_yield`` (``SpecError``)."""
     from seadesign.cores import available_cores
     from seadesign.spec.spec import validate_spec
-    from seadesign.verify.sweep import yield_checks
+    from seadesign.verification.sweep import yield_checks
 
     s = validate_spec(doc["spec"], "design.json", doc.get("robot_urdf"))
     return list(yield_checks(s, draws, s.actual_seed, available_cores()))

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from seadesign.cli.common import guarded, table
+from seadesign.cli.common import guarded, say, table
 
 
 def check(
@@ -24,10 +24,10 @@ def check(
 
         s = load_spec(spec)
         models = models_of(s)
-    print(f"{spec}: valid seadesign spec '{s.name}' (sha256 {s.sha256[:16]})")
+    say(f"{spec}: valid seadesign spec '{s.name}' (sha256 {s.sha256[:16]})")
     if s.description:
-        print(f"  {s.description}")
-    print(f"sample time {s.sample_time:g} s ({1 / s.sample_time:g} Hz), {len(s.joints)} joint(s)")
+        say(f"  {s.description}")
+    say(f"sample time {s.sample_time:g} s ({1 / s.sample_time:g} Hz), {len(s.joints)} joint(s)")
     rows = []
     for j, m in zip(s.joints, models, strict=True):
         n = j.nominal
@@ -53,7 +53,7 @@ def check(
                 f"{m.ctrb_condition:.2g}/{m.T_condition:.2g}",
             ]
         )
-    print(
+    say(
         table(
             [
                 "joint",
@@ -68,7 +68,7 @@ def check(
             rows,
         )
     )
-    print(
+    say(
         "units: rad/s; w_locked = sqrt(k/J) (link held), w_free = sqrt(k (1/J + 1/m)); "
         "d3 = bound on the disturbances' third derivative [N m/s^3]"
     )
@@ -77,13 +77,13 @@ def check(
         text = describe_implementation(j.implementation)
         if text not in seen:
             who = [k.name for k in s.joints if describe_implementation(k.implementation) == text]
-            print(f"implementation ({', '.join(who)}): {text}")
+            say(f"implementation ({', '.join(who)}): {text}")
             seen.add(text)
     for note in s.notes:
-        print(note)
+        say(note)
     for j in s.joints:
         if j.design.decay_rate >= j.design.max_natural_frequency:
-            print(
+            say(
                 f"warning: joint {j.name}: no pole has Re <= -{j.design.decay_rate:g} and "
                 f"|s| <= {j.design.max_natural_frequency:g}: synth will fail on this region"
             )

@@ -47,7 +47,7 @@ class Progress:
             note(f"resuming: {already} of {self.total} draws already in the stream")
 
     def __call__(self, record: dict[str, Any], done: int) -> None:
-        from seadesign.verify.sweep.stats import sample_passes
+        from seadesign.verification.sweep.stats import sample_passes
 
         self.counted += 1
         self.passed += sample_passes(record, self.requirements)
@@ -136,7 +136,7 @@ def sweep(
         t0 = time.perf_counter()
         names = [sc.name for sc in chosen]
         from seadesign.api import sweep as run
-        from seadesign.verify.sweep.stats import requirements_of
+        from seadesign.verification.sweep.stats import requirements_of
 
         bar = Progress(n, requirements_of(chosen))
 
@@ -185,7 +185,7 @@ def _checked_input(
 def _yield_rows(doc: dict[str, Any]) -> list[list[str]]:
     """One row per requirement of the summary: passed samples, yield and its Wilson interval,
     min_yield, the worst sample and its metric, and the failures on infeasible references."""
-    from seadesign.verify.sweep.stats import infeasible_failures_text
+    from seadesign.verification.sweep.stats import infeasible_failures_text
 
     rows = []
     for y in doc["requirements"]:

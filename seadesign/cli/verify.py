@@ -13,7 +13,7 @@ from seadesign.errors import Problem, SpecError
 
 if TYPE_CHECKING:  # types only: the checks load when the command runs
     from seadesign.api import Verification
-    from seadesign.verify.check import Check
+    from seadesign.verification.check import Check
 
 
 def verify(

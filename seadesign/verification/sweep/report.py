@@ -12,7 +12,7 @@ import numpy as np
 
 from seadesign.design.figures import _png, _pyplot
 from seadesign.spec.spec import Spec
-from seadesign.verify.sweep.stats import (
+from seadesign.verification.sweep.stats import (
     LEVEL,
     LIMITS,
     METRICS,

@@ -6,7 +6,7 @@ import json
 import math
 from typing import Any
 
-from seadesign.verify.check import Check
+from seadesign.verification.check import Check
 
 
 def junit(checks: list[Check], suite: str) -> str:

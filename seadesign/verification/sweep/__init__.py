@@ -40,7 +40,7 @@ def campaign(
     """Run (or resume from ``stream``) a sweep of ``samples`` plants; ``on_start(already)``
     is told how many samples the stream held."""
     from seadesign.sim.sweep_samples import uncertainty
-    from seadesign.verify.sweep import engine, report, stats, task
+    from seadesign.verification.sweep import engine, report, stats, task
 
     if samples <= 0:
         raise SpecError([Problem("--draws", f"must be a positive integer, got {samples}")])
@@ -70,7 +70,7 @@ def yield_checks(
 ) -> list[Any]:
     """``verify --yield-draws N``: one check ``yield[scenario.joint]`` per requirement with a
     ``min_yield``, over a sweep of the scenarios that have one."""
-    from seadesign.verify.check import Check
+    from seadesign.verification.check import Check
 
     scenarios = [sc for sc in spec.scenarios if any("min_yield" in r for r in sc.requirements)]
     if not scenarios:

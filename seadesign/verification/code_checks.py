@@ -15,7 +15,7 @@ import numpy as np
 from seadesign.design.controller import FLAG_NONFINITE, FLAG_SATURATED, ProposedController
 from seadesign.embedded.codegen.emit import STRICT_CFLAGS as STRICT
 from seadesign.spec.spec import Spec
-from seadesign.verify.check import Check, Session, relative_error
+from seadesign.verification.check import Check, Session, relative_error
 
 #: The program (the C's arithmetic, interpreted) vs the fused matrix reference in float64: the
 #: same products summed in another order; the difference random-walks through the observer

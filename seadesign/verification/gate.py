@@ -55,8 +55,8 @@ from seadesign.design.controller import DiscreteJoint
 from seadesign.embedded.codegen.emit import render
 from seadesign.embedded.codegen.load import discrete_joints
 from seadesign.spec.spec import validate_spec
-from seadesign.verify.check import Check, Session, timed
-from seadesign.verify.code_checks import (
+from seadesign.verification.check import Check, Session, timed
+from seadesign.verification.code_checks import (
     check_back_to_back,
     check_compile,
     check_pil,
@@ -64,14 +64,14 @@ from seadesign.verify.code_checks import (
     check_symbols,
     trajectory,
 )
-from seadesign.verify.design_checks import check_bound, check_certificate, check_law
-from seadesign.verify.loop_checks import (
+from seadesign.verification.design_checks import check_bound, check_certificate, check_law
+from seadesign.verification.loop_checks import (
     check_closed_loop,
     check_coupled,
     check_energy,
     check_requirements,
 )
-from seadesign.verify.running_checks import check_running, check_sampled
+from seadesign.verification.running_checks import check_running, check_sampled
 
 
 def _design_checks(doc: dict[str, Any], session: Session) -> list[Check]:
@@ -172,7 +172,7 @@ def _loop_checks(
     spec = session.spec
     checks: list[Check] = []
     if ArmControl.of(spec.data).collocated:  # the arm-level law's own C (arm_checks)
-        from seadesign.verify.arm_checks import arm_checks
+        from seadesign.verification.arm_checks import arm_checks
 
         checks += arm_checks(session, name, root, available(), require_pil)
         checks.append(timed("energy[arm]", lambda: check_energy(doc, session)))

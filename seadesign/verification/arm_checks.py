@@ -39,8 +39,13 @@ from typing import Any
 import numpy as np
 
 from seadesign.design.controller import FLAG_NONFINITE
-from seadesign.verify.check import Check, Session, timed
-from seadesign.verify.code_checks import PIL_STEPS, check_compile, check_sanitizers, check_symbols
+from seadesign.verification.check import Check, Session, timed
+from seadesign.verification.code_checks import (
+    PIL_STEPS,
+    check_compile,
+    check_sanitizers,
+    check_symbols,
+)
 
 #: The float32 C in closed loop against the float64 law: relative rms link error (measured
 #: 5e-6 on planar3's regulation). Compared in closed loop, not along a replayed trajectory:

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from seadesign.errors import Problem, SeadesignError, SpecError
-from seadesign.verify.sweep.task import Job, run_sample
+from seadesign.verification.sweep.task import Job, run_sample
 
 #: Format of the stream's header.
 STREAM_FORMAT = "seadesign-sweep/1"

@@ -11,7 +11,7 @@ import numpy as np
 from seadesign.design.discretisation import foh_discretise
 from seadesign.design.saturation import torque_limit_certificate
 from seadesign.spec.spec import DesignRegion, Spec
-from seadesign.verify.check import Check, Session, relative_error
+from seadesign.verification.check import Check, Session, relative_error
 
 #: Stored matrices vs their recomputation from the stored inputs (float64 round-off of expm and
 #: of a few products: ~1e-13 relative measured).

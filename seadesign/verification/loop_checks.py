@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from seadesign.verify.check import Check, Session
+from seadesign.verification.check import Check, Session
 
 #: Closed-loop SIL: encoder rounding lets last-bit differences part the trajectories at the
 #: quantisation level (measured 2e-4 relative on the rms error).

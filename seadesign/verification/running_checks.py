@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 from seadesign.design.controller import DiscreteJoint
 from seadesign.spec.spec import JointSpec, NominalParameters
-from seadesign.verify.check import Check, Session
+from seadesign.verification.check import Check, Session
 
 if TYPE_CHECKING:
     from seadesign.embedded.sil import CompiledController
