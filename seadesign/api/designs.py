@@ -12,7 +12,6 @@ import hashlib
 import json
 import warnings
 from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -212,6 +211,8 @@ def _report_and_document(
 ) -> tuple[dict[str, bytes], dict[str, Any]]:
     """The report's files (report.md and its figures, if asked for) and the design document,
     both with the arm-level law and its certificate where robot.control is collocated."""
+    from concurrent.futures import ThreadPoolExecutor
+
     from seadesign.design.document import document
     from seadesign.spec.arm_control import ArmControl
 
