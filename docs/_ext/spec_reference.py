@@ -138,7 +138,7 @@ def _nested(node: Schema, path: str) -> Iterator[tuple[str, Schema]]:
 def section(path: str, node: Schema) -> list[str]:
     """The Markdown section of one object: heading, description, rules, the fields' table."""
     title = code(path) if path else "Top level"
-    lines = [f"({label(path)})=", f"## {title}", ""]
+    lines = [f"({label(path)})=", f"### {title}", ""]
     if node.get("description"):
         lines += [escape(node["description"]), ""]
     lines += [*_choice_rules(node), ""] if _choice_rules(node) else []
