@@ -13,7 +13,7 @@ from pathlib import Path
 import nox
 
 nox.options.default_venv_backend = "none"
-nox.options.sessions = ["lint", "typecheck", "tests"]
+nox.options.sessions = ["lint", "typecheck", "docs", "tests"]
 
 
 @nox.session
@@ -33,6 +33,19 @@ def lint(session: nox.Session) -> None:
 def typecheck(session: nox.Session) -> None:
     """mypy (strict) on the package."""
     session.run(sys.executable, "-m", "mypy")
+
+
+@nox.session
+def docs(session: nox.Session) -> None:
+    """The documentation site (docs/), with warnings as errors (a broken link, reference,
+    anchor or toctree entry fails): the HTML in build/docs/html, then every example on the
+    pages and in the docstrings run as doctests. ``-E`` reads every page again, so the
+    generated references follow the code."""
+    for builder in ("html", "doctest"):
+        session.run(
+            sys.executable, "-m", "sphinx", "-E", "-W", "--keep-going", "-q", "-b", builder,
+            "docs", f"build/docs/{builder}",
+        )  # fmt: skip
 
 
 @nox.session
@@ -73,7 +86,7 @@ def bench(session: nox.Session) -> None:
 
 
 #: The extras the lock covers, so the newest resolution covers the same.
-EXTRAS = ".[dev,mujoco,dask]"
+EXTRAS = ".[dev,mujoco,dask,docs]"
 
 
 def _lock_versions() -> dict[str, set[str]]:

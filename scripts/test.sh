@@ -7,6 +7,8 @@ bash scripts/setup.sh || exit 1
 .venv/bin/ruff check . || exit 1
 .venv/bin/ruff format --check . || exit 1
 .venv/bin/mypy || exit 1
+# The documentation site, warnings as errors, and its doctests (nox -s docs; ~15 s).
+.venv/bin/nox -s docs || exit 1
 # The suite runs on every core (pytest-xdist's -n auto); SEADESIGN_TEST_PROCESSES=N sets
 # the number of test processes, 0 runs it in this process.
 .venv/bin/python -m pytest -n "${SEADESIGN_TEST_PROCESSES:-auto}" "$@"

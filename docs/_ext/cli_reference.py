@@ -99,6 +99,15 @@ def _source_read(app: Any, docname: str, source: list[str]) -> None:
     source[0] = source[0].replace(MARKER, render(cli_app))
 
 
+def _always_outdated(
+    app: Any, env: Any, added: set[str], changed: set[str], removed: set[str]
+) -> list[str]:
+    """The page is read again on every build: what it is generated from is code, which Sphinx
+    does not track."""
+    return [DOCNAME]
+
+
 def setup(app: Any) -> dict[str, Any]:
     app.connect("source-read", _source_read)
+    app.connect("env-get-outdated", _always_outdated)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
