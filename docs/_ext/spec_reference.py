@@ -79,17 +79,20 @@ def type_text(node: Schema, path: str) -> str:
     return str(kind) if kind else "any"
 
 
+def _items(n: int) -> str:
+    return f"{n} item" if n == 1 else f"{n} items"
+
+
 def constraints_text(node: Schema) -> str:
     """The value constraints of a field (bounds, lengths, patterns) as one cell."""
     parts = [f"{op} {node[key]:g}" for key, op in _BOUNDS.items() if key in node]
-    if "minItems" in node or "maxItems" in node:
-        lo, hi = node.get("minItems"), node.get("maxItems")
-        if lo is not None and hi is not None:
-            parts.append(f"{lo} to {hi} items" if lo != hi else f"{lo} items")
-        elif lo is not None:
-            parts.append(f"at least {lo} items")
-        else:
-            parts.append(f"at most {hi} items")
+    lo, hi = node.get("minItems") or None, node.get("maxItems")
+    if lo is not None and hi is not None:
+        parts.append(f"{lo} to {_items(hi)}" if lo != hi else _items(lo))
+    elif lo is not None:
+        parts.append(f"at least {_items(lo)}")
+    elif hi is not None:
+        parts.append(f"at most {_items(hi)}")
     if "minLength" in node:
         parts.append(f"at least {node['minLength']} characters")
     if "maxLength" in node:
