@@ -51,12 +51,12 @@ def docs(session: nox.Session) -> None:
 @nox.session
 def verify(session: nox.Session) -> None:
     """``seadesign verify`` on every bundled spec; a spec whose requirements have a
-    ``min_yield`` with ``--sweep 200`` (the yield gate over 200 drawn plants)."""
+    ``min_yield`` with ``--yield-draws 200`` (the yield gate over 200 drawn plants)."""
     from pathlib import Path
 
     failed = []
     for spec in sorted(Path("specs").glob("*.yaml")):
-        gate = ["--sweep", "200"] if "min_yield" in spec.read_text() else []
+        gate = ["--yield-draws", "200"] if "min_yield" in spec.read_text() else []
         try:
             session.run(
                 sys.executable,

@@ -11,6 +11,9 @@ Exit codes (documented in the README and used by every command):
 * ``EXIT_BAD_INPUT`` (2): the input was refused (bad spec, unreadable file, bad option).
 * ``EXIT_INTERNAL_ERROR`` (3): an unexpected exception, a bug of seadesign or of a library
   under it (``seadesign.cli.internal``: one line, and the traceback in a report file).
+* 130: interrupted (Ctrl-C).
+* ``EXIT_BROKEN_PIPE`` (141, 128 + SIGPIPE, what a shell reports for a writer the signal
+  ended): the reader of the output went away (``seadesign schema | head``); nothing printed.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ EXIT_OK = 0
 EXIT_DESIGN_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERNAL_ERROR = 3
+EXIT_BROKEN_PIPE = 141
 
 
 @dataclass(frozen=True)

@@ -127,14 +127,29 @@ def _help_on_a_terminal(env: dict[str, str]) -> str:
 
 
 def test_no_color_is_respected() -> None:
-    """On a terminal the help is coloured, with ``NO_COLOR`` it is not (no-color.org); piped
-    output is never coloured."""
+    """No colour on a terminal with ``NO_COLOR`` (no-color.org), nor on a pipe; the help is
+    plain text, so brackets in it survive (rich markup took ``[mujoco]`` for a tag)."""
     env = {k: v for k, v in os.environ.items() if k not in ("NO_COLOR", "FORCE_COLOR")}
     env["TERM"] = "xterm-256color"
-    assert COLOUR.search(_help_on_a_terminal(env)), "expected colour on a terminal"
-    assert not COLOUR.search(_help_on_a_terminal({**env, "NO_COLOR": "1"}))
+    on_tty = _help_on_a_terminal({**env, "NO_COLOR": "1"})
+    assert "Usage:" in on_tty and not COLOUR.search(on_tty)
     piped = subprocess.run(
-        [sys.executable, "-m", "seadesign.cli.main", "--help"],
+        [sys.executable, "-m", "seadesign.cli.main", "simulate", "--help"],
         cwd=ROOT, env=env, capture_output=True, text=True, check=True,
     ).stdout  # fmt: skip
     assert "\x1b[" not in piped
+    assert "seadesign[mujoco]" in " ".join(piped.split())
+
+
+def test_a_closed_pipe_is_not_an_internal_error() -> None:
+    """``seadesign schema | head``: the reader leaving early ends the command quietly with
+    ``EXIT_BROKEN_PIPE``, not with an internal error's report."""
+    from seadesign.errors import EXIT_BROKEN_PIPE
+
+    read, write = os.pipe()
+    os.close(read)  # the reader is gone before the first byte
+    cmd = [sys.executable, "-m", "seadesign.cli.main", "schema"]
+    proc = subprocess.run(cmd, cwd=ROOT, stdout=write, stderr=subprocess.PIPE, check=False)
+    os.close(write)
+    assert proc.returncode == EXIT_BROKEN_PIPE, proc.stderr
+    assert b"internal error" not in proc.stderr and b"Traceback" not in proc.stderr

@@ -124,11 +124,11 @@ def _pattern(node: ast.expr) -> str | None:
 
 
 def emitted_check_patterns() -> set[str]:
-    """Every check name verify's code can emit, read from ``seadesign/verify/**/*.py``: the
+    """Every check name verify's code can emit, read from ``seadesign/verification/**/*.py``: the
     name argument of each ``Check(...)``, ``timed(...)`` and ``_renamed(...)`` call, a plain
     variable resolved to the string it was assigned in the module."""
     found: set[str] = set()
-    for path in sorted((ROOT / "seadesign" / "verify").rglob("*.py")):
+    for path in sorted((ROOT / "seadesign" / "verification").rglob("*.py")):
         tree = ast.parse(path.read_text())
         assigned = {
             t.id: _pattern(n.value)

@@ -25,7 +25,7 @@ from typing import ParamSpec, TypeVar
 import typer
 
 from seadesign.cache import cache_dir
-from seadesign.errors import EXIT_INTERNAL_ERROR
+from seadesign.errors import EXIT_BROKEN_PIPE, EXIT_INTERNAL_ERROR
 
 P = ParamSpec("P")
 R = TypeVar("R")
@@ -121,6 +121,19 @@ def report(exc: BaseException, argv: list[str]) -> None:
     )
 
 
+def _quiet_stdout() -> None:
+    """After the reader closed stdout: point it at the null device, so that the interpreter's
+    flush at exit does not fail again (Python's documentation, signal module, "Note on
+    SIGPIPE"). Nothing to do where stdout is no file (a test runner's buffer)."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, fd)
+    os.close(devnull)
+
+
 def guarded_command(command: Callable[P, R]) -> Callable[P, R]:
     """``command`` run inside the guard: an unexpected exception becomes ``report`` and exit
     code 3, whichever way the app is run (console script, ``python -m``, typer's test runner).
@@ -132,6 +145,9 @@ def guarded_command(command: Callable[P, R]) -> Callable[P, R]:
             return command(*args, **kwargs)
         except PASS_THROUGH:
             raise
+        except BrokenPipeError:
+            _quiet_stdout()
+            raise typer.Exit(EXIT_BROKEN_PIPE) from None
         except Exception as exc:
             report(exc, sys.argv[1:])
             raise typer.Exit(EXIT_INTERNAL_ERROR) from None

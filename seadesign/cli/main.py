@@ -27,6 +27,10 @@ app = typer.Typer(
     ),
     no_args_is_help=True,
     add_completion=True,
+    # Plain help, as click prints it: with rich's markup "seadesign[mujoco]" and
+    # "yield[scenario.joint]" lost their brackets' content (taken for style tags), and rich
+    # is not imported for --help (faster). No colour at all, so NO_COLOR holds by itself.
+    rich_markup_mode=None,
     pretty_exceptions_enable=False,
 )
 
@@ -84,7 +88,7 @@ app.command("sweep")(guarded_command(sweep.sweep))
 
 def run() -> None:
     try:
-        app()
+        app(prog_name="seadesign")  # also under python -m seadesign.cli.main
     finally:
         # Exempt everything alive from the collector: the interpreter's collections at exit would
         # otherwise traverse every object the heavy libraries made (~0.2 s after synth's imports).

@@ -78,10 +78,10 @@ def _design_checks(doc: dict[str, Any], session: Session) -> list[Check]:
     """Per joint the design's numbers re-checked: the bound, the certificate and the law."""
     spec = session.spec
     checks: list[Check] = []
-    for i in range(len(spec.joints)):
-        checks.append(timed(f"bound[{i}]", lambda i=i: check_bound(session, i)))
-        checks.append(timed(f"certificate[{i}]", lambda i=i: check_certificate(doc, i, spec)))
-        checks.append(timed(f"law[{i}]", lambda i=i: check_law(doc, i, spec.sample_time)))
+    for i, j in enumerate(spec.joints):  # named by joint, as the checks name themselves
+        checks.append(timed(f"bound[{j.name}]", lambda i=i: check_bound(session, i)))
+        checks.append(timed(f"certificate[{j.name}]", lambda i=i: check_certificate(doc, i, spec)))
+        checks.append(timed(f"law[{j.name}]", lambda i=i: check_law(doc, i, spec.sample_time)))
     return checks
 
 
@@ -179,7 +179,7 @@ def _loop_checks(
     for i, joint in enumerate(joints):
         checks.append(
             timed(
-                f"running[{i}]",
+                f"running[{spec.joints[i].name}]",
                 lambda i=i, joint=joint: check_running(i, session, joint, name),
             )
         )
@@ -214,7 +214,10 @@ def verify(
     joints = discrete_joints(doc)
     for i, joint in enumerate(joints):
         checks.append(
-            timed(f"sampled[{i}]", lambda i=i, joint=joint: check_sampled(doc, i, session, joint))
+            timed(
+                f"sampled[{spec.joints[i].name}]",
+                lambda i=i, joint=joint: check_sampled(doc, i, session, joint),
+            )
         )
     tmp = tempfile.TemporaryDirectory(prefix="seadesign-verify-")
     root = out if out is not None else Path(tmp.name)
