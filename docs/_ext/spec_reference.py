@@ -172,25 +172,13 @@ def render(schema: Schema) -> str:
     return "\n".join(lines)
 
 
-def _source_read(app: Any, docname: str, source: list[str]) -> None:
-    if docname != DOCNAME:
-        return
-    if MARKER not in source[0]:
-        raise RuntimeError(f"{DOCNAME}.md lost its marker line {MARKER!r}")
+def _schema_page() -> str:
     from seadesign.spec.spec_format import json_schema
 
-    source[0] = source[0].replace(MARKER, render(json_schema()))
-
-
-def _always_outdated(
-    app: Any, env: Any, added: set[str], changed: set[str], removed: set[str]
-) -> list[str]:
-    """The page is read again on every build: what it is generated from is code, which Sphinx
-    does not track."""
-    return [DOCNAME]
+    return render(json_schema())
 
 
 def setup(app: Any) -> dict[str, Any]:
-    app.connect("source-read", _source_read)
-    app.connect("env-get-outdated", _always_outdated)
-    return {"parallel_read_safe": True, "parallel_write_safe": True}
+    from generated_page import register
+
+    return register(app, DOCNAME, MARKER, _schema_page)
