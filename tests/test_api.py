@@ -108,5 +108,8 @@ def test_import_is_light_and_the_api_loads_on_first_use() -> None:
     import seadesign.verification.gate  # noqa: F401
 
     assert callable(sd.verify) and callable(sd.sweep) and callable(sd.simulate)
+    import seadesign.api
+
+    assert set(seadesign.api.__all__) == sd.API and sd.API <= set(sd.__all__)
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         sd.nope  # noqa: B018
