@@ -105,11 +105,11 @@ def test_import_is_light_and_the_api_loads_on_first_use() -> None:
     assert out[:3] == ["False False", "True", "[]"]
     # No stage package shares a name with the API: importing every stage (as the commands do)
     # leaves ``seadesign.verify`` and ``seadesign.sweep`` the functions.
-    import seadesign.verification.gate  # noqa: F401
+    import seadesign.verification.gate
 
     assert callable(sd.verify) and callable(sd.sweep) and callable(sd.simulate)
     import seadesign.api
 
-    assert set(seadesign.api.__all__) == sd.API and sd.API <= set(sd.__all__)
+    assert set(seadesign.api.__all__) == sd.API and set(sd.__all__) >= sd.API
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         sd.nope  # noqa: B018
