@@ -24,8 +24,8 @@ from jsonschema import Draft202012Validator
 
 from seadesign.errors import EXIT_BAD_INPUT, SpecError
 from seadesign.spec.loading import parse_yaml
+from seadesign.spec.rates import MAX_POLE_SAMPLE_PRODUCT
 from seadesign.spec.spec import (
-    MAX_POLE_SAMPLE_PRODUCT,
     Mode,
     Spec,
     canonical_json,

@@ -1,44 +1,48 @@
-"""Designs for the loop that runs: every joint's design is certified on its sampled loop
-(``sampled``), and a joint whose region cannot be met robustly is refused with a diagnosis,
-adjusted, or written as fragile, as the caller asks.
+"""Designs for the loop that runs: every joint's design is judged against the constraints of
+the loop that runs (``acceptance``: the sampled certificate, the torque limit's coverage and
+the noise torque; for an adjusted one also the sample-time rule, the model's conditioning and
+the region), and a joint that fails is refused with a diagnosis, adjusted, or written as
+fragile, as the caller asks (``POLICIES``):
 
-Why the region and the observer are scaled together (measured on the bench joints, see
-docs/engineering-notes.md): the bound-minimising LMI puts the error poles at the edge of the
-region, so the fastest loop the spec allows is the one that breaks under delay and differenced
-velocities. Of the three one-parameter families tried - scaling ``max_natural_frequency`` alone,
-the observer poles alone, or both by one factor ``s`` - scaling both kept the smallest certified
-ultimate bound among the designs that hold (bench_sea: 5.2e-6 rad at s = 0.5, against 1.4e-5
-rad for the region alone at 0.26; the observer alone never held). The search scans ``s`` down
-from 1 in steps of ``SCALE_RATIO`` (whether a design holds is not monotone in ``s``: too slow a
-design loses the required decay rate at the tolerance corners) and bisects the last step.
+* ``refuse`` (plain synth): ``DesignError`` naming what fails, the single implementation
+  assumption whose relaxation would let this design hold (``relaxation``), and what
+  ``--adjust`` would write (``family_search``), or that nothing in its family holds, what the
+  closest member fails and the assumption whose relaxation would make it hold;
+* ``adjust``: the member the search chooses (its docstring states what it chooses), recorded
+  in ``JointDesign.adjustment`` (every value changed, from what to what, the constraint that
+  bound it and what the spec's values gave); the returned design's spec is the adjusted one.
+  Poles the sample time cannot support (``Spec.rate_problems``) are brought within it first;
+* ``fragile``: the design kept and marked (verify fails it).
+
+A problem that only an adjusted member has (an ill-conditioned model at its natural frequency,
+a region that cannot be met) is a verdict of the search, reported with the design failure
+(exit 1), never as bad input in the user's spec; the user's own values are still judged as
+input (exit 2).
 """
 
 from __future__ import annotations
 
-import copy
 import dataclasses
-import math
+import re
 from collections.abc import Callable
-from typing import Any
 
-from seadesign.design.pipeline import Design, JointDesign, design, design_joint, discretise
+from seadesign.design.acceptance import Verdict, evaluate, judge
+from seadesign.design.family import Change, Point, at, ceiling, changes, origin, written
+from seadesign.design.family_search import SCALE_MIN, SearchResult, search
+from seadesign.design.model import models_of
+from seadesign.design.pipeline import Design, JointDesign, design, discretise
+from seadesign.design.relaxation import relaxations
 from seadesign.design.sampled_certificate import SampledCertificate, certify
-from seadesign.design.saturation import torque_limit_certificate
-from seadesign.errors import DesignError
-from seadesign.spec.implementation import Implementation, Tolerance, describe_implementation
-from seadesign.spec.spec import Spec, round_down, validate_spec
+from seadesign.errors import DesignError, ModelError, Problem, SpecError
+from seadesign.spec.implementation import describe_implementation
+from seadesign.spec.spec import Spec
 
-#: What ``robust_design`` does with a joint whose sampled loop does not hold.
+#: What ``robust_design`` does with a joint whose design does not meet the constraints.
 POLICIES = ("refuse", "adjust", "fragile")
-#: Scan of the common scale factor: each step multiplies by this; below ``SCALE_MIN`` the joint
-#: is declared out of reach (a region 20 times slower than asked is not an adjustment).
-SCALE_RATIO = 0.7
-SCALE_MIN = 0.05
-#: Bisection steps between the last failing and the first holding scale (1 - 0.7 shrinks to
-#: ~2 % of the scale).
-SCALE_BISECTIONS = 4
-#: Significant digits of the adjusted values (rounded down: a value safe to write in a spec).
-ADJUST_DIGITS = 3
+#: Searches remembered per process (a refusal's diagnosis and ``--adjust`` on the same spec,
+#: as the tests run them, search once).
+SEARCHES_KEPT = 16
+_SEARCHES: dict[tuple[str, str, int], SearchResult] = {}
 
 
 def sampled_certificate(jd: JointDesign, sample_time: float) -> SampledCertificate:
@@ -48,123 +52,17 @@ def sampled_certificate(jd: JointDesign, sample_time: float) -> SampledCertifica
     return certify(dj, j.nominal, j.implementation)
 
 
-def scaled_spec(spec: Spec, index: int, s: float) -> tuple[Spec, dict[str, float]]:
-    """``spec`` with joint ``index``'s ``max_natural_frequency`` and observer poles scaled by
-    ``s`` (rounded down to ``ADJUST_DIGITS`` digits); returns the spec and the new values."""
-    data: dict[str, Any] = copy.deepcopy(spec.data)
-    j = data["joints"][index]
-    w = round_down(s * j["design"]["max_natural_frequency"], ADJUST_DIGITS)
-    j["design"]["max_natural_frequency"] = w
-    obs = j["observer"]
-    changed = {"design.max_natural_frequency": w}
-    if "bandwidth" in obs:
-        obs["bandwidth"] = round_down(s * obs["bandwidth"], ADJUST_DIGITS)
-        changed["observer.bandwidth"] = obs["bandwidth"]
-    else:
-        poles: list[Any] = []
-        for p in obs["poles"]:
-            if isinstance(p, dict):
-                poles.append(
-                    {
-                        "re": -round_down(-s * p["re"], ADJUST_DIGITS),
-                        "im": round_down(s * p["im"], ADJUST_DIGITS),
-                    }
-                )
-            else:
-                poles.append(-round_down(-s * p, ADJUST_DIGITS))
-        obs["poles"] = poles
-        changed["observer.fastest_pole"] = max(
-            abs(complex(p["re"], p["im"])) if isinstance(p, dict) else abs(float(p)) for p in poles
-        )
-    return validate_spec(data, spec.source, spec.urdf.text if spec.urdf else None), changed
-
-
-def _attempt(spec: Spec, index: int, s: float) -> tuple[JointDesign, dict[str, float]] | None:
-    """The joint designed at scale ``s`` if its sampled loop holds, else None."""
-    try:
-        sp, changed = scaled_spec(spec, index, s)
-        jd = design_joint(sp, index)
-    except DesignError:
-        return None
-    if jd.sampled is None or not jd.sampled.holds:
-        return None
-    return jd, changed
-
-
-def largest_scale(spec: Spec, index: int) -> tuple[float, JointDesign, dict[str, float]] | None:
-    """The largest common scale of region and observer (scan, then bisection) whose design
-    holds on the sampled loop, with that design; None if none down to ``SCALE_MIN``."""
-    failing, s = 1.0, 1.0
-    found = None
-    while s * SCALE_RATIO >= SCALE_MIN:
-        s *= SCALE_RATIO
-        found = _attempt(spec, index, s)
-        if found is not None:
-            break
-        failing = s
-    if found is None:
-        return None
-    holding = s
-    for _ in range(SCALE_BISECTIONS):
-        mid = math.sqrt(holding * failing)
-        r = _attempt(spec, index, mid)
-        if r is not None:
-            holding, found = mid, r
-        else:
-            failing = mid
-    return holding, found[0], found[1]
-
-
-def _relaxations(jd: JointDesign, sample_time: float) -> list[str]:
-    """The single implementation assumptions whose relaxation makes the same design hold."""
-    base: Implementation = jd.spec.implementation
-    trials = {
-        "no delay (max_delay 0)": dataclasses.replace(base, max_delay=0.0),
-        "measured velocities": dataclasses.replace(base, velocity="measured"),
-        "the nominal actuator (tolerance 0)": dataclasses.replace(
-            base, tolerance=Tolerance(0.0, 0.0, 0.0)
-        ),
-    }
-    dj = discretise(jd, sample_time, jd.spec.torque_limit)
-    out = []
-    for what, impl in trials.items():
-        if certify(dj, jd.spec.nominal, impl).holds:
-            out.append(what)
-    return out
-
-
-def diagnosis(spec: Spec, index: int, jd: JointDesign, cert: SampledCertificate) -> str:
-    """What breaks the joint's sampled loop and what would hold (for the refusal)."""
-    impl = jd.spec.implementation
-    relax = _relaxations(jd, spec.sample_time)
-    text = f"assumed {describe_implementation(impl)}; " + (
-        "it would hold with " + " or ".join(relax) + "; "
-        if relax
-        else "no single assumption relaxed makes it hold; "
-    )
-    if cert.nominal_zero_delay_radius > cert.limit:
-        decay = -math.log(cert.nominal_zero_delay_radius) / cert.sample_time
-        return text + (
-            f"even without delay on the nominal actuator the loop decays at only {decay:.3g} 1/s "
-            f"(min_decay_rate {cert.min_decay_rate:g}): a pole of the design (the observer's or "
-            "the region's) is slower than that; make it faster or lower min_decay_rate"
-        )
-    best = largest_scale(spec, index)
-    if best is None:
-        text += (
-            f"no region down to {SCALE_MIN:g} times design.max_natural_frequency and the "
-            "observer bandwidth holds: relax the assumptions (implementation section) or "
-            "sample faster"
-        )
-    else:
-        s, _, changed = best
-        text += (
-            "the largest that holds: "
-            + ", ".join(f"{k} {v:g} rad/s" for k, v in changed.items())
-            + f" (both scaled by {s:.3g}); `synth --adjust` writes that design, "
-            "`--allow-fragile` this one (verify fails it)"
-        )
-    return text
+def adjusted(spec: Spec, index: int, first: Verdict | None = None) -> SearchResult:
+    """The search of joint ``index``'s family (``family_search``), once per spec and joint;
+    ``first``: the verdict on the spec's own values, if judged already."""
+    key = (spec.sha256, spec.source, index)
+    if key not in _SEARCHES:
+        top = ceiling(spec, index)
+        known = {written(spec.joints[index], top): first} if first is not None else {}
+        if len(_SEARCHES) >= SEARCHES_KEPT:
+            _SEARCHES.pop(next(iter(_SEARCHES)))
+        _SEARCHES[key] = search(spec, index, known)
+    return _SEARCHES[key]
 
 
 def robust_design(
@@ -172,25 +70,27 @@ def robust_design(
     policy: str = "refuse",
     design_fn: Callable[[Spec], Design] = design,
 ) -> Design:
-    """Design every joint and certify its sampled loop. A joint that does not hold is refused
-    (``DesignError`` with a diagnosis), adjusted (the largest common scale of its region and
-    observer that holds, recorded in ``JointDesign.adjustment``; the returned design's spec is
-    the adjusted one) or kept and marked fragile, as ``policy`` says."""
+    """Design every joint and judge it (module docstring). A joint that fails is refused
+    (``DesignError`` with a diagnosis; every failing joint at once), adjusted or kept and
+    marked fragile, as ``policy`` says. Poles the sample time cannot support are refused as
+    bad input (``SpecError``) unless adjusted."""
     if policy not in POLICIES:
         raise ValueError(f"policy must be one of {POLICIES}, got {policy!r}")
-    d = design_fn(spec)
-    joints = []
-    final = spec
+    if spec.rate_problems and policy != "adjust":
+        raise _rate_refusal(spec, policy)
+    start = _within_rates(spec)
+    verdicts, timings = _first_pass(spec, start, policy, design_fn)
+    joints: list[JointDesign] = []
+    final = start
     errors: list[DesignError] = []
-    for i, designed in enumerate(d.joints):
+    for i, v in enumerate(verdicts):
         try:
-            jd, s = _certified(spec, i, designed, policy)
-            jd = _torque_covered(jd, policy)
+            jd, point = _resolved(spec, start, i, v, policy)
         except DesignError as err:  # every joint's problem at once
             errors.append(err)
             continue
-        if s is not None:
-            final, _ = scaled_spec(final, i, s)
+        if point is not None:
+            final = at(final, i, point)[0]
         joints.append(jd)
     if len(errors) == 1:
         raise errors[0]
@@ -200,61 +100,189 @@ def robust_design(
             f"{len(errors)} joints do not hold",
             "\n  ".join(f"joint {e.joint}: {e.message}; {e.diagnosis}" for e in errors),
         )
-    return dataclasses.replace(d, spec=final, joints=tuple(joints))
+    return Design(spec=final, joints=tuple(joints), timings=timings)
 
 
-def _torque_covered(jd: JointDesign, policy: str) -> JointDesign:
-    """With a torque limit, the ultimate-bound ellipsoid must lie where the feedback torque is
-    within it (``saturation``): refused unless the design may be written fragile."""
-    syn = jd.synthesis
-    tc = torque_limit_certificate(
-        syn.K, syn.P, syn.X, jd.model.flat_output_gain, syn.output, jd.spec.torque_limit
-    )
-    if tc.covers:
-        return jd
-    if policy == "fragile":
-        return dataclasses.replace(jd, fragile=True)
-    raise DesignError(
-        jd.spec.name,
-        f"the certificate does not cover the torque limit: inside the ultimate-bound ellipsoid "
-        f"the feedback torque reaches {tc.invariant_set_torque:.4g} N m, above the "
-        f"{jd.spec.torque_limit:g} N m limit",
-        f"raise torque_limit above {tc.invariant_set_torque:.4g} N m, or lower the "
-        "disturbance bounds or the design region (both shrink the ellipsoid)",
-    )
+def _capped(spec: Spec) -> list[int]:
+    """The joints with a pole the sample time cannot support."""
+    return [i for i, j in enumerate(spec.joints) if ceiling(spec, i) != origin(j)]
 
 
-def _certified(
-    spec: Spec, i: int, designed: JointDesign, policy: str
-) -> tuple[JointDesign, float | None]:
-    """One joint under the policy: (its design, the scale applied or None)."""
-    jd = designed
-    cert = jd.sampled if jd.sampled is not None else sampled_certificate(jd, spec.sample_time)
-    jd = dataclasses.replace(jd, sampled=cert)
-    if cert.holds:
-        return jd, None
-    if policy == "fragile":
-        return dataclasses.replace(jd, fragile=True), None
-    if policy == "refuse":
+def _within_rates(spec: Spec) -> Spec:
+    """``spec`` with every pole within what the sample time supports (``family.ceiling``).
+    The user's own values are judged first: an ill-conditioned model at the spec's natural
+    frequency is bad input (``ModelError``, with the sample-time problems)."""
+    if not spec.rate_problems:
+        return spec
+    try:
+        models_of(dataclasses.replace(spec, rate_problems=()))
+    except ModelError as err:
+        raise SpecError([*spec.rate_problems, *err.problems], spec.source) from None
+    out = spec
+    for i in _capped(spec):
+        out = at(out, i, ceiling(out, i))[0]
+    return out
+
+
+def _first_pass(
+    spec: Spec, start: Spec, policy: str, design_fn: Callable[[Spec], Design]
+) -> tuple[list[Verdict], dict[str, float]]:
+    """Every joint designed from ``start`` and judged. A region that cannot be met is refused
+    as before unless adjusting: then, like a model that cannot be trusted at a natural
+    frequency the sample-time rule lowered, each joint is judged on its own."""
+    try:
+        d = design_fn(start)
+    except DesignError as err:
+        if policy == "adjust":
+            return [evaluate(start, i) for i in range(len(start.joints))], {}
+        raise _region_refusal(start, err) from None
+    except ModelError:
+        if start is spec:
+            raise
+        return [evaluate(start, i) for i in range(len(start.joints))], {}
+    return [judge(jd) for jd in d.joints], d.timings
+
+
+def _resolved(
+    spec: Spec, start: Spec, i: int, v: Verdict, policy: str
+) -> tuple[JointDesign, Point | None]:
+    """One joint under the policy: its design (adjusted, or marked fragile) and the member of
+    its family it was adjusted to (None: ``start``'s own), or DesignError."""
+    name = start.joints[i].name
+    if v.accepted:
+        assert v.design is not None
+        capped = changes(spec.joints[i], start.joints[i])
+        if not capped:
+            return v.design, None
+        note = _note(v.design, capped, _RATE_BOUND, "")
+        return dataclasses.replace(v.design, adjustment=note), None
+    if policy == "fragile" and v.design is not None:
+        return dataclasses.replace(v.design, fragile=True), None
+    if policy != "adjust":
+        raise DesignError(name, v.detail, diagnosis(start, i, v))
+    result = adjusted(start, i, v)
+    if result.adjusted is None:
         raise DesignError(
-            jd.spec.name,
-            "the loop that runs is not stable with margin: " + cert.summary(),
-            diagnosis(spec, i, jd, cert),
+            name,
+            f"no design in --adjust's family holds; the spec's values: {v.detail}",
+            _nothing_holds(start, i, result),
         )
-    best = largest_scale(spec, i)
-    if best is None:
-        raise DesignError(
-            jd.spec.name,
-            "the loop that runs is not stable with margin and no slower region holds: "
-            + cert.summary(),
-            diagnosis(spec, i, jd, cert),
-        )
-    s, adjusted, changed = best
-    note = (
-        "adjusted for the loop that runs ("
-        + describe_implementation(adjusted.spec.implementation)
-        + "): "
-        + ", ".join(f"{k} -> {v:g} rad/s" for k, v in changed.items())
-        + f" (scaled by {s:.3g}; the spec's values gave {cert.summary()})"
+    a = result.adjusted
+    assert a.verdict.design is not None
+    jd = a.verdict.design
+    before = changes(spec.joints[i], jd.spec)
+    return dataclasses.replace(jd, adjustment=_note(jd, before, a.bound_by, v.detail)), a.point
+
+
+#: What bounds a pole brought within the sample-time rule.
+_RATE_BOUND = ("the sample-time rule (|pole| * sample_time <= 0.5)",)
+
+
+def _note(jd: JointDesign, what: tuple[Change, ...], bound_by: tuple[str, ...], was: str) -> str:
+    """The adjustment's record: the assumptions, every value changed, what bound it, the
+    certified ultimate bound, and what the spec's values gave."""
+    return (
+        f"adjusted for the loop that runs ({describe_implementation(jd.spec.implementation)}): "
+        + ", ".join(str(c) for c in what)
+        + "; bound by "
+        + "; ".join(bound_by)
+        + f"; certified ultimate bound {jd.synthesis.output_bound:.3g} {jd.output_unit}"
+        + (f"; the spec's values gave: {was}" if was else "")
     )
-    return dataclasses.replace(adjusted, adjustment=note), s
+
+
+def _choice(spec: Spec, index: int, first: Verdict | None) -> str:
+    """What ``--adjust`` would write for joint ``index`` (for a refusal)."""
+    result = adjusted(spec, index, first)
+    a = result.adjusted
+    if a is None:
+        return "`synth --adjust` finds no design either: " + _nothing_holds(spec, index, result)
+    assert a.verdict.design is not None
+    jd = a.verdict.design
+    return (
+        "`synth --adjust` would write "
+        + ", ".join(str(c) for c in a.changes)
+        + f" (certified ultimate bound {jd.synthesis.output_bound:.3g} {jd.output_unit}; bound by "
+        + "; ".join(a.bound_by)
+        + ")"
+    )
+
+
+def _nothing_holds(spec: Spec, index: int, result: SearchResult) -> str:
+    """Why the family holds nothing: what its members failed, the closest one's verdict and
+    the assumption whose relaxation would let it hold."""
+    counts: dict[str, int] = {}
+    for _, v in result.trail:
+        counts[v.constraint] = counts.get(v.constraint, 0) + 1
+    text = (
+        f"searched {len(result.trail)} members (region and observer down to {SCALE_MIN:g} "
+        "times the spec's, the decay rate down to a quarter): they fail "
+        + ", ".join(f"{k} ({n})" for k, n in counts.items())
+    )
+    closest = result.closest()
+    if closest is None:
+        return text
+    p, v = closest
+    values = ", ".join(str(c) for c in at(spec, index, p)[1]) or "the spec's values"
+    relax = relaxations(v, spec.sample_time)
+    return (
+        text
+        + f"; the closest, {values}, fails {v.constraint}: {v.detail}"
+        + ("; it would hold with " + " or ".join(relax) if relax else "")
+    )
+
+
+def diagnosis(spec: Spec, index: int, v: Verdict) -> str:
+    """What breaks joint ``index``'s design and the way out (for the refusal)."""
+    jd = v.design
+    impl = spec.joints[index].implementation
+    text = f"assumed {describe_implementation(impl)}; "
+    relax = relaxations(v, spec.sample_time)
+    if relax:
+        text += "it would hold with " + " or ".join(relax) + "; "
+    cert = jd.sampled if jd is not None else None
+    if v.constraint == "sampled" and cert is not None:
+        text += _zero_delay(cert)
+    return text + _choice(spec, index, v) + "; `--allow-fragile` writes this one (verify fails it)"
+
+
+def _zero_delay(cert: SampledCertificate) -> str:
+    """What the nominal loop without delay says of a sampled loop that fails (empty if it
+    holds there: the delay and the tolerances break it)."""
+    r0 = cert.nominal_zero_delay_radius
+    if r0 >= 1.0:
+        return (
+            "even without delay on the nominal actuator the loop diverges (spectral radius "
+            f"{r0:.6g}): the design is too fast for the sampling and the velocity estimate; "
+        )
+    if r0 > cert.limit:
+        return (
+            "even without delay on the nominal actuator the loop decays slower than "
+            f"min_decay_rate {cert.min_decay_rate:g} 1/s: a pole of the design (the observer's "
+            "or the region's) is slower than that; "
+        )
+    return ""
+
+
+def _region_refusal(spec: Spec, err: DesignError) -> DesignError:
+    """A region that cannot be met, with what ``--adjust`` would write instead."""
+    index = next((i for i, j in enumerate(spec.joints) if j.name == err.joint), None)
+    if index is None:
+        return err
+    more = _choice(spec, index, None)
+    return DesignError(
+        err.joint, err.message, (err.diagnosis + "; " if err.diagnosis else "") + more
+    )
+
+
+def _rate_refusal(spec: Spec, policy: str) -> SpecError:
+    """The sample-time problems as bad input; plain synth adds what ``--adjust`` would write."""
+    if policy != "refuse":
+        return SpecError(list(spec.rate_problems), spec.source)
+    start = _within_rates(spec)
+    out = []
+    for p in spec.rate_problems:
+        m = re.match(r"joints\[(\d+)\]", p.path)
+        more = f"; {_choice(start, int(m[1]), None)}" if m else ""
+        out.append(Problem(p.path, p.message + more))
+    return SpecError(out, spec.source)

@@ -30,7 +30,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.errors import ModelError, Problem
+from seadesign.errors import ModelError, Problem, SpecError
 from seadesign.spec.spec import NominalParameters, Spec
 
 Array = NDArray[np.float64]
@@ -278,13 +278,18 @@ def joint_model(
 
 
 def models_of(spec: Spec) -> list[JointModel]:
-    """Every joint's model; the problems of all joints are reported together."""
+    """Every joint's model; the problems of all joints are reported together, with the poles
+    the sample time cannot support (``Spec.rate_problems``: deferred by the spec stage for
+    ``synth --adjust``, which resolves them before designing; every other design is refused
+    here, before any design work)."""
     out, problems = [], []
     for i in range(len(spec.joints)):
         try:
             out.append(model_of(spec, i))
         except ModelError as err:
             problems += err.problems
+    if spec.rate_problems:
+        raise SpecError([*spec.rate_problems, *problems], spec.source)
     if problems:
         raise ModelError(problems, spec.source)
     return out

@@ -103,10 +103,12 @@ def _augmented(A: Array, B: Array) -> Array:
     return M
 
 
-@functools.lru_cache(maxsize=64)
+@functools.lru_cache(maxsize=2048)
 def _exp_period(key: bytes, size: int, T: float) -> Array:
     """``exp([[A, B], [0, 0]] T)`` of the plant whose augmented generator (``size`` square) has
-    the bytes ``key`` (the same for every delay of one plant: computed once)."""
+    the bytes ``key``: the period's (the same for every delay of one plant) and each part of a
+    period a delay splits off (the same for every controller closed around that plant: the
+    designs ``--adjust`` compares share them; ``adjustment``)."""
     M = np.frombuffer(key, dtype=np.float64).reshape(size, size)
     return np.asarray(scipy.linalg.expm(M * T), dtype=np.float64)
 
@@ -119,7 +121,7 @@ def delayed_hold(A: Array, B: Array, T: float, delta: float) -> tuple[Array, Arr
     n = A.shape[0]
     M = _augmented(A, B)
     E_T = _exp_period(M.tobytes(), M.shape[0], T)
-    E_new = scipy.linalg.expm(M * (T - delta)) if delta > 0.0 else E_T
+    E_new = _exp_period(M.tobytes(), M.shape[0], T - delta) if delta > 0.0 else E_T
     cols = slice(n, None) if B.ndim == 2 else n
     return E_T[:n, :n], E_new[:n, cols], E_T[:n, cols] - E_new[:n, cols]
 

@@ -31,19 +31,13 @@ from seadesign.spec.implementation import (
     resolve,
 )
 from seadesign.spec.loading import parse_yaml, read_text
+from seadesign.spec.rates import check_rate
 from seadesign.spec.scenarios import Scenario, scenario
 from seadesign.spec.schema import INVALID, Number, check_unique, join
 from seadesign.spec.simulation_checks import check_simulation
 from seadesign.spec.spec_format import JOINT_FORMAT, SPEC_FORMAT
 from seadesign.spec.urdf import UrdfRobot, load_urdf_robot
 from seadesign.spec.urdf_checks import apply_effort_limits, check_against_urdf, limit_warnings
-
-#: Largest |pole| * sample_time accepted for the observer and for the closed loop. At 0.5 the
-#: sampling rate is 4*pi ~ 12.6 times the pole frequency; the discrete observer (trapezoidal
-#: integration) is then still within a few per cent of the continuous design, whereas beyond
-#: ~1 the discretised observer departs qualitatively from the continuous one (see the notes,
-#: section 3). Faster observers need a shorter sample time.
-MAX_POLE_SAMPLE_PRODUCT = 0.5
 
 #: Smallest damping ratio accepted for explicit observer poles.
 MIN_OBSERVER_DAMPING = 0.1
@@ -143,6 +137,12 @@ class Spec:
     #: references beyond its joint limits), lines beginning ``note:`` or ``warning:``, for
     #: ``check`` to print.
     notes: tuple[str, ...] = ()
+    #: The sample-time rule's problems (``MAX_POLE_SAMPLE_PRODUCT``: a pole the sample time
+    #: cannot support) of a spec read with ``defer_rates``: kept here instead of raised because
+    #: ``synth --adjust`` resolves them (it chooses slower poles, ``design.adjustment``); every
+    #: other use refuses them as bad input (``refuse_rates``: the design stage's
+    #: ``models_of``, which check, synth, simulate and sweep go through).
+    rate_problems: tuple[Problem, ...] = ()
 
     @property
     def data(self) -> dict[str, Any]:
@@ -176,10 +176,19 @@ def canonical_json(data: Any) -> str:
     return json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
-def load_spec(path: str | Path) -> Spec:
-    """Read, parse and validate a spec file."""
+def load_spec(path: str | Path, *, defer_rates: bool = True) -> Spec:
+    """Read, parse and validate a spec file. A file read for a command keeps its sample-time
+    problems on the Spec (``Spec.rate_problems``, ``validate_spec``'s ``defer_rates``) unless
+    ``defer_rates`` is False: the design stage refuses them, or ``synth --adjust`` resolves
+    them."""
     p = Path(path)
-    return validate_spec(parse_yaml(read_text(p), str(p)), str(p))
+    return validate_spec(parse_yaml(read_text(p), str(p)), str(p), defer_rates=defer_rates)
+
+
+def refuse_rates(spec: Spec) -> None:
+    """Raise the spec's deferred sample-time problems (``Spec.rate_problems``), if any."""
+    if spec.rate_problems:
+        raise SpecError(list(spec.rate_problems), spec.source)
 
 
 def _poles(data: dict[str, Any]) -> tuple[complex, ...]:
@@ -195,12 +204,18 @@ def _poles(data: dict[str, Any]) -> tuple[complex, ...]:
     return tuple(out)
 
 
-def validate_spec(raw: Any, source: str = "", urdf_text: str | None = None) -> Spec:
+def validate_spec(
+    raw: Any, source: str = "", urdf_text: str | None = None, *, defer_rates: bool = False
+) -> Spec:
     """Validate parsed data against the format and the cross-field rules; all problems at once.
 
     A ``robot.urdf`` path is relative to ``source``'s directory; ``urdf_text`` (the file's
-    content, as a design document carries it) is used instead of reading it."""
+    content, as a design document carries it) is used instead of reading it. With
+    ``defer_rates``, a spec whose only problems are poles the sample time cannot support
+    (``_check_rate``) is returned with them in ``Spec.rate_problems``; with other problems
+    they are all raised at once, as without it."""
     problems: list[Problem] = []
+    rates: list[Problem] = []
     if isinstance(raw, dict) and "sensors" in raw:
         problems.append(Problem("sensors", RENAMED_SENSORS))
         raw = {k: v for k, v in raw.items() if k != "sensors"}
@@ -224,7 +239,7 @@ def validate_spec(raw: Any, source: str = "", urdf_text: str | None = None) -> S
         "joint name",
     )
     for i, j in joints_data:
-        _check_joint(i, j, sample_time, problems)
+        _check_joint(i, j, sample_time, problems, rates)
     urdf = None
     notes: list[str] = []
     if data is not None:
@@ -244,8 +259,8 @@ def validate_spec(raw: Any, source: str = "", urdf_text: str | None = None) -> S
             check_implementation(
                 join(join("joints", i), "implementation"), j.get("implementation"), T, problems
             )
-    if problems:
-        raise SpecError(problems, source)
+    if problems or (rates and not defer_rates):
+        raise SpecError(problems + rates, source)
     assert data is not None
     joints = tuple(
         _joint(j, data.get("implementation"), data["sample_time"]) for j in data["joints"]
@@ -260,6 +275,7 @@ def validate_spec(raw: Any, source: str = "", urdf_text: str | None = None) -> S
         scenarios=tuple(scenario(sc) for sc in data.get("scenarios") or []),
         urdf=urdf,
         notes=tuple(notes),
+        rate_problems=tuple(rates),
     )
 
 
@@ -282,8 +298,14 @@ def _valid_joints(raw: Any) -> list[tuple[int, dict[str, Any]]]:
 
 
 def _check_joint(
-    i: int, j: dict[str, Any], sample_time: float | None, problems: list[Problem]
+    i: int,
+    j: dict[str, Any],
+    sample_time: float | None,
+    problems: list[Problem],
+    rates: list[Problem],
 ) -> None:
+    """One joint's cross-field rules: the observer poles' count and damping into ``problems``,
+    the sample-time rule on its poles into ``rates`` (``validate_spec``: deferrable)."""
     path = join("joints", i)
     obs = j.get("observer")
     if obs is not None and "poles" in obs:
@@ -312,46 +334,17 @@ def _check_joint(
             )
         fastest = max(abs(p) for p in poles)
         key = "bandwidth" if "bandwidth" in obs else "poles"
-        _check_rate(
-            join(join(path, "observer"), key),
-            "the observer pole at",
-            fastest,
-            sample_time,
-            problems,
+        check_rate(
+            join(join(path, "observer"), key), "the observer pole at", fastest, sample_time, rates
         )
     design = j.get("design")
     if design is not None:
-        _check_rate(
+        check_rate(
             join(join(path, "design"), "max_natural_frequency"),
             "a closed-loop natural frequency of",
             design["max_natural_frequency"],
             sample_time,
-            problems,
-        )
-
-
-def round_down(x: float, digits: int = 3) -> float:
-    """``x`` rounded towards zero to ``digits`` significant digits (a limit safe to follow)."""
-    if x <= 0:
-        return x
-    scale = 10.0 ** (math.floor(math.log10(x)) - digits + 1)
-    return math.floor(x / scale * (1 + 1e-12)) * scale
-
-
-def _check_rate(
-    path: str, what: str, omega: float, sample_time: float, problems: list[Problem]
-) -> None:
-    product = omega * sample_time
-    if product > MAX_POLE_SAMPLE_PRODUCT:
-        problems.append(
-            Problem(
-                path,
-                f"sample_time {sample_time:g} s cannot support {what} {omega:g} rad/s: need "
-                f"|pole| * sample_time <= {MAX_POLE_SAMPLE_PRODUCT:g} "
-                f"(sample_time <= {round_down(MAX_POLE_SAMPLE_PRODUCT / omega):g} s, or a slower "
-                f"pole <= {round_down(MAX_POLE_SAMPLE_PRODUCT / sample_time):g} rad/s), got "
-                f"{product:.6g}",
-            )
+            rates,
         )
 
 

@@ -1,0 +1,117 @@
+"""What a joint's design must meet to be written: the constraints of the loop that runs.
+
+In the order they are judged (the cheap ones first; the first that fails is the verdict):
+
+* ``rate``: every pole within what the sample time supports (``spec.rates``);
+* ``conditioning``: the joint's model trustworthy at the design's natural frequency
+  (``model.joint_model``);
+* ``region``: the pole region met by a re-checked certificate (``synthesis``) and the nominal
+  continuous loop stable (``pipeline``);
+* ``sampled``: the sampled-loop certificate over the delays and the tolerance box
+  (``sampled_certificate``);
+* ``coverage``: with a torque limit, the ultimate-bound ellipsoid where the feedback torque is
+  within it (``saturation``);
+* ``noise``: with a torque limit, ``NOISE_SIGMAS`` standard deviations of the torque the angle
+  measurements' errors command within it (``loop_performance.torque_noise``: else the drive
+  saturates on noise alone, which verify's ``running[...]`` fails).
+
+Plain synth refuses a design that fails one of them (``--allow-fragile`` writes it, marked);
+``synth --adjust`` searches its family (``family``) for one that meets all.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from seadesign.design.model import joint_model
+from seadesign.design.pipeline import NOISE_SIGMAS, JointDesign, design_joint
+from seadesign.design.saturation import torque_limit_certificate
+from seadesign.errors import DesignError, ModelError, SpecError
+from seadesign.spec.rates import MAX_POLE_SAMPLE_PRODUCT
+from seadesign.spec.spec import Spec
+
+#: The constraints, in the order they are judged.
+CONSTRAINTS = ("rate", "conditioning", "region", "sampled", "coverage", "noise")
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """A joint's design judged: the first constraint it fails ("" if none) and why."""
+
+    constraint: str
+    detail: str
+    design: JointDesign | None = None
+    #: ``sampled``: the loop is stable everywhere but decays slower than required (rather
+    #: than diverging somewhere): a slower design would decay slower still, the direction a
+    #: search stops at (``family_search``).
+    too_slow: bool = False
+
+    @property
+    def accepted(self) -> bool:
+        return self.constraint == ""
+
+    @property
+    def bound(self) -> float:
+        """The certified ultimate bound (inf without a design)."""
+        return self.design.synthesis.output_bound if self.design is not None else math.inf
+
+
+def judge(jd: JointDesign) -> Verdict:
+    """The constraints of a designed joint (sampled, coverage, noise)."""
+    j = jd.spec
+    cert = jd.sampled
+    if cert is None or not cert.holds:
+        slow = cert is not None and cert.worst_radius < 1.0
+        summary = cert.summary() if cert is not None else "not certified"
+        return Verdict(
+            "sampled", "the loop that runs is not stable with margin: " + summary, jd, slow
+        )
+    if math.isfinite(j.torque_limit):
+        syn = jd.synthesis
+        tc = torque_limit_certificate(
+            syn.K, syn.P, syn.X, jd.model.flat_output_gain, syn.output, j.torque_limit
+        )
+        if not tc.covers:
+            return Verdict(
+                "coverage",
+                "the certificate does not cover the torque limit: inside the ultimate-bound "
+                f"ellipsoid the feedback torque reaches {tc.invariant_set_torque:.4g} N m, above "
+                f"the {j.torque_limit:g} N m limit",
+                jd,
+            )
+        if NOISE_SIGMAS * jd.torque_noise > j.torque_limit:
+            impl = j.implementation
+            return Verdict(
+                "noise",
+                f"the angle measurements' errors ({impl.encoder_bits}-bit encoders, noise "
+                f"{impl.motor_angle_noise:g}/{impl.link_angle_noise:g} rad) command "
+                f"{jd.torque_noise:.3g} N m rms of torque: {NOISE_SIGMAS:g} sigma exceeds the "
+                f"{j.torque_limit:g} N m limit (the drive saturates on noise)",
+                jd,
+            )
+    return Verdict("", "", jd)
+
+
+def evaluate(spec: Spec, index: int) -> Verdict:
+    """Design joint ``index`` of ``spec`` and judge it against every constraint."""
+    j = spec.joints[index]
+    T = spec.sample_time
+    fastest = max(j.design.max_natural_frequency, *(abs(p) for p in j.observer.poles))
+    if fastest * T > MAX_POLE_SAMPLE_PRODUCT:
+        return Verdict(
+            "rate", f"a pole at {fastest:g} rad/s is beyond what sample_time {T:g} s supports"
+        )
+    try:
+        joint_model(j.nominal, j.design.max_natural_frequency)
+    except ModelError as err:
+        return Verdict("conditioning", err.problems[0].message)
+    if j.design.decay_rate >= j.design.max_natural_frequency:
+        return Verdict("region", "decay_rate >= max_natural_frequency: the region is empty")
+    try:
+        jd = design_joint(spec, index)
+    except DesignError as err:
+        return Verdict("region", err.message + ("; " + err.diagnosis if err.diagnosis else ""))
+    except SpecError as err:  # observer poles the observer design refuses
+        return Verdict("region", "; ".join(p.message for p in err.problems))
+    return judge(jd)
