@@ -13,7 +13,11 @@ In the order they are judged (the cheap ones first; the first that fails is the 
   within it (``saturation``);
 * ``noise``: with a torque limit, ``NOISE_SIGMAS`` standard deviations of the torque the angle
   measurements' errors command within it (``loop_performance.torque_noise``: else the drive
-  saturates on noise alone, which verify's ``running[...]`` fails).
+  saturates on noise alone, which verify's ``running[...]`` fails);
+* ``tracking``: position joints, the error verify's running bench leaves at the end of its
+  sine phase (the steady-state error for the sine plus ``NOISE_SIGMAS`` standard deviations of
+  the measurement errors' share) within what the bench allows, predicted at the certificate's
+  worst corner and delay (``running_bench``).
 
 Plain synth refuses a design that fails one of them (``--allow-fragile`` writes it, marked);
 ``synth --adjust`` searches its family (``family``) for one that meets all.
@@ -25,14 +29,15 @@ import math
 from dataclasses import dataclass
 
 from seadesign.design.model import joint_model
-from seadesign.design.pipeline import NOISE_SIGMAS, JointDesign, design_joint
+from seadesign.design.pipeline import NOISE_SIGMAS, JointDesign, design_joint, discretise
+from seadesign.design.running_bench import position_tracking
 from seadesign.design.saturation import torque_limit_certificate
 from seadesign.errors import DesignError, ModelError, SpecError
 from seadesign.spec.rates import MAX_POLE_SAMPLE_PRODUCT
-from seadesign.spec.spec import Spec
+from seadesign.spec.spec import Mode, Spec
 
 #: The constraints, in the order they are judged.
-CONSTRAINTS = ("rate", "conditioning", "region", "sampled", "coverage", "noise")
+CONSTRAINTS = ("rate", "conditioning", "region", "sampled", "coverage", "noise", "tracking")
 
 
 @dataclass(frozen=True)
@@ -46,6 +51,9 @@ class Verdict:
     #: than diverging somewhere): a slower design would decay slower still, the direction a
     #: search stops at (``family_search``).
     too_slow: bool = False
+    #: How near the failed constraint is to holding (1 at its limit, less further from it):
+    #: the decay kept over the decay required, the limit over the torque or error.
+    closeness: float = -math.inf
 
     @property
     def accepted(self) -> bool:
@@ -58,14 +66,15 @@ class Verdict:
 
 
 def judge(jd: JointDesign) -> Verdict:
-    """The constraints of a designed joint (sampled, coverage, noise)."""
+    """The constraints of a designed joint (sampled, coverage, noise, tracking)."""
     j = jd.spec
     cert = jd.sampled
     if cert is None or not cert.holds:
         slow = cert is not None and cert.worst_radius < 1.0
         summary = cert.summary() if cert is not None else "not certified"
+        near = cert.worst_decay_rate / cert.min_decay_rate if cert is not None else -math.inf
         return Verdict(
-            "sampled", "the loop that runs is not stable with margin: " + summary, jd, slow
+            "sampled", "the loop that runs is not stable with margin: " + summary, jd, slow, near
         )
     if math.isfinite(j.torque_limit):
         syn = jd.synthesis
@@ -79,6 +88,7 @@ def judge(jd: JointDesign) -> Verdict:
                 f"ellipsoid the feedback torque reaches {tc.invariant_set_torque:.4g} N m, above "
                 f"the {j.torque_limit:g} N m limit",
                 jd,
+                closeness=j.torque_limit / tc.invariant_set_torque,
             )
         if NOISE_SIGMAS * jd.torque_noise > j.torque_limit:
             impl = j.implementation
@@ -89,7 +99,18 @@ def judge(jd: JointDesign) -> Verdict:
                 f"{jd.torque_noise:.3g} N m rms of torque: {NOISE_SIGMAS:g} sigma exceeds the "
                 f"{j.torque_limit:g} N m limit (the drive saturates on noise)",
                 jd,
+                closeness=j.torque_limit / (NOISE_SIGMAS * jd.torque_noise),
             )
+    if j.mode is Mode.POSITION:
+        tr = position_tracking(
+            discretise(jd, cert.sample_time, j.torque_limit),
+            cert.worst_parameters,
+            cert.worst_delay,
+            j.implementation,
+        )
+        error = tr.sine_error + NOISE_SIGMAS * tr.noise
+        if error > tr.limit:
+            return Verdict("tracking", tr.summary(NOISE_SIGMAS), jd, closeness=tr.limit / error)
     return Verdict("", "", jd)
 
 

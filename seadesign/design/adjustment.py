@@ -227,9 +227,27 @@ def _nothing_holds(spec: Spec, index: int, result: SearchResult) -> str:
     relax = relaxations(v, spec.sample_time)
     return (
         text
-        + f"; the closest, {values}, fails {v.constraint}: {v.detail}"
-        + ("; it would hold with " + " or ".join(relax) if relax else "")
+        + f"; the closest, {values}, fails {v.constraint}: {v.detail}; "
+        + ("it would hold with " + " or ".join(relax) if relax else _NO_RELAXATION[v.constraint])
     )
+
+
+#: What a refusal says when no single relaxation lets the closest member hold.
+_NO_RELAXATION = {
+    "rate": "sample faster",
+    "conditioning": "the joint's parameters are far from what the design is well posed for",
+    "region": "the pole region cannot be met: lower the decay rate or the damping",
+    "sampled": (
+        "no single assumption relaxed alone makes it hold (no delay, measured velocities, a "
+        "faster velocity filter, the nominal actuator): sample faster, or relax more than one"
+    ),
+    "coverage": "raise the torque limit or lower the disturbance bounds",
+    "noise": "more encoder bits, less angle noise or a higher torque limit",
+    "tracking": (
+        "its loop is too slow for the running bench's sine whatever the encoders: sample "
+        "faster or shorten the delay so that a faster region holds"
+    ),
+}
 
 
 def diagnosis(spec: Spec, index: int, v: Verdict) -> str:

@@ -78,15 +78,11 @@ class SearchResult:
 
     def closest(self) -> tuple[Point, Verdict] | None:
         """The member that came nearest to holding: the furthest in the order the constraints
-        are judged, then the fastest."""
+        are judged, then the nearest to meeting the one it fails."""
         if not self.trail:
             return None
         return max(
-            self.trail,
-            key=lambda pv: (
-                CONSTRAINTS.index(pv[1].constraint) if pv[1].constraint else len(CONSTRAINTS),
-                pv[0].max_natural_frequency * pv[0].observer_scale,
-            ),
+            self.trail, key=lambda pv: (CONSTRAINTS.index(pv[1].constraint), pv[1].closeness)
         )
 
 
@@ -126,7 +122,7 @@ def _member(top: Point, s: float, ray: tuple[float, float], decay: float) -> Poi
 
 def _stops(v: Verdict) -> bool:
     """A verdict past which a slower member on the same ray cannot do better."""
-    return v.too_slow or v.constraint in ("region", "coverage")
+    return v.too_slow or v.constraint in ("region", "coverage", "tracking")
 
 
 def _scan(

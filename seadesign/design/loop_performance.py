@@ -146,17 +146,28 @@ def torque_noise(joint: DiscreteJoint, nominal: NominalParameters, impl: Impleme
     rho = spectral_radius(loop.A, np.asarray(slow))
     if rho >= 1.0:
         return math.inf
-    terms = NOISE_MIN_TERMS
-    if rho > 0.0:
-        terms = max(terms, math.ceil(math.log(NOISE_RTOL) / (2.0 * math.log(rho))))
-    s = measurement_variance(impl)
-    total = float(loop.Un[0] ** 2 @ s)
-    x = loop.Bn.copy()
-    last = 0.0
-    for _ in range(min(terms, NOISE_MAX_TERMS)):
-        last = float((loop.U[0] @ x) ** 2 @ s)
-        total += last
-        x = loop.A @ x
+    total, last = stationary_energy(loop, loop.U[0], loop.Un[0], measurement_variance(impl), rho)
     if force and last > NOISE_UNDECAYED * total:
         return math.inf
     return math.sqrt(total)
+
+
+def stationary_energy(
+    loop: SampledLoop, out: Array, direct: Array, variance: Array, rho: float
+) -> tuple[float, float]:
+    """The stationary variance of the output ``y_k = out s_k + direct n_k`` of a stable loop
+    driven by white measurement errors of covariance ``diag(variance)``: ``sum_i S_ii (d_i^2 +
+    sum_k (out A^(k-1) Bn)_i^2)``, summed until the slowest mode (spectral radius ``rho``) has
+    decayed (``NOISE_RTOL``; ``NOISE_MIN_TERMS`` to ``NOISE_MAX_TERMS`` terms); with the last
+    term summed (a response that has not decayed by then is driven without bound)."""
+    terms = NOISE_MIN_TERMS
+    if rho > 0.0:
+        terms = max(terms, math.ceil(math.log(NOISE_RTOL) / (2.0 * math.log(rho))))
+    total = float(direct**2 @ variance)
+    x = loop.Bn.copy()
+    last = 0.0
+    for _ in range(min(terms, NOISE_MAX_TERMS)):
+        last = float((out @ x) ** 2 @ variance)
+        total += last
+        x = loop.A @ x
+    return total, last

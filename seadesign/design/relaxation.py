@@ -8,6 +8,7 @@ the tolerance box, the encoders, the angle noise) or names the spec value that w
 * ``sampled``: the certificate of the same discrete controller under the relaxed assumption;
 * ``noise``: the torque the measurement errors command with more encoder bits or without the
   angle noise, and the torque limit its ``NOISE_SIGMAS`` would fit;
+* ``tracking``: the running bench's error with more encoder bits or without the angle noise;
 * ``coverage``: the torque limit the feedback torque in the ellipsoid fits, and the factor on
   the disturbance bounds that brings it within the limit: the invariant-ellipsoid LMIs are
   homogeneous in ``D`` (``synthesis``), so scaling the bounds by ``f`` scales ``X`` by ``f^2``
@@ -22,6 +23,7 @@ import math
 from seadesign.design.acceptance import Verdict
 from seadesign.design.loop_performance import torque_noise
 from seadesign.design.pipeline import NOISE_SIGMAS, JointDesign, discretise
+from seadesign.design.running_bench import position_tracking
 from seadesign.design.sampled_certificate import certify
 from seadesign.design.saturation import torque_limit_certificate
 from seadesign.spec.implementation import Implementation, Tolerance
@@ -59,18 +61,22 @@ def sampled_relaxations(jd: JointDesign, sample_time: float) -> list[str]:
     ]
 
 
-def noise_relaxations(jd: JointDesign, sample_time: float) -> list[str]:
-    """Encoder bits, angle noise and torque limit that would fit the noise torque."""
-    j, impl = jd.spec, jd.spec.implementation
-    dj = discretise(jd, sample_time, j.torque_limit)
-    out = []
+def _noise_trials(impl: Implementation) -> dict[str, Implementation]:
     bits = min(impl.encoder_bits + EXTRA_BITS, 32)
     trials = {f"{bits}-bit encoders": dataclasses.replace(impl, encoder_bits=bits)}
     if impl.motor_angle_noise > 0 or impl.link_angle_noise > 0:
         trials["no angle noise"] = dataclasses.replace(
             impl, motor_angle_noise=0.0, link_angle_noise=0.0
         )
-    for what, trial in trials.items():
+    return trials
+
+
+def noise_relaxations(jd: JointDesign, sample_time: float) -> list[str]:
+    """Encoder bits, angle noise and torque limit that would fit the noise torque."""
+    j, impl = jd.spec, jd.spec.implementation
+    dj = discretise(jd, sample_time, j.torque_limit)
+    out = []
+    for what, trial in _noise_trials(impl).items():
         if NOISE_SIGMAS * torque_noise(dj, j.nominal, trial) <= j.torque_limit:
             out.append(what)
     out.append(f"torque_limit >= {NOISE_SIGMAS * jd.torque_noise:.4g} N m")
@@ -90,6 +96,20 @@ def coverage_relaxations(jd: JointDesign) -> list[str]:
     ]
 
 
+def tracking_relaxations(jd: JointDesign, sample_time: float) -> list[str]:
+    """Encoder bits or no angle noise that bring the running bench's error within its limit
+    (none when the sine's steady-state error alone exceeds it: the loop is too slow)."""
+    j, impl, cert = jd.spec, jd.spec.implementation, jd.sampled
+    assert cert is not None
+    dj = discretise(jd, sample_time, j.torque_limit)
+    out = []
+    for what, trial in _noise_trials(impl).items():
+        tr = position_tracking(dj, cert.worst_parameters, cert.worst_delay, trial)
+        if tr.sine_error + NOISE_SIGMAS * tr.noise <= tr.limit:
+            out.append(what)
+    return out
+
+
 def relaxations(v: Verdict, sample_time: float) -> list[str]:
     """What, relaxed alone, lets the judged design meet the constraint it fails (empty when
     nothing the trials change would, or there is no design to judge)."""
@@ -102,4 +122,6 @@ def relaxations(v: Verdict, sample_time: float) -> list[str]:
         return noise_relaxations(jd, sample_time)
     if v.constraint == "coverage":
         return coverage_relaxations(jd)
+    if v.constraint == "tracking":
+        return tracking_relaxations(jd, sample_time)
     return []

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from seadesign.design.running_bench import SINE_FREQUENCY, STEP_AMPLITUDE
 from seadesign.design.sampled import LinearSEA, delayed_hold, split_delay
 from seadesign.results import Controller
 from seadesign.sim.sensors import SensorModel, Sensors
@@ -27,12 +28,11 @@ from seadesign.spec.scenarios import Reference
 
 Array = NDArray[np.float64]
 
-#: Default position references: a C4-smooth step of this amplitude (rad) over this transition
-#: (s), then a sine of the same amplitude at this frequency (Hz) starting at zero phase, i.e.
-#: with a velocity the link at rest does not have.
-STEP_AMPLITUDE = 0.05
+#: Default position references: a C4-smooth step of ``STEP_AMPLITUDE`` (rad) over this
+#: transition (s), then a sine of the same amplitude at ``SINE_FREQUENCY`` (Hz) starting at
+#: zero phase, i.e. with a velocity the link at rest does not have (``design.running_bench``,
+#: where the design stage predicts what verify holds them to).
 STEP_TRANSITION = 0.2
-SINE_FREQUENCY = 1.0
 #: Each phase lasts the certified settling time (``SETTLING_DECAYS / min_decay_rate``: the
 #: transient decays by exp(-5) < 1 %) plus the transition, at least ``MIN_PHASE`` s.
 SETTLING_DECAYS = 5.0

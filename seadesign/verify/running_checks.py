@@ -13,7 +13,8 @@
   environment, faded in and out, each sized so that the sampled loop needs at most a share of
   the torque limit for it); its figures are held to the certificate: no divergence; position:
   the error at the end of each phase (after the time the certified decay rate allows) within
-  ``SETTLED_FRACTION``, and the torque the measurement errors command (``loop_performance``)
+  ``design.running_bench.settled_limit`` (which the design stage predicts and synth holds
+  every design to), and the torque the measurement errors command (``loop_performance``)
   within a third of the torque limit; force: the measured gain within
   ``RESPONSE_AGREEMENT_DB`` of the sampled loop's prediction.
 """
@@ -25,6 +26,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from seadesign.design.controller import DiscreteJoint
+from seadesign.design.running_bench import STEP_AMPLITUDE, settled_limit
 from seadesign.spec.spec import JointSpec, NominalParameters
 from seadesign.verify.check import Check, Session
 
@@ -51,10 +53,6 @@ def check_sampled(doc: dict[str, Any], i: int, session: Session, joint: Discrete
     )
 
 
-#: Position: the error left at the end of each phase, relative to the step amplitude, plus a
-#: few encoder counts (quantisation limits what any controller can hold).
-SETTLED_FRACTION = 0.02
-QUANTUM_COUNTS = 4.0
 #: Force: the stepped-sine gain measured on the compiled controller against the sampled loop's
 #: prediction at the same corner and delay, below the predicted bandwidth (dB). Quantisation
 #: noise on the fitted amplitude is ~0.2 dB at 16 bits and 150 Hz.
@@ -100,7 +98,7 @@ def _noise_note(j: JointSpec, noisy: bool) -> str:
 def _running_position(s: _Bench, joint: DiscreteJoint) -> Check:
     """Position: a step, then a sine starting with a velocity the link does not have; the
     error left at the end of each phase, after the certified settling, within
-    ``SETTLED_FRACTION`` of the step plus ``QUANTUM_COUNTS`` encoder counts."""
+    ``running_bench.settled_limit`` (a share of the step plus a few encoder counts)."""
     import numpy as np
 
     from seadesign.design.sampled import LinearSEA
@@ -112,7 +110,7 @@ def _running_position(s: _Bench, joint: DiscreteJoint) -> Check:
     run = bench.run(s.ctrl, act, impl, s.delay, T, R, np.eye(4)[2])
     e = R[:, 0] - run.output
     settle = bench.SETTLING_DECAYS / impl.min_decay_rate
-    limit = SETTLED_FRACTION * bench.STEP_AMPLITUDE + QUANTUM_COUNTS * impl.resolution
+    limit = settled_limit(impl)
     worst = 0.0
     starts = [bench.STEP_TRANSITION + settle, ends[0] + settle]
     finite = bool(np.all(np.isfinite(run.u)) and np.all(np.isfinite(e)))
@@ -128,7 +126,7 @@ def _running_position(s: _Bench, joint: DiscreteJoint) -> Check:
         worst if math.isfinite(worst) else None,
         limit,
         ("DIVERGED; " if not finite else "")
-        + f"{s.where}: step {bench.STEP_AMPLITUDE:g} rad then a sine from zero phase; error "
+        + f"{s.where}: step {STEP_AMPLITUDE:g} rad then a sine from zero phase; error "
         f"left after the certified settling {worst:.3g} rad (limit {limit:.3g}), rms "
         f"{float(np.sqrt(np.nanmean(e**2))):.3g} rad, peak torque {peak:.4g} N m, rms torque "
         f"{float(np.sqrt(np.nanmean(run.u**2))):.3g} N m; measurement errors alone "
