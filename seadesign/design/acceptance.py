@@ -15,9 +15,10 @@ In the order they are judged (the cheap ones first; the first that fails is the 
   measurements' errors command within it (``loop_performance.torque_noise``: else the drive
   saturates on noise alone, which verify's ``running[...]`` fails);
 * ``tracking``: position joints, the error verify's running bench leaves at the end of its
-  sine phase (the steady-state error for the sine plus ``NOISE_SIGMAS`` standard deviations of
-  the measurement errors' share) within what the bench allows, predicted at the certificate's
-  worst corner and delay (``running_bench``).
+  phases (its references through the sampled loop with the torque clipped, plus
+  ``NOISE_SIGMAS`` standard deviations of the measurement errors' share) within what the
+  bench allows, at the certificate's worst corner and delay (``running_bench``): a loop slowed
+  too far, or one that a small drive's saturation sends into a limit cycle, fails it.
 
 Plain synth refuses a design that fails one of them (``--allow-fragile`` writes it, marked);
 ``synth --adjust`` searches its family (``family``) for one that meets all.
@@ -30,7 +31,7 @@ from dataclasses import dataclass
 
 from seadesign.design.model import joint_model
 from seadesign.design.pipeline import NOISE_SIGMAS, JointDesign, design_joint, discretise
-from seadesign.design.running_bench import position_tracking
+from seadesign.design.running_bench import position_bench
 from seadesign.design.saturation import torque_limit_certificate
 from seadesign.errors import DesignError, ModelError, SpecError
 from seadesign.spec.rates import MAX_POLE_SAMPLE_PRODUCT
@@ -102,15 +103,15 @@ def judge(jd: JointDesign) -> Verdict:
                 closeness=j.torque_limit / (NOISE_SIGMAS * jd.torque_noise),
             )
     if j.mode is Mode.POSITION:
-        tr = position_tracking(
+        bench = position_bench(
             discretise(jd, cert.sample_time, j.torque_limit),
             cert.worst_parameters,
             cert.worst_delay,
             j.implementation,
         )
-        error = tr.sine_error + NOISE_SIGMAS * tr.noise
-        if error > tr.limit:
-            return Verdict("tracking", tr.summary(NOISE_SIGMAS), jd, closeness=tr.limit / error)
+        if bench.error(NOISE_SIGMAS) > bench.limit:
+            near = bench.limit / bench.error(NOISE_SIGMAS)
+            return Verdict("tracking", bench.summary(NOISE_SIGMAS), jd, closeness=near)
     return Verdict("", "", jd)
 
 

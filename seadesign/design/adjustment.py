@@ -244,8 +244,8 @@ _NO_RELAXATION = {
     "coverage": "raise the torque limit or lower the disturbance bounds",
     "noise": "more encoder bits, less angle noise or a higher torque limit",
     "tracking": (
-        "its loop is too slow for the running bench's sine whatever the encoders: sample "
-        "faster or shorten the delay so that a faster region holds"
+        "whatever the encoders its loop is too slow for the running bench's sine or does not "
+        "come back from the torque limit: sample faster, shorten the delay, or raise the limit"
     ),
 }
 

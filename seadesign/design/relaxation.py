@@ -23,7 +23,7 @@ import math
 from seadesign.design.acceptance import Verdict
 from seadesign.design.loop_performance import torque_noise
 from seadesign.design.pipeline import NOISE_SIGMAS, JointDesign, discretise
-from seadesign.design.running_bench import position_tracking
+from seadesign.design.running_bench import position_bench
 from seadesign.design.sampled_certificate import certify
 from seadesign.design.saturation import torque_limit_certificate
 from seadesign.spec.implementation import Implementation, Tolerance
@@ -98,14 +98,14 @@ def coverage_relaxations(jd: JointDesign) -> list[str]:
 
 def tracking_relaxations(jd: JointDesign, sample_time: float) -> list[str]:
     """Encoder bits or no angle noise that bring the running bench's error within its limit
-    (none when the sine's steady-state error alone exceeds it: the loop is too slow)."""
+    (none when its noise-free error alone exceeds it: the loop is too slow, or saturates)."""
     j, impl, cert = jd.spec, jd.spec.implementation, jd.sampled
     assert cert is not None
     dj = discretise(jd, sample_time, j.torque_limit)
     out = []
     for what, trial in _noise_trials(impl).items():
-        tr = position_tracking(dj, cert.worst_parameters, cert.worst_delay, trial)
-        if tr.sine_error + NOISE_SIGMAS * tr.noise <= tr.limit:
+        bench = position_bench(dj, cert.worst_parameters, cert.worst_delay, trial)
+        if bench.error(NOISE_SIGMAS) <= bench.limit:
             out.append(what)
     return out
 

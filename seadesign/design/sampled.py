@@ -153,13 +153,22 @@ class ControllerMap:
     def of(cls, joint: DiscreteJoint) -> ControllerMap:
         return cls(*ProposedController([joint]).linear_map())
 
+    @property
+    def stored_torque(self) -> int:
+        """The index in the stored state ``S = [z, g, x_prev, u_prev, r_prev]`` of the torque
+        the step stores (one joint: ``u_prev``, just before the reference's ``Rc.shape[1]``
+        entries), which the controller keeps as applied (clipped)."""
+        return int(self.Ac.shape[0] - self.Rc.shape[1] - 1)
+
 
 @dataclass(frozen=True)
 class SampledLoop:
     """``s_{k+1} = A s_k + B r_k + Bn n_k`` over the loop's state ``[x, u_{k-1}, ...,
     u_{k-m-1}, (q_prev, v_prev), S]``; ``u_k = U s_k + Ur r_k + Un n_k`` the torque computed at
     sample k; ``n_k = [n_J, n_m]`` the errors of the two angle measurements (quantisation and
-    noise), which also enter the differenced velocities."""
+    noise), which also enter the differenced velocities. ``Bu`` is where the torque applied at
+    sample k enters the next state (the plant without delay, the delay line, the controller's
+    stored torque): a torque clipped to ``u`` adds ``Bu (u - u_k)`` (``running_bench``)."""
 
     A: Array
     B: Array
@@ -168,6 +177,7 @@ class SampledLoop:
     plant_states: int
     Bn: Array
     Un: Array
+    Bu: Array
 
     def output(self, row: Array) -> Array:
         """A row of the plant state (e.g. ``LinearSEA.torque``) as a row of the loop state."""
@@ -228,7 +238,12 @@ def sampled_loop(
     A[iS:] = ctrl.Ac @ eye[iS:] + ctrl.Bc @ Y
     B[iS:] = ctrl.Rc
     Bn[iS:] = ctrl.Bc @ Yn
-    return SampledLoop(A, B, U, ctrl.Ec, n, Bn, Un)
+    Bu = np.zeros(N)
+    if m == 0:
+        Bu[:n] = G_new
+    Bu[iW] = 1.0
+    Bu[iS + ctrl.stored_torque] = 1.0
+    return SampledLoop(A, B, U, ctrl.Ec, n, Bn, Un, Bu)
 
 
 def closed_loop(

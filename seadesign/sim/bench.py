@@ -18,25 +18,17 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from seadesign.design.running_bench import SINE_FREQUENCY, STEP_AMPLITUDE
+from seadesign.design.running_bench import SETTLING_DECAYS
 from seadesign.design.sampled import LinearSEA, delayed_hold, split_delay
 from seadesign.results import Controller
 from seadesign.sim.sensors import SensorModel, Sensors
 from seadesign.spec.implementation import Implementation
-from seadesign.spec.references import sample
-from seadesign.spec.scenarios import Reference
 
 Array = NDArray[np.float64]
 
-#: Default position references: a C4-smooth step of ``STEP_AMPLITUDE`` (rad) over this
-#: transition (s), then a sine of the same amplitude at ``SINE_FREQUENCY`` (Hz) starting at
-#: zero phase, i.e. with a velocity the link at rest does not have (``design.running_bench``,
-#: where the design stage predicts what verify holds them to).
-STEP_TRANSITION = 0.2
-#: Each phase lasts the certified settling time (``SETTLING_DECAYS / min_decay_rate``: the
-#: transient decays by exp(-5) < 1 %) plus the transition, at least ``MIN_PHASE`` s.
-SETTLING_DECAYS = 5.0
-MIN_PHASE = 0.25
+#: The default position references (a smooth step, then a sine from zero phase) and the
+#: settling time each phase allows are ``design.running_bench``'s, where the design stage
+#: predicts what verify holds them to.
 #: Force references: stepped sines of the spring torque at these frequencies (Hz), each for
 #: ``FORCE_PERIODS`` periods after a settling window, amplitude ``FORCE_AMPLITUDE`` N m (or a
 #: fifth of the torque limit, if smaller, or less where the loop needs more torque, below).
@@ -63,28 +55,6 @@ class BenchRun:
     y: Array  # measurement [qJ, qJ', qm, qm']
     u: Array  # torque computed at each sample
     output: Array  # controlled output: link angle (rad) or spring torque (N m)
-
-
-def _sine_from(t: Array, t0: float, amplitude: float, hz: float) -> Array:
-    """A sine of zero phase at ``t0`` and its derivatives (``references.sample``), zero before."""
-    ref = Reference(type="sine", amplitude=amplitude, frequency=hz)
-    return np.where((t >= t0)[:, None], sample(ref, t - t0, 0.0), 0.0)
-
-
-def phase_length(impl: Implementation) -> float:
-    return max(SETTLING_DECAYS / impl.min_decay_rate + STEP_TRANSITION, MIN_PHASE)
-
-
-def position_references(T: float, impl: Implementation) -> tuple[Array, Array, list[float]]:
-    """(t, R, phase ends): a smooth step of ``STEP_AMPLITUDE``, then a sine from zero phase."""
-    L = phase_length(impl)
-    N = math.floor(2 * L / T + 1e-9) + 1
-    t = np.arange(N, dtype=np.float64) * T
-    step = Reference(
-        type="step", start=0.0, steps=((0.0, STEP_AMPLITUDE),), transition=STEP_TRANSITION
-    )
-    R = sample(step, t, 0.0) + _sine_from(t, L, STEP_AMPLITUDE, SINE_FREQUENCY)
-    return t, R, [L, 2 * L]
 
 
 def _smoothstep(x: Array) -> tuple[Array, Array, Array]:

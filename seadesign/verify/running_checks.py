@@ -26,7 +26,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from seadesign.design.controller import DiscreteJoint
-from seadesign.design.running_bench import STEP_AMPLITUDE, settled_limit
 from seadesign.spec.spec import JointSpec, NominalParameters
 from seadesign.verify.check import Check, Session
 
@@ -101,18 +100,25 @@ def _running_position(s: _Bench, joint: DiscreteJoint) -> Check:
     ``running_bench.settled_limit`` (a share of the step plus a few encoder counts)."""
     import numpy as np
 
+    from seadesign.design.running_bench import (
+        SETTLING_DECAYS,
+        STEP_AMPLITUDE,
+        STEP_TRANSITION,
+        position_references,
+        settled_limit,
+    )
     from seadesign.design.sampled import LinearSEA
     from seadesign.sim import bench
 
     j, impl, T = s.j, s.j.implementation, s.T
     act = LinearSEA.free(s.p)
-    t, R, ends = bench.position_references(T, impl)
+    t, R, ends = position_references(T, impl)
     run = bench.run(s.ctrl, act, impl, s.delay, T, R, np.eye(4)[2])
     e = R[:, 0] - run.output
-    settle = bench.SETTLING_DECAYS / impl.min_decay_rate
+    settle = SETTLING_DECAYS / impl.min_decay_rate
     limit = settled_limit(impl)
     worst = 0.0
-    starts = [bench.STEP_TRANSITION + settle, ends[0] + settle]
+    starts = [STEP_TRANSITION + settle, ends[0] + settle]
     finite = bool(np.all(np.isfinite(run.u)) and np.all(np.isfinite(e)))
     for a, b in zip(starts, ends, strict=True):
         window = (t >= min(a, b - T)) & (t <= b)
