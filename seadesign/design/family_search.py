@@ -53,6 +53,8 @@ SCALE_RATIO = 0.6
 SCALE_MIN = 0.04
 #: Bisections of the last step (1 / 0.6 shrinks to a ratio of 1.07).
 BISECTIONS = 3
+#: Bisections of a step the scan jumped from a diverging loop to one that decays too slowly.
+BAND_BISECTIONS = 3
 #: The damping's relaxation where the region cannot be met.
 DAMPING_RELAXATION = 0.5
 
@@ -137,7 +139,11 @@ def _scan(
         if v.accepted:
             break
         if _stops(v):
-            return None
+            inside = _band(judge, top, ray, decay, failing, s, v)
+            if inside is None:
+                return None
+            s, p, v = inside
+            break
         failing = (s, p, v)
         s *= SCALE_RATIO
     else:
@@ -155,6 +161,39 @@ def _scan(
         else:
             hi, fp, fv = mid, q, w
     return p, v, fp, fv
+
+
+def _band(
+    judge: Callable[[Point], Verdict],
+    top: Point,
+    ray: tuple[float, float],
+    decay: float,
+    failing: tuple[float, Point, Verdict] | None,
+    s: float,
+    v: Verdict,
+) -> tuple[float, Point, Verdict] | None:
+    """A member that holds between a loop too fast for the delay (``failing``: it diverges)
+    and the next step's, which decays too slowly (``v`` at ``s``): the band a step of the
+    scan can jump over (measured: a diagonal that diverged at 0.6 and decayed too slowly at
+    0.36 held at 0.5). Bisection on which of the two it fails like, ``BAND_BISECTIONS`` times;
+    None if it finds none."""
+    if failing is None or not v.too_slow:
+        return None
+    hi, _, fv = failing
+    if fv.constraint != "sampled" or fv.too_slow:
+        return None
+    lo = s
+    for _ in range(BAND_BISECTIONS):
+        mid = math.sqrt(lo * hi)
+        q = _member(top, mid, ray, decay)
+        w = judge(q)
+        if w.accepted:
+            return mid, q, w
+        if w.too_slow:
+            lo = mid
+        else:
+            hi = mid
+    return None
 
 
 def _describe(spec: Spec, index: int, p: Point, v: Verdict) -> str:
