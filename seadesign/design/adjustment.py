@@ -191,17 +191,20 @@ def _note(jd: JointDesign, what: tuple[Change, ...], bound_by: tuple[str, ...], 
     )
 
 
-def _choice(spec: Spec, index: int, first: Verdict | None) -> str:
-    """What ``--adjust`` would write for joint ``index`` (for a refusal)."""
+def _choice(spec: Spec, index: int, first: Verdict | None, user: Spec | None = None) -> str:
+    """What ``--adjust`` would write for joint ``index`` of ``spec`` (for a refusal), the
+    values changed from ``user``'s (the spec as written, if ``spec`` has poles brought within
+    the sample-time rule)."""
     result = adjusted(spec, index, first)
     a = result.adjusted
     if a is None:
         return "`synth --adjust` finds no design either: " + _nothing_holds(spec, index, result)
     assert a.verdict.design is not None
     jd = a.verdict.design
+    what = changes((user or spec).joints[index], jd.spec)
     return (
         "`synth --adjust` would write "
-        + ", ".join(str(c) for c in a.changes)
+        + ", ".join(str(c) for c in what)
         + f" (certified ultimate bound {jd.synthesis.output_bound:.3g} {jd.output_unit}; bound by "
         + "; ".join(a.bound_by)
         + ")"
@@ -301,6 +304,6 @@ def _rate_refusal(spec: Spec, policy: str) -> SpecError:
     out = []
     for p in spec.rate_problems:
         m = re.match(r"joints\[(\d+)\]", p.path)
-        more = f"; {_choice(start, int(m[1]), None)}" if m else ""
+        more = f"; {_choice(start, int(m[1]), None, spec)}" if m else ""
         out.append(Problem(p.path, p.message + more))
     return SpecError(out, spec.source)

@@ -46,7 +46,7 @@ from seadesign.spec.spec import Spec
 #: Decay rates tried, as fractions of the spec's, in order.
 DECAY_LEVELS = (1.0, 0.5, 0.25)
 #: The rays: exponents of ``s`` on the region's and the observer's scale.
-RAYS = ((1.0, 0.0), (1.0, 0.5), (1.0, 1.0))
+RAYS = ((1.0, 0.0), (1.0, 0.5), (1.0, 1.0), (0.0, 1.0))
 #: Scan of a ray: each step multiplies ``s`` by this, down to ``SCALE_MIN`` (a region 25 times
 #: slower than asked is not an adjustment).
 SCALE_RATIO = 0.6
@@ -163,6 +163,11 @@ def _scan(
     return p, v, fp, fv
 
 
+def _too_fast(v: Verdict) -> bool:
+    """A failure a slower member can mend: a loop that diverges, or too much noise torque."""
+    return (v.constraint == "sampled" and not v.too_slow) or v.constraint == "noise"
+
+
 def _band(
     judge: Callable[[Point], Verdict],
     top: Point,
@@ -172,28 +177,35 @@ def _band(
     s: float,
     v: Verdict,
 ) -> tuple[float, Point, Verdict] | None:
-    """A member that holds between a loop too fast for the delay (``failing``: it diverges)
-    and the next step's, which decays too slowly (``v`` at ``s``): the band a step of the
-    scan can jump over (measured: a diagonal that diverged at 0.6 and decayed too slowly at
-    0.36 held at 0.5). Bisection on which of the two it fails like, ``BAND_BISECTIONS`` times;
-    None if it finds none."""
-    if failing is None or not v.too_slow:
+    """A member that holds between one too fast (``failing``: it diverges or saturates on
+    noise) and the next step's, which a slower member cannot mend (``v`` at ``s``: it decays
+    too slowly, cannot follow the running bench, or does not cover the torque limit): the band
+    a step of the scan can jump over (measured: a diagonal that diverged at 0.6 of the ceiling
+    and decayed too slowly at 0.36 held at 0.5). Bisection on which of the two it fails like,
+    ``BAND_BISECTIONS`` times; None if it finds none."""
+    if failing is None or not _too_fast(failing[2]) or v.constraint == "region":
         return None
-    hi, _, fv = failing
-    if fv.constraint != "sampled" or fv.too_slow:
-        return None
-    lo = s
+    hi, lo = failing[0], s
     for _ in range(BAND_BISECTIONS):
         mid = math.sqrt(lo * hi)
         q = _member(top, mid, ray, decay)
         w = judge(q)
         if w.accepted:
             return mid, q, w
-        if w.too_slow:
-            lo = mid
-        else:
+        if _too_fast(w):
             hi = mid
+        else:
+            lo = mid
     return None
+
+
+def _eased_by_decay(v: Verdict) -> bool:
+    """A failure a lower decay rate can mend: a loop that decays too slowly (a defaulted
+    ``min_decay_rate`` follows the decay rate), a region with no room for the poles, or the
+    running bench (its phases last the settling time the decay rate certifies). A loop that
+    diverges under the delay does the same at any decay rate (measured: its spectral radius
+    agreed to 5 digits at the three rates)."""
+    return v.too_slow or v.constraint in ("region", "tracking")
 
 
 def _describe(spec: Spec, index: int, p: Point, v: Verdict) -> str:
@@ -215,6 +227,7 @@ def search(
         required = at(spec, index, fastest)[0].joints[index].implementation.min_decay_rate
         if level < 1.0 and decay <= required:
             break  # below a min_decay_rate the spec sets: a lower decay rate cannot hold it
+        start = len(judge.trail)
         found = [f for f in (_scan(judge, top, ray, decay) for ray in RAYS) if f is not None]
         if found:
             p, v, fp, fv = min(found, key=lambda f: f[1].bound)
@@ -227,4 +240,6 @@ def search(
             + _describe(spec, index, fastest, judge(fastest))
             + ")"
         )
+        if not any(_eased_by_decay(v) for _, v in judge.trail[start:]):
+            break
     return SearchResult(None, tuple(judge.trail))
