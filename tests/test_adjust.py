@@ -234,7 +234,7 @@ def test_the_bench_prediction_is_the_bench(point: Point, limit: float, rel: floa
     the certificate's worst corner and delay) at the ends of the phases: a slow loop's error
     at 1 Hz, a loop the 60 N m limit sends into a limit cycle, and one that comes back."""
     from seadesign.design.controller import ProposedController
-    from seadesign.design.running_bench import position_references
+    from seadesign.design.running_bench import position_references, settled_windows
     from seadesign.design.sampled import LinearSEA
     from seadesign.sim import bench
 
@@ -256,10 +256,7 @@ def test_the_bench_prediction_is_the_bench(point: Point, limit: float, rel: floa
         np.eye(4)[2],
     )
     e = R[:, 0] - run.output
-    at_ends = np.zeros(t.size, dtype=bool)
-    for b in ends:
-        at_ends |= (t >= b - spec.sample_time) & (t <= b)
-    measured = float(np.max(np.abs(e[at_ends])))
+    measured = max(float(np.max(np.abs(e[w]))) for w in settled_windows(t, ends, impl))
     assert predicted.settled_error == pytest.approx(measured, rel=rel, abs=1e-9)
     saturated = float(np.mean(np.abs(run.u) >= limit))
     assert predicted.saturated == pytest.approx(saturated, abs=1e-3)

@@ -27,7 +27,7 @@ import re
 from collections.abc import Callable
 
 from seadesign.design.acceptance import Verdict, evaluate, judge
-from seadesign.design.family import Change, Point, at, ceiling, changes, origin, written
+from seadesign.design.family import Change, Point, at, ceiling, changes, origin
 from seadesign.design.family_search import SCALE_MIN, SearchResult, search
 from seadesign.design.model import models_of
 from seadesign.design.pipeline import Design, JointDesign, design, discretise
@@ -57,8 +57,7 @@ def adjusted(spec: Spec, index: int, first: Verdict | None = None) -> SearchResu
     ``first``: the verdict on the spec's own values, if judged already."""
     key = (spec.sha256, spec.source, index)
     if key not in _SEARCHES:
-        top = ceiling(spec, index)
-        known = {written(spec.joints[index], top): first} if first is not None else {}
+        known = ((ceiling(spec, index), first),) if first is not None else ()
         if len(_SEARCHES) >= SEARCHES_KEPT:
             _SEARCHES.pop(next(iter(_SEARCHES)))
         _SEARCHES[key] = search(spec, index, known)

@@ -92,12 +92,14 @@ class _Judge:
     """Judges members of joint ``index``'s family once each (the same rounded values, the same
     design), remembering the order."""
 
-    def __init__(
-        self, spec: Spec, index: int, known: dict[tuple[float, float, float, float], Verdict]
-    ) -> None:
+    def __init__(self, spec: Spec, index: int, known: tuple[tuple[Point, Verdict], ...]) -> None:
         self.spec, self.index = spec, index
-        self.memo: dict[tuple[float, float, float, float], Verdict] = dict(known)
-        self.trail: list[tuple[Point, Verdict]] = []
+        j = spec.joints[index]
+        self.memo: dict[tuple[float, float, float, float], Verdict] = {
+            written(j, p): v for p, v in known
+        }
+        self.trail: list[tuple[Point, Verdict]] = list(known)
+        self.returned: list[Verdict] = []  # every verdict returned, judged now or before
 
     def __call__(self, p: Point) -> Verdict:
         k = written(self.spec.joints[self.index], p)
@@ -107,6 +109,7 @@ class _Judge:
                 v = self._with_less_damping(p, v)
             self.memo[k] = v
             self.trail.append((p, v))
+        self.returned.append(self.memo[k])
         return self.memo[k]
 
     def _with_less_damping(self, p: Point, v: Verdict) -> Verdict:
@@ -213,12 +216,10 @@ def _describe(spec: Spec, index: int, p: Point, v: Verdict) -> str:
     return f"at {values}: {v.constraint}: {v.detail}"
 
 
-def search(
-    spec: Spec, index: int, known: dict[tuple[float, float, float, float], Verdict] | None = None
-) -> SearchResult:
+def search(spec: Spec, index: int, known: tuple[tuple[Point, Verdict], ...] = ()) -> SearchResult:
     """Search joint ``index``'s family (module docstring); ``known`` verdicts are not judged
     again (the spec's own design, judged by its first pass)."""
-    judge = _Judge(spec, index, known or {})
+    judge = _Judge(spec, index, known)
     top = ceiling(spec, index)
     bound_by: list[str] = []
     for level in DECAY_LEVELS:
@@ -227,7 +228,7 @@ def search(
         required = at(spec, index, fastest)[0].joints[index].implementation.min_decay_rate
         if level < 1.0 and decay <= required:
             break  # below a min_decay_rate the spec sets: a lower decay rate cannot hold it
-        start = len(judge.trail)
+        start = len(judge.returned)
         found = [f for f in (_scan(judge, top, ray, decay) for ray in RAYS) if f is not None]
         if found:
             p, v, fp, fv = min(found, key=lambda f: f[1].bound)
@@ -240,6 +241,6 @@ def search(
             + _describe(spec, index, fastest, judge(fastest))
             + ")"
         )
-        if not any(_eased_by_decay(v) for _, v in judge.trail[start:]):
+        if not any(_eased_by_decay(v) for v in judge.returned[start:]):
             break
     return SearchResult(None, tuple(judge.trail))

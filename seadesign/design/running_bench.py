@@ -7,8 +7,9 @@ bench that runs the compiled controller (``sim.bench``) and the check
 The bench closes the controller around the actuator at the certificate's worst corner and
 delay, on a smooth step and then a sine starting at zero phase (a velocity the link at rest
 does not have), each phase lasting the certified settling time, and asks for the link-angle
-error at the end of each phase within ``SETTLED_FRACTION`` of the step plus ``QUANTUM_COUNTS``
-encoder counts. Two things break it that the sampled certificate does not see:
+error after each phase's settling (``settled_windows``) within ``SETTLED_FRACTION`` of the
+step plus ``QUANTUM_COUNTS`` encoder counts. Two things break it that the sampled certificate
+does not see:
 
 * the torque limit: the sine's start asks for more torque than a small drive has, and a
   saturated loop need not come back (measured: an ankle slowed to 95 / 63 rad/s on a 60 N m
@@ -84,11 +85,21 @@ def position_references(T: float, impl: Implementation) -> tuple[Array, Array, l
     return t, R, [L, 2 * L]
 
 
+def settled_windows(t: Array, ends: list[float], impl: Implementation) -> list[NDArray[np.bool_]]:
+    """The samples of each phase after the certified settling (``SETTLING_DECAYS /
+    min_decay_rate`` after the step's transition, and after the sine's start), at least the
+    phase's last: where the bench holds the error to ``settled_limit``."""
+    T = float(t[1] - t[0])
+    settle = SETTLING_DECAYS / impl.min_decay_rate
+    starts = [STEP_TRANSITION + settle, ends[0] + settle]
+    return [(t >= min(a, b - T)) & (t <= b) for a, b in zip(starts, ends, strict=True)]
+
+
 @dataclass(frozen=True)
 class BenchPrediction:
     """The bench's position run predicted on the sampled loop (rad)."""
 
-    settled_error: float  # largest |error| at the ends of the phases, noise-free, clipped
+    settled_error: float  # largest |error| after each phase's settling, noise-free, clipped
     noise: float  # rms of the link-angle error the measurement errors cause
     limit: float  # settled_limit
     saturated: float  # share of the samples at the torque limit
@@ -99,8 +110,8 @@ class BenchPrediction:
     def summary(self, sigmas: float) -> str:
         return (
             f"the running bench (a {STEP_AMPLITUDE:g} rad step, then a {SINE_FREQUENCY:g} Hz "
-            f"sine from zero phase) leaves {self.settled_error:.3g} rad of error at the end of "
-            f"a phase"
+            f"sine from zero phase) leaves {self.settled_error:.3g} rad of error after a "
+            f"phase's settling"
             + (
                 f" (at the torque limit {100 * self.saturated:.0f} % of the time)"
                 if self.saturated
@@ -136,11 +147,7 @@ def position_bench(
         if not np.all(np.isfinite(s)):
             return BenchPrediction(math.inf, math.inf, limit, clipped / t.size)
     e = R[:, 0] - out
-    at_ends = np.zeros(t.size, dtype=bool)
-    for b in ends:
-        at_ends |= (t >= b - T) & (t <= b)
+    worst = max(float(np.max(np.abs(e[w]))) for w in settled_windows(t, ends, impl))
     row = loop.output(np.eye(4)[2])
     energy, _ = stationary_energy(loop, row, np.zeros(2), measurement_variance(impl), rho)
-    return BenchPrediction(
-        float(np.max(np.abs(e[at_ends]))), math.sqrt(energy), limit, clipped / t.size
-    )
+    return BenchPrediction(worst, math.sqrt(energy), limit, clipped / t.size)

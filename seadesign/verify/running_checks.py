@@ -101,11 +101,10 @@ def _running_position(s: _Bench, joint: DiscreteJoint) -> Check:
     import numpy as np
 
     from seadesign.design.running_bench import (
-        SETTLING_DECAYS,
         STEP_AMPLITUDE,
-        STEP_TRANSITION,
         position_references,
         settled_limit,
+        settled_windows,
     )
     from seadesign.design.sampled import LinearSEA
     from seadesign.sim import bench
@@ -115,13 +114,10 @@ def _running_position(s: _Bench, joint: DiscreteJoint) -> Check:
     t, R, ends = position_references(T, impl)
     run = bench.run(s.ctrl, act, impl, s.delay, T, R, np.eye(4)[2])
     e = R[:, 0] - run.output
-    settle = SETTLING_DECAYS / impl.min_decay_rate
     limit = settled_limit(impl)
     worst = 0.0
-    starts = [STEP_TRANSITION + settle, ends[0] + settle]
     finite = bool(np.all(np.isfinite(run.u)) and np.all(np.isfinite(e)))
-    for a, b in zip(starts, ends, strict=True):
-        window = (t >= min(a, b - T)) & (t <= b)
+    for window in settled_windows(t, ends, impl):
         worst = max(worst, float(np.max(np.abs(e[window]))) if finite else math.inf)
     peak = float(np.nanmax(np.abs(run.u))) if finite else math.inf
     noise, noisy = _measurement_noise(joint, j)
