@@ -38,8 +38,8 @@ def verify_running(d: Any) -> list[Any]:
     """verify's ``sampled[...]`` and ``running[...]`` checks on a design, in process, from the
     design document as synth writes it."""
     from seadesign.embedded.codegen.load import discrete_joints
-    from seadesign.verify.check import Session
-    from seadesign.verify.running_checks import check_running, check_sampled
+    from seadesign.verification.check import Session
+    from seadesign.verification.running_checks import check_running, check_sampled
 
     doc = json.loads(dumps(document(d)))
     spec = validate_spec(doc["spec"], "design.json", doc.get("robot_urdf"))

@@ -108,8 +108,8 @@ def outcome(spec: Spec, policy: str) -> tuple[int, Any, str]:
 def failed_running_checks(d: Any) -> list[str]:
     """verify's sampled[...] and running[...] on the design document synth would write."""
     from seadesign.embedded.codegen.load import discrete_joints
-    from seadesign.verify.check import Session
-    from seadesign.verify.running_checks import check_running, check_sampled
+    from seadesign.verification.check import Session
+    from seadesign.verification.running_checks import check_running, check_sampled
 
     doc = json.loads(dumps(document(d)))
     spec = validate_spec(doc["spec"], "design.json", doc.get("robot_urdf"))

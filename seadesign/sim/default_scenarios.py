@@ -1,27 +1,27 @@
 """The scenarios ``simulate`` runs on a spec that defines none: the default references that
-``verify``'s ``running[joint]`` closes every joint on (``sim.bench``), as scenarios of the
-actual plant.
+``verify``'s ``running[joint]`` closes every joint on (``design.running_bench``, ``sim.bench``),
+as scenarios of the actual plant.
 
-* ``default_step``: every joint steps by ``bench.STEP_AMPLITUDE`` rad (position) or by
-  ``bench.force_amplitudes(torque_limit)[0]`` N m of spring torque (force) from where it is at
-  t = 0, over ``bench.STEP_TRANSITION`` s (C4-smooth, ``spec.references``), then holds;
-* ``default_sine``: a sine of the same amplitude at ``bench.SINE_FREQUENCY`` Hz about where the
-  joint is at t = 0, from zero phase (so with a velocity the link at rest does not have).
+* ``default_step``: every joint steps by ``STEP_AMPLITUDE`` rad (position) or by
+  ``force_amplitudes(torque_limit)[0]`` N m of spring torque (force) from where it is at t = 0,
+  over ``STEP_TRANSITION`` s (C4-smooth, ``spec.references``), then holds;
+* ``default_sine``: a sine of the same amplitude at ``SINE_FREQUENCY`` Hz about where the joint
+  is at t = 0, from zero phase (so with a velocity the link at rest does not have).
 
-Each lasts two of verify's phases (``bench.phase_length``: the certified settling time plus the
+Each lasts two of verify's phases (``phase_length``: the certified settling time plus the
 transition, of the slowest joint); metrics count the second (``settle`` = one phase), after
 the transient the certificate allows has decayed. No requirements: these scenarios measure.
 """
 
 from __future__ import annotations
 
-from seadesign.sim.bench import (
+from seadesign.design.running_bench import (
     SINE_FREQUENCY,
     STEP_AMPLITUDE,
     STEP_TRANSITION,
-    force_amplitudes,
     phase_length,
 )
+from seadesign.sim.bench import force_amplitudes
 from seadesign.spec.scenarios import Reference, Scenario
 from seadesign.spec.spec import Mode, Spec
 
