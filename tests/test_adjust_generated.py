@@ -38,8 +38,8 @@ from seadesign.errors import EXIT_BAD_INPUT, ModelError, SeadesignError
 from seadesign.spec.spec import Spec, validate_spec
 
 #: Examples per chunk, and chunks (parametrised: xdist runs them on its workers).
-EXAMPLES = 10
-CHUNKS = 3
+EXAMPLES = 15
+CHUNKS = 2
 #: The independent check of a refusal of --adjust: region x observer scales (of the ceiling)
 #: at the spec's decay rate and a quarter of it.
 FAMILY_GRID = ((1.0, 0.25), (1.0, 0.5, 0.25, 0.1), (1.0, 0.5, 0.25))
@@ -136,7 +136,7 @@ def family_holds(spec: Spec) -> list[tuple[float, float, float]]:
             top.decay_rate * a,
             top.min_damping,
         )
-        if evaluate(at(spec, 0, p)[0], 0).accepted:
+        if evaluate(at(spec, 0, p)[0], 0, screen=True).accepted:  # accepted: by the full design
             found.append((a, w, g))
     return found
 

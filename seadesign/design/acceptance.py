@@ -26,6 +26,7 @@ Plain synth refuses a design that fails one of them (``--allow-fragile`` writes 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -55,6 +56,8 @@ class Verdict:
     #: How near the failed constraint is to holding (1 at its limit, less further from it):
     #: the decay kept over the decay required, the limit over the torque or error.
     closeness: float = -math.inf
+    #: Judged by a screening design (``evaluate``'s ``screen``), not the one synth writes.
+    screened: bool = False
 
     @property
     def accepted(self) -> bool:
@@ -115,8 +118,27 @@ def judge(jd: JointDesign) -> Verdict:
     return Verdict("", "", jd)
 
 
-def evaluate(spec: Spec, index: int) -> Verdict:
-    """Design joint ``index`` of ``spec`` and judge it against every constraint."""
+#: A screening design (``evaluate``'s ``screen``) that fails a constraint continuous in the
+#: gains by more than this (its closeness below it) is judged failed; nearer the limit, and for
+#: the running bench (whether a saturated loop comes back is not continuous in them: measured,
+#: a screening design limit-cycled where the full one did not), the full design judges.
+SCREEN_CLOSENESS = 0.8
+SCREENED = ("sampled", "coverage", "noise")
+
+
+def evaluate(spec: Spec, index: int, screen: bool = False) -> Verdict:
+    """Design joint ``index`` of ``spec`` and judge it against every constraint. With
+    ``screen``, a design with the coarser line search (``synthesis.SCREENING``) judges first,
+    and only a member it does not fail by far is designed and judged again in full: a member
+    accepted is always the full design, the one synth writes."""
+    if screen:
+        v = _evaluate(spec, index, True)
+        if v.constraint in SCREENED and v.closeness < SCREEN_CLOSENESS:
+            return dataclasses.replace(v, screened=True)
+    return _evaluate(spec, index, False)
+
+
+def _evaluate(spec: Spec, index: int, screening: bool) -> Verdict:
     j = spec.joints[index]
     T = spec.sample_time
     fastest = max(j.design.max_natural_frequency, *(abs(p) for p in j.observer.poles))
@@ -131,7 +153,7 @@ def evaluate(spec: Spec, index: int) -> Verdict:
     if j.design.decay_rate >= j.design.max_natural_frequency:
         return Verdict("region", "decay_rate >= max_natural_frequency: the region is empty")
     try:
-        jd = design_joint(spec, index)
+        jd = design_joint(spec, index, screening)
     except DesignError as err:
         return Verdict("region", err.message + ("; " + err.diagnosis if err.diagnosis else ""))
     except SpecError as err:  # observer poles the observer design refuses

@@ -221,10 +221,9 @@ def _nothing_holds(spec: Spec, index: int, result: SearchResult) -> str:
         "times the spec's, the decay rate down to a quarter): they fail "
         + ", ".join(f"{k} ({n})" for k, n in counts.items())
     )
-    closest = result.closest()
-    if closest is None:
+    if result.nearest is None:
         return text
-    p, v = closest
+    p, v = result.nearest
     values = ", ".join(str(c) for c in at(spec, index, p)[1]) or "the spec's values"
     relax = relaxations(v, spec.sample_time)
     return (

@@ -49,9 +49,9 @@ DECAY_LEVELS = (1.0, 0.5, 0.25)
 RAYS = ((1.0, 0.0), (1.0, 0.5), (1.0, 1.0), (0.0, 1.0))
 #: Scan of a ray: each step multiplies ``s`` by this, down to ``SCALE_MIN`` (a region 25 times
 #: slower than asked is not an adjustment).
-SCALE_RATIO = 0.6
+SCALE_RATIO = 0.5
 SCALE_MIN = 0.04
-#: Bisections of the last step (1 / 0.6 shrinks to a ratio of 1.07).
+#: Bisections of the last step (a ratio of 2 shrinks to 1.09).
 BISECTIONS = 3
 #: Bisections of a step the scan jumped from a diverging loop to one that decays too slowly.
 BAND_BISECTIONS = 3
@@ -77,6 +77,9 @@ class SearchResult:
     adjusted: Adjusted | None
     #: Every member judged, in order.
     trail: tuple[tuple[Point, Verdict], ...]
+    #: When nothing holds: the member that came nearest (``closest``), judged by its full
+    #: design.
+    nearest: tuple[Point, Verdict] | None = None
 
     def closest(self) -> tuple[Point, Verdict] | None:
         """The member that came nearest to holding: the furthest in the order the constraints
@@ -104,7 +107,7 @@ class _Judge:
     def __call__(self, p: Point) -> Verdict:
         k = written(self.spec.joints[self.index], p)
         if k not in self.memo:
-            v = evaluate(at(self.spec, self.index, p)[0], self.index)
+            v = evaluate(at(self.spec, self.index, p)[0], self.index, screen=True)
             if v.constraint == "region" and p.decay_rate < p.max_natural_frequency:
                 v = self._with_less_damping(p, v)
             self.memo[k] = v
@@ -112,9 +115,19 @@ class _Judge:
         self.returned.append(self.memo[k])
         return self.memo[k]
 
+    def full(self, p: Point) -> Verdict:
+        """``p``'s verdict by its full design (what a message quotes): the one judged, unless
+        a screening design judged it (``acceptance.evaluate``)."""
+        v = self(p)
+        if not v.screened:
+            return v
+        w = evaluate(at(self.spec, self.index, p)[0], self.index)
+        self.memo[written(self.spec.joints[self.index], p)] = w
+        return w
+
     def _with_less_damping(self, p: Point, v: Verdict) -> Verdict:
         q = replace(p, min_damping=DAMPING_RELAXATION * p.min_damping)
-        w = evaluate(at(self.spec, self.index, q)[0], self.index)
+        w = evaluate(at(self.spec, self.index, q)[0], self.index, screen=True)
         return w if w.accepted else v
 
 
@@ -234,13 +247,21 @@ def search(spec: Spec, index: int, known: tuple[tuple[Point, Verdict], ...] = ()
             p, v, fp, fv = min(found, key=lambda f: f[1].bound)
             out, changes = at(spec, index, p)
             if fp is not None and fv is not None:
-                bound_by.insert(0, _describe(spec, index, fp, fv))
+                bound_by.insert(0, _describe(spec, index, fp, judge.full(fp)))
             return SearchResult(Adjusted(p, out, v, changes, tuple(bound_by)), tuple(judge.trail))
         bound_by.append(
             f"no member at decay_rate {decay:g} rad/s holds (the fastest "
-            + _describe(spec, index, fastest, judge(fastest))
+            + _describe(spec, index, fastest, judge.full(fastest))
             + ")"
         )
         if not any(_eased_by_decay(v) for v in judge.returned[start:]):
             break
-    return SearchResult(None, tuple(judge.trail))
+    near = SearchResult(None, tuple(judge.trail)).closest()
+    if near is not None:
+        near = (near[0], judge.full(near[0]))
+        if near[1].accepted:  # its screening design failed it: the full one is the design
+            out, changes = at(spec, index, near[0])
+            return SearchResult(
+                Adjusted(near[0], out, near[1], changes, tuple(bound_by)), tuple(judge.trail)
+            )
+    return SearchResult(None, tuple(judge.trail), near)

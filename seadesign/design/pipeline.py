@@ -119,8 +119,9 @@ class _Synthesised:
     timings: dict[str, float]
 
 
-def _synthesise_joint(spec: Spec, index: int) -> _Synthesised:
-    """Model, observer and the LMI synthesis of joint ``index``."""
+def _synthesise_joint(spec: Spec, index: int, screening: bool = False) -> _Synthesised:
+    """Model, observer and the LMI synthesis of joint ``index`` (``screening``: the coarser
+    line search of ``synthesis.SCREENING``)."""
     j = spec.joints[index]
     path = f"joints[{index}]"
     t0 = time.perf_counter()
@@ -140,18 +141,23 @@ def _synthesise_joint(spec: Spec, index: int) -> _Synthesised:
     D = M @ model.G @ np.diag([bounds.matched[0], bounds.mismatched[0]])
     c = output_row(model, j.mode)
     t2 = time.perf_counter()
-    syn = synthesise(j.name, model.Lambda, model.beta, D, c, j.design)
+    syn = synthesise(j.name, model.Lambda, model.beta, D, c, j.design, screening)
     t3 = time.perf_counter()
     law = control_law(model, syn.K, j.mode, reg)
     obs_m = stacked(obs, model.A, model.b)
-    sampled, bandwidth, noise = _running_figures(spec, index, model, obs_m, law)
+    sampled, bandwidth, noise = _running_figures(spec, index, model, obs_m, law, screening)
     t4 = time.perf_counter()
     timings = {"model": t1 - t0, "observer": t2 - t1, "lmi": t3 - t2, "sampled": t4 - t3}
     return _Synthesised(model, obs, bounds, D, syn, law, obs_m, sampled, bandwidth, noise, timings)
 
 
 def _running_figures(
-    spec: Spec, index: int, model: JointModel, obs_m: StackedObserver, law: ControlLaw
+    spec: Spec,
+    index: int,
+    model: JointModel,
+    obs_m: StackedObserver,
+    law: ControlLaw,
+    screening: bool = False,
 ) -> tuple[SampledCertificate, float, float]:
     """The loop that runs (``seadesign.design.sampled``): the sampled-loop certificate under
     the joint's implementation assumptions (``sampled_certificate``), for force joints the force
@@ -159,7 +165,7 @@ def _running_figures(
     (``loop_performance``)."""
     j = spec.joints[index]
     dj = discretise_parts(j.name, j.mode, model, obs_m, law, spec.sample_time, j.torque_limit)
-    cert = certify(dj, j.nominal, j.implementation)
+    cert = certify(dj, j.nominal, j.implementation, with_margin=not screening)
     bw = force_bandwidth(dj, j.nominal, j.implementation)[0] if j.mode is Mode.FORCE else math.nan
     return cert, bw, torque_noise(dj, j.nominal, j.implementation)
 
@@ -212,9 +218,10 @@ def discretise(jd: JointDesign, sample_time: float, torque_limit: float) -> Disc
     )
 
 
-def design_joint(spec: Spec, index: int) -> JointDesign:
-    """Design the controller of joint ``index`` of ``spec``."""
-    return _analyse_joint(spec, index, _synthesise_joint(spec, index))
+def design_joint(spec: Spec, index: int, screening: bool = False) -> JointDesign:
+    """Design the controller of joint ``index`` of ``spec`` (``screening``: with the coarser
+    line search, for judging candidates; ``design.acceptance``)."""
+    return _analyse_joint(spec, index, _synthesise_joint(spec, index, screening))
 
 
 def _check_nominal_loop(j: JointSpec, poles: tuple[complex, ...]) -> None:

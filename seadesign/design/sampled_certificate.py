@@ -103,11 +103,15 @@ class SampledCertificate:
             f"{self.worst_delay * 1e3:.4g} ms, k {p.stiffness:.6g}, J {p.motor_inertia:.6g}, "
             f"m {p.link_inertia:.6g}"
             + (", link against a rigid environment" if self.worst_environment == "rigid" else "")
-            + "; discrete delay margin "
             + (
-                f"{self.delay_margin * 1e3:.4g} ms"
-                if math.isfinite(self.delay_margin)
-                else f"> {DELAY_MARGIN_SAMPLES:g} samples"
+                ""
+                if math.isnan(self.delay_margin)
+                else "; discrete delay margin "
+                + (
+                    f"{self.delay_margin * 1e3:.4g} ms"
+                    if math.isfinite(self.delay_margin)
+                    else f"> {DELAY_MARGIN_SAMPLES:g} samples"
+                )
             )
         )
 
@@ -181,9 +185,13 @@ def delay_margin(
 
 
 def certify(
-    joint: DiscreteJoint, nominal: NominalParameters, impl: Implementation
+    joint: DiscreteJoint,
+    nominal: NominalParameters,
+    impl: Implementation,
+    with_margin: bool = True,
 ) -> SampledCertificate:
-    """The sampled-loop certificate of one joint (module docstring): the free joint, and for a
+    """The sampled-loop certificate of one joint (module docstring; ``with_margin`` False:
+    without the discrete delay margin, nan, for screening candidates): the free joint, and for a
     force joint also the link against a rigid environment (the loop its force figures use)."""
     T = joint.sample_time
     ctrl = ControllerMap.of(joint)
@@ -211,7 +219,11 @@ def certify(
             worst = (r, d, worst[2], i, worst[4])
     free0 = sampled_loop(LinearSEA.free(nominal), T, 0.0, ctrl, impl).A
     r0 = spectral_radius(free0, slow(nominal, "free"))
-    margin = min(delay_margin(nominal, k, T, ctrl, impl, slow(nominal, k)) for k in kinds)
+    margin = (
+        min(delay_margin(nominal, k, T, ctrl, impl, slow(nominal, k)) for k in kinds)
+        if with_margin
+        else math.nan
+    )
     return SampledCertificate(
         worst_radius=worst[0],
         limit=math.exp(-impl.min_decay_rate * T),

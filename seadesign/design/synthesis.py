@@ -58,6 +58,10 @@ LMI_MARGIN = 1e-6
 #: golden-section refinement in the bracket around the best point.
 A_GRID = tuple(np.geomspace(1e-3, 2.0, 9))
 GOLDEN_STEPS = 7
+#: A coarser line search (grid, golden-section steps) for screening many candidate regions
+#: (``synth --adjust``'s search, ``design.acceptance``): a third of the solves, the bound a few
+#: per cent above the full search's; what is written is always designed with the full one.
+SCREENING = (tuple(np.geomspace(1e-3, 2.0, 4)), 2)
 #: The LMIs are solved on the spec's region shrunk by this relative amount (decay rate up,
 #: radius and sector angle down) and with the disturbance map inflated by it, so that the
 #: solutions, which sit on the boundary of what they are asked, meet the spec's own region and
@@ -237,7 +241,10 @@ class _Candidate:
 
 
 def _line_search(
-    sc: _Scaled, certify: Callable[[Array, Array, Array, float], _Candidate | None]
+    sc: _Scaled,
+    certify: Callable[[Array, Array, Array, float], _Candidate | None],
+    grid_a: tuple[float, ...] = A_GRID,
+    golden_steps: int = GOLDEN_STEPS,
 ) -> tuple[_Candidate | None, int, list[str]]:
     """Minimise the certified bound over the region and the invariant-ellipsoid LMI.
 
@@ -279,7 +286,7 @@ def _line_search(
         c = results[av]
         return c.bound if c is not None else math.inf
 
-    grid = list(A_GRID)
+    grid = list(grid_a)
     vals = [value(av) for av in grid]
     i = int(np.argmin(vals))
     if math.isfinite(vals[i]):
@@ -288,7 +295,7 @@ def _line_search(
         x0, x1 = math.log(grid[max(i - 1, 0)]), math.log(grid[min(i + 1, len(grid) - 1)])
         p, q = x1 - g * (x1 - x0), x0 + g * (x1 - x0)
         fp, fq = value(math.exp(p)), value(math.exp(q))
-        for _ in range(GOLDEN_STEPS):
+        for _ in range(golden_steps):
             if fp <= fq:
                 x1, q, fq = q, p, fp
                 p = x1 - g * (x1 - x0)
@@ -312,12 +319,19 @@ def _shrunk(region: DesignRegion, m: float) -> DesignRegion:
 
 
 def synthesise(
-    joint: str, Lambda: Array, beta: Array, D: Array, c: Array, region: DesignRegion
+    joint: str,
+    Lambda: Array,
+    beta: Array,
+    D: Array,
+    c: Array,
+    region: DesignRegion,
+    screening: bool = False,
 ) -> Synthesis:
     """K and P for the error system ``e' = (Lambda - beta K) e + D g`` in the given region.
 
-    Minimises the certified ultimate bound on ``|c^T e|``. When no solution re-checks, the region
-    alone is tested (``diagnose_region``) and DesignError names the constraint to relax.
+    Minimises the certified ultimate bound on ``|c^T e|`` (``screening``: with the coarser
+    line search ``SCREENING``). When no solution re-checks, the region alone is tested
+    (``diagnose_region``) and DesignError names the constraint to relax.
     """
     # With K = a_c + K0 the closed loop is Lambda - beta K = S - e4 K0, S the shift matrix
     # (Lambda's last row is a_c, beta = e4): the LMIs are solved for K0 on the plant-free chain,
@@ -340,7 +354,7 @@ def synthesise(
         bound = math.sqrt(max(float(c @ X @ c), 0.0)) if has_d else 0.0
         return _Candidate(bound, K, X, mu_phys, a_s * sc.w, cert, P, Q, poles)
 
-    best, solves, statuses = _line_search(sc, certify)
+    best, solves, statuses = _line_search(sc, certify, *(SCREENING if screening else ()))
     if best is None or best.certificate is None:
         ok, diagnosis = diagnose_region(shift, region)
         if not ok:
