@@ -5,6 +5,7 @@ requirement no gains meet refused with what to relax."""
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from typing import Any
 
@@ -120,3 +121,15 @@ def test_unreachable_damping_refused_with_a_way_out(tmp_path: Any) -> None:
     assert "robot.control: no gains of the collocated family" in res.output
     assert "diagnosis:" in res.output and "Traceback" not in res.output
     assert not (tmp_path / "d" / "design.json").exists()
+
+
+def test_the_gain_record_holds_no_wall_time() -> None:
+    """design.json is the same bytes for the same spec: the designed gains' record leaves the
+    design's wall time out, and reads back without it."""
+    from seadesign.design.arm.gains import GainDesign
+
+    fields = {f.name: None for f in dataclasses.fields(GainDesign) if f.name != "seconds"}
+    g = GainDesign(**fields, seconds=12.5)
+    doc = g.document()
+    assert "seconds" not in doc
+    assert GainDesign(**doc).document() == doc

@@ -76,7 +76,9 @@ class GainDesign:
     warnings: tuple[str, ...]
     loops: int
     evaluations: int
-    seconds: float
+    #: Wall time of the design (s): printed, not recorded (``document`` leaves it out, so that
+    #: design.json is byte-identical for the same spec); nan where read back from a document.
+    seconds: float = math.nan
 
     def summary(self) -> str:
         gains = ", ".join(f"{k} {self.settings[k]:.4g}" for k in self.designed)
@@ -104,7 +106,10 @@ class GainDesign:
         )
 
     def document(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        """The record in design.json: every field but the wall time."""
+        out = dataclasses.asdict(self)
+        del out["seconds"]
+        return out
 
 
 class ArmDesignError(DesignError):
